@@ -1,0 +1,1 @@
+//! lanesprite runtime
