@@ -1,1 +1,2 @@
 //! lanesprite runtime
+pub mod video;
