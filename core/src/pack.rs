@@ -1,0 +1,719 @@
+//! The scene pack: a versioned, checksummed, little-endian byte layout read in
+//! place (zero-copy, no allocation) from `&[u8]` — flash, `include_bytes!`, or
+//! a memory-mapped file.
+//!
+//! [`ScenePack::parse`] validates every length, offset and field once; after
+//! that, every accessor is infallible and in bounds, so rendering a parsed
+//! pack has no data-dependent failure.
+//!
+//! # Layout, version 1
+//!
+//! All integers little-endian. Offsets are from the start of the pack.
+//!
+//! Header, [`HEADER_BYTES`] = 64 bytes:
+//!
+//! | off | type | field |
+//! |---|---|---|
+//! | 0 | `[u8; 4]` | magic `b"LSPK"` |
+//! | 4 | `u16` | version, [`VERSION`] |
+//! | 6 | `u16` | header bytes (64) |
+//! | 8 | `u32` | total pack bytes |
+//! | 12 | `u32` | CRC-32 of the whole pack with this field read as 0 |
+//! | 16 | `u16`,`u16` | frame width, height |
+//! | 20 | `u8` | layout ([`Layout::code`]) |
+//! | 21 | `u8` | flags: bit 0 occlusion map present |
+//! | 22 | `u16` | vehicle count |
+//! | 24 | `u32`,`u32` | frame rate numerator, denominator |
+//! | 32 | `u32` | frames in the analysed input |
+//! | 36 | `u32` | background offset (`Layout::frame_bytes(w, h)` bytes, planes packed) |
+//! | 40 | `u32` | occlusion map offset (0 when absent): `ceil(w/8) · h` bytes, one bit a luma pixel, LSB first, 1 = static (drawn on top) |
+//! | 44 | `u32` | vehicle table offset: count × (`u32` record offset, `u32` record bytes) |
+//! | 48 | 16 bytes | reserved, zero |
+//!
+//! Vehicle record, [`VEHICLE_HEADER_BYTES`] = 128 bytes, then its arrays:
+//!
+//! | off | type | field |
+//! |---|---|---|
+//! | 0 | `[u8; 24]` | name, UTF-8, NUL-padded |
+//! | 24 | `u16`,`u16` | common sprite width `W`, height `H` |
+//! | 28 | `u16` | polygon vertex count `nv` |
+//! | 30 | `u16` | stored components `K` |
+//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`) |
+//! | 34 | `u16` | reserved |
+//! | 36 | `i32` | `t_ref`: the input frame at trajectory time 0 |
+//! | 40 | 4 × (`i32` p Q15.16, `i32` q Q15.16, `i32` r Q1.30) | trajectory of x0, y0, x1, y1 |
+//! | 88 | `i32`,`i32` | drawable path, first and last input frame (inclusive; observed plus extrapolated) |
+//! | 96 | `i32`,`i32` | observed frames, first and last |
+//! | 104 | `i32` | first frame of the coefficient track |
+//! | 108 | `u32` | track length in frames |
+//! | 112 | 16 bytes | reserved, zero |
+//! | 128 | `V × i16` | mean |
+//! | … | `K × V × (i16 or i8)` | basis, component-major |
+//! | … | `K × f32` | basis scale (real value = stored × scale), for tools |
+//! | … | `K × f32` | eigenvalues, descending, for tools |
+//! | … | `len × K × i16` | coefficient track: per frame the weights `w_k` |
+//!
+//! The appearance vector of `V` elements is, in order: the polygon (`2·nv`
+//! values `u0, v0, u1, v1, …`, window-normalised, Q2.13), the sprite planes of
+//! the layout at the common size (plane `p` is `Layout::plane_size(p, W, H)`,
+//! Q8.7), and, when flagged, the shadow map (`W × H`, Q2.13, 1.0 = no
+//! change). See [`crate::appearance`] for how the weights rebuild it.
+
+use crate::checksum::Crc32;
+use crate::fixed::{Time, FRAME};
+use crate::frame::Layout;
+use crate::trajectory::{Rational, Trajectory};
+use core::fmt;
+
+/// Magic bytes at the start of every pack.
+pub const MAGIC: [u8; 4] = *b"LSPK";
+/// The pack version this reader understands.
+pub const VERSION: u16 = 1;
+/// Bytes of the pack header.
+pub const HEADER_BYTES: usize = 64;
+/// Bytes of a vehicle record's fixed header.
+pub const VEHICLE_HEADER_BYTES: usize = 128;
+/// Bytes of a vehicle name field.
+pub const NAME_BYTES: usize = 24;
+/// Largest frame width or height a pack may declare.
+pub const MAX_FRAME_DIM: usize = 8192;
+/// Largest common sprite width or height.
+pub const MAX_COMMON_DIM: usize = 1024;
+/// Most vehicles in one pack.
+pub const MAX_VEHICLES: usize = 1024;
+/// Most polygon vertices of one vehicle.
+pub const MAX_VERTICES: usize = 64;
+/// Most PCA components of one vehicle.
+pub const MAX_COMPONENTS: usize = 64;
+/// Longest coefficient track, in frames.
+pub const MAX_TRACK: usize = 1 << 20;
+/// Largest absolute input frame number (paths, `t_ref`), so times stay far
+/// inside `i32` frames.
+pub const MAX_FRAME_NUMBER: i64 = 1 << 24;
+/// Smallest trajectory denominator `1 + r·t` (Q1.30) allowed on a drawable
+/// path: 1/1024. Closer to the pole the window is meaningless.
+pub const MIN_DENOMINATOR: i64 = 1 << 20;
+
+/// Header flag: an occlusion map is present.
+pub const FLAG_OCCLUSION: u8 = 1;
+/// Vehicle flag: the appearance has a shadow part.
+pub const VFLAG_SHADOW: u16 = 1;
+/// Vehicle flag: the basis is stored as `i8` (else `i16`).
+pub const VFLAG_BASIS_I8: u16 = 2;
+
+/// What is wrong with a pack. The CLI prints it after the file name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum PackError {
+    /// The bytes do not start with [`MAGIC`].
+    BadMagic,
+    /// A version this reader does not know.
+    Version(u16),
+    /// A section reaches past the end of the data.
+    Truncated {
+        /// Which section.
+        section: &'static str,
+        /// Bytes it needs from the start of the pack.
+        need: u64,
+        /// Bytes there are.
+        have: u64,
+    },
+    /// The declared total size differs from the data's.
+    Length {
+        /// Declared bytes.
+        declared: u64,
+        /// Bytes given.
+        have: u64,
+    },
+    /// The CRC-32 does not match.
+    Checksum {
+        /// Stored checksum.
+        stored: u32,
+        /// Checksum of the data.
+        computed: u32,
+    },
+    /// A field is outside what the format allows.
+    Invalid {
+        /// Which field.
+        field: &'static str,
+        /// Its value.
+        value: i64,
+    },
+    /// A size exceeds this reader's limit.
+    TooLarge {
+        /// Which quantity.
+        what: &'static str,
+        /// Its value.
+        value: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// A vehicle's trajectory has its pole on its drawable path.
+    PoleInPath {
+        /// Vehicle index.
+        vehicle: u16,
+        /// Window coordinate (0 x0, 1 y0, 2 x1, 3 y1).
+        coord: u8,
+    },
+}
+
+impl fmt::Display for PackError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            PackError::BadMagic => write!(f, "not a scene pack (bad magic)"),
+            PackError::Version(v) => {
+                write!(f, "pack version {v} is not supported (this reader knows {VERSION})")
+            }
+            PackError::Truncated { section, need, have } => {
+                write!(f, "truncated: {section} needs {need} bytes, the pack has {have}")
+            }
+            PackError::Length { declared, have } => {
+                write!(f, "pack declares {declared} bytes but has {have}")
+            }
+            PackError::Checksum { stored, computed } => write!(
+                f,
+                "checksum mismatch (stored {stored:08x}, computed {computed:08x}): the pack is corrupt"
+            ),
+            PackError::Invalid { field, value } => write!(f, "invalid {field}: {value}"),
+            PackError::TooLarge { what, value, limit } => {
+                write!(f, "{what} {value} exceeds the limit {limit}")
+            }
+            PackError::PoleInPath { vehicle, coord } => write!(
+                f,
+                "vehicle {vehicle}: trajectory coordinate {coord} has its pole on the drawable path"
+            ),
+        }
+    }
+}
+
+#[inline]
+fn u16_at(b: &[u8], off: usize) -> u16 {
+    u16::from_le_bytes([b[off], b[off + 1]])
+}
+#[inline]
+fn u32_at(b: &[u8], off: usize) -> u32 {
+    u32::from_le_bytes([b[off], b[off + 1], b[off + 2], b[off + 3]])
+}
+#[inline]
+fn i32_at(b: &[u8], off: usize) -> i32 {
+    u32_at(b, off) as i32
+}
+
+/// A validated scene pack borrowed from its bytes.
+#[derive(Clone, Copy, Debug)]
+pub struct ScenePack<'a> {
+    data: &'a [u8],
+    layout: Layout,
+    width: usize,
+    height: usize,
+    vehicles: usize,
+    fps: (u32, u32),
+    source_frames: u32,
+    background: usize,
+    occlusion: Option<usize>,
+    table: usize,
+    max_common_width: usize,
+}
+
+fn section(
+    data: &[u8],
+    name: &'static str,
+    off: u64,
+    len: u64,
+) -> Result<(), PackError> {
+    let need = off.checked_add(len).ok_or(PackError::TooLarge {
+        what: name,
+        value: u64::MAX,
+        limit: data.len() as u64,
+    })?;
+    if need > data.len() as u64 {
+        return Err(PackError::Truncated { section: name, need, have: data.len() as u64 });
+    }
+    Ok(())
+}
+
+fn limit(what: &'static str, value: usize, max: usize) -> Result<(), PackError> {
+    if value > max {
+        Err(PackError::TooLarge { what, value: value as u64, limit: max as u64 })
+    } else {
+        Ok(())
+    }
+}
+
+impl<'a> ScenePack<'a> {
+    /// Validate `data` as a scene pack: magic, version, length, checksum, then
+    /// every section's bounds and every field's range.
+    pub fn parse(data: &'a [u8]) -> Result<ScenePack<'a>, PackError> {
+        let have = data.len() as u64;
+        if data.len() < 8 {
+            if data.len() >= 4 && data[..4] != MAGIC {
+                return Err(PackError::BadMagic);
+            }
+            return Err(PackError::Truncated { section: "header", need: HEADER_BYTES as u64, have });
+        }
+        if data[..4] != MAGIC {
+            return Err(PackError::BadMagic);
+        }
+        let version = u16_at(data, 4);
+        if version != VERSION {
+            return Err(PackError::Version(version));
+        }
+        section(data, "header", 0, HEADER_BYTES as u64)?;
+        let header = u16_at(data, 6) as usize;
+        if header != HEADER_BYTES {
+            return Err(PackError::Invalid { field: "header size", value: header as i64 });
+        }
+        let declared = u32_at(data, 8) as u64;
+        if declared != have {
+            return Err(PackError::Length { declared, have });
+        }
+        let stored = u32_at(data, 12);
+        let mut crc = Crc32::new();
+        crc.update(&data[..12]);
+        crc.update(&[0; 4]);
+        crc.update(&data[16..]);
+        let computed = crc.finish();
+        if stored != computed {
+            return Err(PackError::Checksum { stored, computed });
+        }
+
+        let width = u16_at(data, 16) as usize;
+        let height = u16_at(data, 18) as usize;
+        if width == 0 {
+            return Err(PackError::Invalid { field: "frame width", value: 0 });
+        }
+        if height == 0 {
+            return Err(PackError::Invalid { field: "frame height", value: 0 });
+        }
+        limit("frame width", width, MAX_FRAME_DIM)?;
+        limit("frame height", height, MAX_FRAME_DIM)?;
+        let layout = Layout::from_code(data[20])
+            .ok_or(PackError::Invalid { field: "layout", value: data[20] as i64 })?;
+        let flags = data[21];
+        if flags & !FLAG_OCCLUSION != 0 {
+            return Err(PackError::Invalid { field: "pack flags", value: flags as i64 });
+        }
+        let vehicles = u16_at(data, 22) as usize;
+        limit("vehicle count", vehicles, MAX_VEHICLES)?;
+        let fps = (u32_at(data, 24), u32_at(data, 28));
+        if fps.0 == 0 || fps.1 == 0 {
+            return Err(PackError::Invalid { field: "frame rate", value: fps.0 as i64 });
+        }
+        let source_frames = u32_at(data, 32);
+
+        let background = u32_at(data, 36) as usize;
+        section(data, "background", background as u64, layout.frame_bytes(width, height) as u64)?;
+        let occ_off = u32_at(data, 40) as usize;
+        let occlusion = if flags & FLAG_OCCLUSION != 0 {
+            section(data, "occlusion map", occ_off as u64, (width.div_ceil(8) * height) as u64)?;
+            Some(occ_off)
+        } else if occ_off != 0 {
+            return Err(PackError::Invalid { field: "occlusion offset", value: occ_off as i64 });
+        } else {
+            None
+        };
+        let table = u32_at(data, 44) as usize;
+        section(data, "vehicle table", table as u64, vehicles as u64 * 8)?;
+
+        let mut pack = ScenePack {
+            data,
+            layout,
+            width,
+            height,
+            vehicles,
+            fps,
+            source_frames,
+            background,
+            occlusion,
+            table,
+            max_common_width: 0,
+        };
+        for v in 0..vehicles {
+            let model = pack.validate_vehicle(v)?;
+            pack.max_common_width = pack.max_common_width.max(model.width);
+        }
+        Ok(pack)
+    }
+
+    fn validate_vehicle(&self, v: usize) -> Result<VehicleModel<'a>, PackError> {
+        let d = self.data;
+        let off = u32_at(d, self.table + 8 * v) as usize;
+        let len = u32_at(d, self.table + 8 * v + 4) as usize;
+        section(d, "vehicle record", off as u64, len as u64)?;
+        if len < VEHICLE_HEADER_BYTES {
+            return Err(PackError::Truncated {
+                section: "vehicle record",
+                need: VEHICLE_HEADER_BYTES as u64,
+                have: len as u64,
+            });
+        }
+        let r = &d[off..off + len];
+        let name_end = r[..NAME_BYTES].iter().position(|&b| b == 0).unwrap_or(NAME_BYTES);
+        if name_end == 0 || core::str::from_utf8(&r[..name_end]).is_err() {
+            return Err(PackError::Invalid { field: "vehicle name", value: v as i64 });
+        }
+        if r[name_end..NAME_BYTES].iter().any(|&b| b != 0) {
+            return Err(PackError::Invalid { field: "vehicle name padding", value: v as i64 });
+        }
+        let width = u16_at(r, 24) as usize;
+        let height = u16_at(r, 26) as usize;
+        if width == 0 || height == 0 {
+            return Err(PackError::Invalid { field: "common size", value: (width * height) as i64 });
+        }
+        limit("common width", width, MAX_COMMON_DIM)?;
+        limit("common height", height, MAX_COMMON_DIM)?;
+        let vertices = u16_at(r, 28) as usize;
+        if vertices < 3 {
+            return Err(PackError::Invalid { field: "polygon vertex count", value: vertices as i64 });
+        }
+        limit("polygon vertex count", vertices, MAX_VERTICES)?;
+        let components = u16_at(r, 30) as usize;
+        limit("component count", components, MAX_COMPONENTS)?;
+        let vflags = u16_at(r, 32);
+        if vflags & !(VFLAG_SHADOW | VFLAG_BASIS_I8) != 0 {
+            return Err(PackError::Invalid { field: "vehicle flags", value: vflags as i64 });
+        }
+        let t_ref = i32_at(r, 36) as i64;
+        let frame_field = |field: &'static str, at: usize| -> Result<i64, PackError> {
+            let x = i32_at(r, at) as i64;
+            if x.abs() > MAX_FRAME_NUMBER {
+                Err(PackError::Invalid { field, value: x })
+            } else {
+                Ok(x)
+            }
+        };
+        frame_field("t_ref", 36)?;
+        let path = (frame_field("path start", 88)?, frame_field("path end", 92)?);
+        let observed = (frame_field("observed start", 96)?, frame_field("observed end", 100)?);
+        let track_first = frame_field("track start", 104)?;
+        let track_len = u32_at(r, 108) as usize;
+        if path.1 < path.0 {
+            return Err(PackError::Invalid { field: "path end", value: path.1 });
+        }
+        if observed.1 < observed.0 {
+            return Err(PackError::Invalid { field: "observed end", value: observed.1 });
+        }
+        if track_len == 0 {
+            return Err(PackError::Invalid { field: "track length", value: 0 });
+        }
+        limit("track length", track_len, MAX_TRACK)?;
+
+        let shadow = vflags & VFLAG_SHADOW != 0;
+        let basis_i8 = vflags & VFLAG_BASIS_I8 != 0;
+        let mut plane_len = [0usize; 3];
+        let mut elements = 2 * vertices;
+        for (p, pl) in plane_len.iter_mut().enumerate().take(self.layout.planes()) {
+            let (w, h) = self.layout.plane_size(p, width, height);
+            *pl = w * h;
+            elements += w * h;
+        }
+        if shadow {
+            elements += width * height;
+        }
+        let basis_bytes = components * elements * if basis_i8 { 1 } else { 2 };
+        let need = VEHICLE_HEADER_BYTES as u64
+            + 2 * elements as u64
+            + basis_bytes as u64
+            + 8 * components as u64
+            + 2 * (track_len as u64) * components as u64;
+        if need != len as u64 {
+            return Err(PackError::Truncated {
+                section: "vehicle arrays",
+                need: off as u64 + need,
+                have: off as u64 + len as u64,
+            });
+        }
+        let mean = VEHICLE_HEADER_BYTES;
+        let basis = mean + 2 * elements;
+        let scale = basis + basis_bytes;
+        let eigen = scale + 4 * components;
+        let track = eigen + 4 * components;
+
+        let mut coords = [Rational { p: 0, q: 0, r: 0 }; 4];
+        for (c, rat) in coords.iter_mut().enumerate() {
+            let o = 40 + 12 * c;
+            *rat = Rational { p: i32_at(r, o), q: i32_at(r, o + 4), r: i32_at(r, o + 8) };
+        }
+        let trajectory = Trajectory { t_ref: t_ref * FRAME, coords };
+        for (c, rat) in coords.iter().enumerate() {
+            for end in [path.0, path.1] {
+                if rat.denominator((end - t_ref) * FRAME) < MIN_DENOMINATOR {
+                    return Err(PackError::PoleInPath { vehicle: v as u16, coord: c as u8 });
+                }
+            }
+        }
+        Ok(VehicleModel {
+            record: r,
+            index: v,
+            name_len: name_end,
+            width,
+            height,
+            vertices,
+            components,
+            shadow,
+            basis_i8,
+            elements,
+            plane_len,
+            layout: self.layout,
+            trajectory,
+            path,
+            observed,
+            track_first,
+            track_len,
+            mean,
+            basis,
+            scale,
+            eigen,
+            track,
+        })
+    }
+
+    /// Pixel layout of frames and sprites.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+    /// Frame width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+    /// Frame height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+    /// Frame rate of the analysed input, `(numerator, denominator)`.
+    pub fn fps(&self) -> (u32, u32) {
+        self.fps
+    }
+    /// Number of frames of the analysed input.
+    pub fn source_frames(&self) -> u32 {
+        self.source_frames
+    }
+    /// Number of vehicle models.
+    pub fn vehicle_count(&self) -> usize {
+        self.vehicles
+    }
+    /// The widest common sprite width of any vehicle (sizes scratch).
+    pub fn max_common_width(&self) -> usize {
+        self.max_common_width
+    }
+    /// The pack's bytes.
+    pub fn bytes(&self) -> &'a [u8] {
+        self.data
+    }
+
+    /// Background plane `p`, packed rows at `Layout::plane_size(p, w, h)`.
+    pub fn background(&self, p: usize) -> &'a [u8] {
+        let mut off = self.background;
+        for q in 0..p.min(self.layout.planes()) {
+            let (w, h) = self.layout.plane_size(q, self.width, self.height);
+            off += w * h;
+        }
+        let (w, h) = self.layout.plane_size(p, self.width, self.height);
+        if p >= self.layout.planes() {
+            return &[];
+        }
+        &self.data[off..off + w * h]
+    }
+
+    /// Whether an occlusion map is stored.
+    pub fn has_occlusion(&self) -> bool {
+        self.occlusion.is_some()
+    }
+
+    /// Whether luma pixel `(x, y)` is static (drawn on top of vehicles).
+    /// `false` outside the frame and when there is no map.
+    #[inline]
+    pub fn is_static(&self, x: usize, y: usize) -> bool {
+        match self.occlusion {
+            Some(off) if x < self.width && y < self.height => {
+                let stride = self.width.div_ceil(8);
+                (self.data[off + y * stride + x / 8] >> (x % 8)) & 1 != 0
+            }
+            _ => false,
+        }
+    }
+
+    /// Row `y` of the occlusion map as packed bits (LSB first), if present.
+    pub fn occlusion_row(&self, y: usize) -> Option<&'a [u8]> {
+        let off = self.occlusion?;
+        if y >= self.height {
+            return None;
+        }
+        let stride = self.width.div_ceil(8);
+        Some(&self.data[off + y * stride..off + (y + 1) * stride])
+    }
+
+    /// Vehicle model `v`, or `None` past the count.
+    pub fn vehicle(&self, v: usize) -> Option<VehicleModel<'a>> {
+        if v >= self.vehicles {
+            return None;
+        }
+        // Validated in `parse`; re-deriving the view is cheap and keeps the
+        // pack `Copy` without a table of views.
+        self.validate_vehicle(v).ok()
+    }
+
+    /// The index of the vehicle named `name`.
+    pub fn find(&self, name: &str) -> Option<usize> {
+        (0..self.vehicles).find(|&v| self.vehicle(v).is_some_and(|m| m.name() == name))
+    }
+}
+
+/// A validated vehicle model inside a pack.
+#[derive(Clone, Copy, Debug)]
+pub struct VehicleModel<'a> {
+    record: &'a [u8],
+    index: usize,
+    name_len: usize,
+    width: usize,
+    height: usize,
+    vertices: usize,
+    components: usize,
+    shadow: bool,
+    basis_i8: bool,
+    elements: usize,
+    plane_len: [usize; 3],
+    layout: Layout,
+    trajectory: Trajectory,
+    path: (i64, i64),
+    observed: (i64, i64),
+    track_first: i64,
+    track_len: usize,
+    mean: usize,
+    basis: usize,
+    scale: usize,
+    eigen: usize,
+    track: usize,
+}
+
+/// A contiguous part of the appearance vector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Part {
+    /// First element.
+    pub start: usize,
+    /// Width of one row of the part (elements).
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+}
+
+impl<'a> VehicleModel<'a> {
+    /// Index in the pack.
+    pub fn index(&self) -> usize {
+        self.index
+    }
+    /// Vehicle name.
+    pub fn name(&self) -> &'a str {
+        core::str::from_utf8(&self.record[..self.name_len]).unwrap_or("")
+    }
+    /// Common sprite size `(W, H)`.
+    pub fn common_size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+    /// Polygon vertex count.
+    pub fn vertices(&self) -> usize {
+        self.vertices
+    }
+    /// Stored PCA components `K_max`.
+    pub fn components(&self) -> usize {
+        self.components
+    }
+    /// Whether the appearance has a shadow map.
+    pub fn has_shadow(&self) -> bool {
+        self.shadow
+    }
+    /// Whether the basis is stored as `i8`.
+    pub fn basis_is_i8(&self) -> bool {
+        self.basis_i8
+    }
+    /// Appearance vector length `V`.
+    pub fn elements(&self) -> usize {
+        self.elements
+    }
+    /// The trajectory.
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+    /// Drawable path, first and last input frame (inclusive).
+    pub fn path(&self) -> (i64, i64) {
+        self.path
+    }
+    /// Drawable path as times.
+    pub fn path_times(&self) -> (Time, Time) {
+        (self.path.0 * FRAME, self.path.1 * FRAME)
+    }
+    /// Observed frames, first and last (inclusive).
+    pub fn observed(&self) -> (i64, i64) {
+        self.observed
+    }
+    /// First frame of the coefficient track and its length.
+    pub fn track_range(&self) -> (i64, usize) {
+        (self.track_first, self.track_len)
+    }
+
+    /// The polygon part (`2·nv` elements, one row).
+    pub fn polygon_part(&self) -> Part {
+        Part { start: 0, width: 2 * self.vertices, height: 1 }
+    }
+    /// Sprite plane `p` at the common size.
+    pub fn plane_part(&self, p: usize) -> Part {
+        let mut start = 2 * self.vertices;
+        for q in 0..p {
+            start += self.plane_len[q];
+        }
+        let (w, h) = self.layout.plane_size(p, self.width, self.height);
+        Part { start, width: w, height: h }
+    }
+    /// The shadow map part, if present.
+    pub fn shadow_part(&self) -> Option<Part> {
+        if !self.shadow {
+            return None;
+        }
+        let start = 2 * self.vertices + self.plane_len.iter().sum::<usize>();
+        Some(Part { start, width: self.width, height: self.height })
+    }
+
+    /// Mean element `e` (element units: Q2.13 polygon/shadow, Q8.7 sprite).
+    #[inline]
+    pub fn mean(&self, e: usize) -> i16 {
+        let o = self.mean + 2 * e;
+        i16::from_le_bytes([self.record[o], self.record[o + 1]])
+    }
+    /// Mean elements `start..start+len` as raw little-endian bytes.
+    #[inline]
+    pub fn mean_bytes(&self, start: usize, len: usize) -> &'a [u8] {
+        &self.record[self.mean + 2 * start..self.mean + 2 * (start + len)]
+    }
+    /// Basis row bytes of component `k`, elements `start..start+len`
+    /// (`i16` LE pairs, or `i8` bytes when [`Self::basis_is_i8`]).
+    #[inline]
+    pub fn basis_bytes(&self, k: usize, start: usize, len: usize) -> &'a [u8] {
+        let es = if self.basis_i8 { 1 } else { 2 };
+        let o = self.basis + es * (k * self.elements + start);
+        &self.record[o..o + es * len]
+    }
+    /// Basis element `(k, e)` as stored.
+    pub fn basis(&self, k: usize, e: usize) -> i16 {
+        let b = self.basis_bytes(k, e, 1);
+        if self.basis_i8 {
+            b[0] as i8 as i16
+        } else {
+            i16::from_le_bytes([b[0], b[1]])
+        }
+    }
+    /// Scale of component `k`: real basis value = stored × scale (tools only).
+    pub fn scale(&self, k: usize) -> f32 {
+        f32::from_bits(u32_at(self.record, self.scale + 4 * k))
+    }
+    /// Eigenvalue of component `k` (tools only).
+    pub fn eigenvalue(&self, k: usize) -> f32 {
+        f32::from_bits(u32_at(self.record, self.eigen + 4 * k))
+    }
+    /// Stored weight `w_k` at track frame index `i` (`0..len`).
+    #[inline]
+    pub fn weight(&self, i: usize, k: usize) -> i16 {
+        let o = self.track + 2 * (i * self.components + k);
+        i16::from_le_bytes([self.record[o], self.record[o + 1]])
+    }
+}
