@@ -1,2 +1,6 @@
 //! lanesprite runtime
+pub mod model;
+pub mod pack_writer;
+pub mod reference;
+pub mod toy;
 pub mod video;
