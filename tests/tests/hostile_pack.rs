@@ -1,0 +1,112 @@
+//! A corrupt or hostile pack is an `Err`, never a panic: truncation at every
+//! byte, every single flipped byte (with the checksum left stale and with it
+//! recomputed, so the field checks are reached), absurd sizes and offsets.
+
+use lanesprite::pack_writer::Precision;
+use lanesprite::toy::toy_scene;
+use lanesprite::video::Layout;
+use lanesprite_core::checksum::crc32;
+use lanesprite_core::pack::{PackError, ScenePack};
+use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
+use lanesprite_tests::{pack_of, replay};
+
+fn small_pack() -> Vec<u8> {
+    pack_of(&toy_scene(Layout::Yuv420, 16, 12, 2, 2, 3), Precision::I16)
+}
+
+fn reseal(bytes: &mut [u8]) {
+    bytes[12..16].fill(0);
+    let c = crc32(bytes);
+    bytes[12..16].copy_from_slice(&c.to_le_bytes());
+}
+
+/// Parse, and render one frame of whatever parses.
+fn exercise(bytes: &[u8]) -> Result<(), PackError> {
+    let pack = ScenePack::parse(bytes)?;
+    let inst = replay(&pack);
+    let mut buf = vec![0u8; pack.layout().frame_bytes(pack.width(), pack.height())];
+    let mut scratch = vec![0i32; scratch_words(&pack)];
+    for f in [0, 7, 30] {
+        render_frame(&pack, &inst, f, &RenderOptions::default(), &mut buf, &mut scratch).expect("valid pack renders");
+    }
+    Ok(())
+}
+
+#[test]
+fn the_small_pack_is_valid() {
+    let bytes = small_pack();
+    assert!(bytes.len() < 8192, "keep the exhaustive tests quick: {} bytes", bytes.len());
+    exercise(&bytes).unwrap();
+}
+
+#[test]
+fn truncation_at_every_offset_is_an_error() {
+    let bytes = small_pack();
+    for n in 0..bytes.len() {
+        assert!(ScenePack::parse(&bytes[..n]).is_err(), "truncated to {n} bytes parsed");
+    }
+    let mut longer = bytes.clone();
+    longer.push(0);
+    assert!(matches!(ScenePack::parse(&longer), Err(PackError::Length { .. })));
+}
+
+#[test]
+fn every_flipped_byte_is_caught_by_the_checksum() {
+    let bytes = small_pack();
+    for i in 0..bytes.len() {
+        let mut b = bytes.clone();
+        b[i] ^= 0x5A;
+        assert!(ScenePack::parse(&b).is_err(), "flip at {i} parsed");
+    }
+}
+
+#[test]
+fn every_flipped_byte_with_a_valid_checksum_parses_or_errs_without_panic() {
+    let bytes = small_pack();
+    let (mut ok, mut err) = (0, 0);
+    for i in 0..bytes.len() {
+        for mask in [0x01u8, 0x80, 0xFF] {
+            let mut b = bytes.clone();
+            b[i] ^= mask;
+            reseal(&mut b);
+            match exercise(&b) {
+                Ok(()) => ok += 1,
+                Err(_) => err += 1,
+            }
+        }
+    }
+    println!("resealed flips: {ok} parsed and rendered, {err} rejected");
+    assert!(err > 0 && ok > 0);
+}
+
+#[test]
+fn absurd_fields_are_named() {
+    let bytes = small_pack();
+    let set = |off: usize, v: &[u8]| {
+        let mut b = bytes.clone();
+        b[off..off + v.len()].copy_from_slice(v);
+        reseal(&mut b);
+        ScenePack::parse(&b).unwrap_err()
+    };
+    assert_eq!(set(0, b"XXXX"), PackError::BadMagic);
+    assert_eq!(set(4, &9u16.to_le_bytes()), PackError::Version(9));
+    assert!(matches!(set(16, &60000u16.to_le_bytes()), PackError::TooLarge { what: "frame width", .. }));
+    assert!(matches!(set(16, &0u16.to_le_bytes()), PackError::Invalid { field: "frame width", .. }));
+    assert!(matches!(set(20, &[7]), PackError::Invalid { field: "layout", .. }));
+    assert!(matches!(set(36, &u32::MAX.to_le_bytes()), PackError::Truncated { section: "background", .. }));
+    assert!(matches!(set(44, &u32::MAX.to_le_bytes()), PackError::Truncated { section: "vehicle table", .. }));
+    assert!(matches!(set(22, &60000u16.to_le_bytes()), PackError::TooLarge { what: "vehicle count", .. }));
+    // The first vehicle record: absurd common size and component count.
+    let table = u32::from_le_bytes(bytes[44..48].try_into().unwrap()) as usize;
+    let rec = u32::from_le_bytes(bytes[table..table + 4].try_into().unwrap()) as usize;
+    assert!(matches!(set(rec + 24, &u16::MAX.to_le_bytes()), PackError::TooLarge { what: "common width", .. }));
+    assert!(matches!(set(rec + 30, &999u16.to_le_bytes()), PackError::TooLarge { what: "component count", .. }));
+    assert!(matches!(set(rec + 28, &2u16.to_le_bytes()), PackError::Invalid { field: "polygon vertex count", .. }));
+    assert!(matches!(set(rec + 108, &u32::MAX.to_le_bytes()), PackError::TooLarge { what: "track length", .. }));
+    // A trajectory whose pole sits on the path: r = -1/10 per frame, path 0..59.
+    let r = (-(1i64 << 30) / 10) as i32;
+    assert!(matches!(set(rec + 48, &r.to_le_bytes()), PackError::PoleInPath { vehicle: 0, coord: 0 }));
+    // Every error has a one-line message.
+    let e = set(0, b"XXXX").to_string();
+    assert!(!e.is_empty() && !e.contains('\n'));
+}
