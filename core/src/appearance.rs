@@ -67,7 +67,13 @@ impl Weights {
 
 /// Rebuild `out.len()` elements of `part` starting at row `row`, column 0,
 /// into `out` (element units, unclamped).
-pub fn reconstruct_row(model: &VehicleModel<'_>, part: Part, row: usize, w: &Weights, out: &mut [i32]) {
+pub fn reconstruct_row(
+    model: &VehicleModel<'_>,
+    part: Part,
+    row: usize,
+    w: &Weights,
+    out: &mut [i32],
+) {
     let n = out.len().min(part.width);
     let start = part.start + row * part.width;
     reconstruct(model, start, w, &mut out[..n]);

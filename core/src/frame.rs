@@ -55,10 +55,7 @@ impl Layout {
     /// Size `(width, height)` of plane `plane` of a `width × height` frame.
     pub const fn plane_size(self, plane: usize, width: usize, height: usize) -> (usize, usize) {
         let s = self.shift(plane);
-        (
-            (width + (1 << s) - 1) >> s,
-            (height + (1 << s) - 1) >> s,
-        )
+        ((width + (1 << s) - 1) >> s, (height + (1 << s) - 1) >> s)
     }
 
     /// Bytes of one whole `width × height` frame, planes packed without padding.

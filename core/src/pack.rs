@@ -216,26 +216,29 @@ pub struct ScenePack<'a> {
     max_common_width: usize,
 }
 
-fn section(
-    data: &[u8],
-    name: &'static str,
-    off: u64,
-    len: u64,
-) -> Result<(), PackError> {
+fn section(data: &[u8], name: &'static str, off: u64, len: u64) -> Result<(), PackError> {
     let need = off.checked_add(len).ok_or(PackError::TooLarge {
         what: name,
         value: u64::MAX,
         limit: data.len() as u64,
     })?;
     if need > data.len() as u64 {
-        return Err(PackError::Truncated { section: name, need, have: data.len() as u64 });
+        return Err(PackError::Truncated {
+            section: name,
+            need,
+            have: data.len() as u64,
+        });
     }
     Ok(())
 }
 
 fn limit(what: &'static str, value: usize, max: usize) -> Result<(), PackError> {
     if value > max {
-        Err(PackError::TooLarge { what, value: value as u64, limit: max as u64 })
+        Err(PackError::TooLarge {
+            what,
+            value: value as u64,
+            limit: max as u64,
+        })
     } else {
         Ok(())
     }
@@ -250,7 +253,11 @@ impl<'a> ScenePack<'a> {
             if data.len() >= 4 && data[..4] != MAGIC {
                 return Err(PackError::BadMagic);
             }
-            return Err(PackError::Truncated { section: "header", need: HEADER_BYTES as u64, have });
+            return Err(PackError::Truncated {
+                section: "header",
+                need: HEADER_BYTES as u64,
+                have,
+            });
         }
         if data[..4] != MAGIC {
             return Err(PackError::BadMagic);
@@ -262,7 +269,10 @@ impl<'a> ScenePack<'a> {
         section(data, "header", 0, HEADER_BYTES as u64)?;
         let header = u16_at(data, 6) as usize;
         if header != HEADER_BYTES {
-            return Err(PackError::Invalid { field: "header size", value: header as i64 });
+            return Err(PackError::Invalid {
+                field: "header size",
+                value: header as i64,
+            });
         }
         let declared = u32_at(data, 8) as u64;
         if declared != have {
@@ -281,35 +291,62 @@ impl<'a> ScenePack<'a> {
         let width = u16_at(data, 16) as usize;
         let height = u16_at(data, 18) as usize;
         if width == 0 {
-            return Err(PackError::Invalid { field: "frame width", value: 0 });
+            return Err(PackError::Invalid {
+                field: "frame width",
+                value: 0,
+            });
         }
         if height == 0 {
-            return Err(PackError::Invalid { field: "frame height", value: 0 });
+            return Err(PackError::Invalid {
+                field: "frame height",
+                value: 0,
+            });
         }
         limit("frame width", width, MAX_FRAME_DIM)?;
         limit("frame height", height, MAX_FRAME_DIM)?;
-        let layout = Layout::from_code(data[20])
-            .ok_or(PackError::Invalid { field: "layout", value: data[20] as i64 })?;
+        let layout = Layout::from_code(data[20]).ok_or(PackError::Invalid {
+            field: "layout",
+            value: data[20] as i64,
+        })?;
         let flags = data[21];
         if flags & !FLAG_OCCLUSION != 0 {
-            return Err(PackError::Invalid { field: "pack flags", value: flags as i64 });
+            return Err(PackError::Invalid {
+                field: "pack flags",
+                value: flags as i64,
+            });
         }
         let vehicles = u16_at(data, 22) as usize;
         limit("vehicle count", vehicles, MAX_VEHICLES)?;
         let fps = (u32_at(data, 24), u32_at(data, 28));
         if fps.0 == 0 || fps.1 == 0 {
-            return Err(PackError::Invalid { field: "frame rate", value: fps.0 as i64 });
+            return Err(PackError::Invalid {
+                field: "frame rate",
+                value: fps.0 as i64,
+            });
         }
         let source_frames = u32_at(data, 32);
 
         let background = u32_at(data, 36) as usize;
-        section(data, "background", background as u64, layout.frame_bytes(width, height) as u64)?;
+        section(
+            data,
+            "background",
+            background as u64,
+            layout.frame_bytes(width, height) as u64,
+        )?;
         let occ_off = u32_at(data, 40) as usize;
         let occlusion = if flags & FLAG_OCCLUSION != 0 {
-            section(data, "occlusion map", occ_off as u64, (width.div_ceil(8) * height) as u64)?;
+            section(
+                data,
+                "occlusion map",
+                occ_off as u64,
+                (width.div_ceil(8) * height) as u64,
+            )?;
             Some(occ_off)
         } else if occ_off != 0 {
-            return Err(PackError::Invalid { field: "occlusion offset", value: occ_off as i64 });
+            return Err(PackError::Invalid {
+                field: "occlusion offset",
+                value: occ_off as i64,
+            });
         } else {
             None
         };
@@ -349,30 +386,48 @@ impl<'a> ScenePack<'a> {
             });
         }
         let r = &d[off..off + len];
-        let name_end = r[..NAME_BYTES].iter().position(|&b| b == 0).unwrap_or(NAME_BYTES);
+        let name_end = r[..NAME_BYTES]
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(NAME_BYTES);
         if name_end == 0 || core::str::from_utf8(&r[..name_end]).is_err() {
-            return Err(PackError::Invalid { field: "vehicle name", value: v as i64 });
+            return Err(PackError::Invalid {
+                field: "vehicle name",
+                value: v as i64,
+            });
         }
         if r[name_end..NAME_BYTES].iter().any(|&b| b != 0) {
-            return Err(PackError::Invalid { field: "vehicle name padding", value: v as i64 });
+            return Err(PackError::Invalid {
+                field: "vehicle name padding",
+                value: v as i64,
+            });
         }
         let width = u16_at(r, 24) as usize;
         let height = u16_at(r, 26) as usize;
         if width == 0 || height == 0 {
-            return Err(PackError::Invalid { field: "common size", value: (width * height) as i64 });
+            return Err(PackError::Invalid {
+                field: "common size",
+                value: (width * height) as i64,
+            });
         }
         limit("common width", width, MAX_COMMON_DIM)?;
         limit("common height", height, MAX_COMMON_DIM)?;
         let vertices = u16_at(r, 28) as usize;
         if vertices < 3 {
-            return Err(PackError::Invalid { field: "polygon vertex count", value: vertices as i64 });
+            return Err(PackError::Invalid {
+                field: "polygon vertex count",
+                value: vertices as i64,
+            });
         }
         limit("polygon vertex count", vertices, MAX_VERTICES)?;
         let components = u16_at(r, 30) as usize;
         limit("component count", components, MAX_COMPONENTS)?;
         let vflags = u16_at(r, 32);
         if vflags & !(VFLAG_SHADOW | VFLAG_BASIS_I8) != 0 {
-            return Err(PackError::Invalid { field: "vehicle flags", value: vflags as i64 });
+            return Err(PackError::Invalid {
+                field: "vehicle flags",
+                value: vflags as i64,
+            });
         }
         let t_ref = i32_at(r, 36) as i64;
         let frame_field = |field: &'static str, at: usize| -> Result<i64, PackError> {
@@ -385,17 +440,29 @@ impl<'a> ScenePack<'a> {
         };
         frame_field("t_ref", 36)?;
         let path = (frame_field("path start", 88)?, frame_field("path end", 92)?);
-        let observed = (frame_field("observed start", 96)?, frame_field("observed end", 100)?);
+        let observed = (
+            frame_field("observed start", 96)?,
+            frame_field("observed end", 100)?,
+        );
         let track_first = frame_field("track start", 104)?;
         let track_len = u32_at(r, 108) as usize;
         if path.1 < path.0 {
-            return Err(PackError::Invalid { field: "path end", value: path.1 });
+            return Err(PackError::Invalid {
+                field: "path end",
+                value: path.1,
+            });
         }
         if observed.1 < observed.0 {
-            return Err(PackError::Invalid { field: "observed end", value: observed.1 });
+            return Err(PackError::Invalid {
+                field: "observed end",
+                value: observed.1,
+            });
         }
         if track_len == 0 {
-            return Err(PackError::Invalid { field: "track length", value: 0 });
+            return Err(PackError::Invalid {
+                field: "track length",
+                value: 0,
+            });
         }
         limit("track length", track_len, MAX_TRACK)?;
 
@@ -433,13 +500,23 @@ impl<'a> ScenePack<'a> {
         let mut coords = [Rational { p: 0, q: 0, r: 0 }; 4];
         for (c, rat) in coords.iter_mut().enumerate() {
             let o = 40 + 12 * c;
-            *rat = Rational { p: i32_at(r, o), q: i32_at(r, o + 4), r: i32_at(r, o + 8) };
+            *rat = Rational {
+                p: i32_at(r, o),
+                q: i32_at(r, o + 4),
+                r: i32_at(r, o + 8),
+            };
         }
-        let trajectory = Trajectory { t_ref: t_ref * FRAME, coords };
+        let trajectory = Trajectory {
+            t_ref: t_ref * FRAME,
+            coords,
+        };
         for (c, rat) in coords.iter().enumerate() {
             for end in [path.0, path.1] {
                 if rat.denominator((end - t_ref) * FRAME) < MIN_DENOMINATOR {
-                    return Err(PackError::PoleInPath { vehicle: v as u16, coord: c as u8 });
+                    return Err(PackError::PoleInPath {
+                        vehicle: v as u16,
+                        coord: c as u8,
+                    });
                 }
             }
         }
@@ -654,7 +731,11 @@ impl<'a> VehicleModel<'a> {
 
     /// The polygon part (`2·nv` elements, one row).
     pub fn polygon_part(&self) -> Part {
-        Part { start: 0, width: 2 * self.vertices, height: 1 }
+        Part {
+            start: 0,
+            width: 2 * self.vertices,
+            height: 1,
+        }
     }
     /// Sprite plane `p` at the common size.
     pub fn plane_part(&self, p: usize) -> Part {
@@ -663,7 +744,11 @@ impl<'a> VehicleModel<'a> {
             start += self.plane_len[q];
         }
         let (w, h) = self.layout.plane_size(p, self.width, self.height);
-        Part { start, width: w, height: h }
+        Part {
+            start,
+            width: w,
+            height: h,
+        }
     }
     /// The shadow map part, if present.
     pub fn shadow_part(&self) -> Option<Part> {
@@ -671,7 +756,11 @@ impl<'a> VehicleModel<'a> {
             return None;
         }
         let start = 2 * self.vertices + self.plane_len.iter().sum::<usize>();
-        Some(Part { start, width: self.width, height: self.height })
+        Some(Part {
+            start,
+            width: self.width,
+            height: self.height,
+        })
     }
 
     /// Mean element `e` (element units: Q2.13 polygon/shadow, Q8.7 sprite).

@@ -75,6 +75,7 @@ fn add_span(a: i64, b: i64, x0: i64, x_end: i64, out: &mut [i32]) {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 
@@ -102,8 +103,14 @@ mod tests {
     fn axis_aligned_square_on_pixel_grid_is_exact() {
         let sq = [px(1.0, 1.0), px(5.0, 1.0), px(5.0, 4.0), px(1.0, 4.0)];
         let art = ascii(&sq, 8, 6);
-        let want: [&[u8; 8]; 6] =
-            [b"........", b".####...", b".####...", b".####...", b"........", b"........"];
+        let want: [&[u8; 8]; 6] = [
+            b"........",
+            b".####...",
+            b".####...",
+            b".####...",
+            b"........",
+            b"........",
+        ];
         for y in 0..6 {
             assert_eq!(&art[y], want[y], "row {y}");
         }

@@ -69,9 +69,15 @@ impl fmt::Display for RenderError {
             RenderError::ScratchTooSmall { need, have } => {
                 write!(f, "scratch of {have} words, the pack needs {need}")
             }
-            RenderError::Band { need, have } => write!(f, "band buffer of {have} bytes, need {need}"),
-            RenderError::Rows { y0, y1 } => write!(f, "band rows {y0}..{y1} are empty or outside the frame"),
-            RenderError::UnknownVehicle(v) => write!(f, "instance names vehicle {v}, not in the pack"),
+            RenderError::Band { need, have } => {
+                write!(f, "band buffer of {have} bytes, need {need}")
+            }
+            RenderError::Rows { y0, y1 } => {
+                write!(f, "band rows {y0}..{y1} are empty or outside the frame")
+            }
+            RenderError::UnknownVehicle(v) => {
+                write!(f, "instance names vehicle {v}, not in the pack")
+            }
             RenderError::TooManyInstances(n) => {
                 write!(f, "{n} instances, at most {MAX_INSTANCES} are drawn")
             }
@@ -94,7 +100,11 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { levels: usize::MAX, resample: Resample::Bicubic, fill_background: true }
+        RenderOptions {
+            levels: usize::MAX,
+            resample: Resample::Bicubic,
+            fill_background: true,
+        }
     }
 }
 
@@ -148,7 +158,10 @@ pub fn place(pack: &ScenePack<'_>, inst: &Instance, frame: u64) -> Option<Placem
     if t < p0 || t > p1 {
         return None;
     }
-    let window = lane.trajectory().window(t)?.offset(inst.offset.0, inst.offset.1);
+    let window = lane
+        .trajectory()
+        .window(t)?
+        .offset(inst.offset.0, inst.offset.1);
     if !window.meets_frame(pack.width(), pack.height()) {
         return None;
     }
@@ -160,21 +173,36 @@ pub fn place(pack: &ScenePack<'_>, inst: &Instance, frame: u64) -> Option<Placem
         let span = (p1 - p0).max(1) as i128;
         m0 + ((t - p0) as i128 * (m1 - m0) as i128 / span) as i64
     };
-    Some(Placement { window, lane_time: t, model_time })
+    Some(Placement {
+        window,
+        lane_time: t,
+        model_time,
+    })
 }
 
-/// Render output frame `frame` into `band`, which holds luma rows `[y0, y1)`
-/// of it (see [`band_bytes`]). Returns how many instances were drawn.
+/// A band of a frame: luma rows `[y0, y1)` and the buffer holding each
+/// plane's rows of it, packed plane after plane ([`band_bytes`] long).
+#[derive(Debug)]
+pub struct Band<'a> {
+    /// First luma row.
+    pub y0: usize,
+    /// End luma row (exclusive).
+    pub y1: usize,
+    /// The band's samples.
+    pub data: &'a mut [u8],
+}
+
+/// Render output frame `frame` into `band`. Returns how many instances were
+/// drawn.
 pub fn render_band(
     pack: &ScenePack<'_>,
     instances: &[Instance],
     frame: u64,
     opts: &RenderOptions,
-    y0: usize,
-    y1: usize,
-    band: &mut [u8],
+    band: Band<'_>,
     scratch: &mut [i32],
 ) -> Result<usize, RenderError> {
+    let Band { y0, y1, data: band } = band;
     let layout = pack.layout();
     let (w, h) = (pack.width(), pack.height());
     if y0 >= y1 || y1 > h {
@@ -182,11 +210,17 @@ pub fn render_band(
     }
     let need = band_bytes(layout, w, h, y0, y1);
     if band.len() != need {
-        return Err(RenderError::Band { need, have: band.len() });
+        return Err(RenderError::Band {
+            need,
+            have: band.len(),
+        });
     }
     let need = scratch_words(pack);
     if scratch.len() < need {
-        return Err(RenderError::ScratchTooSmall { need, have: scratch.len() });
+        return Err(RenderError::ScratchTooSmall {
+            need,
+            have: scratch.len(),
+        });
     }
     if instances.len() > MAX_INSTANCES {
         return Err(RenderError::TooManyInstances(instances.len()));
@@ -241,7 +275,18 @@ pub fn render_frame(
     buf: &mut [u8],
     scratch: &mut [i32],
 ) -> Result<usize, RenderError> {
-    render_band(pack, instances, frame, opts, 0, pack.height(), buf, scratch)
+    render_band(
+        pack,
+        instances,
+        frame,
+        opts,
+        Band {
+            y0: 0,
+            y1: pack.height(),
+            data: buf,
+        },
+        scratch,
+    )
 }
 
 /// A few reconstructed common-size rows of one part, tagged by row index.
@@ -255,7 +300,13 @@ struct RowCache<'s> {
 
 impl<'s> RowCache<'s> {
     fn new(rows: &'s mut [i32], width: usize, lo: i32, hi: i32) -> Self {
-        RowCache { rows, tags: [-1; CACHE_ROWS], width, lo, hi }
+        RowCache {
+            rows,
+            tags: [-1; CACHE_ROWS],
+            width,
+            lo,
+            hi,
+        }
     }
 
     fn row(&mut self, model: &VehicleModel<'_>, part: Part, r: usize, w: &Weights) -> &[i32] {
@@ -272,7 +323,14 @@ impl<'s> RowCache<'s> {
     }
 
     /// Sample at column taps `tx`, row taps `ty`.
-    fn sample(&mut self, model: &VehicleModel<'_>, part: Part, w: &Weights, tx: &Taps, ty: &Taps) -> i32 {
+    fn sample(
+        &mut self,
+        model: &VehicleModel<'_>,
+        part: Part,
+        w: &Weights,
+        tx: &Taps,
+        ty: &Taps,
+    ) -> i32 {
         let last = part.height as i64 - 1;
         let mut acc = 0i32;
         for j in 0..ty.n {
@@ -341,12 +399,25 @@ fn draw(
         }
 
         let sprite = model.plane_part(p);
-        let shadow = if layout.shadowed(p) { model.shadow_part() } else { None };
+        let shadow = if layout.shadowed(p) {
+            model.shadow_part()
+        } else {
+            None
+        };
         let (sprite_rows, shadow_rows) = cache.split_at_mut(CACHE_ROWS * pack.max_common_width());
-        let mut sprite_cache =
-            RowCache::new(&mut sprite_rows[..CACHE_ROWS * sprite.width], sprite.width, 0, SAMPLE_MAX);
+        let mut sprite_cache = RowCache::new(
+            &mut sprite_rows[..CACHE_ROWS * sprite.width],
+            sprite.width,
+            0,
+            SAMPLE_MAX,
+        );
         let mut shadow_cache = shadow.map(|sp| {
-            RowCache::new(&mut shadow_rows[..CACHE_ROWS * sp.width], sp.width, 0, SHADOW_MAX)
+            RowCache::new(
+                &mut shadow_rows[..CACHE_ROWS * sp.width],
+                sp.width,
+                0,
+                SHADOW_MAX,
+            )
         });
 
         let (sx0, sx_step) = mapping(cx0, wx0, ww, sprite.width);
@@ -377,7 +448,11 @@ fn draw(
                 *px = if a == 0 {
                     under
                 } else {
-                    paste(under, sprite_cache.sample(model, sprite, &weights, &tx, &ty), a as u16)
+                    paste(
+                        under,
+                        sprite_cache.sample(model, sprite, &weights, &tx, &ty),
+                        a as u16,
+                    )
                 };
             }
         }

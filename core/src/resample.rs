@@ -74,10 +74,18 @@ impl Resample {
     #[inline]
     pub fn taps(self, s: i64) -> Taps {
         match self {
-            Resample::Nearest => Taps { first: (s + (1 << 15)) >> 16, n: 1, weights: [4096, 0, 0, 0] },
+            Resample::Nearest => Taps {
+                first: (s + (1 << 15)) >> 16,
+                n: 1,
+                weights: [4096, 0, 0, 0],
+            },
             Resample::Bilinear => {
                 let f = ((s >> 8) & 0xFF) as i32;
-                Taps { first: s >> 16, n: 2, weights: [(256 - f) << 4, f << 4, 0, 0] }
+                Taps {
+                    first: s >> 16,
+                    n: 2,
+                    weights: [(256 - f) << 4, f << 4, 0, 0],
+                }
             }
             Resample::Bicubic => {
                 let f = ((s >> 8) & 0xFF) as usize;
@@ -144,7 +152,11 @@ mod tests {
         let row = [0, 1000, 5000, 32640, 7];
         for k in [Resample::Nearest, Resample::Bilinear, Resample::Bicubic] {
             for i in 0..row.len() {
-                assert_eq!(apply(&row, &k.taps((i as i64) << 16)), row[i], "{k:?} at {i}");
+                assert_eq!(
+                    apply(&row, &k.taps((i as i64) << 16)),
+                    row[i],
+                    "{k:?} at {i}"
+                );
             }
         }
     }

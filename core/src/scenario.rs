@@ -34,7 +34,10 @@ impl fmt::Display for TimeMapError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             TimeMapError::Unordered { event } => {
-                write!(f, "event {event} is before the start or before the previous event")
+                write!(
+                    f,
+                    "event {event} is before the start or before the previous event"
+                )
             }
             TimeMapError::TooManyEvents => write!(f, "more than {MAX_EVENTS} events"),
         }
@@ -63,19 +66,32 @@ pub struct TimeMap {
 impl TimeMap {
     /// A map that starts at output frame `start` with source time `t0` and
     /// speed `speed` (Q15.16), then changes speed at each `(at, speed)` event.
-    pub fn new(start: u64, t0: Time, speed: i32, events: &[(u64, i32)]) -> Result<TimeMap, TimeMapError> {
+    pub fn new(
+        start: u64,
+        t0: Time,
+        speed: i32,
+        events: &[(u64, i32)],
+    ) -> Result<TimeMap, TimeMapError> {
         if events.len() > MAX_EVENTS {
             return Err(TimeMapError::TooManyEvents);
         }
         let mut segments = Vec::new();
-        let mut cur = Segment { at: start, t_at: t0, speed };
+        let mut cur = Segment {
+            at: start,
+            t_at: t0,
+            speed,
+        };
         for (i, &(at, sp)) in events.iter().enumerate() {
             if at < cur.at {
                 return Err(TimeMapError::Unordered { event: i });
             }
             let t_at = advance(cur.t_at, cur.speed, at - cur.at);
             let _ = segments.push(cur); // capacity MAX_EVENTS + 1: never full
-            cur = Segment { at, t_at, speed: sp };
+            cur = Segment {
+                at,
+                t_at,
+                speed: sp,
+            };
         }
         let _ = segments.push(cur);
         Ok(TimeMap { start, segments })
@@ -84,7 +100,11 @@ impl TimeMap {
     /// Uniform motion at speed 1 from source time `t0` at output `start`.
     pub fn constant(start: u64, t0: Time) -> TimeMap {
         let mut segments = Vec::new();
-        let _ = segments.push(Segment { at: start, t_at: t0, speed: SPEED_ONE });
+        let _ = segments.push(Segment {
+            at: start,
+            t_at: t0,
+            speed: SPEED_ONE,
+        });
         TimeMap { start, segments }
     }
 
@@ -105,7 +125,11 @@ impl TimeMap {
 
     /// Speed (Q15.16) in force at output frame `f`.
     pub fn speed(&self, f: u64) -> i32 {
-        self.segments.iter().rev().find(|s| s.at <= f).map_or(0, |s| s.speed)
+        self.segments
+            .iter()
+            .rev()
+            .find(|s| s.at <= f)
+            .map_or(0, |s| s.speed)
     }
 }
 
@@ -132,7 +156,12 @@ impl Instance {
     /// A vehicle on its own path at its own times, drawn from output frame
     /// `start` (the replay of the input when `start` = 0 and `t0` = 0).
     pub fn replay(vehicle: u16, start: u64, t0: Time) -> Instance {
-        Instance { model: vehicle, lane: vehicle, time: TimeMap::constant(start, t0), offset: (0, 0) }
+        Instance {
+            model: vehicle,
+            lane: vehicle,
+            time: TimeMap::constant(start, t0),
+            offset: (0, 0),
+        }
     }
 }
 

@@ -144,7 +144,10 @@ mod tests {
     fn uniform_motion_is_exact() {
         let c = rat(2.5, 10.0, 0.0);
         for f in -100..100i64 {
-            assert_eq!(c.eval(f * FRAME), Some(((10.0 + 2.5 * f as f64) * 65536.0) as i32));
+            assert_eq!(
+                c.eval(f * FRAME),
+                Some(((10.0 + 2.5 * f as f64) * 65536.0) as i32)
+            );
         }
     }
 
@@ -152,14 +155,21 @@ mod tests {
     fn perspective_matches_f64_within_a_sixteenth_of_a_pixel() {
         let (p, q, r) = (3.0, 40.0, 0.01);
         let c = rat(p, q, r);
-        let (pq, qq, rq) = (c.p as f64 / 65536.0, c.q as f64 / 65536.0, c.r as f64 / (1u64 << 30) as f64);
+        let (pq, qq, rq) = (
+            c.p as f64 / 65536.0,
+            c.q as f64 / 65536.0,
+            c.r as f64 / (1u64 << 30) as f64,
+        );
         for i in -40..300 {
             let t = i as f64 * 0.37;
             let tq = (t * 65536.0).round() as i64;
             let tf = tq as f64 / 65536.0;
             let exact = (pq * tf + qq) / (1.0 + rq * tf);
             let got = c.eval(tq).unwrap() as f64 / 65536.0;
-            assert!((got - exact).abs() < 1.0 / 65536.0, "t={t} got={got} exact={exact}");
+            assert!(
+                (got - exact).abs() < 1.0 / 65536.0,
+                "t={t} got={got} exact={exact}"
+            );
         }
     }
 
@@ -169,8 +179,16 @@ mod tests {
         let c = rat(1.0, 0.0, -0.02);
         assert!(c.eval(49 * FRAME).is_some());
         assert_eq!(c.eval(50 * FRAME), None, "at the pole");
-        assert_eq!(c.eval(50 * FRAME - 1), None, "a hair before the pole: denominator < 1/1024");
-        assert_eq!(c.eval(60 * FRAME), None, "past the pole the denominator is negative");
+        assert_eq!(
+            c.eval(50 * FRAME - 1),
+            None,
+            "a hair before the pole: denominator < 1/1024"
+        );
+        assert_eq!(
+            c.eval(60 * FRAME),
+            None,
+            "past the pole the denominator is negative"
+        );
         // Just outside the guard the value is huge but clamped, never wrapped.
         let near = (50.0 - 50.0 / 512.0) * 65536.0;
         let x = c.eval(near as i64).unwrap();
@@ -179,13 +197,20 @@ mod tests {
 
     #[test]
     fn extreme_parameters_do_not_overflow() {
-        let c = Rational { p: i32::MAX, q: i32::MIN, r: i32::MIN };
+        let c = Rational {
+            p: i32::MAX,
+            q: i32::MIN,
+            r: i32::MIN,
+        };
         for t in [i64::MIN / 2, -(1 << 41), -1, 0, 1, 1 << 41] {
             if let Some(x) = c.eval(t) {
                 assert!((x as i64).abs() <= COORD_LIMIT);
             }
         }
-        let tr = Trajectory { t_ref: 0, coords: [c; 4] };
+        let tr = Trajectory {
+            t_ref: 0,
+            coords: [c; 4],
+        };
         assert_eq!(tr.window(i64::MAX), None);
         assert_eq!(tr.window(i64::MIN), None);
     }

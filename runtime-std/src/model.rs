@@ -96,7 +96,8 @@ impl VehicleModel {
 
     /// Appearance vector length.
     pub fn elements(&self, layout: Layout) -> usize {
-        self.shadow_range(layout).map_or(self.plane_range(layout, layout.planes() - 1).end, |r| r.end)
+        self.shadow_range(layout)
+            .map_or(self.plane_range(layout, layout.planes() - 1).end, |r| r.end)
     }
 
     /// The kind of element `e`.

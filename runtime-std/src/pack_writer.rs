@@ -11,8 +11,8 @@
 use crate::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
 use lanesprite_core::pack::{
-    FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES, VEHICLE_HEADER_BYTES,
-    VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
+    FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
+    VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
 };
 use std::fmt;
 
@@ -50,8 +50,15 @@ pub enum PackWriteError {
 impl fmt::Display for PackWriteError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            PackWriteError::OutOfRange { vehicle, what, value } => {
-                write!(f, "vehicle \"{vehicle}\": {what} {value} does not fit the pack format")
+            PackWriteError::OutOfRange {
+                vehicle,
+                what,
+                value,
+            } => {
+                write!(
+                    f,
+                    "vehicle \"{vehicle}\": {what} {value} does not fit the pack format"
+                )
             }
             PackWriteError::Shape { vehicle, what } => write!(f, "vehicle \"{vehicle}\": {what}"),
         }
@@ -70,7 +77,11 @@ fn unit(kind: PartKind) -> f64 {
 fn q(v: f64, scale: f64, vehicle: &str, what: &'static str) -> Result<i32, PackWriteError> {
     let x = (v * scale).round();
     if !x.is_finite() || x > i32::MAX as f64 || x < i32::MIN as f64 {
-        return Err(PackWriteError::OutOfRange { vehicle: vehicle.into(), what, value: v });
+        return Err(PackWriteError::OutOfRange {
+            vehicle: vehicle.into(),
+            what,
+            value: v,
+        });
     }
     Ok(x as i32)
 }
@@ -82,7 +93,10 @@ fn sat16(x: f64) -> i16 {
 /// Serialise `model` into pack bytes.
 pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, PackWriteError> {
     let layout = model.layout;
-    let scene_err = |what| PackWriteError::Shape { vehicle: String::new(), what };
+    let scene_err = |what| PackWriteError::Shape {
+        vehicle: String::new(),
+        what,
+    };
     if model.background.layout != layout
         || model.background.width != model.width
         || model.background.height != model.height
@@ -121,13 +135,18 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         let rec = vehicle_record(model, i, precision)?;
         let off = out.len() as u32;
         out[table + 8 * i..table + 8 * i + 4].copy_from_slice(&off.to_le_bytes());
-        out[table + 8 * i + 4..table + 8 * i + 8].copy_from_slice(&(rec.len() as u32).to_le_bytes());
+        out[table + 8 * i + 4..table + 8 * i + 8]
+            .copy_from_slice(&(rec.len() as u32).to_le_bytes());
         out.extend_from_slice(&rec);
         let _ = v;
     }
     let total = out.len();
     if total > u32::MAX as usize {
-        return Err(PackWriteError::OutOfRange { vehicle: String::new(), what: "pack bytes", value: total as f64 });
+        return Err(PackWriteError::OutOfRange {
+            vehicle: String::new(),
+            what: "pack bytes",
+            value: total as f64,
+        });
     }
     let h = &mut out[..HEADER_BYTES];
     h[0..4].copy_from_slice(&MAGIC);
@@ -137,7 +156,11 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     h[16..18].copy_from_slice(&(model.width as u16).to_le_bytes());
     h[18..20].copy_from_slice(&(model.height as u16).to_le_bytes());
     h[20] = layout.code();
-    h[21] = if model.occlusion.is_some() { FLAG_OCCLUSION } else { 0 };
+    h[21] = if model.occlusion.is_some() {
+        FLAG_OCCLUSION
+    } else {
+        0
+    };
     h[22..24].copy_from_slice(&(model.vehicles.len() as u16).to_le_bytes());
     h[24..28].copy_from_slice(&model.fps.0.to_le_bytes());
     h[28..32].copy_from_slice(&model.fps.1.to_le_bytes());
@@ -152,11 +175,18 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     Ok(out)
 }
 
-fn vehicle_record(model: &SceneModel, i: usize, precision: Precision) -> Result<Vec<u8>, PackWriteError> {
+fn vehicle_record(
+    model: &SceneModel,
+    i: usize,
+    precision: Precision,
+) -> Result<Vec<u8>, PackWriteError> {
     let layout = model.layout;
     let v = &model.vehicles[i];
     let name = v.name.as_str();
-    let shape = |what| PackWriteError::Shape { vehicle: name.into(), what };
+    let shape = |what| PackWriteError::Shape {
+        vehicle: name.into(),
+        what,
+    };
     let n = v.elements(layout);
     let k = v.components();
     if v.name.is_empty() || v.name.len() > NAME_BYTES || v.name.contains('\0') {
@@ -169,7 +199,9 @@ fn vehicle_record(model: &SceneModel, i: usize, precision: Precision) -> Result<
         return Err(shape("more than 64 components"));
     }
     if v.mean.len() != n || v.basis.iter().any(|b| b.len() != n) {
-        return Err(shape("mean or basis length differs from the appearance vector"));
+        return Err(shape(
+            "mean or basis length differs from the appearance vector",
+        ));
     }
     if v.coeffs.is_empty() || v.coeffs.iter().any(|c| c.len() != k) {
         return Err(shape("coefficient track empty or of the wrong width"));
@@ -204,11 +236,22 @@ fn vehicle_record(model: &SceneModel, i: usize, precision: Precision) -> Result<
         r[o..o + 4].copy_from_slice(&q(p, 65536.0, name, "trajectory p")?.to_le_bytes());
         r[o + 4..o + 8].copy_from_slice(&q(qq, 65536.0, name, "trajectory q")?.to_le_bytes());
         if rr.abs() >= 2.0 {
-            return Err(PackWriteError::OutOfRange { vehicle: name.into(), what: "trajectory r", value: rr });
+            return Err(PackWriteError::OutOfRange {
+                vehicle: name.into(),
+                what: "trajectory r",
+                value: rr,
+            });
         }
-        r[o + 8..o + 12].copy_from_slice(&q(rr, (1u64 << 30) as f64, name, "trajectory r")?.to_le_bytes());
+        r[o + 8..o + 12]
+            .copy_from_slice(&q(rr, (1u64 << 30) as f64, name, "trajectory r")?.to_le_bytes());
     }
-    let frames = [v.path.0, v.path.1, v.observed.0, v.observed.1, v.track_first];
+    let frames = [
+        v.path.0,
+        v.path.1,
+        v.observed.0,
+        v.observed.1,
+        v.track_first,
+    ];
     for (j, f) in frames.iter().enumerate() {
         let f32_ = i32::try_from(*f).map_err(|_| PackWriteError::OutOfRange {
             vehicle: name.into(),
@@ -224,7 +267,11 @@ fn vehicle_record(model: &SceneModel, i: usize, precision: Precision) -> Result<
     }
     let mut scales = Vec::with_capacity(k);
     for b in &v.basis {
-        let peak = b.iter().zip(&units).map(|(&x, &u)| (x as f64 * u).abs()).fold(0.0, f64::max);
+        let peak = b
+            .iter()
+            .zip(&units)
+            .map(|(&x, &u)| (x as f64 * u).abs())
+            .fold(0.0, f64::max);
         let beta = if peak > 0.0 { peak / qmax } else { 1.0 };
         scales.push(beta);
         for (&x, &u) in b.iter().zip(&units) {

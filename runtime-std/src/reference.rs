@@ -12,7 +12,13 @@ use lanesprite_core::scenario::Instance;
 const SHADOW_MAX: f64 = 32767.0 / 8192.0;
 
 /// Render output frame `frame` of `instances` over the model's background.
-pub fn render(model: &SceneModel, instances: &[Instance], frame: u64, levels: usize, resample: Resample) -> Frame {
+pub fn render(
+    model: &SceneModel,
+    instances: &[Instance],
+    frame: u64,
+    levels: usize,
+    resample: Resample,
+) -> Frame {
     let mut out = model.background.clone();
     render_onto(model, instances, frame, levels, resample, &mut out);
     out
@@ -29,7 +35,10 @@ pub fn place(model: &SceneModel, inst: &Instance, frame: u64) -> Option<([f64; 4
     }
     let tf = t as f64 / 65536.0;
     let mut w = lane.window(tf)?;
-    let (dx, dy) = (inst.offset.0 as f64 / 65536.0, inst.offset.1 as f64 / 65536.0);
+    let (dx, dy) = (
+        inst.offset.0 as f64 / 65536.0,
+        inst.offset.1 as f64 / 65536.0,
+    );
     w[0] += dx;
     w[2] += dx;
     w[1] += dy;
@@ -65,7 +74,15 @@ pub fn render_onto(
         .collect();
     order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     for (_, i, win, mt) in order {
-        draw(model, instances[i].model as usize, win, mt, levels, resample, out);
+        draw(
+            model,
+            instances[i].model as usize,
+            win,
+            mt,
+            levels,
+            resample,
+            out,
+        );
     }
 }
 
@@ -160,9 +177,13 @@ fn draw(
             .map(|j| [x0 + rec[2 * j] * ww, y0 + rec[2 * j + 1] * wh])
             .collect();
         let (sw, sh) = layout.plane_size(p, cw, ch);
-        let sprite: Vec<f64> = rec[vm.plane_range(layout, p)].iter().map(|&s| s.clamp(0.0, 255.0)).collect();
+        let sprite: Vec<f64> = rec[vm.plane_range(layout, p)]
+            .iter()
+            .map(|&s| s.clamp(0.0, 255.0))
+            .collect();
         let shadow: Option<Vec<f64>> = if layout.shadowed(p) {
-            vm.shadow_range(layout).map(|r| rec[r].iter().map(|&s| s.clamp(0.0, SHADOW_MAX)).collect())
+            vm.shadow_range(layout)
+                .map(|r| rec[r].iter().map(|&s| s.clamp(0.0, SHADOW_MAX)).collect())
         } else {
             None
         };
@@ -174,7 +195,11 @@ fn draw(
             let sy = (y as f64 + 0.5 - y0) * sh as f64 / wh - 0.5;
             for x in cx0..cx1 {
                 let (lx, ly) = (x << layout.shift(p), y << layout.shift(p));
-                if model.occlusion.as_ref().is_some_and(|o| o[ly * model.width + lx]) {
+                if model
+                    .occlusion
+                    .as_ref()
+                    .is_some_and(|o| o[ly * model.width + lx])
+                {
                     continue;
                 }
                 let sx = (x as f64 + 0.5 - x0) * sw as f64 / ww - 0.5;
@@ -182,7 +207,8 @@ fn draw(
                 let px = &mut out.planes[p][y * pw + x];
                 let mut under = *px as f64;
                 if let Some(s) = &shadow {
-                    under = (under * sample(s, sw, sh, sx, sy, resample).clamp(0.0, SHADOW_MAX)).min(255.0);
+                    under = (under * sample(s, sw, sh, sx, sy, resample).clamp(0.0, SHADOW_MAX))
+                        .min(255.0);
                 }
                 let val = if a > 0.0 {
                     let s = sample(&sprite, sw, sh, sx, sy, resample).clamp(0.0, 255.0);

@@ -13,7 +13,10 @@ pub struct Lcg(pub u64);
 impl Lcg {
     /// Next value in `[0, 1)`.
     pub fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
     /// Next value in `[-1, 1)`.
@@ -23,19 +26,29 @@ impl Lcg {
 }
 
 /// A `width × height` scene with `vehicles` vehicles of `k` components each.
-pub fn toy_scene(layout: Layout, width: usize, height: usize, vehicles: usize, k: usize, seed: u64) -> SceneModel {
+pub fn toy_scene(
+    layout: Layout,
+    width: usize,
+    height: usize,
+    vehicles: usize,
+    k: usize,
+    seed: u64,
+) -> SceneModel {
     let mut rng = Lcg(seed);
     let mut background = Frame::filled(layout, width, height, [90, 128, 128]);
     for (p, plane) in background.planes.iter_mut().enumerate() {
         let (pw, _) = layout.plane_size(p, width, height);
         for (i, v) in plane.iter_mut().enumerate() {
             let (x, y) = (i % pw, i / pw);
-            *v = (*v as i32 + ((x * 7 + y * 13) % 23) as i32 - 11 + (rng.signed() * 4.0) as i32).clamp(0, 255) as u8;
+            *v = (*v as i32 + ((x * 7 + y * 13) % 23) as i32 - 11 + (rng.signed() * 4.0) as i32)
+                .clamp(0, 255) as u8;
         }
     }
     // An occluder band (a gantry) across the frame.
     let band = (height * 2 / 5, height * 2 / 5 + height / 10 + 1);
-    let occlusion: Vec<bool> = (0..width * height).map(|i| (band.0..band.1).contains(&(i / width))).collect();
+    let occlusion: Vec<bool> = (0..width * height)
+        .map(|i| (band.0..band.1).contains(&(i / width)))
+        .collect();
     for (p, plane) in background.planes.iter_mut().enumerate() {
         let (pw, ph) = layout.plane_size(p, width, height);
         let s = layout.shift(p);
@@ -89,9 +102,17 @@ pub fn toy_scene(layout: Layout, width: usize, height: usize, vehicles: usize, k
                 mean[2 * j] = (0.5 + 0.4 * a.cos()) as f32;
                 mean[2 * j + 1] = (0.55 + 0.4 * a.sin()) as f32;
             }
-            let color = [60.0 + 40.0 * i as f64, 100.0 + 20.0 * i as f64, 160.0 - 30.0 * i as f64];
-            for p in 0..layout.planes() {
-                let c = if layout == Layout::Yuv420 && p > 0 { 128.0 + (color[p] - 128.0) * 0.5 } else { color[p] };
+            let color = [
+                60.0 + 40.0 * i as f64,
+                100.0 + 20.0 * i as f64,
+                160.0 - 30.0 * i as f64,
+            ];
+            for (p, &cp) in color.iter().enumerate().take(layout.planes()) {
+                let c = if layout == Layout::Yuv420 && p > 0 {
+                    128.0 + (cp - 128.0) * 0.5
+                } else {
+                    cp
+                };
                 for e in v.plane_range(layout, p) {
                     mean[e] = (c + 30.0 * rng.signed()).clamp(0.0, 255.0) as f32;
                 }
@@ -122,7 +143,9 @@ pub fn toy_scene(layout: Layout, width: usize, height: usize, vehicles: usize, k
             v.coeffs = (0..frames)
                 .map(|f| {
                     (0..k)
-                        .map(|c| (120.0 / (c + 1) as f64 * (f as f64 * 0.2 + c as f64).sin()) as f32)
+                        .map(|c| {
+                            (120.0 / (c + 1) as f64 * (f as f64 * 0.2 + c as f64).sin()) as f32
+                        })
                         .collect()
                 })
                 .collect();

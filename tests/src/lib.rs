@@ -5,7 +5,7 @@ use lanesprite::model::SceneModel;
 use lanesprite::pack_writer::{pack_bytes, Precision};
 use lanesprite::video::{Frame, Layout};
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, render_band, scratch_words, RenderOptions};
+use lanesprite_core::render::{band_bytes, render_band, scratch_words, Band, RenderOptions};
 use lanesprite_core::scenario::Instance;
 use std::path::PathBuf;
 
@@ -16,12 +16,20 @@ pub fn pack_of(model: &SceneModel, precision: Precision) -> Vec<u8> {
 
 /// Every vehicle replayed at its own times from output frame 0.
 pub fn replay(pack: &ScenePack<'_>) -> Vec<Instance> {
-    (0..pack.vehicle_count() as u16).map(|v| Instance::replay(v, 0, 0)).collect()
+    (0..pack.vehicle_count() as u16)
+        .map(|v| Instance::replay(v, 0, 0))
+        .collect()
 }
 
 /// Render frame `f` through the core in bands of `band` rows; returns the
 /// frame's planes packed.
-pub fn render_core(pack: &ScenePack<'_>, inst: &[Instance], f: u64, opts: &RenderOptions, band: usize) -> Vec<u8> {
+pub fn render_core(
+    pack: &ScenePack<'_>,
+    inst: &[Instance],
+    f: u64,
+    opts: &RenderOptions,
+    band: usize,
+) -> Vec<u8> {
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut scratch = vec![0i32; scratch_words(pack)];
     let mut planes: Vec<Vec<u8>> = (0..layout.planes()).map(|_| Vec::new()).collect();
@@ -29,7 +37,19 @@ pub fn render_core(pack: &ScenePack<'_>, inst: &[Instance], f: u64, opts: &Rende
     while y0 < h {
         let y1 = (y0 + band).min(h);
         let mut buf = vec![0u8; band_bytes(layout, w, h, y0, y1)];
-        render_band(pack, inst, f, opts, y0, y1, &mut buf, &mut scratch).expect("render");
+        render_band(
+            pack,
+            inst,
+            f,
+            opts,
+            Band {
+                y0,
+                y1,
+                data: &mut buf,
+            },
+            &mut scratch,
+        )
+        .expect("render");
         let mut off = 0;
         for (p, plane) in planes.iter_mut().enumerate() {
             let (r0, r1) = lanesprite_core::render::plane_rows(layout, p, h, y0, y1);
@@ -51,13 +71,23 @@ pub fn to_frame(layout: Layout, w: usize, h: usize, bytes: &[u8]) -> Frame {
         planes.push(bytes[off..off + pw * ph].to_vec());
         off += pw * ph;
     }
-    Frame { layout, width: w, height: h, planes }
+    Frame {
+        layout,
+        width: w,
+        height: h,
+        planes,
+    }
 }
 
 /// PSNR in dB between two equal-length sample sets (∞ when equal).
 pub fn psnr(a: &[u8], b: &[u8]) -> f64 {
     assert_eq!(a.len(), b.len());
-    let mse = a.iter().zip(b).map(|(&x, &y)| (x as f64 - y as f64).powi(2)).sum::<f64>() / a.len() as f64;
+    let mse = a
+        .iter()
+        .zip(b)
+        .map(|(&x, &y)| (x as f64 - y as f64).powi(2))
+        .sum::<f64>()
+        / a.len() as f64;
     if mse == 0.0 {
         f64::INFINITY
     } else {
@@ -91,7 +121,11 @@ pub fn save_png(frame: &Frame, name: &str, zoom: usize) {
         for x in 0..w {
             let i = (y / zoom) * frame.width + x / zoom;
             if rgb {
-                data.extend_from_slice(&[frame.planes[0][i], frame.planes[1][i], frame.planes[2][i]]);
+                data.extend_from_slice(&[
+                    frame.planes[0][i],
+                    frame.planes[1][i],
+                    frame.planes[2][i],
+                ]);
             } else {
                 let v = frame.planes[0][i];
                 data.extend_from_slice(&[v, v, v]);
@@ -102,7 +136,9 @@ pub fn save_png(frame: &Frame, name: &str, zoom: usize) {
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    enc.write_header().and_then(|mut wr| wr.write_image_data(&data)).expect("write png");
+    enc.write_header()
+        .and_then(|mut wr| wr.write_image_data(&data))
+        .expect("write png");
 }
 
 /// The samples of `a` and `b` (packed frames of `model`'s geometry) inside

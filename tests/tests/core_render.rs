@@ -20,25 +20,45 @@ fn toy_render_matches_reference() {
             let pack = ScenePack::parse(&bytes).unwrap();
             let inst = replay(&pack);
             for resample in KERNELS {
-                let opts = RenderOptions { resample, ..Default::default() };
+                let opts = RenderOptions {
+                    resample,
+                    ..Default::default()
+                };
                 let (mut got, mut want) = (Vec::new(), Vec::new());
                 for f in (0..60).step_by(3) {
                     let c = render_core(&pack, &inst, f, &opts, 48);
-                    let r = reference::render(&model, &inst, f, usize::MAX, resample).planes.concat();
+                    let r = reference::render(&model, &inst, f, usize::MAX, resample)
+                        .planes
+                        .concat();
                     let (a, b) = window_samples(&model, &inst, f, &c, &r);
                     got.extend(a);
                     want.extend(b);
                 }
                 let db = psnr(&got, &want);
                 println!("{layout:?} {precision:?} {resample:?}: {db:.2} dB");
-                if f64::is_finite(db) && layout == Layout::Mono && precision == Precision::I16 && resample == Resample::Bicubic {
+                if f64::is_finite(db)
+                    && layout == Layout::Mono
+                    && precision == Precision::I16
+                    && resample == Resample::Bicubic
+                {
                     let f = 45;
                     let c = render_core(&pack, &inst, f, &opts, 48);
                     save_png(&to_frame(layout, 64, 48, &c), "toy-core.png", 6);
-                    save_png(&reference::render(&model, &inst, f, usize::MAX, resample), "toy-ref.png", 6);
+                    save_png(
+                        &reference::render(&model, &inst, f, usize::MAX, resample),
+                        "toy-ref.png",
+                        6,
+                    );
                 }
-                let floor = if precision == Precision::I16 { 45.0 } else { 38.0 };
-                assert!(db >= floor, "{layout:?} {precision:?} {resample:?}: {db:.2} dB < {floor}");
+                let floor = if precision == Precision::I16 {
+                    45.0
+                } else {
+                    38.0
+                };
+                assert!(
+                    db >= floor,
+                    "{layout:?} {precision:?} {resample:?}: {db:.2} dB < {floor}"
+                );
             }
         }
     }
@@ -52,11 +72,18 @@ fn bands_equal_whole_frames() {
         let pack = ScenePack::parse(&bytes).unwrap();
         let inst = replay(&pack);
         for resample in KERNELS {
-            let opts = RenderOptions { resample, ..Default::default() };
+            let opts = RenderOptions {
+                resample,
+                ..Default::default()
+            };
             for f in [0, 17, 33, 52] {
                 let whole = render_core(&pack, &inst, f, &opts, 48);
                 for band in [1, 7, 16] {
-                    assert_eq!(render_core(&pack, &inst, f, &opts, band), whole, "{layout:?} {resample:?} f{f} band {band}");
+                    assert_eq!(
+                        render_core(&pack, &inst, f, &opts, band),
+                        whole,
+                        "{layout:?} {resample:?} f{f} band {band}"
+                    );
                 }
             }
         }

@@ -27,7 +27,12 @@ fn flat(name: &str, win: [f64; 4], c: f32) -> VehicleModel {
         vertices: 4,
         has_shadow: false,
         t_ref: 0,
-        traj: [[0.0, win[0], 0.0], [0.0, win[1], 0.0], [0.0, win[2], 0.0], [0.0, win[3], 0.0]],
+        traj: [
+            [0.0, win[0], 0.0],
+            [0.0, win[1], 0.0],
+            [0.0, win[2], 0.0],
+            [0.0, win[3], 0.0],
+        ],
         path: (0, 9),
         observed: (0, 9),
         track_first: 0,
@@ -87,12 +92,19 @@ fn all(n: usize) -> Vec<Instance> {
 }
 
 fn opts() -> RenderOptions {
-    RenderOptions { resample: Resample::Bicubic, ..Default::default() }
+    RenderOptions {
+        resample: Resample::Bicubic,
+        ..Default::default()
+    }
 }
 
 #[test]
 fn pixel_aligned_square_and_occluder_in_front() {
-    let m = scene(vec![flat("a", [2.0, 1.0, 6.0, 5.0], 200.0)], 100, Some(&[(3, 2), (4, 2)]));
+    let m = scene(
+        vec![flat("a", [2.0, 1.0, 6.0, 5.0], 200.0)],
+        100,
+        Some(&[(3, 2), (4, 2)]),
+    );
     let (buf, n) = render(&m, &all(1), opts());
     assert_eq!(n, 1);
     assert_eq!(
@@ -128,38 +140,110 @@ fn nearer_vehicle_covers_farther_whatever_the_instance_order() {
     let m = scene(vec![far.clone(), near.clone()], 100, None);
     assert_eq!(ascii(&render(&m, &all(2), opts()).0), want);
     let m = scene(vec![near, far], 100, None);
-    assert_eq!(ascii(&render(&m, &all(2), opts()).0), want, "order in the pack does not matter");
+    assert_eq!(
+        ascii(&render(&m, &all(2), opts()).0),
+        want,
+        "order in the pack does not matter"
+    );
 }
 
 #[test]
 fn clipped_at_every_edge() {
     let cases: [([f64; 4], [&str; 8]); 4] = [
-        ([-2.0, -2.0, 2.0, 2.0], ["##..........", "##..........", "............", "............", "............", "............", "............", "............"]),
-        ([10.0, 6.0, 15.0, 11.0], ["............", "............", "............", "............", "............", "............", "..........##", "..........##"]),
-        ([-3.0, 3.0, 1.0, 5.0], ["............", "............", "............", "#...........", "#...........", "............", "............", "............"]),
-        ([11.0, -9.0, 14.0, 1.0], ["...........#", "............", "............", "............", "............", "............", "............", "............"]),
+        (
+            [-2.0, -2.0, 2.0, 2.0],
+            [
+                "##..........",
+                "##..........",
+                "............",
+                "............",
+                "............",
+                "............",
+                "............",
+                "............",
+            ],
+        ),
+        (
+            [10.0, 6.0, 15.0, 11.0],
+            [
+                "............",
+                "............",
+                "............",
+                "............",
+                "............",
+                "............",
+                "..........##",
+                "..........##",
+            ],
+        ),
+        (
+            [-3.0, 3.0, 1.0, 5.0],
+            [
+                "............",
+                "............",
+                "............",
+                "#...........",
+                "#...........",
+                "............",
+                "............",
+                "............",
+            ],
+        ),
+        (
+            [11.0, -9.0, 14.0, 1.0],
+            [
+                "...........#",
+                "............",
+                "............",
+                "............",
+                "............",
+                "............",
+                "............",
+                "............",
+            ],
+        ),
     ];
     for (win, want) in cases {
         let m = scene(vec![flat("a", win, 200.0)], 100, None);
-        assert_eq!(ascii(&render(&m, &all(1), opts()).0), want, "window {win:?}");
+        assert_eq!(
+            ascii(&render(&m, &all(1), opts()).0),
+            want,
+            "window {win:?}"
+        );
     }
 }
 
 #[test]
 fn off_screen_huge_thin_and_empty_windows() {
-    for win in [[-20.0, 0.0, -10.0, 5.0], [12.0, 0.0, 20.0, 5.0], [0.0, 8.0, 5.0, 12.0], [0.0, -9.0, 5.0, 0.0]] {
+    for win in [
+        [-20.0, 0.0, -10.0, 5.0],
+        [12.0, 0.0, 20.0, 5.0],
+        [0.0, 8.0, 5.0, 12.0],
+        [0.0, -9.0, 5.0, 0.0],
+    ] {
         let m = scene(vec![flat("a", win, 200.0)], 100, None);
         let (buf, n) = render(&m, &all(1), opts());
         assert_eq!(n, 0, "{win:?} is off screen");
         assert!(buf.iter().all(|&v| v == 100));
     }
-    let m = scene(vec![flat("a", [-500.0, -300.0, 900.0, 700.0], 200.0)], 100, None);
-    assert!(render(&m, &all(1), opts()).0.iter().all(|&v| v == 200), "larger than the frame covers it");
+    let m = scene(
+        vec![flat("a", [-500.0, -300.0, 900.0, 700.0], 200.0)],
+        100,
+        None,
+    );
+    assert!(
+        render(&m, &all(1), opts()).0.iter().all(|&v| v == 200),
+        "larger than the frame covers it"
+    );
     let m = scene(vec![flat("a", [5.0, 2.0, 6.0, 6.0], 200.0)], 100, None);
     let art = ascii(&render(&m, &all(1), opts()).0);
     assert_eq!(art[1], "............");
     assert_eq!(art[3], ".....#......", "one pixel wide");
-    for win in [[5.0, 2.0, 5.0, 6.0], [5.0, 2.0, 9.0, 2.0], [6.0, 2.0, 5.0, 6.0]] {
+    for win in [
+        [5.0, 2.0, 5.0, 6.0],
+        [5.0, 2.0, 9.0, 2.0],
+        [6.0, 2.0, 5.0, 6.0],
+    ] {
         let m = scene(vec![flat("a", win, 200.0)], 100, None);
         let (buf, n) = render(&m, &all(1), opts());
         assert_eq!(n, 0, "zero or negative area {win:?}");
@@ -184,7 +268,15 @@ fn k_zero_is_the_mean() {
     let m = scene(vec![with_component(1.0, 50.0)], 100, None);
     let full = render(&m, &all(1), opts()).0;
     assert!(full.iter().all(|&v| v == 178), "mean 128 + 50");
-    let mean = render(&m, &all(1), RenderOptions { levels: 0, ..opts() }).0;
+    let mean = render(
+        &m,
+        &all(1),
+        RenderOptions {
+            levels: 0,
+            ..opts()
+        },
+    )
+    .0;
     assert!(mean.iter().all(|&v| v == 128), "K = 0 draws the mean only");
 }
 
@@ -193,7 +285,11 @@ fn extreme_coefficients_saturate_not_wrap() {
     for (coef, want) in [(1.0e6f32, 255u8), (-1.0e6, 0)] {
         let m = scene(vec![with_component(1.0, coef)], 100, None);
         let buf = render(&m, &all(1), opts()).0;
-        assert!(buf.iter().all(|&v| v == want), "coef {coef}: {:?}", &buf[..4]);
+        assert!(
+            buf.iter().all(|&v| v == want),
+            "coef {coef}: {:?}",
+            &buf[..4]
+        );
     }
 }
 
@@ -208,7 +304,11 @@ fn shadows_over_black_and_saturated_background() {
         render(&scene(vec![v], bg, None), &all(1), opts()).0[W * 4 + 6]
     };
     assert_eq!(shadowed(0.5, 255), 128, "255 × 0.5 rounds to 128");
-    assert_eq!(shadowed(1.5, 255), 255, "brightening a saturated pixel saturates");
+    assert_eq!(
+        shadowed(1.5, 255),
+        255,
+        "brightening a saturated pixel saturates"
+    );
     assert_eq!(shadowed(1.5, 200), 255);
     assert_eq!(shadowed(0.5, 0), 0, "black stays black");
     assert_eq!(shadowed(3.9, 100), 255);

@@ -27,7 +27,15 @@ fn exercise(bytes: &[u8]) -> Result<(), PackError> {
     let mut buf = vec![0u8; pack.layout().frame_bytes(pack.width(), pack.height())];
     let mut scratch = vec![0i32; scratch_words(&pack)];
     for f in [0, 7, 30] {
-        render_frame(&pack, &inst, f, &RenderOptions::default(), &mut buf, &mut scratch).expect("valid pack renders");
+        render_frame(
+            &pack,
+            &inst,
+            f,
+            &RenderOptions::default(),
+            &mut buf,
+            &mut scratch,
+        )
+        .expect("valid pack renders");
     }
     Ok(())
 }
@@ -35,7 +43,11 @@ fn exercise(bytes: &[u8]) -> Result<(), PackError> {
 #[test]
 fn the_small_pack_is_valid() {
     let bytes = small_pack();
-    assert!(bytes.len() < 8192, "keep the exhaustive tests quick: {} bytes", bytes.len());
+    assert!(
+        bytes.len() < 8192,
+        "keep the exhaustive tests quick: {} bytes",
+        bytes.len()
+    );
     exercise(&bytes).unwrap();
 }
 
@@ -43,11 +55,17 @@ fn the_small_pack_is_valid() {
 fn truncation_at_every_offset_is_an_error() {
     let bytes = small_pack();
     for n in 0..bytes.len() {
-        assert!(ScenePack::parse(&bytes[..n]).is_err(), "truncated to {n} bytes parsed");
+        assert!(
+            ScenePack::parse(&bytes[..n]).is_err(),
+            "truncated to {n} bytes parsed"
+        );
     }
     let mut longer = bytes.clone();
     longer.push(0);
-    assert!(matches!(ScenePack::parse(&longer), Err(PackError::Length { .. })));
+    assert!(matches!(
+        ScenePack::parse(&longer),
+        Err(PackError::Length { .. })
+    ));
 }
 
 #[test]
@@ -90,22 +108,88 @@ fn absurd_fields_are_named() {
     };
     assert_eq!(set(0, b"XXXX"), PackError::BadMagic);
     assert_eq!(set(4, &9u16.to_le_bytes()), PackError::Version(9));
-    assert!(matches!(set(16, &60000u16.to_le_bytes()), PackError::TooLarge { what: "frame width", .. }));
-    assert!(matches!(set(16, &0u16.to_le_bytes()), PackError::Invalid { field: "frame width", .. }));
-    assert!(matches!(set(20, &[7]), PackError::Invalid { field: "layout", .. }));
-    assert!(matches!(set(36, &u32::MAX.to_le_bytes()), PackError::Truncated { section: "background", .. }));
-    assert!(matches!(set(44, &u32::MAX.to_le_bytes()), PackError::Truncated { section: "vehicle table", .. }));
-    assert!(matches!(set(22, &60000u16.to_le_bytes()), PackError::TooLarge { what: "vehicle count", .. }));
+    assert!(matches!(
+        set(16, &60000u16.to_le_bytes()),
+        PackError::TooLarge {
+            what: "frame width",
+            ..
+        }
+    ));
+    assert!(matches!(
+        set(16, &0u16.to_le_bytes()),
+        PackError::Invalid {
+            field: "frame width",
+            ..
+        }
+    ));
+    assert!(matches!(
+        set(20, &[7]),
+        PackError::Invalid {
+            field: "layout",
+            ..
+        }
+    ));
+    assert!(matches!(
+        set(36, &u32::MAX.to_le_bytes()),
+        PackError::Truncated {
+            section: "background",
+            ..
+        }
+    ));
+    assert!(matches!(
+        set(44, &u32::MAX.to_le_bytes()),
+        PackError::Truncated {
+            section: "vehicle table",
+            ..
+        }
+    ));
+    assert!(matches!(
+        set(22, &60000u16.to_le_bytes()),
+        PackError::TooLarge {
+            what: "vehicle count",
+            ..
+        }
+    ));
     // The first vehicle record: absurd common size and component count.
     let table = u32::from_le_bytes(bytes[44..48].try_into().unwrap()) as usize;
     let rec = u32::from_le_bytes(bytes[table..table + 4].try_into().unwrap()) as usize;
-    assert!(matches!(set(rec + 24, &u16::MAX.to_le_bytes()), PackError::TooLarge { what: "common width", .. }));
-    assert!(matches!(set(rec + 30, &999u16.to_le_bytes()), PackError::TooLarge { what: "component count", .. }));
-    assert!(matches!(set(rec + 28, &2u16.to_le_bytes()), PackError::Invalid { field: "polygon vertex count", .. }));
-    assert!(matches!(set(rec + 108, &u32::MAX.to_le_bytes()), PackError::TooLarge { what: "track length", .. }));
+    assert!(matches!(
+        set(rec + 24, &u16::MAX.to_le_bytes()),
+        PackError::TooLarge {
+            what: "common width",
+            ..
+        }
+    ));
+    assert!(matches!(
+        set(rec + 30, &999u16.to_le_bytes()),
+        PackError::TooLarge {
+            what: "component count",
+            ..
+        }
+    ));
+    assert!(matches!(
+        set(rec + 28, &2u16.to_le_bytes()),
+        PackError::Invalid {
+            field: "polygon vertex count",
+            ..
+        }
+    ));
+    assert!(matches!(
+        set(rec + 108, &u32::MAX.to_le_bytes()),
+        PackError::TooLarge {
+            what: "track length",
+            ..
+        }
+    ));
     // A trajectory whose pole sits on the path: r = -1/10 per frame, path 0..59.
     let r = (-(1i64 << 30) / 10) as i32;
-    assert!(matches!(set(rec + 48, &r.to_le_bytes()), PackError::PoleInPath { vehicle: 0, coord: 0 }));
+    assert!(matches!(
+        set(rec + 48, &r.to_le_bytes()),
+        PackError::PoleInPath {
+            vehicle: 0,
+            coord: 0
+        }
+    ));
     // Every error has a one-line message.
     let e = set(0, b"XXXX").to_string();
     assert!(!e.is_empty() && !e.contains('\n'));

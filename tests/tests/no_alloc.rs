@@ -5,7 +5,9 @@ use lanesprite::pack_writer::Precision;
 use lanesprite::toy::toy_scene;
 use lanesprite::video::Layout;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, render_band, render_frame, scratch_words, RenderOptions};
+use lanesprite_core::render::{
+    band_bytes, render_band, render_frame, scratch_words, Band, RenderOptions,
+};
 use lanesprite_core::resample::Resample;
 use lanesprite_tests::{pack_of, replay};
 use std::alloc::{GlobalAlloc, Layout as AllocLayout, System};
@@ -48,12 +50,32 @@ fn rendering_allocates_nothing() {
     COUNTING.store(true, Ordering::SeqCst);
     for f in 0..200u64 {
         for resample in [Resample::Nearest, Resample::Bilinear, Resample::Bicubic] {
-            let opts = RenderOptions { resample, levels: (f % 4) as usize, ..Default::default() };
+            let opts = RenderOptions {
+                resample,
+                levels: (f % 4) as usize,
+                ..Default::default()
+            };
             drawn += render_frame(&pack, &inst, f, &opts, &mut frame, &mut scratch).unwrap_or(0);
-            drawn += render_band(&pack, &inst, f, &opts, 16, 24, &mut band, &mut scratch).unwrap_or(0);
+            drawn += render_band(
+                &pack,
+                &inst,
+                f,
+                &opts,
+                Band {
+                    y0: 16,
+                    y1: 24,
+                    data: &mut band,
+                },
+                &mut scratch,
+            )
+            .unwrap_or(0);
         }
     }
     COUNTING.store(false, Ordering::SeqCst);
-    assert_eq!(ALLOCS.load(Ordering::SeqCst), 0, "allocations while rendering");
+    assert_eq!(
+        ALLOCS.load(Ordering::SeqCst),
+        0,
+        "allocations while rendering"
+    );
     assert!(drawn > 500, "the loop drew vehicles ({drawn})");
 }

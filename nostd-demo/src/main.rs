@@ -1,0 +1,194 @@
+//! Bare-metal style check of `lanesprite-core` on the host: no std, no
+//! alloc, no C runtime. `_start` renders frames 0, 20, 40 and 59 of the
+//! replay of the embedded toy pack band by band (16 rows, so the frame is
+//! only ever built from band buffers), hashes each frame (FNV-1a 64), writes
+//! `frame hash` lines to stdout and exits — through raw Linux syscalls, the
+//! only `unsafe` here.
+#![no_std]
+#![no_main]
+
+use core::arch::asm;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::render::{band_bytes, render_band, Band, RenderOptions};
+use lanesprite_core::scenario::Instance;
+
+static PACK: &[u8] = include_bytes!("../../fixtures/toy/toy-yuv420.lspk");
+
+/// Band rows rendered at a time.
+const BAND: usize = 16;
+/// Scratch words: enough for common widths up to 128 and frames up to 256 wide.
+const SCRATCH: usize = 8 * 128 + 256;
+/// Band buffer bytes: 16 rows of a 256-wide 4:2:0 frame.
+const BAND_BYTES: usize = 256 * BAND * 3 / 2;
+
+fn sys_write(fd: usize, buf: &[u8]) {
+    // SAFETY: write(2) reads `buf.len()` bytes from a valid slice; the
+    // kernel clobbers rcx and r11, declared below.
+    unsafe {
+        asm!("syscall", inlateout("rax") 1usize => _, in("rdi") fd, in("rsi") buf.as_ptr(),
+             in("rdx") buf.len(), lateout("rcx") _, lateout("r11") _, options(nostack));
+    }
+}
+
+fn sys_exit(code: usize) -> ! {
+    // SAFETY: exit_group(2) does not return.
+    unsafe {
+        asm!("syscall", in("rax") 231usize, in("rdi") code, options(noreturn, nostack));
+    }
+}
+
+fn hex(v: u64, out: &mut [u8; 16]) {
+    for (i, o) in out.iter_mut().enumerate() {
+        let d = ((v >> (60 - 4 * i)) & 0xF) as u8;
+        *o = if d < 10 { b'0' + d } else { b'a' + d - 10 };
+    }
+}
+
+fn run() -> usize {
+    let Ok(pack) = ScenePack::parse(PACK) else { return 2 };
+    let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
+    if lanesprite_core::render::scratch_words(&pack) > SCRATCH || band_bytes(layout, w, h, 0, BAND) > BAND_BYTES {
+        return 3;
+    }
+    let all: [Instance; 8] = core::array::from_fn(|v| Instance::replay(v as u16, 0, 0));
+    let inst = &all[..pack.vehicle_count().min(8)];
+    let mut scratch = [0i32; SCRATCH];
+    let mut band = [0u8; BAND_BYTES];
+    for f in [0u64, 20, 40, 59] {
+        // Hash the frame in the same order as a packed frame: plane by plane.
+        // Render the frame once per plane and hash that plane's rows of each band.
+        let mut hash: u64 = 0xcbf29ce484222325;
+        for p in 0..layout.planes() {
+            let mut y0 = 0;
+            while y0 < h {
+                let y1 = (y0 + BAND).min(h);
+                let n = band_bytes(layout, w, h, y0, y1);
+                if render_band(&pack, inst, f, &RenderOptions::default(), Band { y0, y1, data: &mut band[..n] }, &mut scratch).is_err() {
+                    return 4;
+                }
+                let mut off = 0;
+                for q in 0..p {
+                    let (r0, r1) = lanesprite_core::render::plane_rows(layout, q, h, y0, y1);
+                    off += layout.plane_size(q, w, h).0 * (r1 - r0);
+                }
+                let (r0, r1) = lanesprite_core::render::plane_rows(layout, p, h, y0, y1);
+                let len = layout.plane_size(p, w, h).0 * (r1 - r0);
+                for &b in &band[off..off + len] {
+                    hash ^= b as u64;
+                    hash = hash.wrapping_mul(0x100000001b3);
+                }
+                y0 = y1;
+            }
+        }
+        let mut line = [b' '; 40];
+        let mut n = 0;
+        let mut digits = [0u8; 20];
+        let mut d = 0;
+        let mut v = f;
+        loop {
+            digits[d] = b'0' + (v % 10) as u8;
+            d += 1;
+            v /= 10;
+            if v == 0 {
+                break;
+            }
+        }
+        while d > 0 {
+            d -= 1;
+            line[n] = digits[d];
+            n += 1;
+        }
+        n += 1;
+        let mut hx = [0u8; 16];
+        hex(hash, &mut hx);
+        line[n..n + 16].copy_from_slice(&hx);
+        n += 16;
+        line[n] = b'\n';
+        sys_write(1, &line[..n + 1]);
+    }
+    0
+}
+
+/// Entry point: the kernel jumps here with no runtime at all and a 16-byte
+/// aligned stack; a call pushes 8 more, which is what Rust code expects.
+#[unsafe(naked)]
+#[no_mangle]
+pub extern "C" fn _start() -> ! {
+    core::arch::naked_asm!("xor ebp, ebp", "and rsp, -16", "call {main}", "ud2", main = sym main);
+}
+
+extern "C" fn main() -> ! {
+    sys_exit(run())
+}
+
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    sys_exit(101)
+}
+
+/// The prebuilt libcore's unwind tables reference this symbol even with
+/// panic = "abort"; nothing ever calls it.
+#[no_mangle]
+pub extern "C" fn rust_eh_personality() {}
+
+// Without a C library the compiler's calls to the memory intrinsics need a
+// definition. Volatile accesses keep these loops from being recognised as
+// the very intrinsics they define.
+
+/// `memcpy(3)`.
+#[no_mangle]
+pub unsafe extern "C" fn memcpy(dst: *mut u8, src: *const u8, n: usize) -> *mut u8 {
+    for i in 0..n {
+        // SAFETY: the caller guarantees `n` valid, non-overlapping bytes.
+        unsafe { core::ptr::write_volatile(dst.add(i), core::ptr::read_volatile(src.add(i))) };
+    }
+    dst
+}
+
+/// `memmove(3)`.
+#[no_mangle]
+pub unsafe extern "C" fn memmove(dst: *mut u8, src: *const u8, n: usize) -> *mut u8 {
+    if (dst as usize) < (src as usize) {
+        for i in 0..n {
+            // SAFETY: the caller guarantees `n` valid bytes at both; copying
+            // forwards is correct when dst is below src.
+            unsafe { core::ptr::write_volatile(dst.add(i), core::ptr::read_volatile(src.add(i))) };
+        }
+    } else {
+        for i in (0..n).rev() {
+            // SAFETY: as above, backwards when dst is above src.
+            unsafe { core::ptr::write_volatile(dst.add(i), core::ptr::read_volatile(src.add(i))) };
+        }
+    }
+    dst
+}
+
+/// `memset(3)`.
+#[no_mangle]
+pub unsafe extern "C" fn memset(dst: *mut u8, c: i32, n: usize) -> *mut u8 {
+    for i in 0..n {
+        // SAFETY: the caller guarantees `n` writable bytes.
+        unsafe { core::ptr::write_volatile(dst.add(i), c as u8) };
+    }
+    dst
+}
+
+/// `memcmp(3)`.
+#[no_mangle]
+pub unsafe extern "C" fn memcmp(a: *const u8, b: *const u8, n: usize) -> i32 {
+    for i in 0..n {
+        // SAFETY: the caller guarantees `n` readable bytes at both.
+        let (x, y) = unsafe { (core::ptr::read_volatile(a.add(i)), core::ptr::read_volatile(b.add(i))) };
+        if x != y {
+            return x as i32 - y as i32;
+        }
+    }
+    0
+}
+
+/// `bcmp(3)`.
+#[no_mangle]
+pub unsafe extern "C" fn bcmp(a: *const u8, b: *const u8, n: usize) -> i32 {
+    // SAFETY: same contract as memcmp.
+    unsafe { memcmp(a, b, n) }
+}

@@ -1,0 +1,53 @@
+//! The project's generated fixtures are current: regenerate them in memory
+//! and compare byte for byte. `LANESPRITE_REGEN=1 cargo test -p
+//! lanesprite-tests --test fixtures_current` rewrites them.
+
+use lanesprite::pack_writer::Precision;
+use lanesprite::toy::toy_scene;
+use lanesprite::video::Layout;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::render::RenderOptions;
+use lanesprite_tests::{fnv64, pack_of, render_core, replay};
+use std::path::PathBuf;
+
+fn fixtures() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fixtures/toy")
+}
+
+/// The toy pack the no_std binary embeds, and the golden hashes of its
+/// replay frames that the binary must reproduce.
+fn generate() -> Vec<(String, Vec<u8>)> {
+    let bytes = pack_of(&toy_scene(Layout::Yuv420, 64, 48, 4, 3, 7), Precision::I16);
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let inst = replay(&pack);
+    let mut hashes =
+        String::from("# frame fnv64 of the replay of toy-yuv420.lspk, bicubic, full K\n");
+    for f in [0u64, 20, 40, 59] {
+        let frame = render_core(&pack, &inst, f, &RenderOptions::default(), 48);
+        hashes.push_str(&format!("{f} {:016x}\n", fnv64(&frame)));
+    }
+    vec![
+        ("toy-yuv420.lspk".into(), bytes),
+        ("toy-yuv420.hashes".into(), hashes.into_bytes()),
+    ]
+}
+
+#[test]
+fn toy_fixtures_are_current() {
+    let dir = fixtures();
+    let regen = std::env::var_os("LANESPRITE_REGEN").is_some();
+    for (name, bytes) in generate() {
+        let path = dir.join(&name);
+        if regen {
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(&path, &bytes).unwrap();
+            continue;
+        }
+        let have = std::fs::read(&path).unwrap_or_default();
+        assert!(
+            have == bytes,
+            "{} is stale: run LANESPRITE_REGEN=1 cargo test -p lanesprite-tests --test fixtures_current",
+            path.display()
+        );
+    }
+}
