@@ -1,10 +1,14 @@
 //! Any other container (`.avi`, `.mp4`, ...) through an `ffmpeg` child
 //! process that decodes to Y4M on its stdout, read by [`Y4mSource`].
 //!
-//! The command is `ffmpeg -v error -nostdin -i FILE -map 0:v:0 -f
-//! yuv4mpegpipe -pix_fmt yuv420p -` (`gray` instead of `yuv420p` when a grey
-//! stream is asked for). A frame-rate override only changes the reported
-//! rate; it does not make ffmpeg drop or repeat frames. stderr is drained by
+//! The command is `ffmpeg -v error -nostdin -i FILE -map 0:v:0 -fps_mode
+//! passthrough -f yuv4mpegpipe -pix_fmt yuv420p -` (`gray` instead of
+//! `yuv420p` when a grey stream is asked for). `-fps_mode passthrough`
+//! (ffmpeg 5.1 or newer) delivers exactly the decoded frames: without it
+//! ffmpeg re-times to the header rate and duplicates or drops frames (one
+//! extra frame on `cdnet-highway.avi`), which would break "output frame `f`
+//! is input frame `f`". A frame-rate override only changes the reported
+//! rate. stderr is drained by
 //! a thread keeping the last non-empty line for the error message. The child
 //! is killed and reaped when the source is dropped.
 
@@ -63,6 +67,8 @@ impl FfmpegSource {
             .args([
                 "-map",
                 "0:v:0",
+                "-fps_mode",
+                "passthrough",
                 "-f",
                 "yuv4mpegpipe",
                 "-pix_fmt",
@@ -240,8 +246,15 @@ mod tests {
         };
         let mut src = open_with(path, &opts).expect("open gray");
         assert_eq!(src.info().layout, Layout::Mono);
-        let f = src.next_frame().expect("frame").expect("has frames");
-        assert_eq!(f.planes.len(), 1);
+        let mut n = 0;
+        while let Some(f) = src.next_frame().expect("frame") {
+            assert_eq!(f.planes.len(), 1);
+            n += 1;
+        }
+        // SOURCES.md: 1699 frames; the header rate is passed through unchanged.
+        assert_eq!(n, 1699);
+        assert_eq!(src.info().fps, (214748359, 3579125));
+        assert_eq!(src.next_frame().expect("after end"), None);
     }
 
     #[test]

@@ -636,15 +636,27 @@ mod tests {
         bytes.extend_from_slice(&[10, 20, 30, 40, 50, 60]); // Y
         bytes.extend_from_slice(&[1, 2, 100, 3, 5, 200]); // U: blocks (1,2,3,5) and (100,200)
         bytes.extend_from_slice(&[0, 0, 0, 0, 1, 1]); // V: blocks (0,0,0,1) and (0,1)
+        let expected = vec![vec![10, 20, 30, 40, 50, 60], vec![3, 150], vec![0, 1]];
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = dir.path().join("c444.y4m");
+        std::fs::write(&p, &bytes).expect("write");
+        let mut from_file = open(&p).expect("open file");
+        assert_eq!(from_file.info().frames, Some(1));
         let mut src = mem_source(bytes).expect("open");
         assert_eq!(src.info().layout, Layout::Yuv420);
         assert_eq!(src.info().fps, (25, 1));
         let f = src.next_frame().expect("frame").expect("one frame");
-        assert_eq!(
-            f.planes,
-            vec![vec![10, 20, 30, 40, 50, 60], vec![3, 150], vec![0, 1]]
-        );
+        assert_eq!(f.planes, expected);
         assert_eq!(src.next_frame().expect("end"), None);
+        assert_eq!(read_all(from_file.as_mut()), vec![f.clone()]);
+        // Written back it is plain 4:2:0.
+        let out = dir.path().join("back.y4m");
+        let mut sink = open_sink(out.to_str().expect("utf8"), &from_file.info()).expect("sink");
+        sink.write_frame(&f).expect("write");
+        sink.finish().expect("finish");
+        let written = std::fs::read(&out).expect("read");
+        assert!(written.starts_with(b"YUV4MPEG2 W3 H2 F25:1 C420jpeg\nFRAME\n"));
+        assert_eq!(read_all(open(&out).expect("reopen").as_mut()), vec![f]);
     }
 
     #[test]
