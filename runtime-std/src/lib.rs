@@ -1,2 +1,3 @@
 //! lanesprite runtime
+pub mod analysis;
 pub mod video;
