@@ -236,7 +236,7 @@ pub fn burg(y: &[f64], p: usize) -> Vec<f64> {
             num += f[k] * b[k - 1];
             den += f[k] * f[k] + b[k - 1] * b[k - 1];
         }
-        if !(den > 1e-300) || !num.is_finite() {
+        if den.is_nan() || den <= 1e-300 || !num.is_finite() {
             break;
         }
         let kappa = (-2.0 * num / den).clamp(-1.0, 1.0);

@@ -43,7 +43,7 @@ pub fn rasterize_soft(poly: &[[f64; 2]], w: usize, h: usize) -> Vec<f32> {
     // Per row: `cell[i]` partial contributions, `full[j]`: dy added to every cell < j.
     let mut cell = vec![0f64; w];
     let mut full = vec![0f64; w + 1];
-    let mut rows: Vec<Vec<(usize, [f64; 2], [f64; 2])>> = vec![Vec::new(); h];
+    let mut rows: Vec<Vec<[[f64; 2]; 2]>> = vec![Vec::new(); h];
     for i in 0..n {
         let (a, b) = (poly[i], poly[(i + 1) % n]);
         if a[1] == b[1] {
@@ -60,7 +60,7 @@ pub fn rasterize_soft(poly: &[[f64; 2]], w: usize, h: usize) -> Vec<f32> {
                 continue;
             }
             let at = |yy: f64| a[0] + (b[0] - a[0]) * (yy - a[1]) / (b[1] - a[1]);
-            row.push((y, [at(ya), ya], [at(yb), yb]));
+            row.push([[at(ya), ya], [at(yb), yb]]);
         }
     }
     for (y, segs) in rows.iter().enumerate() {
@@ -69,7 +69,7 @@ pub fn rasterize_soft(poly: &[[f64; 2]], w: usize, h: usize) -> Vec<f32> {
         }
         cell.iter_mut().for_each(|c| *c = 0.0);
         full.iter_mut().for_each(|c| *c = 0.0);
-        for &(_, p, q) in segs {
+        for &[p, q] in segs {
             accumulate(p, q, w, &mut cell, &mut full);
         }
         let mut suffix = full[w];

@@ -135,7 +135,7 @@ impl MedianBuilder {
                 }
             }
             State::Sub { every, cap, kept } => {
-                if index % (*every as u64) != 0 {
+                if !index.is_multiple_of(*every as u64) {
                     return Ok(());
                 }
                 let n = self.n;
@@ -150,7 +150,7 @@ impl MedianBuilder {
                     }
                     kept.truncate(dst * n);
                     *every *= 2;
-                    if index % (*every as u64) != 0 {
+                    if !index.is_multiple_of(*every as u64) {
                         return Ok(());
                     }
                 }

@@ -144,7 +144,7 @@ pub fn pca(samples: &[Vec<f32>], weights: &[f32], k_max: usize) -> Result<Pca, P
         coeffs: vec![Vec::new(); n],
         total_energy,
     };
-    if n < 2 || k_max == 0 || !(total_energy > 0.0) || !total_energy.is_finite() {
+    if n < 2 || k_max == 0 || !(total_energy.is_finite() && total_energy > 0.0) {
         return Ok(empty(total_energy.max(0.0)));
     }
     let eig = SymmetricEigen::new(g);
@@ -207,7 +207,7 @@ pub fn choose_k(eigenvalues: &[f64], energy: f64, cap: usize) -> usize {
         .iter()
         .filter(|l| l.is_finite() && **l > 0.0)
         .sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return 0;
     }
     let target = energy.clamp(0.0, 1.0) * total;

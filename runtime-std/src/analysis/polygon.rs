@@ -354,7 +354,7 @@ pub fn interpolate(keys: &[(f64, Vec<[f64; 2]>)], t: f64) -> Vec<[f64; 2]> {
     };
     let times: Vec<f64> = order.iter().map(|&i| keys[i].0).collect();
     let last = times.len() - 1;
-    if !(t > times[0]) {
+    if t.is_nan() || t <= times[0] {
         return polys[0].clone();
     }
     if t >= times[last] {

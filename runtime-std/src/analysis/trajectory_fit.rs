@@ -237,7 +237,7 @@ fn lstsq(mut a: DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
     let sv = &svd.singular_values;
     let max = sv.max();
     let min = sv.min();
-    if !(max > 0.0) || min < RCOND * max {
+    if max.is_nan() || max <= 0.0 || min < RCOND * max {
         return None;
     }
     let y = svd.solve(b, 0.0).ok()?;
@@ -265,9 +265,9 @@ fn unscale(p_s: f64, q: f64, r_s: f64, span: f64) -> Rational {
 fn rms(fit: &[Rational; 4], prep: &Prep) -> f64 {
     let mut sum = 0.0;
     let mut n = 0usize;
-    for c in 0..4 {
+    for (c, rat) in fit.iter().enumerate() {
         for (i, &s) in prep.s.iter().enumerate() {
-            let e = match fit[c].eval(s * prep.span) {
+            let e = match rat.eval(s * prep.span) {
                 Some(v) => v - prep.x[c][i],
                 None => f64::INFINITY,
             };
