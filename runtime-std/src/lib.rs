@@ -1,4 +1,5 @@
 //! lanesprite runtime
+pub mod analysis;
 pub mod model;
 pub mod pack_writer;
 pub mod reference;
