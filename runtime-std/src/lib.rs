@@ -1,5 +1,7 @@
 //! lanesprite runtime
 pub mod analysis;
+pub mod cli;
+pub mod error;
 pub mod model;
 pub mod pack_writer;
 pub mod reference;
