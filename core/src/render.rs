@@ -192,6 +192,39 @@ pub struct Band<'a> {
     pub data: &'a mut [u8],
 }
 
+/// The polygon of `inst` at output frame `frame` in luma frame pixels
+/// (Q15.16), reconstructed with `levels` PCA levels; `None` when not drawn.
+/// Labels measure visibility with it.
+pub fn polygon(
+    pack: &ScenePack<'_>,
+    inst: &Instance,
+    frame: u64,
+    levels: usize,
+) -> Option<Vec<(i32, i32), MAX_VERTICES>> {
+    let pl = place(pack, inst, frame)?;
+    let model = pack.vehicle(inst.model as usize)?;
+    let weights = Weights::at(&model, pl.model_time, levels);
+    let nv = model.vertices();
+    let mut n = [0i32; 2 * MAX_VERTICES];
+    reconstruct(&model, 0, &weights, &mut n[..2 * nv]);
+    Some(window_polygon(&n[..2 * nv], &pl.window, 0))
+}
+
+/// Window-normalised Q2.13 vertices → Q15.16 pixels of a plane subsampled by `2^s`.
+fn window_polygon(n: &[i32], win: &Window, s: u32) -> Vec<(i32, i32), MAX_VERTICES> {
+    let wx0 = (win.x0 as i64) >> s;
+    let wy0 = (win.y0 as i64) >> s;
+    let ww = (win.width() as i64) >> s;
+    let wh = (win.height() as i64) >> s;
+    let mut poly = Vec::new();
+    for v in n.chunks_exact(2) {
+        let x = wx0 + ((v[0] as i64 * ww + (1 << (UNIT_BITS - 1))) >> UNIT_BITS);
+        let y = wy0 + ((v[1] as i64 * wh + (1 << (UNIT_BITS - 1))) >> UNIT_BITS);
+        let _ = poly.push((clamp_i32(x), clamp_i32(y))); // ≤ MAX_VERTICES pairs
+    }
+    poly
+}
+
 /// Render output frame `frame` into `band`. Returns how many instances were
 /// drawn.
 pub fn render_band(
@@ -389,14 +422,7 @@ fn draw(
             continue;
         }
 
-        let mut poly: Vec<(i32, i32), MAX_VERTICES> = Vec::new();
-        for j in 0..nv {
-            let u = poly_n[2 * j] as i64;
-            let v = poly_n[2 * j + 1] as i64;
-            let x = wx0 + ((u * ww + (1 << (UNIT_BITS - 1))) >> UNIT_BITS);
-            let y = wy0 + ((v * wh + (1 << (UNIT_BITS - 1))) >> UNIT_BITS);
-            let _ = poly.push((clamp_i32(x), clamp_i32(y)));
-        }
+        let poly = window_polygon(&poly_n[..2 * nv], &win, s);
 
         let sprite = model.plane_part(p);
         let shadow = if layout.shadowed(p) {
