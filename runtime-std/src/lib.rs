@@ -1,2 +1,3 @@
 //! lanesprite runtime
+pub mod annotation;
 pub mod video;
