@@ -1,5 +1,6 @@
 //! lanesprite runtime
 pub mod analysis;
+pub mod annotation;
 pub mod cli;
 pub mod error;
 pub mod model;
