@@ -16,15 +16,24 @@ pub struct CliError {
 impl CliError {
     /// Bad input in `file`: exit status 2.
     pub fn bad_input(file: impl AsRef<Path>, fault: impl fmt::Display) -> CliError {
-        CliError { code: 2, message: one_line(&format!("{}: {fault}", file.as_ref().display())) }
+        CliError {
+            code: 2,
+            message: one_line(&format!("{}: {fault}", file.as_ref().display())),
+        }
     }
     /// Bad usage (no file to name): exit status 2.
     pub fn usage(fault: impl fmt::Display) -> CliError {
-        CliError { code: 2, message: one_line(&fault.to_string()) }
+        CliError {
+            code: 2,
+            message: one_line(&fault.to_string()),
+        }
     }
     /// Anything else (I/O failure, internal fault): exit status 1.
     pub fn failure(fault: impl fmt::Display) -> CliError {
-        CliError { code: 1, message: one_line(&fault.to_string()) }
+        CliError {
+            code: 1,
+            message: one_line(&fault.to_string()),
+        }
     }
 }
 
@@ -39,7 +48,10 @@ impl std::error::Error for CliError {}
 impl From<crate::video::VideoError> for CliError {
     fn from(e: crate::video::VideoError) -> CliError {
         let code = if e.is_bad_input() { 2 } else { 1 };
-        CliError { code, message: one_line(&e.to_string()) }
+        CliError {
+            code,
+            message: one_line(&e.to_string()),
+        }
     }
 }
 

@@ -8,10 +8,20 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     // A panic is a bug; the user still gets one line and status 1.
     std::panic::set_hook(Box::new(|info| {
-        let msg = info.payload().downcast_ref::<&str>().map(|s| s.to_string()).unwrap_or_else(|| {
-            info.payload().downcast_ref::<String>().cloned().unwrap_or_else(|| "panic".into())
-        });
-        let at = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .unwrap_or_else(|| {
+                info.payload()
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .unwrap_or_else(|| "panic".into())
+            });
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
         eprintln!("lanesprite: internal error: {msg}{at}");
     }));
     let cli = Cli::parse();

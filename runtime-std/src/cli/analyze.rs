@@ -6,7 +6,9 @@ use std::path::PathBuf;
 
 /// Arguments of `analyze`.
 #[derive(Args, Debug)]
-#[command(after_help = "Example:\n  lanesprite analyze --input clip.y4m --annotations cars.toml --output scene.lspk")]
+#[command(
+    after_help = "Example:\n  lanesprite analyze --input clip.y4m --annotations cars.toml --output scene.lspk"
+)]
 pub struct AnalyzeArgs {
     /// Input video: .y4m, a folder of numbered PNG/PGM frames, or anything ffmpeg reads.
     #[arg(long, short)]
