@@ -5,6 +5,7 @@ pub mod cli;
 pub mod error;
 pub mod model;
 pub mod pack_writer;
+pub mod pipeline;
 pub mod reference;
 pub mod toy;
 pub mod video;
