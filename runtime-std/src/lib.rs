@@ -1,2 +1,3 @@
 //! lanesprite runtime
+pub mod synth;
 pub mod video;
