@@ -192,14 +192,62 @@ struct Plan {
 }
 
 const PLANS: [Plan; 8] = [
-    Plan { name: "lorry-1", kind: Kind::Lorry, lane: 0, speed: 22.0, enter: -22.0 },
-    Plan { name: "bus-1", kind: Kind::Bus, lane: 3, speed: 19.0, enter: 1.0 },
-    Plan { name: "car-1", kind: Kind::Car, lane: 1, speed: 31.0, enter: 6.0 },
-    Plan { name: "van-1", kind: Kind::Van, lane: 2, speed: 26.0, enter: 20.0 },
-    Plan { name: "suv-1", kind: Kind::Suv, lane: 0, speed: 25.0, enter: 58.0 },
-    Plan { name: "hatchback-1", kind: Kind::Hatchback, lane: 3, speed: 24.0, enter: 44.0 },
-    Plan { name: "car-2", kind: Kind::Car, lane: 1, speed: 29.0, enter: 78.0 },
-    Plan { name: "motorbike-1", kind: Kind::Motorbike, lane: 2, speed: 30.0, enter: 104.0 },
+    Plan {
+        name: "lorry-1",
+        kind: Kind::Lorry,
+        lane: 0,
+        speed: 22.0,
+        enter: -22.0,
+    },
+    Plan {
+        name: "bus-1",
+        kind: Kind::Bus,
+        lane: 3,
+        speed: 19.0,
+        enter: 1.0,
+    },
+    Plan {
+        name: "car-1",
+        kind: Kind::Car,
+        lane: 1,
+        speed: 31.0,
+        enter: 6.0,
+    },
+    Plan {
+        name: "van-1",
+        kind: Kind::Van,
+        lane: 2,
+        speed: 26.0,
+        enter: 20.0,
+    },
+    Plan {
+        name: "suv-1",
+        kind: Kind::Suv,
+        lane: 0,
+        speed: 25.0,
+        enter: 58.0,
+    },
+    Plan {
+        name: "hatchback-1",
+        kind: Kind::Hatchback,
+        lane: 3,
+        speed: 24.0,
+        enter: 44.0,
+    },
+    Plan {
+        name: "car-2",
+        kind: Kind::Car,
+        lane: 1,
+        speed: 29.0,
+        enter: 78.0,
+    },
+    Plan {
+        name: "motorbike-1",
+        kind: Kind::Motorbike,
+        lane: 2,
+        speed: 30.0,
+        enter: 104.0,
+    },
 ];
 
 /// Paints to choose from.
@@ -238,7 +286,13 @@ fn clipped_area(poly: &[[f64; 2]], x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
         if pts.is_empty() {
             break;
         }
-        let keep = |p: &[f64; 2]| if lower { p[axis] >= bound } else { p[axis] <= bound };
+        let keep = |p: &[f64; 2]| {
+            if lower {
+                p[axis] >= bound
+            } else {
+                p[axis] <= bound
+            }
+        };
         let mut out = Vec::with_capacity(pts.len() + 4);
         for i in 0..pts.len() {
             let a = pts[i];
@@ -363,13 +417,16 @@ impl SynthScene {
         } else {
             cam.f * (cam.hc - ext[2]) / (self.params.height as f64 - cam.cy)
         };
-        let d_enter = (z_enter + l * cam.sa) / cam.ca;
+        // Half a frame early, so no frame has the window exactly on the edge.
+        let d_enter =
+            (z_enter + l * cam.sa) / cam.ca - 0.5 * if approaching { -speed } else { speed };
         let vd = if approaching { -speed } else { speed };
         let mut paint_i = (paint::hash3(i as i64, 3, salt) % PAINTS.len() as u64) as usize;
         if plan.kind == Kind::Lorry || plan.kind == Kind::Bus {
             paint_i = [1, 0, 5, 6][paint_i % 4];
         }
-        let accent_i = (paint_i + 1 + (paint::hash3(i as i64, 4, salt) % 8) as usize) % PAINTS.len();
+        let accent_i =
+            (paint_i + 1 + (paint::hash3(i as i64, 4, salt) % 8) as usize) % PAINTS.len();
         let livery = Livery {
             paint: PAINTS[paint_i],
             accent: PAINTS[accent_i],
@@ -416,14 +473,28 @@ impl SynthScene {
             v.vx = vd * cam.sa;
             v.depth = [z, vd * cam.ca];
             let [z0, vz] = v.depth;
-            let xs = |a: f64| [(cam.cx * vz + cam.f * v.vx) / z0, cam.cx + cam.f * (x + a) / z0, vz / z0];
-            let ys = |hgt: f64| [cam.cy * vz / z0, cam.cy + cam.f * (cam.hc - hgt) / z0, vz / z0];
+            let xs = |a: f64| {
+                [
+                    (cam.cx * vz + cam.f * v.vx) / z0,
+                    cam.cx + cam.f * (x + a) / z0,
+                    vz / z0,
+                ]
+            };
+            let ys = |hgt: f64| {
+                [
+                    cam.cy * vz / z0,
+                    cam.cy + cam.f * (cam.hc - hgt) / z0,
+                    vz / z0,
+                ]
+            };
             v.traj = [xs(ext[0]), ys(ext[2]), xs(ext[1]), ys(ext[3])];
         };
         set_ref(&mut v, enter);
         v.path = self.scan_path(&v);
         let mid = ((v.path.0 + v.path.1) / 2) as f64;
         set_ref(&mut v, mid);
+        // Rescan with the final reference so `path` agrees with `window` exactly.
+        v.path = self.scan_path(&v);
         v
     }
 
@@ -434,7 +505,9 @@ impl SynthScene {
         let end = self.params.frames as i64 + 3000;
         for f in -3000..=end {
             let t = f as f64;
-            if v.depth[0] + v.depth[1] * (t - v.t_ref) > 1.0 && self.meets(&Self::win(&self.cam, v, t)) {
+            if v.depth[0] + v.depth[1] * (t - v.t_ref) > 1.0
+                && self.meets(&Self::win(&self.cam, v, t))
+            {
                 first = first.min(f);
                 last = last.max(f);
             }
@@ -461,7 +534,10 @@ impl SynthScene {
 
     /// Whether a window intersects the picture.
     fn meets(&self, w: &[f64; 4]) -> bool {
-        w[2] > 0.0 && w[0] < self.params.width as f64 && w[3] > 0.0 && w[1] < self.params.height as f64
+        w[2] > 0.0
+            && w[0] < self.params.width as f64
+            && w[3] > 0.0
+            && w[1] < self.params.height as f64
     }
 
     /// Exact window `[x0, y0, x1, y1]` (x1, y1 exclusive) of vehicle `v` at
@@ -487,8 +563,14 @@ impl SynthScene {
         if w[0] < 0.0 || w[1] < 0.0 || w[2] > fw || w[3] > fh {
             return false;
         }
-        let (i0, i1) = (w[0].floor() as usize, (w[2].ceil() as usize).min(self.params.width));
-        let (j0, j1) = (w[1].floor() as usize, (w[3].ceil() as usize).min(self.params.height));
+        let (i0, i1) = (
+            w[0].floor() as usize,
+            (w[2].ceil() as usize).min(self.params.width),
+        );
+        let (j0, j1) = (
+            w[1].floor() as usize,
+            (w[3].ceil() as usize).min(self.params.height),
+        );
         (j0..j1).all(|j| (i0..i1).all(|i| !self.occluder[j * self.params.width + i]))
     }
 
@@ -509,7 +591,9 @@ impl SynthScene {
     /// Vehicles visible in frame `f`, back to front (larger depth first).
     pub fn draw_order(&self, f: usize) -> Vec<usize> {
         let t = f as f64;
-        let mut order: Vec<usize> = (0..self.vehicles.len()).filter(|&v| self.visible(v, f)).collect();
+        let mut order: Vec<usize> = (0..self.vehicles.len())
+            .filter(|&v| self.visible(v, f))
+            .collect();
         let z = |v: usize| {
             let veh = &self.vehicles[v];
             veh.depth[0] + veh.depth[1] * (t - veh.t_ref)

@@ -60,9 +60,17 @@ fn png_err(e: png::EncodingError) -> io::Error {
 }
 
 /// Write 8-bit pixels (`channels` 1 or 3) as a PNG file.
-pub(crate) fn write_png(path: &Path, w: usize, h: usize, channels: usize, data: &[u8]) -> io::Result<()> {
+pub(crate) fn write_png(
+    path: &Path,
+    w: usize,
+    h: usize,
+    channels: usize,
+    data: &[u8],
+) -> io::Result<()> {
     let file = BufWriter::new(fs::File::create(path)?);
-    let dims = |x: usize| u32::try_from(x).map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "image too large"));
+    let dims = |x: usize| {
+        u32::try_from(x).map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "image too large"))
+    };
     let mut enc = png::Encoder::new(file, dims(w)?, dims(h)?);
     enc.set_color(if channels == 1 {
         png::ColorType::Grayscale
@@ -104,7 +112,8 @@ pub fn write_y4m(scene: &SynthScene, path: &Path) -> io::Result<()> {
             Layout::Mono => [&fr.planes[0][..], empty, empty],
             _ => [&fr.planes[0][..], &fr.planes[1][..], &fr.planes[2][..]],
         };
-        enc.write_frame(&y4m::Frame::new(planes, None)).map_err(y4m_err)?;
+        enc.write_frame(&y4m::Frame::new(planes, None))
+            .map_err(y4m_err)?;
     }
     Ok(())
 }
@@ -112,7 +121,10 @@ pub fn write_y4m(scene: &SynthScene, path: &Path) -> io::Result<()> {
 /// Round to `d` decimals for text output, never printing `-0`.
 fn fmt(x: f64, d: usize) -> String {
     let s = format!("{x:.d$}");
-    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
         s.trim_start_matches('-').to_string()
     } else {
         s
@@ -123,7 +135,9 @@ fn fmt(x: f64, d: usize) -> String {
 /// visible frames within the clip (the fully visible frame nearest each of
 /// four evenly spaced times); none if it has fewer than three.
 pub(crate) fn key_frames(scene: &SynthScene, v: usize) -> Vec<usize> {
-    let full: Vec<usize> = (0..scene.params.frames).filter(|&f| scene.fully_visible(v, f)).collect();
+    let full: Vec<usize> = (0..scene.params.frames)
+        .filter(|&f| scene.fully_visible(v, f))
+        .collect();
     let (Some(&first), Some(&last)) = (full.first(), full.last()) else {
         return Vec::new();
     };
@@ -134,7 +148,9 @@ pub(crate) fn key_frames(scene: &SynthScene, v: usize) -> Vec<usize> {
     let mut keys: Vec<usize> = (0..k)
         .filter_map(|i| {
             let target = first + i * (last - first) / (k - 1);
-            full.iter().copied().min_by_key(|&f| (f.abs_diff(target), f))
+            full.iter()
+                .copied()
+                .min_by_key(|&f| (f.abs_diff(target), f))
         })
         .collect();
     keys.dedup();
@@ -155,7 +171,11 @@ pub(crate) fn annotations(scene: &SynthScene) -> String {
         if keys.is_empty() {
             continue;
         }
-        let dir = if v.approaching { "approaching" } else { "receding" };
+        let dir = if v.approaching {
+            "approaching"
+        } else {
+            "receding"
+        };
         let _ = writeln!(s, "\n# {} ({}), lane {}, {}", v.name, v.kind, v.lane, dir);
         let _ = writeln!(s, "[[vehicle]]\nname = \"{}\"\nkeys = [", v.name);
         for f in keys {
@@ -260,7 +280,8 @@ impl Sha256 {
     pub fn new() -> Sha256 {
         Sha256 {
             h: [
-                0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19,
+                0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab,
+                0x5be0cd19,
             ],
             buf: Vec::with_capacity(64),
             len: 0,
@@ -275,17 +296,33 @@ impl Sha256 {
         for i in 16..64 {
             let s0 = w[i - 15].rotate_right(7) ^ w[i - 15].rotate_right(18) ^ (w[i - 15] >> 3);
             let s1 = w[i - 2].rotate_right(17) ^ w[i - 2].rotate_right(19) ^ (w[i - 2] >> 10);
-            w[i] = w[i - 16].wrapping_add(s0).wrapping_add(w[i - 7]).wrapping_add(s1);
+            w[i] = w[i - 16]
+                .wrapping_add(s0)
+                .wrapping_add(w[i - 7])
+                .wrapping_add(s1);
         }
         let mut v = self.h;
         for i in 0..64 {
             let s1 = v[4].rotate_right(6) ^ v[4].rotate_right(11) ^ v[4].rotate_right(25);
             let ch = (v[4] & v[5]) ^ (!v[4] & v[6]);
-            let t1 = v[7].wrapping_add(s1).wrapping_add(ch).wrapping_add(K[i]).wrapping_add(w[i]);
+            let t1 = v[7]
+                .wrapping_add(s1)
+                .wrapping_add(ch)
+                .wrapping_add(K[i])
+                .wrapping_add(w[i]);
             let s0 = v[0].rotate_right(2) ^ v[0].rotate_right(13) ^ v[0].rotate_right(22);
             let maj = (v[0] & v[1]) ^ (v[0] & v[2]) ^ (v[1] & v[2]);
             let t2 = s0.wrapping_add(maj);
-            v = [t1.wrapping_add(t2), v[0], v[1], v[2], v[3].wrapping_add(t1), v[4], v[5], v[6]];
+            v = [
+                t1.wrapping_add(t2),
+                v[0],
+                v[1],
+                v[2],
+                v[3].wrapping_add(t1),
+                v[4],
+                v[5],
+                v[6],
+            ];
         }
         for (h, x) in self.h.iter_mut().zip(v) {
             *h = h.wrapping_add(x);
@@ -354,7 +391,11 @@ pub fn write_fixture(scene: &SynthScene, dir: &Path) -> io::Result<()> {
     fs::write(dir.join("windows.csv"), windows_csv(scene))?;
     let bg: Vec<u8> = scene.bg_rgb.iter().flatten().copied().collect();
     write_png(&dir.join("background.png"), w, h, 3, &bg)?;
-    let occ: Vec<u8> = scene.occluder.iter().map(|&o| if o { 255 } else { 0 }).collect();
+    let occ: Vec<u8> = scene
+        .occluder
+        .iter()
+        .map(|&o| if o { 255 } else { 0 })
+        .collect();
     write_png(&dir.join("occluder.png"), w, h, 1, &occ)?;
     let (cw, ch, contact) = contact_sheet(scene);
     write_png(&dir.join("contact.png"), cw, ch, 3, &contact)?;

@@ -118,7 +118,11 @@ pub(crate) mod road {
 pub(crate) fn ground(l: f64, d: f64, salt: u64) -> Rgb {
     use road::*;
     let al = l.abs();
-    let grain = unit(hash3((l * 40.0).floor() as i64, (d * 40.0).floor() as i64, salt ^ 7)) - 0.5;
+    let grain = unit(hash3(
+        (l * 40.0).floor() as i64,
+        (d * 40.0).floor() as i64,
+        salt ^ 7,
+    )) - 0.5;
     let mut c;
     if al < SHOULDER + 0.05 {
         // Asphalt: mottled, with darker wheel tracks and repair patches.
@@ -163,7 +167,8 @@ pub(crate) fn ground(l: f64, d: f64, salt: u64) -> Rgb {
         };
         c = [68.0 + 30.0 * n, 108.0 + 34.0 * n, 44.0 + 16.0 * n];
         c = scale(add(c, 16.0 * grain), stripe);
-        let rough = ramp(al, SHOULDER + 3.0, SHOULDER + 6.0) * ramp(fbm(l * 0.3, d * 0.12, salt ^ 13), 0.45, 0.6);
+        let rough = ramp(al, SHOULDER + 3.0, SHOULDER + 6.0)
+            * ramp(fbm(l * 0.3, d * 0.12, salt ^ 13), 0.45, 0.6);
         c = mix(c, [40.0 + 20.0 * n, 66.0 + 20.0 * n, 34.0], rough);
         // Kerb stone between shoulder and grass.
         if al < SHOULDER + 0.25 {
@@ -205,8 +210,19 @@ pub(crate) fn gantry(l: f64, h: f64, salt: u64) -> Option<Rgb> {
             let row = (v * 5.0).floor();
             let in_row = (v * 5.0).fract();
             let word = hash3((u * 9.0).floor() as i64, row as i64, salt ^ 21);
-            let text = row >= 1.0 && row <= 2.0 && in_row > 0.25 && in_row < 0.8 && u > 0.12 && u < 0.88 && word % 5 != 0;
-            let arrow = row >= 3.0 && (u - 0.5).abs() < 0.04 + 0.12 * (1.0 - (v - 0.6) / 0.35).clamp(0.0, 1.0) * if v < 0.75 { 1.0 } else { 0.25 };
+            let text = row >= 1.0
+                && row <= 2.0
+                && in_row > 0.25
+                && in_row < 0.8
+                && u > 0.12
+                && u < 0.88
+                && word % 5 != 0;
+            let arrow = row >= 3.0
+                && (u - 0.5).abs()
+                    < 0.04
+                        + 0.12
+                            * (1.0 - (v - 0.6) / 0.35).clamp(0.0, 1.0)
+                            * if v < 0.75 { 1.0 } else { 0.25 };
             return Some(if text || arrow {
                 [230.0, 232.0, 236.0]
             } else {
@@ -218,7 +234,11 @@ pub(crate) fn gantry(l: f64, h: f64, salt: u64) -> Option<Rgb> {
     if al < POST_L + POST_HW && h > BEAM.0 && h < BEAM.1 {
         let v = (h - BEAM.0) / (BEAM.1 - BEAM.0);
         let k = if v < 0.18 { 0.72 } else { 0.95 + 0.08 * v };
-        let splice = if ((l + 30.0) / 3.0).fract() < 0.06 { 0.85 } else { 1.0 };
+        let splice = if ((l + 30.0) / 3.0).fract() < 0.06 {
+            0.85
+        } else {
+            1.0
+        };
         return Some(scale([138.0, 142.0, 148.0], k * splice));
     }
     None
@@ -400,14 +420,28 @@ fn glass(x: f64, y: f64, w: f64, y0: f64, y1: f64, i0: f64, i1: f64) -> Option<(
 }
 
 /// Number plate: light background with dark character blocks.
-fn plate(x: f64, y: f64, x0: f64, x1: f64, y0: f64, y1: f64, yellow: bool, salt: u64) -> Option<Rgb> {
+fn plate(
+    x: f64,
+    y: f64,
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    yellow: bool,
+    salt: u64,
+) -> Option<Rgb> {
     if !in_rect(x, y, x0, x1, y0, y1) {
         return None;
     }
     let u = (x - x0) / (x1 - x0);
     let v = (y - y0) / (y1 - y0);
     let ch = (u * 8.0).floor() as i64;
-    let dark = v > 0.2 && v < 0.8 && u > 0.06 && u < 0.94 && (u * 8.0).fract() > 0.18 && hash3(ch, 0, salt) % 4 != 0;
+    let dark = v > 0.2
+        && v < 0.8
+        && u > 0.06
+        && u < 0.94
+        && (u * 8.0).fract() > 0.18
+        && hash3(ch, 0, salt) % 4 != 0;
     Some(if dark {
         [30.0, 30.0, 34.0]
     } else if yellow {
@@ -421,7 +455,8 @@ fn plate(x: f64, y: f64, x0: f64, x1: f64, y0: f64, y1: f64, yellow: bool, salt:
 /// centred at `hl` (moves with time).
 fn glass_colour(gu: f64, gv: f64, hl: f64, tint: f64) -> Rgb {
     let base = [34.0 + 14.0 * gv, 44.0 + 16.0 * gv, 56.0 + 18.0 * gv + tint];
-    let band = bump((gu + 0.45 * gv - hl) / 0.16) * 150.0 + bump((gu + 0.45 * gv - hl - 0.22) / 0.05) * 60.0;
+    let band = bump((gu + 0.45 * gv - hl) / 0.16) * 150.0
+        + bump((gu + 0.45 * gv - hl - 0.22) / 0.05) * 60.0;
     add(base, band)
 }
 
@@ -439,7 +474,11 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
     let tail = [196.0, 24.0, 22.0];
     let lower = |y0: f64| -> Option<Rgb> {
         if y < y0 {
-            Some(if pair(x, y, w, 0.1, 0.38, 0.0, y0) { tyre } else { under })
+            Some(if pair(x, y, w, 0.1, 0.38, 0.0, y0) {
+                tyre
+            } else {
+                under
+            })
         } else {
             None
         }
@@ -465,7 +504,9 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
                 return trim; // roof rails
             }
             if lv.front {
-                if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.2 * s, 0.32 * s, false, lv.salt) {
+                if let Some(col) =
+                    plate(x, y, c - 0.26, c + 0.26, 0.2 * s, 0.32 * s, false, lv.salt)
+                {
                     return col;
                 }
                 if in_rect(x, y, 0.0, w, 0.18, 0.34 * s) {
@@ -477,19 +518,28 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
                 }
                 if in_rect(x, y, c - 0.38 * s, c + 0.38 * s, 0.37 * s, 0.56 * s) {
                     let slat = ((y * 45.0).floor() as i64).rem_euclid(2) == 0;
-                    return if slat { [26.0, 26.0, 28.0] } else { [70.0, 70.0, 74.0] };
+                    return if slat {
+                        [26.0, 26.0, 28.0]
+                    } else {
+                        [70.0, 70.0, 74.0]
+                    };
                 }
                 if y > 0.62 * s && y < gy0 {
                     return scale(paint, 1.12); // bonnet catches the sky
                 }
             } else {
-                if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.4 * s, 0.52 * s, true, lv.salt) {
+                if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.4 * s, 0.52 * s, true, lv.salt)
+                {
                     return col;
                 }
                 if in_rect(x, y, 0.0, w, 0.18, 0.36 * s) {
                     return trim;
                 }
-                let (t0, t1) = if k == Kind::Hatchback { (0.66, 0.92) } else { (0.6 * s, 0.76 * s) };
+                let (t0, t1) = if k == Kind::Hatchback {
+                    (0.66, 0.92)
+                } else {
+                    (0.6 * s, 0.76 * s)
+                };
                 if pair(x, y, w, 0.04, 0.36, t0, t1) {
                     let inner = pair(x, y, w, 0.25, 0.36, t0, t1);
                     return if inner { [230.0, 150.0, 60.0] } else { tail };
@@ -582,7 +632,11 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
             }
             if in_rect(x, y, c - 0.72, c + 0.72, 0.65, 1.55) {
                 let slat = ((y * 14.0).floor() as i64).rem_euclid(2) == 0;
-                return if slat { [30.0, 30.0, 32.0] } else { scale(paint, 0.75) };
+                return if slat {
+                    [30.0, 30.0, 32.0]
+                } else {
+                    scale(paint, 0.75)
+                };
             }
             if in_rect(x, y, c - 0.6, c + 0.6, 1.6, 1.72) {
                 return [215.0, 215.0, 215.0]; // maker's badge bar
@@ -595,8 +649,13 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
             }
             if lv.front {
                 if in_rect(x, y, 0.3, w - 0.3, 2.78, 3.04) {
-                    let led = ((x * 18.0).fract() < 0.6) && hash3((x * 18.0).floor() as i64, 1, lv.salt) % 3 != 0;
-                    return if led && y > 2.84 && y < 2.98 { [250.0, 160.0, 30.0] } else { [20.0, 20.0, 22.0] };
+                    let led = ((x * 18.0).fract() < 0.6)
+                        && hash3((x * 18.0).floor() as i64, 1, lv.salt) % 3 != 0;
+                    return if led && y > 2.84 && y < 2.98 {
+                        [250.0, 160.0, 30.0]
+                    } else {
+                        [20.0, 20.0, 22.0]
+                    };
                 }
                 if let Some((gu, gv)) = glass(x, y, w, 1.0, 2.72, 0.1, 0.12) {
                     return glass_colour(gu, gv, hl, 10.0);
@@ -616,7 +675,11 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
                 }
                 if in_rect(x, y, 0.4, w - 0.4, 0.62, 0.9) {
                     let slat = ((x * 20.0).floor() as i64).rem_euclid(2) == 0;
-                    return if slat { [40.0, 40.0, 42.0] } else { scale(paint, 0.8) };
+                    return if slat {
+                        [40.0, 40.0, 42.0]
+                    } else {
+                        scale(paint, 0.8)
+                    };
                 }
             }
             if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.24, 0.36, !lv.front, lv.salt) {
@@ -630,7 +693,11 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
         Kind::Motorbike => {
             if y > 1.2 {
                 // Helmet, with a darker rim.
-                let rim = if y < 1.26 { 0.6 } else { 0.9 + 0.4 * (y - 1.26) };
+                let rim = if y < 1.26 {
+                    0.6
+                } else {
+                    0.9 + 0.4 * (y - 1.26)
+                };
                 return scale(lv.paint, rim);
             }
             if y > 0.78 {

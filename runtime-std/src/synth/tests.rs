@@ -17,10 +17,19 @@ fn sha256_known_vectors() {
         h.update(d);
         h.hex()
     };
-    assert_eq!(hex(b""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
-    assert_eq!(hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    assert_eq!(
+        hex(b""),
+        "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
+    );
+    assert_eq!(
+        hex(b"abc"),
+        "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+    );
     let long = b"abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";
-    assert_eq!(hex(long), "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+    assert_eq!(
+        hex(long),
+        "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1"
+    );
     // Fed in pieces.
     let mut h = Sha256::new();
     for c in long.chunks(7) {
@@ -40,7 +49,12 @@ fn trajectory_is_exactly_rational() {
             let w = s.window(vi, t);
             for c in 0..4 {
                 let r = rational(&v.traj[c], t - v.t_ref);
-                assert!((w[c] - r).abs() < 1e-9, "{} coord {c} at t={t}: {} vs {r}", v.name, w[c]);
+                assert!(
+                    (w[c] - r).abs() < 1e-9,
+                    "{} coord {c} at t={t}: {} vs {r}",
+                    v.name,
+                    w[c]
+                );
             }
             // Shared denominator, r = V / Z0, pole outside the path.
             for c in 0..4 {
@@ -53,7 +67,15 @@ fn trajectory_is_exactly_rational() {
 
 #[test]
 fn vehicles_are_varied_and_enter_and_leave_at_edges() {
-    let s = scene();
+    for seed in 1..=4 {
+        check_vehicles(&SynthScene::generate(&SynthParams {
+            seed,
+            ..SynthParams::default()
+        }));
+    }
+}
+
+fn check_vehicles(s: &SynthScene) {
     let (w, h) = (s.params.width as f64, s.params.height as f64);
     assert!(s.vehicles.len() >= 6);
     let kinds: std::collections::BTreeSet<_> = s.vehicles.iter().map(|v| v.kind).collect();
@@ -63,22 +85,49 @@ fn vehicles_are_varied_and_enter_and_leave_at_edges() {
     let mut complete = 0;
     for (vi, v) in s.vehicles.iter().enumerate() {
         assert!((6..=12).contains(&v.polygon.len()), "{}", v.name);
-        assert!(v.polygon.iter().all(|p| (0.0..=1.0).contains(&p[0]) && (0.0..=1.0).contains(&p[1])));
+        assert!(v
+            .polygon
+            .iter()
+            .all(|p| (0.0..=1.0).contains(&p[0]) && (0.0..=1.0).contains(&p[1])));
         let (a, b) = v.path;
         let meets = |t: i64| s.meets(&s.window(vi, t as f64));
-        assert!(meets(a) && meets(b) && !meets(a - 1) && !meets(b + 1), "{}", v.name);
+        assert!(
+            meets(a) && meets(b) && !meets(a - 1) && !meets(b + 1),
+            "{}",
+            v.name
+        );
         let crosses = |t: i64| {
             let win = s.window(vi, t as f64);
             win[0] < 0.0 || win[1] < 0.0 || win[2] > w || win[3] > h
         };
-        assert!(crosses(a) && crosses(b), "{} does not cross an edge", v.name);
+        assert!(
+            crosses(a) && crosses(b),
+            "{} does not cross an edge",
+            v.name
+        );
+        assert!(
+            output::key_frames(s, vi).len() >= 3,
+            "{} has too few key frames",
+            v.name
+        );
         if a > 0 && b < s.params.frames as i64 - 1 {
             complete += 1;
         }
     }
-    assert!(complete * 2 > s.vehicles.len(), "most vehicles enter and leave within the clip");
-    assert!(s.vehicles.iter().any(|v| v.path.0 < 0), "one already in view at frame 0");
-    assert!(s.vehicles.iter().any(|v| v.path.1 >= s.params.frames as i64), "one still in view at the end");
+    assert!(
+        complete * 2 > s.vehicles.len(),
+        "most vehicles enter and leave within the clip"
+    );
+    assert!(
+        s.vehicles.iter().any(|v| v.path.0 < 0),
+        "one already in view at frame 0"
+    );
+    assert!(
+        s.vehicles
+            .iter()
+            .any(|v| v.path.1 >= s.params.frames as i64),
+        "one still in view at the end"
+    );
 }
 
 #[test]
@@ -117,7 +166,10 @@ fn occluder_on_top_and_values_in_range() {
                 if k == 0 || layout == Layout::Rgb {
                     for (i, &o) in s.occluder.iter().enumerate() {
                         if o {
-                            assert_eq!(plane[i], s.background.planes[k][i], "frame {f} plane {k} pixel {i}");
+                            assert_eq!(
+                                plane[i], s.background.planes[k][i],
+                                "frame {f} plane {k} pixel {i}"
+                            );
                         }
                     }
                 }
@@ -155,7 +207,10 @@ fn draw_order_is_far_to_near() {
             })
             .collect();
         assert!(z.windows(2).all(|p| p[0] >= p[1]));
-        assert_eq!(order.len(), (0..s.vehicles.len()).filter(|&v| s.visible(v, f)).count());
+        assert_eq!(
+            order.len(),
+            (0..s.vehicles.len()).filter(|&v| s.visible(v, f)).count()
+        );
     }
 }
 
@@ -182,6 +237,28 @@ fn appearance_and_alpha_agree() {
         assert!((area - exact).abs() < 1e-5, "{area} vs {exact}");
         assert!(shadow.iter().any(|&x| x < 0.8), "a visible shadow");
     }
+}
+
+#[test]
+fn y4m_holds_every_frame() {
+    let p = SynthParams {
+        frames: 3,
+        ..SynthParams::default()
+    };
+    let s = SynthScene::generate(&p);
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let path = tmp.path().join("v.y4m");
+    write_y4m(&s, &path).expect("y4m");
+    let bytes = std::fs::read(&path).expect("read");
+    let header = b"YUV4MPEG2 W320 H240 F30:1 C420jpeg\n";
+    assert!(bytes.starts_with(header));
+    let frame = Layout::Yuv420.frame_bytes(320, 240);
+    assert_eq!(bytes.len(), header.len() + 3 * (6 + frame));
+    let f2 = s.frame(2);
+    assert_eq!(
+        &bytes[bytes.len() - frame..][..320 * 240],
+        &f2.planes[0][..]
+    );
 }
 
 fn fixture_dir() -> PathBuf {
@@ -242,10 +319,21 @@ fn dump_pictures() {
         for i in 0..96 * 128 {
             for k in 0..3 {
                 let x = fr.planes[k][i] as f32;
-                rgb.push(if x == 0.0 { (sh[i] * 255.0) as u8 } else { x as u8 });
+                rgb.push(if x == 0.0 {
+                    (sh[i] * 255.0) as u8
+                } else {
+                    x as u8
+                });
             }
         }
-        output::write_png(&dir.join(format!("sprite-{}.png", v.name)), 96, 128, 3, &rgb).expect("png");
+        output::write_png(
+            &dir.join(format!("sprite-{}.png", v.name)),
+            96,
+            128,
+            3,
+            &rgb,
+        )
+        .expect("png");
     }
     for (vi, v) in s.vehicles.iter().enumerate() {
         let keys = output::key_frames(&s, vi);
