@@ -110,12 +110,12 @@ impl Camera {
     }
 
     /// Camera `(X, Z)` of road point lateral `l`, distance `d`.
-    fn to_cam(&self, l: f64, d: f64) -> (f64, f64) {
+    fn to_cam(self, l: f64, d: f64) -> (f64, f64) {
         (l * self.ca + d * self.sa, -l * self.sa + d * self.ca)
     }
 
     /// Road `(l, d)` of camera point `(X, Z)` on the road plane.
-    fn to_road(&self, x: f64, z: f64) -> (f64, f64) {
+    fn to_road(self, x: f64, z: f64) -> (f64, f64) {
         (x * self.ca - z * self.sa, x * self.sa + z * self.ca)
     }
 }

@@ -14,9 +14,9 @@ pub(crate) fn to_frame(rgb: &[[u8; 3]], w: usize, h: usize, layout: Layout) -> F
     let mut frame = Frame::filled(layout, w, h, [0, 0, 0]);
     match layout {
         Layout::Rgb => {
-            for (i, p) in rgb.iter().enumerate() {
-                for k in 0..3 {
-                    frame.planes[k][i] = p[k];
+            for (k, plane) in frame.planes.iter_mut().enumerate() {
+                for (o, p) in plane.iter_mut().zip(rgb) {
+                    *o = p[k];
                 }
             }
         }

@@ -135,7 +135,7 @@ pub(crate) fn ground(l: f64, d: f64, salt: u64) -> Rgb {
             let track = bump((lane_pos - 0.85) / 0.45) + bump((lane_pos - 2.75) / 0.45);
             c = scale(c, 1.0 - 0.1 * track);
             let cell = hash3((l / 3.0).floor() as i64, (d / 9.0).floor() as i64, salt ^ 3);
-            if cell % 7 == 0 {
+            if unit(cell) < 0.15 {
                 let px = ((l / 3.0).fract() + 1.0).fract();
                 let py = ((d / 9.0).fract() + 1.0).fract();
                 let edge = bump((px - 0.5) / 0.32) * bump((py - 0.4) / 0.3);
@@ -203,20 +203,19 @@ pub(crate) fn gantry(l: f64, h: f64, salt: u64) -> Option<Rgb> {
                 let rib = if (v * 6.0).fract() < 0.15 { 0.85 } else { 1.0 };
                 return Some(scale([112.0, 114.0, 116.0], rib));
             }
-            let border = u < 0.03 || u > 0.97 || v < 0.05 || v > 0.95;
+            let border = !(0.03..=0.97).contains(&u) || !(0.05..=0.95).contains(&v);
             if border {
                 return Some([235.0, 235.0, 235.0]);
             }
             let row = (v * 5.0).floor();
             let in_row = (v * 5.0).fract();
             let word = hash3((u * 9.0).floor() as i64, row as i64, salt ^ 21);
-            let text = row >= 1.0
-                && row <= 2.0
+            let text = (1.0..=2.0).contains(&row)
                 && in_row > 0.25
                 && in_row < 0.8
                 && u > 0.12
                 && u < 0.88
-                && word % 5 != 0;
+                && unit(word) >= 0.2;
             let arrow = row >= 3.0
                 && (u - 0.5).abs()
                     < 0.04
@@ -420,16 +419,8 @@ fn glass(x: f64, y: f64, w: f64, y0: f64, y1: f64, i0: f64, i1: f64) -> Option<(
 }
 
 /// Number plate: light background with dark character blocks.
-fn plate(
-    x: f64,
-    y: f64,
-    x0: f64,
-    x1: f64,
-    y0: f64,
-    y1: f64,
-    yellow: bool,
-    salt: u64,
-) -> Option<Rgb> {
+fn plate(x: f64, y: f64, r: [f64; 4], yellow: bool, salt: u64) -> Option<Rgb> {
+    let [x0, x1, y0, y1] = r;
     if !in_rect(x, y, x0, x1, y0, y1) {
         return None;
     }
@@ -441,7 +432,7 @@ fn plate(
         && u > 0.06
         && u < 0.94
         && (u * 8.0).fract() > 0.18
-        && hash3(ch, 0, salt) % 4 != 0;
+        && unit(hash3(ch, 0, salt)) >= 0.25;
     Some(if dark {
         [30.0, 30.0, 34.0]
     } else if yellow {
@@ -504,9 +495,13 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
                 return trim; // roof rails
             }
             if lv.front {
-                if let Some(col) =
-                    plate(x, y, c - 0.26, c + 0.26, 0.2 * s, 0.32 * s, false, lv.salt)
-                {
+                if let Some(col) = plate(
+                    x,
+                    y,
+                    [c - 0.26, c + 0.26, 0.2 * s, 0.32 * s],
+                    false,
+                    lv.salt,
+                ) {
                     return col;
                 }
                 if in_rect(x, y, 0.0, w, 0.18, 0.34 * s) {
@@ -528,7 +523,8 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
                     return scale(paint, 1.12); // bonnet catches the sky
                 }
             } else {
-                if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.4 * s, 0.52 * s, true, lv.salt)
+                if let Some(col) =
+                    plate(x, y, [c - 0.26, c + 0.26, 0.4 * s, 0.52 * s], true, lv.salt)
                 {
                     return col;
                 }
@@ -561,7 +557,7 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
                 if let Some((gu, gv)) = glass(x, y, w, 1.34, 2.22, 0.12, 0.2) {
                     return glass_colour(gu, gv, hl, 6.0);
                 }
-                if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.22, 0.34, false, lv.salt) {
+                if let Some(col) = plate(x, y, [c - 0.26, c + 0.26, 0.22, 0.34], false, lv.salt) {
                     return col;
                 }
                 if in_rect(x, y, 0.0, w, 0.18, 0.36) {
@@ -574,7 +570,7 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
                     return [34.0, 34.0, 36.0];
                 }
             } else {
-                if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.38, 0.5, true, lv.salt) {
+                if let Some(col) = plate(x, y, [c - 0.26, c + 0.26, 0.38, 0.5], true, lv.salt) {
                     return col;
                 }
                 if in_rect(x, y, 0.0, w, 0.18, 0.34) {
@@ -621,7 +617,7 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
             if in_rect(x, y, 0.2, w - 0.2, 2.62, 2.8) {
                 return scale(paint, 0.6); // sun visor
             }
-            if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.3, 0.42, !lv.front, lv.salt) {
+            if let Some(col) = plate(x, y, [c - 0.26, c + 0.26, 0.3, 0.42], !lv.front, lv.salt) {
                 return col;
             }
             if in_rect(x, y, 0.06, w - 0.06, 0.2, 0.55) {
@@ -650,7 +646,7 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
             if lv.front {
                 if in_rect(x, y, 0.3, w - 0.3, 2.78, 3.04) {
                     let led = ((x * 18.0).fract() < 0.6)
-                        && hash3((x * 18.0).floor() as i64, 1, lv.salt) % 3 != 0;
+                        && unit(hash3((x * 18.0).floor() as i64, 1, lv.salt)) >= 0.33;
                     return if led && y > 2.84 && y < 2.98 {
                         [250.0, 160.0, 30.0]
                     } else {
@@ -682,7 +678,7 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
                     };
                 }
             }
-            if let Some(col) = plate(x, y, c - 0.26, c + 0.26, 0.24, 0.36, !lv.front, lv.salt) {
+            if let Some(col) = plate(x, y, [c - 0.26, c + 0.26, 0.24, 0.36], !lv.front, lv.salt) {
                 return col;
             }
             if in_rect(x, y, 0.0, w, 0.16, 0.38) {
@@ -710,7 +706,7 @@ pub(crate) fn body_colour(k: Kind, lv: &Livery, x: f64, y: f64, hl: f64) -> Rgb 
             if y < 0.42 {
                 return tyre;
             }
-            if let Some(col) = plate(x, y, c - 0.12, c + 0.12, 0.44, 0.56, true, lv.salt) {
+            if let Some(col) = plate(x, y, [c - 0.12, c + 0.12, 0.44, 0.56], true, lv.salt) {
                 return col;
             }
             if in_rect(x, y, c - 0.09, c + 0.09, 0.6, 0.68) {

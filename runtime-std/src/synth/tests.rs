@@ -47,13 +47,12 @@ fn trajectory_is_exactly_rational() {
         for k in 0..=200 {
             let t = a as f64 - 5.0 + (b - a + 10) as f64 * k as f64 / 200.0;
             let w = s.window(vi, t);
-            for c in 0..4 {
-                let r = rational(&v.traj[c], t - v.t_ref);
+            for (c, (&wc, traj)) in w.iter().zip(&v.traj).enumerate() {
+                let r = rational(traj, t - v.t_ref);
                 assert!(
-                    (w[c] - r).abs() < 1e-9,
-                    "{} coord {c} at t={t}: {} vs {r}",
-                    v.name,
-                    w[c]
+                    (wc - r).abs() < 1e-9,
+                    "{} coord {c} at t={t}: {wc} vs {r}",
+                    v.name
                 );
             }
             // Shared denominator, r = V / Z0, pole outside the path.
@@ -316,11 +315,11 @@ fn dump_pictures() {
     for (vi, v) in s.vehicles.iter().enumerate() {
         let (fr, sh) = rs.appearance(vi, v.t_ref, 96, 128);
         let mut rgb = Vec::new();
-        for i in 0..96 * 128 {
+        for (i, &shi) in sh.iter().enumerate() {
             for k in 0..3 {
                 let x = fr.planes[k][i] as f32;
                 rgb.push(if x == 0.0 {
-                    (sh[i] * 255.0) as u8
+                    (shi * 255.0) as u8
                 } else {
                     x as u8
                 });
