@@ -25,12 +25,7 @@ impl Frame {
                 vec![fill[p]; w * h]
             })
             .collect();
-        Frame {
-            layout,
-            width,
-            height,
-            planes,
-        }
+        Frame { layout, width, height, planes }
     }
 
     /// Size `(width, height)` of plane `p`.
