@@ -5,7 +5,9 @@
 //! camera: the image plane is vertical and the principal point lies above
 //! the frame, so the horizon is just out of view and vertical things stay
 //! vertical). A sign gantry crosses the road; it is the static occluder and is
-//! drawn on top of the vehicles in every frame.
+//! drawn on top of the vehicles in every frame (its beam and signs; the lower
+//! parts of its posts are only ever passed in front of, so they are plain
+//! background).
 //!
 //! Vehicles are planar billboards parallel to the image plane, standing on
 //! the road in their lane and moving at constant 3-D speed along it. All of a
@@ -345,7 +347,12 @@ impl SynthScene {
                 let hg = cam.hc - yn * zg;
                 let (c, d) = match paint::gantry(lg, hg, salt) {
                     Some(c) => {
-                        occ_ss[sy * sw + sx] = true;
+                        // The beam and signs are in front of every vehicle
+                        // they overlap in the image (vehicles are lower than
+                        // the beam, the camera higher). The posts' lower parts
+                        // are only ever overlapped by nearer vehicles, which
+                        // are in front of them: background, not occluder.
+                        occ_ss[sy * sw + sx] = hg >= paint::road::BEAM.0 - 0.1;
                         (c, paint::road::GANTRY_D)
                     }
                     None => {

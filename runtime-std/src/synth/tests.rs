@@ -336,6 +336,31 @@ fn dump_pictures() {
     }
     for (vi, v) in s.vehicles.iter().enumerate() {
         let keys = output::key_frames(&s, vi);
+        let edges = |t: i64| {
+            let win = s.window(vi, t as f64);
+            let mut e = String::new();
+            for (cut, name) in [
+                (win[0] < 0.0, 'L'),
+                (win[1] < 0.0, 'T'),
+                (win[2] > w as f64, 'R'),
+                (win[3] > h as f64, 'B'),
+            ] {
+                if cut {
+                    e.push(name);
+                }
+            }
+            e
+        };
+        let hidden: Vec<usize> = (0..s.params.frames)
+            .filter(|&f| s.occluded(vi, f))
+            .collect();
+        eprintln!(
+            "  enters {} leaves {} occluded frames {:?}..{:?}",
+            edges(v.path.0),
+            edges(v.path.1),
+            hidden.first(),
+            hidden.last()
+        );
         eprintln!(
             "{:12} {:9} lane {} {} path {:?} keys {:?} t_ref {} z {:?}",
             v.name,
@@ -347,5 +372,23 @@ fn dump_pictures() {
             v.t_ref,
             v.depth
         );
+    }
+}
+
+#[test]
+fn occluder_only_hides_vehicles_behind_the_gantry() {
+    // Physical consistency of "occluder on top": a window touching an
+    // occluder pixel belongs to a vehicle farther than the gantry plane.
+    let s = scene();
+    let z_gantry_max = 24.0 * s.cam.ca + 12.0 * s.cam.sa;
+    for (vi, v) in s.vehicles.iter().enumerate() {
+        for f in 0..s.params.frames {
+            let z = v.depth[0] + v.depth[1] * (f as f64 - v.t_ref);
+            assert!(
+                !s.occluded(vi, f) || z > z_gantry_max,
+                "{} frame {f} z {z}",
+                v.name
+            );
+        }
     }
 }
