@@ -7,5 +7,6 @@ pub mod model;
 pub mod pack_writer;
 pub mod pipeline;
 pub mod reference;
+pub mod synth;
 pub mod toy;
 pub mod video;
