@@ -86,8 +86,14 @@ impl Default for AnalyzeOptions {
             energy: 0.9999,
             fit: FitKind::Joint,
             resample: Resample::Bicubic,
-            extrapolation: ArMethod::BurgDiff { order: 3, damping: 0.9 },
-            occlusion: OcclusionParams { frac: 0.002, ..OcclusionParams::default() },
+            extrapolation: ArMethod::BurgDiff {
+                order: 3,
+                damping: 0.9,
+            },
+            occlusion: OcclusionParams {
+                frac: 0.002,
+                ..OcclusionParams::default()
+            },
             occlusion_map: None,
             fps: None,
             max_common: 192,
@@ -238,7 +244,10 @@ pub fn analyze(
     opts: &AnalyzeOptions,
     progress: &mut dyn Progress,
 ) -> Result<Analysis, AnalyzeError> {
-    let open_opts = OpenOptions { fps_override: opts.fps, ..OpenOptions::default() };
+    let open_opts = OpenOptions {
+        fps_override: opts.fps,
+        ..OpenOptions::default()
+    };
 
     // Pass 1: the median background.
     let mut src = video::open_with(input, &open_opts)?;
@@ -260,7 +269,8 @@ pub fn analyze(
     let mut frames = 0usize;
     while let Some(f) = src.next_frame()? {
         for (m, plane) in medians.iter_mut().zip(&f.planes) {
-            m.push(plane).map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
+            m.push(plane)
+                .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
         }
         frames += 1;
         progress.advance(1);
@@ -270,7 +280,12 @@ pub fn analyze(
     if frames == 0 {
         return Err(AnalyzeError::EmptyVideo(input.to_path_buf()));
     }
-    let background = Frame { layout, width: w, height: h, planes: medians.into_iter().map(|m| m.finish()).collect() };
+    let background = Frame {
+        layout,
+        width: w,
+        height: h,
+        planes: medians.into_iter().map(|m| m.finish()).collect(),
+    };
 
     // Annotations, checked against the video.
     let ann: Annotations =
@@ -279,8 +294,18 @@ pub fn analyze(
     // Trajectories and paths.
     let mut tracks = Vec::new();
     for v in &ann.vehicles {
-        let keys: Vec<Key> = v.keys.iter().map(|k| Key { t: k.frame as f64, window: k.window }).collect();
-        let (k0, k1) = (v.keys[0].frame as i64, v.keys[v.keys.len() - 1].frame as i64);
+        let keys: Vec<Key> = v
+            .keys
+            .iter()
+            .map(|k| Key {
+                t: k.frame as f64,
+                window: k.window,
+            })
+            .collect();
+        let (k0, k1) = (
+            v.keys[0].frame as i64,
+            v.keys[v.keys.len() - 1].frame as i64,
+        );
         let fit_err = |fault: String| AnalyzeError::Fit {
             file: annotations.to_path_buf(),
             vehicle: v.name.clone(),
@@ -296,14 +321,23 @@ pub fn analyze(
             .ok_or_else(|| fit_err("the fitted window is not drawable between the keys".into()))?;
         // Trim the ends where the window has shrunk below 2 px: invisible,
         // and their coefficients would be guesses.
-        let big = |f: i64| fit.window(f as f64).is_some_and(|q| q[2] - q[0] >= 2.0 && q[3] - q[1] >= 2.0);
+        let big = |f: i64| {
+            fit.window(f as f64)
+                .is_some_and(|q| q[2] - q[0] >= 2.0 && q[3] - q[1] >= 2.0)
+        };
         while p0 < k0 && !big(p0) {
             p0 += 1;
         }
         while p1 > k1 && !big(p1) {
             p1 -= 1;
         }
-        tracks.push(Track { name: v.name.clone(), fit, path: (p0, p1), keys: v.keys.clone(), crops: Vec::new() });
+        tracks.push(Track {
+            name: v.name.clone(),
+            fit,
+            path: (p0, p1),
+            keys: v.keys.clone(),
+            crops: Vec::new(),
+        });
     }
 
     // Pass 2: occlusion statistics and crops.
@@ -314,7 +348,10 @@ pub fn analyze(
     let mut f = 0i64;
     while let Some(frame) = src.next_frame()? {
         if frame.width != w || frame.height != h || frame.layout != layout {
-            return Err(AnalyzeError::Video(VideoError::malformed(input, format!("frame {f} changes geometry"))));
+            return Err(AnalyzeError::Video(VideoError::malformed(
+                input,
+                format!("frame {f} changes geometry"),
+            )));
         }
         occ.push(&frame.planes[0]).ok();
         for t in tracks.iter_mut() {
@@ -345,7 +382,10 @@ pub fn analyze(
     };
 
     // Per-vehicle models.
-    progress.start("vehicle models (masks, shadows, PCA)", Some(tracks.len() as u64));
+    progress.start(
+        "vehicle models (masks, shadows, PCA)",
+        Some(tracks.len() as u64),
+    );
     let mut vehicles = Vec::new();
     let mut reports = Vec::new();
     let mut union = vec![false; w * h];
@@ -399,10 +439,16 @@ fn mark(mask: &mut [bool], w: usize, h: usize, win: [f64; 4]) {
 /// Read a hand-edited occlusion map: a grey (or RGB) PNG of the frame size,
 /// ≥ 128 = static.
 pub fn read_occlusion_png(file: &Path, w: usize, h: usize) -> Result<Vec<bool>, AnalyzeError> {
-    let err = |fault: String| AnalyzeError::OcclusionMap { file: file.to_path_buf(), fault };
+    let err = |fault: String| AnalyzeError::OcclusionMap {
+        file: file.to_path_buf(),
+        fault,
+    };
     let f = video::read_png(file).map_err(|e| err(e.to_string()))?;
     if f.width != w || f.height != h {
-        return Err(err(format!("occlusion map is {}x{}, the video is {w}x{h}", f.width, f.height)));
+        return Err(err(format!(
+            "occlusion map is {}x{}, the video is {w}x{h}",
+            f.width, f.height
+        )));
     }
     Ok(f.planes[0].iter().map(|&v| v >= 128).collect())
 }
@@ -463,34 +509,51 @@ fn model_vehicle(
                 let proposed = crop.and_then(|(_, win, crops)| {
                     let n = (win[2] - win[0]).round().max(1.0) as usize;
                     let m = (win[3] - win[1]).round().max(1.0) as usize;
-                    let img: Vec<u8> =
-                        to_grid(&crops[0], *win, n, m, Resample::Bilinear).iter().map(|&v| v.round() as u8).collect();
+                    let img: Vec<u8> = to_grid(&crops[0], *win, n, m, Resample::Bilinear)
+                        .iter()
+                        .map(|&v| v.round() as u8)
+                        .collect();
                     let bgc = Crop::take(&background.planes[0], w, h, *win, 3.0);
-                    let bg: Vec<u8> =
-                        to_grid(&bgc, *win, n, m, Resample::Bilinear).iter().map(|&v| v.round() as u8).collect();
-                    propose_mask(&img, &bg, n, m)
-                        .map(|p| p.iter().map(|q| [q[0] / n as f64, q[1] / m as f64]).collect::<Vec<_>>())
+                    let bg: Vec<u8> = to_grid(&bgc, *win, n, m, Resample::Bilinear)
+                        .iter()
+                        .map(|&v| v.round() as u8)
+                        .collect();
+                    propose_mask(&img, &bg, n, m).map(|p| {
+                        p.iter()
+                            .map(|q| [q[0] / n as f64, q[1] / m as f64])
+                            .collect::<Vec<_>>()
+                    })
                 });
-                proposed.unwrap_or_else(|| vec![[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]])
+                proposed
+                    .unwrap_or_else(|| vec![[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]])
             }
         };
         key_polys.push(poly);
     }
     let corr = correspond(&key_polys);
     let nv = corr.first().map_or(4, |p| p.len()).max(3);
-    let timed: Vec<(f64, Vec<[f64; 2]>)> =
-        t.keys.iter().zip(corr).map(|(k, p)| (k.frame as f64, p)).collect();
+    let timed: Vec<(f64, Vec<[f64; 2]>)> = t
+        .keys
+        .iter()
+        .zip(corr)
+        .map(|(k, p)| (k.frame as f64, p))
+        .collect();
 
     // Samples of the usable frames.
     let usable_frames: Vec<usize> = t
         .crops
         .iter()
         .enumerate()
-        .filter(|(_, (f, win, _))| *f >= 0 && (*f as usize) < frames && usable(*win, occlusion, w, h))
+        .filter(|(_, (f, win, _))| {
+            *f >= 0 && (*f as usize) < frames && usable(*win, occlusion, w, h)
+        })
         .map(|(i, _)| i)
         .collect();
     if usable_frames.is_empty() {
-        return Err(AnalyzeError::NoUsableFrames { file: ann_file.to_path_buf(), vehicle: t.name.clone() });
+        return Err(AnalyzeError::NoUsableFrames {
+            file: ann_file.to_path_buf(),
+            vehicle: t.name.clone(),
+        });
     }
     let n_hold = ((usable_frames.len() as f64) * opts.holdout).floor() as usize;
     let n_hold = n_hold.min(usable_frames.len().saturating_sub(1));
@@ -500,7 +563,16 @@ fn model_vehicle(
     let mut shadow_votes = 0usize;
     for &i in fit_frames {
         let (f, win, crops) = &t.crops[i];
-        let (s, dark) = sample_vector(*f as f64, *win, crops, background, &timed, (cw, ch), opts, true);
+        let (s, dark) = sample_vector(
+            *f as f64,
+            *win,
+            crops,
+            background,
+            &timed,
+            (cw, ch),
+            opts,
+            true,
+        );
         shadow_votes += dark as usize;
         samples.push(s);
     }
@@ -528,7 +600,11 @@ fn model_vehicle(
     })?;
     let k = choose_k(&p.eigenvalues, opts.energy, opts.levels).min(p.basis.len());
     let kept: f64 = p.eigenvalues[..k].iter().sum();
-    let energy = if p.total_energy > 0.0 { kept / p.total_energy } else { 1.0 };
+    let energy = if p.total_energy > 0.0 {
+        kept / p.total_energy
+    } else {
+        1.0
+    };
 
     // The coefficient track over the whole path: PCA coefficients where
     // fitted, linear between fitted frames, AR outside.
@@ -545,8 +621,16 @@ fn model_vehicle(
         let (a, b) = (pair[0], pair[1]);
         for i in a + 1..b {
             let f = (i - a) as f32 / (b - a) as f32;
-            let (ca, cb) = (track[a].clone().unwrap_or_default(), track[b].clone().unwrap_or_default());
-            track[i] = Some(ca.iter().zip(&cb).map(|(x, y)| x * (1.0 - f) + y * f).collect());
+            let (ca, cb) = (
+                track[a].clone().unwrap_or_default(),
+                track[b].clone().unwrap_or_default(),
+            );
+            track[i] = Some(
+                ca.iter()
+                    .zip(&cb)
+                    .map(|(x, y)| x * (1.0 - f) + y * f)
+                    .collect(),
+            );
         }
     }
     let seq: Vec<Vec<f32>> = (first..=last).filter_map(|i| track[i].clone()).collect();
@@ -562,10 +646,16 @@ fn model_vehicle(
             track[j] = Some(c);
         }
     }
-    let coeffs: Vec<Vec<f32>> = track.into_iter().map(|c| c.unwrap_or_else(|| vec![0.0; k])).collect();
+    let coeffs: Vec<Vec<f32>> = track
+        .into_iter()
+        .map(|c| c.unwrap_or_else(|| vec![0.0; k]))
+        .collect();
 
     let traj = std::array::from_fn(|c| [t.fit.coords[c].p, t.fit.coords[c].q, t.fit.coords[c].r]);
-    let observed = (t.crops[usable_frames[0]].0, t.crops[*usable_frames.last().unwrap_or(&0)].0);
+    let observed = (
+        t.crops[usable_frames[0]].0,
+        t.crops[*usable_frames.last().unwrap_or(&0)].0,
+    );
     let vm = VehicleModel {
         name: t.name.clone(),
         common: (cw, ch),
@@ -628,7 +718,10 @@ pub fn sample_vector(
     let (w, h) = (background.width, background.height);
     let (cw, ch) = common;
     let poly = interpolate(timed, f);
-    let mut v: Vec<f32> = poly.iter().flat_map(|q| [q[0] as f32, q[1] as f32]).collect();
+    let mut v: Vec<f32> = poly
+        .iter()
+        .flat_map(|q| [q[0] as f32, q[1] as f32])
+        .collect();
     let mut luma_alpha = Vec::new();
     let mut luma = Vec::new();
     for p in 0..layout.planes() {
@@ -636,7 +729,10 @@ pub fn sample_vector(
         let (sw, sh) = layout.plane_size(p, cw, ch);
         let pwin = [win[0] / s, win[1] / s, win[2] / s, win[3] / s];
         let mut img = to_grid(&crops[p], pwin, sw, sh, opts.resample);
-        let grid: Vec<[f64; 2]> = poly.iter().map(|q| [q[0] * sw as f64, q[1] * sh as f64]).collect();
+        let grid: Vec<[f64; 2]> = poly
+            .iter()
+            .map(|q| [q[0] * sw as f64, q[1] * sh as f64])
+            .collect();
         let alpha = rasterize_soft(&grid, sw, sh);
         if p == 0 {
             luma = img.clone();
@@ -654,7 +750,11 @@ pub fn sample_vector(
     let mut outside = 0usize;
     for i in 0..cw * ch {
         let b = bg[i] as f64;
-        let ratio = if b >= 8.0 && b <= 250.0 { (luma[i] as f64 / b).clamp(0.2, 1.5) } else { 1.0 };
+        let ratio = if b >= 8.0 && b <= 250.0 {
+            (luma[i] as f64 / b).clamp(0.2, 1.5)
+        } else {
+            1.0
+        };
         let a = luma_alpha[i] as f64;
         let mut r = a + (1.0 - a) * ratio;
         if opts.feather > 0.0 {

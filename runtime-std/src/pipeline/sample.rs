@@ -41,15 +41,27 @@ impl Crop {
         for y in y0..y1 {
             data.extend_from_slice(&plane[y * pw + x0..y * pw + x1]);
         }
-        Crop { x0, y0, w, h, pw, ph, data }
+        Crop {
+            x0,
+            y0,
+            w,
+            h,
+            pw,
+            ph,
+            data,
+        }
     }
 
     /// The sample at plane pixel `(x, y)`, clamped to the plane edge, then to
     /// the crop (which covers everything the window's taps reach).
     #[inline]
     fn at(&self, x: i64, y: i64) -> f64 {
-        let x = x.clamp(0, self.pw as i64 - 1).clamp(self.x0 as i64, (self.x0 + self.w - 1) as i64) as usize;
-        let y = y.clamp(0, self.ph as i64 - 1).clamp(self.y0 as i64, (self.y0 + self.h - 1) as i64) as usize;
+        let x = x
+            .clamp(0, self.pw as i64 - 1)
+            .clamp(self.x0 as i64, (self.x0 + self.w - 1) as i64) as usize;
+        let y = y
+            .clamp(0, self.ph as i64 - 1)
+            .clamp(self.y0 as i64, (self.y0 + self.h - 1) as i64) as usize;
         self.data[(y - self.y0) * self.w + (x - self.x0)] as f64
     }
 
@@ -126,8 +138,17 @@ pub fn blur_out(img: &mut [f32], alpha: &[f32], w: usize, h: usize) {
     if inside <= 0.0 {
         return;
     }
-    let mean = img.iter().zip(alpha).map(|(&v, &a)| v as f64 * a as f64).sum::<f64>() / inside;
-    let mut num: Vec<f64> = img.iter().zip(alpha).map(|(&v, &a)| v as f64 * a as f64).collect();
+    let mean = img
+        .iter()
+        .zip(alpha)
+        .map(|(&v, &a)| v as f64 * a as f64)
+        .sum::<f64>()
+        / inside;
+    let mut num: Vec<f64> = img
+        .iter()
+        .zip(alpha)
+        .map(|(&v, &a)| v as f64 * a as f64)
+        .collect();
     let mut den: Vec<f64> = alpha.iter().map(|&a| a as f64).collect();
     let r = (w.max(h) / 8).max(2);
     for _ in 0..3 {
@@ -171,7 +192,10 @@ mod tests {
             let g = to_grid(&crop, [2.0, 3.0, 6.0, 7.0], 4, 4, k);
             for j in 0..4 {
                 for i in 0..4 {
-                    assert!((g[j * 4 + i] - plane[(3 + j) * 10 + 2 + i] as f32).abs() < 1e-4, "{k:?}");
+                    assert!(
+                        (g[j * 4 + i] - plane[(3 + j) * 10 + 2 + i] as f32).abs() < 1e-4,
+                        "{k:?}"
+                    );
                 }
             }
         }
@@ -180,15 +204,26 @@ mod tests {
     #[test]
     fn blur_out_keeps_the_inside_and_smooths_the_outside() {
         let (w, h) = (16, 8);
-        let mut img: Vec<f32> = (0..w * h).map(|i| if i % 2 == 0 { 0.0 } else { 255.0 }).collect();
-        let alpha: Vec<f32> = (0..w * h).map(|i| if (i % w) < 8 { 1.0 } else { 0.0 }).collect();
+        let mut img: Vec<f32> = (0..w * h)
+            .map(|i| if i % 2 == 0 { 0.0 } else { 255.0 })
+            .collect();
+        let alpha: Vec<f32> = (0..w * h)
+            .map(|i| if (i % w) < 8 { 1.0 } else { 0.0 })
+            .collect();
         for i in 0..w * h {
             if i % w < 8 {
                 img[i] = 100.0;
             }
         }
         blur_out(&mut img, &alpha, w, h);
-        assert!(img.iter().enumerate().filter(|(i, _)| i % w < 8).all(|(_, &v)| v == 100.0));
-        assert!(img.iter().all(|&v| (v - 100.0).abs() < 1e-3), "outside filled from inside");
+        assert!(img
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % w < 8)
+            .all(|(_, &v)| v == 100.0));
+        assert!(
+            img.iter().all(|&v| (v - 100.0).abs() < 1e-3),
+            "outside filled from inside"
+        );
     }
 }
