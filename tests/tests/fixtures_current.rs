@@ -8,6 +8,8 @@ use lanesprite::video::Layout;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use lanesprite_tests::{fnv64, pack_of, render_core, replay};
+use lanesprite::synth::truth::{truth_model, TruthOptions};
+use lanesprite::synth::{SynthParams, SynthScene};
 use std::path::PathBuf;
 
 fn fixtures() -> PathBuf {
@@ -32,22 +34,39 @@ fn generate() -> Vec<(String, Vec<u8>)> {
     ]
 }
 
-#[test]
-fn toy_fixtures_are_current() {
-    let dir = fixtures();
+/// The demo's built-in pack: the synthetic scene's truth model, 4:2:0.
+fn generate_demo() -> Vec<(String, Vec<u8>)> {
+    let scene = SynthScene::generate(&SynthParams::default());
+    let opts = TruthOptions { levels: 8, max_common: 96, ..TruthOptions::default() };
+    let bytes = pack_of(&truth_model(&scene, &opts), Precision::I16);
+    vec![("demo.lspk".into(), bytes)]
+}
+
+fn check(dir: &std::path::Path, files: Vec<(String, Vec<u8>)>, test: &str) {
     let regen = std::env::var_os("LANESPRITE_REGEN").is_some();
-    for (name, bytes) in generate() {
+    for (name, bytes) in files {
         let path = dir.join(&name);
         if regen {
-            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::create_dir_all(dir).unwrap();
             std::fs::write(&path, &bytes).unwrap();
             continue;
         }
         let have = std::fs::read(&path).unwrap_or_default();
         assert!(
             have == bytes,
-            "{} is stale: run LANESPRITE_REGEN=1 cargo test -p lanesprite-tests --test fixtures_current",
+            "{} is stale: run LANESPRITE_REGEN=1 cargo test --release -p lanesprite-tests --test fixtures_current {test}",
             path.display()
         );
     }
+}
+
+#[test]
+fn demo_pack_is_current() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fixtures/demo");
+    check(&dir, generate_demo(), "demo_pack_is_current");
+}
+
+#[test]
+fn toy_fixtures_are_current() {
+    check(&fixtures(), generate(), "toy_fixtures_are_current");
 }

@@ -36,6 +36,7 @@
 //! on every platform.
 
 mod output;
+pub mod truth;
 mod paint;
 #[cfg(test)]
 mod tests;
