@@ -141,6 +141,18 @@ pub fn save_png(frame: &Frame, name: &str, zoom: usize) {
         .expect("write png");
 }
 
+/// The samples of `a` and `b` inside vehicle `v`'s own window (its replay
+/// instance) at frame `f`, every plane.
+pub fn vehicle_window_samples(
+    model: &SceneModel,
+    v: usize,
+    f: u64,
+    a: &[u8],
+    b: &[u8],
+) -> (Vec<u8>, Vec<u8>) {
+    window_samples(model, &[Instance::replay(v as u16, 0, 0)], f, a, b)
+}
+
 /// The samples of `a` and `b` (packed frames of `model`'s geometry) inside
 /// the windows of `inst` at frame `f`, every plane, as two equal vectors.
 pub fn window_samples(

@@ -3,13 +3,13 @@
 //! lanesprite-tests --test fixtures_current` rewrites them.
 
 use lanesprite::pack_writer::Precision;
+use lanesprite::synth::truth::{truth_model, TruthOptions};
+use lanesprite::synth::{SynthParams, SynthScene};
 use lanesprite::toy::toy_scene;
 use lanesprite::video::Layout;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use lanesprite_tests::{fnv64, pack_of, render_core, replay};
-use lanesprite::synth::truth::{truth_model, TruthOptions};
-use lanesprite::synth::{SynthParams, SynthScene};
 use std::path::PathBuf;
 
 fn fixtures() -> PathBuf {
@@ -37,7 +37,11 @@ fn generate() -> Vec<(String, Vec<u8>)> {
 /// The demo's built-in pack: the synthetic scene's truth model, 4:2:0.
 fn generate_demo() -> Vec<(String, Vec<u8>)> {
     let scene = SynthScene::generate(&SynthParams::default());
-    let opts = TruthOptions { levels: 8, max_common: 96, ..TruthOptions::default() };
+    let opts = TruthOptions {
+        levels: 8,
+        max_common: 96,
+        ..TruthOptions::default()
+    };
     let bytes = pack_of(&truth_model(&scene, &opts), Precision::I16);
     vec![("demo.lspk".into(), bytes)]
 }

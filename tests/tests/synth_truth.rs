@@ -21,7 +21,10 @@ fn core_matches_reference_on_the_synthetic_truth_pack() {
         let pack = ScenePack::parse(&bytes).unwrap();
         let inst = replay(&pack);
         for resample in [Resample::Nearest, Resample::Bilinear, Resample::Bicubic] {
-            let opts = RenderOptions { resample, ..Default::default() };
+            let opts = RenderOptions {
+                resample,
+                ..Default::default()
+            };
             let (mut a, mut b) = (Vec::new(), Vec::new());
             for &f in &frames {
                 let core = render_core(&pack, &inst, f, &opts, 16);
@@ -31,9 +34,17 @@ fn core_matches_reference_on_the_synthetic_truth_pack() {
                 b.extend(y);
                 if f == 60 && precision == Precision::I16 && resample == Resample::Bicubic {
                     let (w, h) = (model.width, model.height);
-                    save_png(&lanesprite::video::yuv420_to_rgb(&to_frame(model.layout, w, h, &core)), "synth-core.png", 2);
+                    save_png(
+                        &lanesprite::video::yuv420_to_rgb(&to_frame(model.layout, w, h, &core)),
+                        "synth-core.png",
+                        2,
+                    );
                     save_png(&lanesprite::video::yuv420_to_rgb(&refr), "synth-ref.png", 2);
-                    save_png(&lanesprite::video::yuv420_to_rgb(&scene.frame(60)), "synth-input.png", 2);
+                    save_png(
+                        &lanesprite::video::yuv420_to_rgb(&scene.frame(60)),
+                        "synth-input.png",
+                        2,
+                    );
                 }
             }
             let db = psnr(&a, &b);
@@ -42,7 +53,10 @@ fn core_matches_reference_on_the_synthetic_truth_pack() {
                 Precision::I16 => 45.0,
                 Precision::I8 => 35.0,
             };
-            assert!(db >= floor, "{precision:?} {resample:?}: {db:.2} dB < {floor}");
+            assert!(
+                db >= floor,
+                "{precision:?} {resample:?}: {db:.2} dB < {floor}"
+            );
         }
     }
 }

@@ -207,8 +207,12 @@ pub struct Analysis {
     pub model: SceneModel,
     /// Per vehicle.
     pub vehicles: Vec<VehicleReport>,
-    /// The computed (or given) occlusion map, whether or not it is stored.
+    /// The computed (or given) occlusion map over the whole frame, whether or
+    /// not it is stored.
     pub occlusion: Vec<bool>,
+    /// Pixels some vehicle body covers (over half) in some frame: the
+    /// region where the occlusion map has an effect.
+    pub swept: Vec<bool>,
     /// Noise sigma and threshold the occlusion rule used (grey levels).
     pub occlusion_threshold: Option<f64>,
     /// Frames in the input.
@@ -391,9 +395,14 @@ pub fn analyze(
     let mut union = vec![false; w * h];
     for t in &tracks {
         let (vm, rep) = model_vehicle(t, &background, &occlusion, frames, opts, annotations)?;
-        for &(f, win, _) in &t.crops {
-            if f >= 0 && (f as usize) < frames {
-                mark(&mut union, w, h, win);
+        for f in vm.path.0.max(0)..=vm.path.1.min(frames as i64 - 1) {
+            if let Some(win) = vm.window(f as f64) {
+                let c = vm.coeffs_at(f as f64, 0);
+                let rec = vm.reconstruct(&c);
+                let poly: Vec<[f64; 2]> = (0..vm.vertices)
+                    .map(|j| [rec[2 * j], rec[2 * j + 1]])
+                    .collect();
+                sweep(&mut union, w, h, win, &poly);
             }
         }
         vehicles.push(vm);
@@ -402,8 +411,23 @@ pub fn analyze(
     }
     progress.finish();
 
-    // Keep the map only when a static pixel lies where a vehicle passes.
-    let needed = occlusion.iter().zip(&union).any(|(&s, &u)| s && u);
+    // Only static pixels where a vehicle body passes matter (elsewhere
+    // drawing the background on top changes nothing): keep those (a hand
+    // edited map as given), and no
+    // map at all when there are none.
+    let swept = union;
+    let stored: Vec<bool> = occlusion
+        .iter()
+        .zip(&swept)
+        .map(|(&s, &u)| s && u)
+        .collect();
+    // An opening drops the thin static slivers along path edges where a
+    // dark body part over dark road never departed from the background.
+    let stored = match opts.occlusion_map {
+        Some(_) => stored,
+        None => crate::analysis::morph::open(&stored, w, h, 1),
+    };
+    let needed = stored.iter().any(|&s| s);
     let model = SceneModel {
         layout,
         width: w,
@@ -411,27 +435,45 @@ pub fn analyze(
         fps: info.fps,
         source_frames: frames as u32,
         background,
-        occlusion: needed.then(|| occlusion.clone()),
+        occlusion: needed.then_some(stored),
         vehicles,
     };
     Ok(Analysis {
         model,
         vehicles: reports,
         occlusion,
+        swept,
         occlusion_threshold: occ_threshold,
         frames,
         median_bytes,
     })
 }
 
-fn mark(mask: &mut [bool], w: usize, h: usize, win: [f64; 4]) {
+/// Mark the pixels the polygon `poly` (window-normalised) covers in `win`.
+fn sweep(mask: &mut [bool], w: usize, h: usize, win: [f64; 4], poly: &[[f64; 2]]) {
     let x0 = win[0].floor().max(0.0) as usize;
     let y0 = win[1].floor().max(0.0) as usize;
     let x1 = (win[2].ceil().max(0.0) as usize).min(w);
     let y1 = (win[3].ceil().max(0.0) as usize).min(h);
-    for y in y0..y1 {
-        for x in x0..x1 {
-            mask[y * w + x] = true;
+    if x1 <= x0 || y1 <= y0 {
+        return;
+    }
+    let (bw, bh) = (x1 - x0, y1 - y0);
+    let local: Vec<[f64; 2]> = poly
+        .iter()
+        .map(|q| {
+            [
+                win[0] - x0 as f64 + q[0] * (win[2] - win[0]),
+                win[1] - y0 as f64 + q[1] * (win[3] - win[1]),
+            ]
+        })
+        .collect();
+    let cover = rasterize_soft(&local, bw, bh);
+    for y in 0..bh {
+        for x in 0..bw {
+            if cover[y * bw + x] > 0.5 {
+                mask[(y0 + y) * w + x0 + x] = true;
+            }
         }
     }
 }
@@ -453,21 +495,39 @@ pub fn read_occlusion_png(file: &Path, w: usize, h: usize) -> Result<Vec<bool>, 
     Ok(f.planes[0].iter().map(|&v| v >= 128).collect())
 }
 
-/// The frame's window fully inside the picture and its static pixels under
-/// 1 % of its area.
-fn usable(win: [f64; 4], occlusion: &[bool], w: usize, h: usize) -> bool {
+/// The frame's window fully inside the picture and no static pixel of the
+/// occlusion map under more than 1 % of the vehicle's polygon (`poly`,
+/// window-normalised).
+fn usable(win: [f64; 4], poly: &[[f64; 2]], occlusion: &[bool], w: usize, h: usize) -> bool {
     if win[0] < 0.0 || win[1] < 0.0 || win[2] > w as f64 || win[3] > h as f64 {
         return false;
     }
-    let mut m = 0usize;
-    let mut n = 0usize;
-    for y in win[1].floor() as usize..(win[3].ceil() as usize).min(h) {
-        for x in win[0].floor() as usize..(win[2].ceil() as usize).min(w) {
-            n += 1;
-            m += occlusion[y * w + x] as usize;
+    let (x0, y0) = (win[0].floor() as usize, win[1].floor() as usize);
+    let (bw, bh) = (
+        (win[2].ceil() as usize).min(w) - x0,
+        (win[3].ceil() as usize).min(h) - y0,
+    );
+    let local: Vec<[f64; 2]> = poly
+        .iter()
+        .map(|q| {
+            [
+                win[0] - x0 as f64 + q[0] * (win[2] - win[0]),
+                win[1] - y0 as f64 + q[1] * (win[3] - win[1]),
+            ]
+        })
+        .collect();
+    let cover = rasterize_soft(&local, bw, bh);
+    let (mut hidden, mut area) = (0f64, 0f64);
+    for y in 0..bh {
+        for x in 0..bw {
+            let c = cover[y * bw + x] as f64;
+            area += c;
+            if occlusion[(y0 + y) * w + x0 + x] {
+                hidden += c;
+            }
         }
     }
-    m * 100 <= n
+    hidden <= 0.01 * area
 }
 
 fn model_vehicle(
@@ -545,7 +605,9 @@ fn model_vehicle(
         .iter()
         .enumerate()
         .filter(|(_, (f, win, _))| {
-            *f >= 0 && (*f as usize) < frames && usable(*win, occlusion, w, h)
+            *f >= 0
+                && (*f as usize) < frames
+                && usable(*win, &interpolate(&timed, *f as f64), occlusion, w, h)
         })
         .map(|(i, _)| i)
         .collect();

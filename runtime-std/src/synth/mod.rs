@@ -36,10 +36,10 @@
 //! on every platform.
 
 mod output;
-pub mod truth;
 mod paint;
 #[cfg(test)]
 mod tests;
+pub mod truth;
 
 pub use output::{write_fixture, write_y4m};
 

@@ -19,7 +19,11 @@ pub struct TruthOptions {
 
 impl Default for TruthOptions {
     fn default() -> Self {
-        TruthOptions { levels: 20, max_common: 128, energy: 0.99999 }
+        TruthOptions {
+            levels: 20,
+            max_common: 128,
+            energy: 0.99999,
+        }
     }
 }
 
@@ -56,7 +60,11 @@ pub fn truth_model(scene: &SynthScene, opts: &TruthOptions) -> SceneModel {
         let samples: Vec<Vec<f32>> = (p0..=p1)
             .map(|f| {
                 let (app, shadow) = scene.appearance(v, f as f64, cw, ch);
-                let mut x: Vec<f32> = veh.polygon.iter().flat_map(|q| [q[0] as f32, q[1] as f32]).collect();
+                let mut x: Vec<f32> = veh
+                    .polygon
+                    .iter()
+                    .flat_map(|q| [q[0] as f32, q[1] as f32])
+                    .collect();
                 for plane in &app.planes {
                     x.extend(plane.iter().map(|&b| b as f32));
                 }
@@ -66,7 +74,9 @@ pub fn truth_model(scene: &SynthScene, opts: &TruthOptions) -> SceneModel {
             .collect();
         let n = samples[0].len();
         let mut weights = vec![1.0f32; n];
-        weights[..2 * nv].iter_mut().for_each(|x| *x = 4.0 * cw as f32);
+        weights[..2 * nv]
+            .iter_mut()
+            .for_each(|x| *x = 4.0 * cw as f32);
         weights[n - cw * ch..].iter_mut().for_each(|x| *x = 64.0);
         let p = pca(&samples, &weights, opts.levels).expect("truth samples are finite");
         let k = choose_k(&p.eigenvalues, opts.energy, opts.levels).min(p.basis.len());
