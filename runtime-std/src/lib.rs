@@ -3,6 +3,7 @@ pub mod analysis;
 pub mod annotation;
 pub mod cli;
 pub mod error;
+pub mod eval;
 pub mod model;
 pub mod pack_writer;
 pub mod pipeline;

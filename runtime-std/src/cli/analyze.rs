@@ -1,14 +1,23 @@
-//! `lanesprite analyze`.
+//! `lanesprite analyze`: a video plus key-frame annotations → a scene pack.
 
+use super::progress::Bars;
+use crate::analysis::ar::ArMethod;
 use crate::error::CliError;
-use clap::Args;
+use crate::pack_writer::{pack_bytes, Precision};
+use crate::pipeline::{analyze, AnalyzeError, AnalyzeOptions, FitKind};
+use crate::video::{atomic_write, write_gray_png};
+use clap::{Args, ValueEnum};
+use lanesprite_core::resample::Resample;
+use std::io::Write;
 use std::path::PathBuf;
+use std::time::Instant;
 
 /// Arguments of `analyze`.
 #[derive(Args, Debug)]
-#[command(
-    after_help = "Example:\n  lanesprite analyze --input clip.y4m --annotations cars.toml --output scene.lspk"
-)]
+#[command(after_help = "Examples:
+  lanesprite analyze --input clip.y4m --annotations cars.toml --output scene.lspk
+  lanesprite analyze -i highway.avi -a fixtures/annotations/cdnet-highway.toml -o hw.lspk --fps 30
+  lanesprite analyze -i frames/ -a labelme/ -o scene.lspk --occlusion-map edited.png")]
 pub struct AnalyzeArgs {
     /// Input video: .y4m, a folder of numbered PNG/PGM frames, or anything ffmpeg reads.
     #[arg(long, short)]
@@ -16,15 +25,265 @@ pub struct AnalyzeArgs {
     /// Key-frame annotations (TOML, a LabelMe JSON file or a folder of them).
     #[arg(long, short)]
     pub annotations: PathBuf,
-    /// Scene pack to write.
+    /// Scene pack to write (atomically: complete or absent).
     #[arg(long, short)]
     pub output: PathBuf,
     /// Most PCA levels kept per vehicle.
     #[arg(long, default_value_t = 20)]
     pub levels: usize,
+    /// Retained energy that chooses each vehicle's K (then capped by --levels).
+    #[arg(long, default_value_t = 0.9999)]
+    pub energy: f64,
+    /// Basis precision in the pack.
+    #[arg(long, value_enum, default_value_t = PrecisionArg::I16)]
+    pub precision: PrecisionArg,
+    /// Trajectory fit: one shared denominator (joint) or the paper's per coordinate.
+    #[arg(long, value_enum, default_value_t = FitArg::Joint)]
+    pub fit: FitArg,
+    /// Resampler from window to common size.
+    #[arg(long, value_enum, default_value_t = ResampleArg::Bicubic)]
+    pub resample: ResampleArg,
+    /// Coefficient extrapolation for cut-off frames.
+    #[arg(long, value_enum, default_value_t = ExtrapolationArg::BurgDiff)]
+    pub extrapolation: ExtrapolationArg,
+    /// Frame rate to use when the video's header is wrong, e.g. 30 or 30000/1001.
+    #[arg(long)]
+    pub fps: Option<String>,
+    /// Use this hand-edited occlusion map (PNG, white = static, drawn on top).
+    #[arg(long)]
+    pub occlusion_map: Option<PathBuf>,
+    /// Also write the computed occlusion map (whole frame) as a PNG, for editing.
+    #[arg(long)]
+    pub save_occlusion: Option<PathBuf>,
+    /// Largest common sprite width or height.
+    #[arg(long, default_value_t = 192)]
+    pub max_common: usize,
+    /// Fade the shadow map to 1 over this fraction of the window at its border (0 = off).
+    #[arg(long, default_value_t = 0.0)]
+    pub feather: f64,
+    /// Do not model cast shadows.
+    #[arg(long)]
+    pub no_shadows: bool,
+}
+
+/// Basis precision.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum PrecisionArg {
+    /// 16-bit basis.
+    I16,
+    /// 8-bit basis: half the bytes.
+    I8,
+}
+
+/// Trajectory fit.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum FitArg {
+    /// Shared denominator.
+    Joint,
+    /// Per coordinate (the paper).
+    Independent,
+}
+
+/// Resampler.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum ResampleArg {
+    /// Nearest sample.
+    Nearest,
+    /// Bilinear.
+    Bilinear,
+    /// Catmull-Rom bicubic.
+    Bicubic,
+}
+
+impl From<ResampleArg> for Resample {
+    fn from(r: ResampleArg) -> Resample {
+        match r {
+            ResampleArg::Nearest => Resample::Nearest,
+            ResampleArg::Bilinear => Resample::Bilinear,
+            ResampleArg::Bicubic => Resample::Bicubic,
+        }
+    }
+}
+
+/// Extrapolation method.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ExtrapolationArg {
+    /// Burg AR(3) on the first differences, damped (the default, measured best).
+    BurgDiff,
+    /// Burg AR(3) on the coefficients, damped.
+    Burg,
+    /// Damped linear trend.
+    Trend,
+    /// Repeat the last usable frame's coefficients.
+    RepeatLast,
+    /// The mean appearance.
+    Mean,
+}
+
+impl From<ExtrapolationArg> for ArMethod {
+    fn from(e: ExtrapolationArg) -> ArMethod {
+        match e {
+            ExtrapolationArg::BurgDiff => ArMethod::BurgDiff {
+                order: 3,
+                damping: 0.9,
+            },
+            ExtrapolationArg::Burg => ArMethod::Burg {
+                order: 3,
+                damping: 0.9,
+            },
+            ExtrapolationArg::Trend => ArMethod::Trend {
+                window: 10,
+                damping: 0.9,
+            },
+            ExtrapolationArg::RepeatLast => ArMethod::RepeatLast,
+            ExtrapolationArg::Mean => ArMethod::Mean,
+        }
+    }
+}
+
+/// Parse `30`, `25/1` or `30000/1001`.
+pub fn parse_fps(s: &str) -> Option<(u32, u32)> {
+    let (n, d) = s.split_once('/').unwrap_or((s, "1"));
+    let (n, d) = (n.trim().parse().ok()?, d.trim().parse().ok()?);
+    (n > 0 && d > 0).then_some((n, d))
+}
+
+impl AnalyzeArgs {
+    /// The pipeline options these arguments ask for.
+    pub fn options(&self) -> Result<AnalyzeOptions, CliError> {
+        let fps = match &self.fps {
+            Some(s) => Some(
+                parse_fps(s)
+                    .ok_or_else(|| CliError::usage(format!("--fps {s}: expected N or N/D")))?,
+            ),
+            None => None,
+        };
+        if self.levels > lanesprite_core::pack::MAX_COMPONENTS {
+            return Err(CliError::usage(format!(
+                "--levels {}: at most {}",
+                self.levels,
+                lanesprite_core::pack::MAX_COMPONENTS
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.energy) {
+            return Err(CliError::usage("--energy must be within 0..1"));
+        }
+        if self.max_common < 4 || self.max_common > lanesprite_core::pack::MAX_COMMON_DIM {
+            return Err(CliError::usage("--max-common must be within 4..1024"));
+        }
+        Ok(AnalyzeOptions {
+            levels: self.levels,
+            energy: self.energy,
+            fit: match self.fit {
+                FitArg::Joint => FitKind::Joint,
+                FitArg::Independent => FitKind::Independent,
+            },
+            resample: self.resample.into(),
+            extrapolation: self.extrapolation.into(),
+            occlusion_map: self.occlusion_map.clone(),
+            fps,
+            max_common: self.max_common,
+            shadows: !self.no_shadows,
+            feather: self.feather,
+            ..AnalyzeOptions::default()
+        })
+    }
+}
+
+fn analyze_error(e: AnalyzeError) -> CliError {
+    let code = if e.is_bad_input() { 2 } else { 1 };
+    CliError {
+        code,
+        message: e
+            .to_string()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" "),
+    }
 }
 
 /// Run `analyze`.
-pub fn run(_args: AnalyzeArgs) -> Result<(), CliError> {
-    Err(CliError::failure("analyze: not built yet"))
+pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
+    let opts = args.options()?;
+    let started = Instant::now();
+    eprintln!(
+        "analysing {} with {}",
+        args.input.display(),
+        args.annotations.display()
+    );
+    let mut bars = Bars::default();
+    let a = analyze(&args.input, &args.annotations, &opts, &mut bars).map_err(analyze_error)?;
+    let precision = match args.precision {
+        PrecisionArg::I16 => Precision::I16,
+        PrecisionArg::I8 => Precision::I8,
+    };
+    let bytes =
+        pack_bytes(&a.model, precision).map_err(|e| CliError::bad_input(&args.annotations, e))?;
+    // Check what we wrote reads back before it replaces anything.
+    lanesprite_core::pack::ScenePack::parse(&bytes)
+        .map_err(|e| CliError::failure(format!("internal: pack does not parse: {e}")))?;
+    atomic_write(&args.output, |w: &mut dyn Write| w.write_all(&bytes))?;
+    if let Some(p) = &args.save_occlusion {
+        let img: Vec<u8> = a
+            .occlusion
+            .iter()
+            .map(|&s| if s { 255 } else { 0 })
+            .collect();
+        write_gray_png(p, a.model.width, a.model.height, &img)?;
+    }
+
+    let m = &a.model;
+    println!(
+        "{}: {}x{} {:?}, {} frames, {} vehicles, occlusion map {}, median memory {:.1} MB",
+        args.output.display(),
+        m.width,
+        m.height,
+        m.layout,
+        a.frames,
+        m.vehicles.len(),
+        if m.occlusion.is_some() {
+            "stored"
+        } else {
+            "not needed"
+        },
+        a.median_bytes as f64 / 1e6
+    );
+    println!(
+        "{:<14} {:>6} {:>6} {:>4} {:>8} {:>7} {:>9} {:>8}",
+        "vehicle", "used", "extrap", "K", "energy", "shadow", "fit rms", "bytes"
+    );
+    let sizes = vehicle_bytes(&bytes);
+    for (r, b) in a.vehicles.iter().zip(sizes) {
+        println!(
+            "{:<14} {:>6} {:>6} {:>4} {:>8.5} {:>7} {:>8.2}px {:>8}",
+            r.name,
+            r.used,
+            r.extrapolated,
+            r.k,
+            r.energy,
+            if r.shadow { "yes" } else { "no" },
+            r.fit_rms,
+            b
+        );
+    }
+    println!(
+        "pack {} bytes, {:.1} s",
+        bytes.len(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Bytes of each vehicle record of a pack.
+fn vehicle_bytes(pack: &[u8]) -> Vec<usize> {
+    let Ok(p) = lanesprite_core::pack::ScenePack::parse(pack) else {
+        return Vec::new();
+    };
+    let table = u32::from_le_bytes([pack[44], pack[45], pack[46], pack[47]]) as usize;
+    (0..p.vehicle_count())
+        .map(|v| {
+            let o = table + 8 * v + 4;
+            u32::from_le_bytes([pack[o], pack[o + 1], pack[o + 2], pack[o + 3]]) as usize
+        })
+        .collect()
 }

@@ -4,7 +4,9 @@ use crate::error::CliError;
 use clap::{Parser, Subcommand};
 
 pub mod analyze;
+pub mod eval;
 pub mod inspect;
+pub mod progress;
 
 /// Render new traffic footage for one fixed camera from a short real video of it.
 #[derive(Parser, Debug)]
@@ -20,6 +22,8 @@ pub struct Cli {
 pub enum Command {
     /// Analyse a video plus key-frame annotations into a scene pack.
     Analyze(analyze::AnalyzeArgs),
+    /// Analyse a clip in memory and score replays against its real frames.
+    Eval(eval::EvalArgs),
     /// Write the pictures a user checks an analysis by.
     Inspect(inspect::InspectArgs),
 }
@@ -29,5 +33,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Analyze(a) => analyze::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::Eval(a) => eval::run(a),
     }
 }

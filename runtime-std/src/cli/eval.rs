@@ -1,0 +1,339 @@
+//! `lanesprite eval`: analyse a clip in memory and score replays of it
+//! against the real frames — the accuracy studies of METHOD.md.
+
+use super::analyze::{parse_fps, ExtrapolationArg, ResampleArg};
+use super::progress::Bars;
+use crate::analysis::ar::ArMethod;
+use crate::annotation;
+use crate::error::CliError;
+use crate::eval::{evaluate, Evaluation, Score, Setting};
+use crate::pack_writer::{pack_bytes, Precision};
+use crate::pipeline::{analyze, Analysis, AnalyzeOptions, FitKind};
+use clap::{Args, ValueEnum};
+use lanesprite_core::resample::Resample;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Arguments of `eval`.
+#[derive(Args, Debug)]
+#[command(after_help = "Examples:
+  lanesprite eval -i ../shared/footage/cdnet-highway.avi -a fixtures/annotations/cdnet-highway.toml --fps 30
+  lanesprite eval -i clip.y4m -a cars.toml --study extrapolation
+  lanesprite eval -i clip.y4m -a cars.toml --study resample --csv resample.csv")]
+pub struct EvalArgs {
+    /// Input video.
+    #[arg(long, short)]
+    pub input: PathBuf,
+    /// Key-frame annotations.
+    #[arg(long, short)]
+    pub annotations: PathBuf,
+    /// Frame rate override.
+    #[arg(long)]
+    pub fps: Option<String>,
+    /// What to compare.
+    #[arg(long, value_enum, default_value_t = Study::Levels)]
+    pub study: Study,
+    /// Also write the table as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// The accuracy studies.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum Study {
+    /// PSNR/SSIM per vehicle at K = 0, 1, 2, 5, 10, 20 and all components, and the background alone.
+    Levels,
+    /// Hold back the last 20 % of each vehicle's usable frames and extrapolate them.
+    Extrapolation,
+    /// Bilinear against bicubic, both directions, full K.
+    Resample,
+    /// Shadow-map feathering at the window border off and on.
+    Feather,
+    /// Joint against independent trajectory fit.
+    Fit,
+    /// i16 against i8 basis.
+    Precision,
+}
+
+struct Row {
+    label: String,
+    per_vehicle: Vec<Score>,
+}
+
+fn run_analysis(args: &EvalArgs, opts: &AnalyzeOptions) -> Result<Analysis, CliError> {
+    let mut bars = Bars::default();
+    analyze(&args.input, &args.annotations, opts, &mut bars).map_err(|e| {
+        let code = if e.is_bad_input() { 2 } else { 1 };
+        CliError {
+            code,
+            message: e.to_string(),
+        }
+    })
+}
+
+fn score(
+    args: &EvalArgs,
+    fps: Option<(u32, u32)>,
+    a: &Analysis,
+    precision: Precision,
+    frames: &[Vec<i64>],
+    settings: &[Setting],
+) -> Result<Evaluation, CliError> {
+    let bytes = pack_bytes(&a.model, precision).map_err(CliError::failure)?;
+    Ok(evaluate(&bytes, &args.input, fps, frames, settings)?)
+}
+
+/// Usable frames between the first and last key of each vehicle.
+fn key_ranges(args: &EvalArgs, a: &Analysis) -> Result<Vec<Vec<i64>>, CliError> {
+    let ann = annotation::load(&args.annotations).map_err(|e| CliError::usage(e.to_string()))?;
+    Ok(a.vehicles
+        .iter()
+        .map(|r| {
+            let keys = ann
+                .vehicle(&r.name)
+                .map(|v| v.keys.clone())
+                .unwrap_or_default();
+            let (k0, k1) = (
+                keys.first().map_or(0, |k| k.frame as i64),
+                keys.last().map_or(0, |k| k.frame as i64),
+            );
+            r.usable
+                .iter()
+                .copied()
+                .filter(|f| *f >= k0 && *f <= k1)
+                .collect()
+        })
+        .collect())
+}
+
+/// Run `eval`.
+pub fn run(args: EvalArgs) -> Result<(), CliError> {
+    let fps = match &args.fps {
+        Some(s) => Some(
+            parse_fps(s).ok_or_else(|| CliError::usage(format!("--fps {s}: expected N or N/D")))?,
+        ),
+        None => None,
+    };
+    let base = AnalyzeOptions {
+        fps,
+        ..AnalyzeOptions::default()
+    };
+    let full = |r: Resample| Setting {
+        levels: usize::MAX,
+        resample: r,
+    };
+    let mut rows: Vec<Row> = Vec::new();
+    let names: Vec<String>;
+    match args.study {
+        Study::Levels => {
+            let a = run_analysis(
+                &args,
+                &AnalyzeOptions {
+                    levels: 64,
+                    energy: 1.0,
+                    ..base.clone()
+                },
+            )?;
+            names = a.vehicles.iter().map(|r| r.name.clone()).collect();
+            let frames = key_ranges(&args, &a)?;
+            let ks = [0usize, 1, 2, 5, 10, 20, usize::MAX];
+            let settings: Vec<Setting> = ks
+                .iter()
+                .map(|&k| Setting {
+                    levels: k,
+                    resample: Resample::Bicubic,
+                })
+                .collect();
+            let e = score(&args, fps, &a, Precision::I16, &frames, &settings)?;
+            rows.push(Row {
+                label: "background".into(),
+                per_vehicle: e.background.clone(),
+            });
+            for (k, s) in ks.iter().zip(e.scores) {
+                let label = if *k == usize::MAX {
+                    let all: Vec<String> = a.vehicles.iter().map(|r| r.k.to_string()).collect();
+                    format!("K=all ({})", all.join("/"))
+                } else {
+                    format!("K={k}")
+                };
+                rows.push(Row {
+                    label,
+                    per_vehicle: s,
+                });
+            }
+        }
+        Study::Extrapolation => {
+            let methods = [
+                ExtrapolationArg::BurgDiff,
+                ExtrapolationArg::Burg,
+                ExtrapolationArg::Trend,
+                ExtrapolationArg::RepeatLast,
+                ExtrapolationArg::Mean,
+            ];
+            let mut n = Vec::new();
+            for m in methods {
+                let opts = AnalyzeOptions {
+                    holdout: 0.2,
+                    extrapolation: ArMethod::from(m),
+                    ..base.clone()
+                };
+                let a = run_analysis(&args, &opts)?;
+                n = a.vehicles.iter().map(|r| r.name.clone()).collect();
+                let frames: Vec<Vec<i64>> =
+                    a.vehicles.iter().map(|r| r.held_back.clone()).collect();
+                let e = score(
+                    &args,
+                    fps,
+                    &a,
+                    Precision::I16,
+                    &frames,
+                    &[full(Resample::Bicubic)],
+                )?;
+                rows.push(Row {
+                    label: format!("{m:?}"),
+                    per_vehicle: e.scores[0].clone(),
+                });
+            }
+            names = n;
+        }
+        Study::Resample => {
+            let mut n = Vec::new();
+            for r in [ResampleArg::Bilinear, ResampleArg::Bicubic] {
+                let a = run_analysis(
+                    &args,
+                    &AnalyzeOptions {
+                        resample: r.into(),
+                        ..base.clone()
+                    },
+                )?;
+                n = a.vehicles.iter().map(|r| r.name.clone()).collect();
+                let frames = key_ranges(&args, &a)?;
+                let e = score(
+                    &args,
+                    fps,
+                    &a,
+                    Precision::I16,
+                    &frames,
+                    &[full(Resample::Bilinear), full(Resample::Bicubic)],
+                )?;
+                rows.push(Row {
+                    label: format!("analyse {r:?}, render Bilinear"),
+                    per_vehicle: e.scores[0].clone(),
+                });
+                rows.push(Row {
+                    label: format!("analyse {r:?}, render Bicubic"),
+                    per_vehicle: e.scores[1].clone(),
+                });
+            }
+            names = n;
+        }
+        Study::Feather => {
+            let mut n = Vec::new();
+            for f in [0.0, 0.1, 0.2] {
+                let a = run_analysis(
+                    &args,
+                    &AnalyzeOptions {
+                        feather: f,
+                        ..base.clone()
+                    },
+                )?;
+                n = a.vehicles.iter().map(|r| r.name.clone()).collect();
+                let frames = key_ranges(&args, &a)?;
+                let e = score(
+                    &args,
+                    fps,
+                    &a,
+                    Precision::I16,
+                    &frames,
+                    &[full(Resample::Bicubic)],
+                )?;
+                rows.push(Row {
+                    label: format!("feather {f}"),
+                    per_vehicle: e.scores[0].clone(),
+                });
+            }
+            names = n;
+        }
+        Study::Fit => {
+            let mut n = Vec::new();
+            for fit in [FitKind::Joint, FitKind::Independent] {
+                let a = run_analysis(
+                    &args,
+                    &AnalyzeOptions {
+                        fit,
+                        ..base.clone()
+                    },
+                )?;
+                n = a.vehicles.iter().map(|r| r.name.clone()).collect();
+                let frames = key_ranges(&args, &a)?;
+                let e = score(
+                    &args,
+                    fps,
+                    &a,
+                    Precision::I16,
+                    &frames,
+                    &[full(Resample::Bicubic)],
+                )?;
+                rows.push(Row {
+                    label: format!("fit {fit:?}"),
+                    per_vehicle: e.scores[0].clone(),
+                });
+            }
+            names = n;
+        }
+        Study::Precision => {
+            let a = run_analysis(&args, &base)?;
+            names = a.vehicles.iter().map(|r| r.name.clone()).collect();
+            let frames = key_ranges(&args, &a)?;
+            for p in [Precision::I16, Precision::I8] {
+                let e = score(&args, fps, &a, p, &frames, &[full(Resample::Bicubic)])?;
+                rows.push(Row {
+                    label: format!("basis {p:?}"),
+                    per_vehicle: e.scores[0].clone(),
+                });
+            }
+        }
+    }
+    print_table(&args, &names, &rows)
+}
+
+fn print_table(args: &EvalArgs, names: &[String], rows: &[Row]) -> Result<(), CliError> {
+    let mut out = String::new();
+    let mut csv = String::from("setting,vehicle,frames,psnr_db,ssim\n");
+    let _ = write!(out, "{:<34}", "luma PSNR dB / SSIM in windows");
+    for n in names {
+        let _ = write!(out, " {:>14}", n);
+    }
+    let _ = writeln!(out, " {:>14}", "all");
+    for r in rows {
+        let _ = write!(out, "{:<34}", r.label);
+        let mut all = Score::default();
+        for (n, s) in names.iter().zip(&r.per_vehicle) {
+            all.add(s);
+            let _ = write!(out, " {:>8.2}/{:.3}", s.psnr(), s.ssim());
+            let _ = writeln!(
+                csv,
+                "{},{},{},{:.3},{:.4}",
+                r.label,
+                n,
+                s.frames,
+                s.psnr(),
+                s.ssim()
+            );
+        }
+        let _ = writeln!(out, " {:>8.2}/{:.3}", all.psnr(), all.ssim());
+        let _ = writeln!(
+            csv,
+            "{},all,{},{:.3},{:.4}",
+            r.label,
+            all.frames,
+            all.psnr(),
+            all.ssim()
+        );
+    }
+    print!("{out}");
+    if let Some(p) = &args.csv {
+        crate::video::atomic_write(p, |w| w.write_all(csv.as_bytes()))?;
+    }
+    Ok(())
+}
