@@ -1,22 +1,258 @@
-//! `lanesprite inspect`.
+//! `lanesprite inspect`: the pictures a user checks an analysis by — the
+//! background, the occlusion map, the paths, and per vehicle its mean
+//! sprite, mask, shadow map and the reconstruction at increasing levels
+//! (the paper's Figures 3, 8 and 9).
 
 use crate::error::CliError;
+use crate::video::{convert, write_png, Frame, Layout};
 use clap::Args;
+use lanesprite_core::appearance::{reconstruct, Weights};
+use lanesprite_core::fixed::{FRAME, SAMPLE_BITS, UNIT};
+use lanesprite_core::pack::{ScenePack, VehicleModel};
 use std::path::PathBuf;
 
 /// Arguments of `inspect`.
 #[derive(Args, Debug)]
-#[command(after_help = "Example:\n  lanesprite inspect --scene scene.lspk --output inspect/")]
+#[command(
+    after_help = "Example:\n  lanesprite inspect --scene scene.lspk --output inspect/\n\nWrites background.png, occlusion.png (when stored), paths.png, and per vehicle\nNAME-sprite.png (mean | mask | shadow map) and NAME-levels.png (K = 0, 1, 2, 5, 10, 20, all)."
+)]
 pub struct InspectArgs {
     /// Scene pack to inspect.
     #[arg(long, short)]
     pub scene: PathBuf,
-    /// Folder for the pictures.
+    /// Folder for the pictures (created if missing).
     #[arg(long, short)]
     pub output: PathBuf,
 }
 
 /// Run `inspect`.
-pub fn run(_args: InspectArgs) -> Result<(), CliError> {
-    Err(CliError::failure("inspect: not built yet"))
+pub fn run(args: InspectArgs) -> Result<(), CliError> {
+    let bytes = std::fs::read(&args.scene).map_err(|e| CliError::bad_input(&args.scene, e))?;
+    let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(&args.scene, e))?;
+    std::fs::create_dir_all(&args.output)
+        .map_err(|e| CliError::failure(format!("{}: {e}", args.output.display())))?;
+    let out = |name: &str| args.output.join(name);
+    let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
+    let bg = Frame {
+        layout,
+        width: w,
+        height: h,
+        planes: (0..layout.planes())
+            .map(|p| pack.background(p).to_vec())
+            .collect(),
+    };
+    let bg_rgb = convert(&bg, Layout::Rgb);
+    write_png(&out("background.png"), &bg_rgb)?;
+    let mut written = vec!["background.png".to_string()];
+    if pack.has_occlusion() {
+        let mut m = bg_rgb.clone();
+        for y in 0..h {
+            for x in 0..w {
+                if pack.is_static(x, y) {
+                    m.planes[0][y * w + x] = 255;
+                    m.planes[1][y * w + x] /= 3;
+                    m.planes[2][y * w + x] /= 3;
+                }
+            }
+        }
+        write_png(&out("occlusion.png"), &m)?;
+        written.push("occlusion.png (static pixels in red)".into());
+    }
+    // Paths: windows every few frames drawn on the background.
+    let mut paths = bg_rgb.clone();
+    for v in 0..pack.vehicle_count() {
+        let Some(m) = pack.vehicle(v) else { continue };
+        let (p0, p1) = m.path();
+        let step = ((p1 - p0) / 8).max(1);
+        let color = palette(v);
+        let mut f = p0;
+        while f <= p1 {
+            if let Some(win) = m.trajectory().window(f * FRAME) {
+                rect(
+                    &mut paths,
+                    win.x0 >> 16,
+                    win.y0 >> 16,
+                    win.x1 >> 16,
+                    win.y1 >> 16,
+                    color,
+                );
+            }
+            f += step;
+        }
+    }
+    write_png(&out("paths.png"), &paths)?;
+    written.push("paths.png".into());
+
+    for v in 0..pack.vehicle_count() {
+        let Some(m) = pack.vehicle(v) else { continue };
+        let (first, len) = m.track_range();
+        let mid = (first + len as i64 / 2) * FRAME;
+        let sheet = sprite_sheet(&pack, &m, mid);
+        let name = sanitize(m.name());
+        write_png(&out(&format!("{name}-sprite.png")), &sheet)?;
+        let levels = levels_strip(&pack, &m, mid);
+        write_png(&out(&format!("{name}-levels.png")), &levels)?;
+        written.push(format!("{name}-sprite.png, {name}-levels.png"));
+    }
+    println!(
+        "{}: wrote into {}:",
+        args.scene.display(),
+        args.output.display()
+    );
+    for wr in written {
+        println!("  {wr}");
+    }
+    Ok(())
+}
+
+fn sanitize(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+fn palette(i: usize) -> [u8; 3] {
+    const P: [[u8; 3]; 8] = [
+        [255, 60, 60],
+        [60, 220, 60],
+        [80, 120, 255],
+        [255, 220, 0],
+        [255, 0, 255],
+        [0, 230, 230],
+        [255, 140, 0],
+        [255, 255, 255],
+    ];
+    P[i % P.len()]
+}
+
+fn rect(img: &mut Frame, x0: i32, y0: i32, x1: i32, y1: i32, c: [u8; 3]) {
+    let (w, h) = (img.width as i32, img.height as i32);
+    let mut put = |x: i32, y: i32| {
+        if x >= 0 && y >= 0 && x < w && y < h {
+            let i = (y * w + x) as usize;
+            for p in 0..3 {
+                img.planes[p][i] = c[p];
+            }
+        }
+    };
+    for x in x0..x1 {
+        put(x, y0);
+        put(x, y1 - 1);
+    }
+    for y in y0..y1 {
+        put(x0, y);
+        put(x1 - 1, y);
+    }
+}
+
+/// The sprite planes of `m` at time `t` with `levels` levels, as an RGB frame
+/// of the common size, plus the shadow (Q2.13) and polygon (Q2.13).
+fn reconstructed(
+    pack: &ScenePack<'_>,
+    m: &VehicleModel<'_>,
+    t: i64,
+    levels: usize,
+) -> (Frame, Vec<i32>, Vec<i32>) {
+    let layout = pack.layout();
+    let (cw, ch) = m.common_size();
+    let wts = Weights::at(m, t, levels);
+    let mut planes = Vec::new();
+    for p in 0..layout.planes() {
+        let part = m.plane_part(p);
+        let mut buf = vec![0i32; part.width * part.height];
+        reconstruct(m, part.start, &wts, &mut buf);
+        planes.push(
+            buf.iter()
+                .map(|&v| ((v + (1 << (SAMPLE_BITS - 1))) >> SAMPLE_BITS).clamp(0, 255) as u8)
+                .collect(),
+        );
+    }
+    let sprite = convert(
+        &Frame {
+            layout,
+            width: cw,
+            height: ch,
+            planes,
+        },
+        Layout::Rgb,
+    );
+    let shadow = match m.shadow_part() {
+        Some(part) => {
+            let mut buf = vec![0i32; part.width * part.height];
+            reconstruct(m, part.start, &wts, &mut buf);
+            buf
+        }
+        None => vec![UNIT; cw * ch],
+    };
+    let mut poly = vec![0i32; 2 * m.vertices()];
+    reconstruct(m, 0, &wts, &mut poly);
+    (sprite, shadow, poly)
+}
+
+/// Mean sprite | mask | shadow map, side by side at the common size (×2).
+fn sprite_sheet(pack: &ScenePack<'_>, m: &VehicleModel<'_>, t: i64) -> Frame {
+    let (cw, ch) = m.common_size();
+    let (sprite, shadow, poly) = reconstructed(pack, m, t, usize::MAX);
+    let grid: Vec<[f64; 2]> = poly
+        .chunks_exact(2)
+        .map(|q| {
+            [
+                q[0] as f64 / UNIT as f64 * cw as f64,
+                q[1] as f64 / UNIT as f64 * ch as f64,
+            ]
+        })
+        .collect();
+    let mask = crate::analysis::mask::rasterize_soft(&grid, cw, ch);
+    let mut sheet = Frame::filled(Layout::Rgb, 3 * cw + 8, ch, [40, 40, 40]);
+    for y in 0..ch {
+        for x in 0..cw {
+            let i = y * cw + x;
+            let a = mask[i];
+            let s = (shadow[i] as f64 / UNIT as f64 * 200.0).clamp(0.0, 255.0) as u8;
+            for p in 0..3 {
+                sheet.planes[p][y * sheet.width + x] = sprite.planes[p][i];
+                sheet.planes[p][y * sheet.width + cw + 4 + x] = (a * 255.0) as u8;
+                sheet.planes[p][y * sheet.width + 2 * cw + 8 + x - 4] = s;
+            }
+        }
+    }
+    zoom(&sheet, 2)
+}
+
+/// The reconstruction at K = 0, 1, 2, 5, 10, 20 and all, left to right.
+fn levels_strip(pack: &ScenePack<'_>, m: &VehicleModel<'_>, t: i64) -> Frame {
+    let (cw, ch) = m.common_size();
+    let ks = [0, 1, 2, 5, 10, 20, usize::MAX];
+    let mut strip = Frame::filled(Layout::Rgb, ks.len() * (cw + 4), ch, [40, 40, 40]);
+    for (j, &k) in ks.iter().enumerate() {
+        let (sprite, _, _) = reconstructed(pack, m, t, k);
+        for y in 0..ch {
+            for x in 0..cw {
+                for p in 0..3 {
+                    strip.planes[p][y * strip.width + j * (cw + 4) + x] =
+                        sprite.planes[p][y * cw + x];
+                }
+            }
+        }
+    }
+    zoom(&strip, 2)
+}
+
+fn zoom(f: &Frame, z: usize) -> Frame {
+    let (w, h) = (f.width * z, f.height * z);
+    let mut out = Frame::filled(Layout::Rgb, w, h, [0, 0, 0]);
+    for y in 0..h {
+        for x in 0..w {
+            for p in 0..3 {
+                out.planes[p][y * w + x] = f.planes[p][(y / z) * f.width + x / z];
+            }
+        }
+    }
+    out
 }

@@ -74,6 +74,10 @@ pub struct AnalyzeOptions {
     pub polygon_weight: f64,
     /// PCA weight of a shadow ratio (1.0 = no change) in grey levels.
     pub shadow_weight: f64,
+    /// How far beyond the first and last key (as a fraction of their span)
+    /// frames are used for the PCA; further out the extrapolated trajectory
+    /// is not trusted to find the vehicle, and coefficients are extrapolated.
+    pub key_margin: f64,
     /// Hold back the last fraction of each vehicle's usable frames from the
     /// PCA and extrapolate them instead (for measuring extrapolation).
     pub holdout: f64,
@@ -101,6 +105,7 @@ impl Default for AnalyzeOptions {
             feather: 0.0,
             polygon_weight: 4.0,
             shadow_weight: 64.0,
+            key_margin: 0.1,
             holdout: 0.0,
         }
     }
@@ -599,11 +604,18 @@ fn model_vehicle(
         .map(|(k, p)| (k.frame as f64, p))
         .collect();
 
-    // Samples of the usable frames.
+    // Samples of the usable frames: inside the picture, clear of occluders,
+    // and near the keys (the fit is only trusted a little beyond them).
+    let (k0, k1) = (
+        t.keys[0].frame as i64,
+        t.keys[t.keys.len() - 1].frame as i64,
+    );
+    let margin = ((k1 - k0) as f64 * opts.key_margin).round() as i64;
     let usable_frames: Vec<usize> = t
         .crops
         .iter()
         .enumerate()
+        .filter(|(_, (f, _, _))| *f >= k0 - margin && *f <= k1 + margin)
         .filter(|(_, (f, win, _))| {
             *f >= 0
                 && (*f as usize) < frames
