@@ -206,11 +206,6 @@ fn analyze_error(e: AnalyzeError) -> CliError {
 pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     let opts = args.options()?;
     let started = Instant::now();
-    eprintln!(
-        "analysing {} with {}",
-        args.input.display(),
-        args.annotations.display()
-    );
     let mut bars = Bars::default();
     let a = analyze(&args.input, &args.annotations, &opts, &mut bars).map_err(analyze_error)?;
     let precision = match args.precision {

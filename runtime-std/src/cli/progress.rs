@@ -1,7 +1,9 @@
-//! Progress bars on stderr (indicatif), hidden when stderr is not a terminal.
+//! Progress bars on stderr (indicatif) and a line per finished step, both
+//! only when stderr is a terminal (so a failing run prints one error line).
 
 use crate::pipeline::Progress;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
 use std::time::Instant;
 
 /// Bars for the analysis steps, one line per finished step.

@@ -257,6 +257,8 @@ pub fn analyze(
         fps_override: opts.fps,
         ..OpenOptions::default()
     };
+    // Fail fast on broken annotations, before a pass over the video.
+    annotation::load(annotations).map_err(AnalyzeError::Annotation)?;
 
     // Pass 1: the median background.
     let mut src = video::open_with(input, &open_opts)?;
