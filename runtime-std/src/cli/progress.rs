@@ -57,10 +57,12 @@ impl Progress for Bars {
         if let Some(b) = self.bar.take() {
             b.finish_and_clear();
         }
-        eprintln!(
-            "  {:<38} {:>7.2} s",
-            self.step,
-            self.started.elapsed().as_secs_f64()
-        );
+        if std::io::stderr().is_terminal() {
+            eprintln!(
+                "  {:<38} {:>7.2} s",
+                self.step,
+                self.started.elapsed().as_secs_f64()
+            );
+        }
     }
 }
