@@ -1,4 +1,7 @@
 //! lanesprite runtime
+// Image code indexes several planes and kernels by the same loop index;
+// iterator chains would hide that, so the range-loop lint is off here.
+#![allow(clippy::needless_range_loop)]
 pub mod analysis;
 pub mod annotation;
 pub mod cli;

@@ -354,7 +354,7 @@ pub fn analyze(
     // Pass 2: occlusion statistics and crops.
     let mut src = video::open_with(input, &open_opts)?;
     progress.start("occlusion map and vehicle windows", Some(frames as u64));
-    let mut occ = OcclusionBuilder::new(&background.planes[0], w, h, opts.occlusion.clone())
+    let mut occ = OcclusionBuilder::new(&background.planes[0], w, h, opts.occlusion)
         .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
     let mut f = 0i64;
     while let Some(frame) = src.next_frame()? {
@@ -826,7 +826,7 @@ pub fn sample_vector(
     let mut outside = 0usize;
     for i in 0..cw * ch {
         let b = bg[i] as f64;
-        let ratio = if b >= 8.0 && b <= 250.0 {
+        let ratio = if (8.0..=250.0).contains(&b) {
             (luma[i] as f64 / b).clamp(0.2, 1.5)
         } else {
             1.0
