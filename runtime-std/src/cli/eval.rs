@@ -163,18 +163,52 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             }
         }
         Study::Extrapolation => {
-            let methods = [
-                ExtrapolationArg::BurgDiff,
-                ExtrapolationArg::Burg,
-                ExtrapolationArg::Trend,
-                ExtrapolationArg::RepeatLast,
-                ExtrapolationArg::Mean,
+            let methods: [(&str, ArMethod); 9] = [
+                (
+                    "BurgDiff (AR(3) on differences, damping 0.9)",
+                    ArMethod::from(ExtrapolationArg::BurgDiff),
+                ),
+                (
+                    "BurgDiff damping 0.8",
+                    ArMethod::BurgDiff {
+                        order: 3,
+                        damping: 0.8,
+                    },
+                ),
+                (
+                    "BurgDiff damping 0.97",
+                    ArMethod::BurgDiff {
+                        order: 3,
+                        damping: 0.97,
+                    },
+                ),
+                (
+                    "Burg AR(3), damping 0.9",
+                    ArMethod::from(ExtrapolationArg::Burg),
+                ),
+                ("Trend (10, 0.9)", ArMethod::from(ExtrapolationArg::Trend)),
+                (
+                    "smoothed level (line end of last 8, no slope)",
+                    ArMethod::Trend {
+                        window: 8,
+                        damping: 0.0,
+                    },
+                ),
+                (
+                    "smoothed level (line end of last 16, no slope)",
+                    ArMethod::Trend {
+                        window: 16,
+                        damping: 0.0,
+                    },
+                ),
+                ("repeat last (baseline)", ArMethod::RepeatLast),
+                ("mean appearance (baseline)", ArMethod::Mean),
             ];
             let mut n = Vec::new();
-            for m in methods {
+            for (label, m) in methods {
                 let opts = AnalyzeOptions {
                     holdout: 0.2,
-                    extrapolation: ArMethod::from(m),
+                    extrapolation: m,
                     ..base.clone()
                 };
                 let a = run_analysis(&args, &opts)?;
@@ -190,7 +224,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
                     &[full(Resample::Bicubic)],
                 )?;
                 rows.push(Row {
-                    label: format!("{m:?}"),
+                    label: label.into(),
                     per_vehicle: e.scores[0].clone(),
                 });
             }
@@ -300,13 +334,13 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
 fn print_table(args: &EvalArgs, names: &[String], rows: &[Row]) -> Result<(), CliError> {
     let mut out = String::new();
     let mut csv = String::from("setting,vehicle,frames,psnr_db,ssim\n");
-    let _ = write!(out, "{:<34}", "luma PSNR dB / SSIM in windows");
+    let _ = write!(out, "{:<46}", "luma PSNR dB / SSIM in windows");
     for n in names {
         let _ = write!(out, " {:>14}", n);
     }
     let _ = writeln!(out, " {:>14}", "all");
     for r in rows {
-        let _ = write!(out, "{:<34}", r.label);
+        let _ = write!(out, "{:<46}", r.label);
         let mut all = Score::default();
         for (n, s) in names.iter().zip(&r.per_vehicle) {
             all.add(s);

@@ -23,6 +23,10 @@ pub struct InspectArgs {
     /// Folder for the pictures (created if missing).
     #[arg(long, short)]
     pub output: PathBuf,
+    /// Also render these frames of the replay (every vehicle at its own
+    /// times), e.g. `--replay 100,250`, as replay-NNNNNN.png.
+    #[arg(long, value_delimiter = ',')]
+    pub replay: Vec<u64>,
 }
 
 /// Run `inspect`.
@@ -93,6 +97,47 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
         let levels = levels_strip(&pack, &m, mid);
         write_png(&out(&format!("{name}-levels.png")), &levels)?;
         written.push(format!("{name}-sprite.png, {name}-levels.png"));
+    }
+    if !args.replay.is_empty() {
+        use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
+        use lanesprite_core::scenario::Instance;
+        let inst: Vec<Instance> = (0..pack.vehicle_count() as u16)
+            .map(|v| Instance::replay(v, 0, 0))
+            .collect();
+        let mut buf = vec![0u8; layout.frame_bytes(w, h)];
+        let mut scratch = vec![0i32; scratch_words(&pack)];
+        for &f in &args.replay {
+            render_frame(
+                &pack,
+                &inst,
+                f,
+                &RenderOptions::default(),
+                &mut buf,
+                &mut scratch,
+            )
+            .map_err(|e| CliError::failure(format!("render: {e}")))?;
+            let mut planes = Vec::new();
+            let mut off = 0;
+            for p in 0..layout.planes() {
+                let (pw, ph) = layout.plane_size(p, w, h);
+                planes.push(buf[off..off + pw * ph].to_vec());
+                off += pw * ph;
+            }
+            let name = format!("replay-{f:06}.png");
+            write_png(
+                &out(&name),
+                &convert(
+                    &Frame {
+                        layout,
+                        width: w,
+                        height: h,
+                        planes,
+                    },
+                    Layout::Rgb,
+                ),
+            )?;
+            written.push(name);
+        }
     }
     println!(
         "{}: wrote into {}:",
