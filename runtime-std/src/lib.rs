@@ -8,3 +8,7 @@ pub mod pack_writer;
 pub mod reference;
 pub mod toy;
 pub mod video;
+pub mod labels;
+pub mod pacing;
+pub mod scenario;
+pub mod v4l2;
