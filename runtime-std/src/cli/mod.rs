@@ -4,7 +4,9 @@ use crate::error::CliError;
 use clap::{Parser, Subcommand};
 
 pub mod analyze;
+pub mod demo;
 pub mod inspect;
+pub mod render;
 
 /// Render new traffic footage for one fixed camera from a short real video of it.
 #[derive(Parser, Debug)]
@@ -22,6 +24,10 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Write the pictures a user checks an analysis by.
     Inspect(inspect::InspectArgs),
+    /// Render a scenario from a scene pack into a file, stdout, PNGs or a V4L2 device.
+    Render(render::RenderArgs),
+    /// Render the example scenarios from the built-in scene pack.
+    Demo(demo::DemoArgs),
 }
 
 /// Run one parsed command line.
@@ -29,5 +35,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Analyze(a) => analyze::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Demo(a) => demo::run(a),
     }
 }

@@ -24,6 +24,7 @@ mod pngio;
 mod yuv4mpeg;
 
 pub use atomic::atomic_write;
+pub(crate) use atomic::TempFile;
 pub use color::{convert, rgb_to_yuv420, yuv420_to_rgb};
 pub use error::{VideoError, MAX_DIMENSION};
 pub use ffmpeg::FfmpegSource;
