@@ -241,11 +241,11 @@ pub enum GeneratorKind {
     /// vehicles per second per lane) and models.
     Normal,
     /// A queue with stop-and-go waves behind a bottleneck at fraction
-    /// `queue_at` of each lane that closes for `red` of every `cycle` frames
+    /// `queue_at` of each lane's visible part that closes for `red` of every `cycle` frames
     /// from frame `from`; IDM car following, vehicles never overlap.
     Jam,
     /// Normal traffic on the other lanes; on `lane` one vehicle that stops
-    /// at frame `at` at fraction `position` of its path for `duration` frames.
+    /// at frame `at` at fraction `position` of the visible part of its path for `duration` frames.
     Stopped,
     /// Normal traffic on the other lanes; on `lane` one vehicle driving
     /// backwards (speed −1) from its path's end from frame `at`.
@@ -548,6 +548,9 @@ pub struct LaneGeometry {
     pub length: f64,
     /// Window size `(w, h)` in pixels halfway along the path.
     pub mid_size: (f64, f64),
+    /// First and last source frame whose window centre is inside the frame
+    /// (the path when it never is): where positions along the lane refer to.
+    pub visible: (f64, f64),
 }
 
 impl LaneGeometry {
@@ -583,8 +586,23 @@ pub fn lane_geometry(pack: &ScenePack<'_>, v: u16) -> Option<LaneGeometry> {
     } else {
         p1 - p0
     };
+    let (fw, fh) = (pack.width() as f64, pack.height() as f64);
+    let inside: Vec<f64> = (p0 as i64..=p1 as i64)
+        .map(|t| t as f64)
+        .filter(|&t| {
+            window_at(pack, v, t).is_some_and(|w| {
+                let (cx, cy) = centre(&w);
+                (0.0..fw).contains(&cx) && (0.0..fh).contains(&cy)
+            })
+        })
+        .collect();
+    let visible = match (inside.first(), inside.last()) {
+        (Some(&a), Some(&b)) if b > a => (a, b),
+        _ => (p0, p1),
+    };
     Some(LaneGeometry {
         vehicle: v,
+        visible,
         path: (p0, p1),
         length: length.clamp(1.0, (p1 - p0).max(1.0)),
         mid_size: (ww, wh),
@@ -745,8 +763,8 @@ fn generate(
                 let at = int(&r.at, "at", (frames / 4) as i64, 0)?;
                 let duration = int(&r.duration, "duration", frames as i64, 1)?;
                 let pos = frac(&r.position, "position", 0.5)?;
-                // At frame `at` the vehicle is at `pos` of its path.
-                let t_at = geo.path.0 + pos * geo.span();
+                // At frame `at` the vehicle is at `pos` of the visible path.
+                let t_at = geo.visible.0 + pos * (geo.visible.1 - geo.visible.0);
                 let s = at as f64 - (t_at - geo.path.0);
                 let start = s.max(0.0).ceil();
                 let t0 = geo.path.0 + (start - s);
@@ -884,7 +902,7 @@ fn jam_lane(
     let hard = 0.4 * len; // gap never violated, whatever the model says
     let headway_t = 0.8 * len;
     let v0 = 1.0;
-    let xb = geo.path.0 + jam.queue_at * geo.span();
+    let xb = geo.visible.0 + jam.queue_at * (geo.visible.1 - geo.visible.0);
     let warm = (geo.span() * 1.5).ceil() as i64;
     let mut arrivals = std::collections::VecDeque::new();
     let mut t = -(warm as f64);

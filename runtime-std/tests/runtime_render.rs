@@ -1,0 +1,354 @@
+//! `lanesprite render` end to end: real clients (ffprobe, ffmpeg) read what
+//! it writes, pipes that close early, triggers, base clips, bands, and the
+//! one-line exit-2 errors for bad inputs with no output left behind.
+
+mod common;
+use common::*;
+use std::io::Read;
+use std::process::{Command, Stdio};
+
+#[test]
+fn ffprobe_reads_size_rate_and_count_of_a_y4m_file() {
+    if !have("ffprobe") {
+        println!("skipped: ffprobe is not installed");
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("normal.y4m");
+    let o = render(&[
+        "--scenario",
+        example("normal").to_str().expect("utf8"),
+        "-o",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let p = Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+        .args(["-show_entries", "stream=width,height,r_frame_rate,nb_read_frames"])
+        .args(["-of", "csv=p=0"])
+        .arg(&out)
+        .output()
+        .expect("ffprobe");
+    let s = String::from_utf8_lossy(&p.stdout);
+    assert_eq!(s.trim(), "64,48,30/1,240", "ffprobe said {s:?}");
+}
+
+#[test]
+fn stdout_piped_into_ffmpeg_counts_every_frame() {
+    if !have("ffmpeg") {
+        println!("skipped: ffmpeg is not installed");
+        return;
+    }
+    let mut r = bin()
+        .args(["render", "--quiet", "--scenario", "replay", "-o", "-", "--scene"])
+        .arg(toy_pack())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("spawn render");
+    let ff = Command::new("ffmpeg")
+        .args(["-hide_banner", "-nostats", "-f", "yuv4mpegpipe", "-i", "-", "-f", "null", "-"])
+        .stdin(r.stdout.take().expect("stdout"))
+        .output()
+        .expect("ffmpeg");
+    assert!(r.wait().expect("wait").success());
+    let e = String::from_utf8_lossy(&ff.stderr);
+    assert!(ff.status.success(), "{e}");
+    // ffmpeg's final progress line: "frame=   60 fps=..."
+    let frames: Vec<u64> = e
+        .split("frame=")
+        .skip(1)
+        .filter_map(|s| s.split_whitespace().next()?.parse().ok())
+        .collect();
+    assert_eq!(frames.last(), Some(&60), "ffmpeg said: {e}");
+}
+
+#[test]
+fn a_reader_that_goes_away_ends_the_run_cleanly() {
+    // Endless (--loop): only the closed pipe can end it.
+    let mut c = bin()
+        .args(["render", "--quiet", "--loop", "-o", "-", "--scenario"])
+        .arg(example("normal"))
+        .arg("--scene")
+        .arg(toy_pack())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let mut out = c.stdout.take().expect("stdout");
+    let mut buf = vec![0u8; 100_000];
+    out.read_exact(&mut buf).expect("100000 bytes"); // like `head -c 100000`
+    drop(out);
+    let o = c.wait_with_output().expect("wait");
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    assert!(e.contains("reader closed the pipe"), "{e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    assert!(!e.contains("panic"), "{e}");
+
+    // The same through a real shell pipe into head.
+    let sh = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "'{}' render --quiet --loop --scenario replay --scene '{}' -o - | head -c 100000 > /dev/null; echo \"status=${{PIPESTATUS:-0}}\"",
+            env!("CARGO_BIN_EXE_lanesprite"),
+            toy_pack().display()
+        ))
+        .output()
+        .expect("sh");
+    let se = String::from_utf8_lossy(&sh.stderr);
+    assert!(sh.status.success(), "{se}");
+    assert!(!se.contains("panic") && !se.contains("internal error"), "{se}");
+}
+
+#[test]
+fn trigger_pacing_emits_one_frame_per_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let trig = dir.path().join("ticks");
+    std::fs::write(&trig, "1\n2\n\nx\n5\n6\n7\n").expect("ticks");
+    let out = dir.path().join("t.y4m");
+    let o = render(&[
+        "--scenario",
+        example("jam").to_str().expect("utf8"),
+        "--pace",
+        "trigger",
+        "--trigger",
+        trig.to_str().expect("utf8"),
+        "-o",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(y4m_frames(&out), 7);
+}
+
+#[test]
+fn realtime_pacing_runs_and_reports_timing() {
+    // The schedule itself is tested with a fake clock (pacing.rs); here only
+    // that the path runs and reports: no timing assertion on a shared machine.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("r.y4m");
+    let o = bin()
+        .args(["render", "--scenario", "replay", "--pace", "realtime", "--report-timing"])
+        .args(["--frames", "6", "-o"])
+        .arg(&out)
+        .arg("--scene")
+        .arg(toy_pack())
+        .output()
+        .expect("run");
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("timing: 6 frames") && e.contains("jitter p99"), "{e}");
+    assert!(e.contains("late") && e.contains("rendered 6 frames"), "{e}");
+    assert_eq!(y4m_frames(&out), 6);
+}
+
+#[test]
+fn bands_give_the_same_bytes_and_start_frames_select_the_range() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let whole = dir.path().join("w.y4m");
+    let banded = dir.path().join("b.y4m");
+    let sc = example("stopped");
+    let sc = sc.to_str().expect("utf8");
+    for (out, extra) in [(&whole, vec![]), (&banded, vec!["--band", "7"])] {
+        let mut a = vec!["--scenario", sc, "--start", "50", "--frames", "20", "-o"];
+        a.push(out.to_str().expect("utf8"));
+        a.extend(extra);
+        let o = render(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert_eq!(y4m_frames(&whole), 20);
+    assert_eq!(std::fs::read(&whole).expect("w"), std::fs::read(&banded).expect("b"));
+}
+
+#[test]
+fn base_clip_is_composited_and_must_match_the_pack() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let base = dir.path().join("base.y4m");
+    let o = render(&["--scenario", "replay", "--frames", "30", "-o", base.to_str().expect("utf8")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Composited onto a 30-frame base: the run ends with the base.
+    let out = dir.path().join("out.y4m");
+    let o = render(&[
+        "--scenario",
+        example("normal").to_str().expect("utf8"),
+        "--base",
+        base.to_str().expect("utf8"),
+        "-o",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(y4m_frames(&out), 30);
+    // --loop restarts the base.
+    let o = render(&[
+        "--scenario",
+        example("normal").to_str().expect("utf8"),
+        "--base",
+        base.to_str().expect("utf8"),
+        "--loop",
+        "--frames",
+        "75",
+        "-o",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(y4m_frames(&out), 75);
+
+    // A base of another size.
+    use lanesprite::video::{Frame, FrameSink, Layout, VideoInfo, Y4mFileSink};
+    let small = dir.path().join("small.y4m");
+    let info = VideoInfo {
+        layout: Layout::Yuv420,
+        width: 32,
+        height: 32,
+        fps: (30, 1),
+        frames: Some(1),
+    };
+    let mut s = Box::new(Y4mFileSink::create(&small, &info).expect("sink"));
+    s.write_frame(&Frame::filled(Layout::Yuv420, 32, 32, [16, 128, 128])).expect("w");
+    s.finish().expect("finish");
+    let bad = dir.path().join("bad.y4m");
+    let o = render(&[
+        "--scenario",
+        "replay",
+        "--base",
+        small.to_str().expect("utf8"),
+        "-o",
+        bad.to_str().expect("utf8"),
+    ]);
+    assert_bad(&o, &["small.y4m", "32x32", "64x48", "must match"]);
+    assert!(!bad.exists());
+}
+
+fn bad_scenario(name: &str, text: &str, want: &[&str]) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sc = dir.path().join(name);
+    std::fs::write(&sc, text).expect("write");
+    let out = dir.path().join("out.y4m");
+    let o = render(&[
+        "--scenario",
+        sc.to_str().expect("utf8"),
+        "-o",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_bad(&o, want);
+    assert!(!out.exists(), "no output after a failed run");
+}
+
+#[test]
+fn bad_scenarios_exit_2_naming_file_and_line() {
+    bad_scenario(
+        "jam.toml",
+        "frames = 10\n\n[[instance]]\nmodel = \"toy-0\"\n\n[[instance]]\nmodel = \"car-9\"\n",
+        &["jam.toml:7:", "unknown model \"car-9\"", "toy-0, toy-1"],
+    );
+    bad_scenario(
+        "lane.toml",
+        "frames = 10\n[[instance]]\nmodel = \"toy-0\"\nlane = \"lane-x\"\n",
+        &["lane.toml:4:", "unknown lane \"lane-x\""],
+    );
+    bad_scenario("zero.toml", "seed = 1\nframes = 0\n", &["zero.toml:2:", "frames = 0"]);
+    bad_scenario("neg.toml", "frames = -5\n", &["neg.toml:1:", "frames = -5"]);
+    bad_scenario(
+        "order.toml",
+        "frames = 100\n[[instance]]\nmodel = \"toy-1\"\nevents = [\n  { at = 50, kind = \"stop\" },\n  { at = 20, kind = \"resume\" },\n]\n",
+        &["order.toml:6:", "out of order"],
+    );
+    bad_scenario(
+        "syntax.toml",
+        "frames = 10\n[[instance]\nmodel = \"toy-0\"\n",
+        &["syntax.toml:2:"],
+    );
+    bad_scenario(
+        "kind.toml",
+        "frames = 10\n[generate]\nkind = \"rush-hour\"\n",
+        &["kind.toml:3:", "unknown kind \"rush-hour\""],
+    );
+    bad_scenario(
+        "field.toml",
+        "frames = 10\n[[instance]]\nmodel = \"toy-0\"\nsped = 2.0\n",
+        &["field.toml:4:", "sped"],
+    );
+}
+
+#[test]
+fn corrupt_pack_exits_2_naming_the_pack() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut bytes = std::fs::read(toy_pack()).expect("pack");
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x40;
+    let pack = dir.path().join("broken.lspk");
+    std::fs::write(&pack, &bytes).expect("write");
+    let out = dir.path().join("out.y4m");
+    let o = bin()
+        .args(["render", "--scenario", "replay", "-o"])
+        .arg(&out)
+        .arg("--scene")
+        .arg(&pack)
+        .output()
+        .expect("run");
+    assert_bad(&o, &["broken.lspk", "checksum"]);
+    assert!(!out.exists());
+    let o = bin()
+        .args(["render", "--scenario", "replay", "-o"])
+        .arg(&out)
+        .arg("--scene")
+        .arg(dir.path().join("missing.lspk"))
+        .output()
+        .expect("run");
+    assert_bad(&o, &["missing.lspk", "not found"]);
+}
+
+#[test]
+fn a_run_failing_after_the_output_opened_leaves_no_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out.y4m");
+    let o = render(&[
+        "--scenario",
+        "replay",
+        "-o",
+        out.to_str().expect("utf8"),
+        "--labels",
+        dir.path().join("no/such/dir/l.csv").to_str().expect("utf8"),
+    ]);
+    assert!(!o.status.success());
+    assert_eq!(stderr(&o).trim_end().lines().count(), 1, "{}", stderr(&o));
+    let left: Vec<_> = std::fs::read_dir(dir.path()).expect("ls").collect();
+    assert!(left.is_empty(), "nothing left behind: {left:?}");
+}
+
+#[test]
+fn v4l2_output_without_the_feature_or_device() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    if !lanesprite::v4l2::AVAILABLE {
+        let o = render(&["--scenario", "replay", "-o", "v4l2:/dev/video0"]);
+        assert_bad(&o, &["/dev/video0", "--features v4l2"]);
+        return;
+    }
+    let _ = dir;
+    let dev = (0..64)
+        .map(|n| format!("/dev/video{n}"))
+        .find(|d| std::path::Path::new(d).exists());
+    let Some(dev) = dev else {
+        println!("skipped: no /dev/video* device (load v4l2loopback to run this test)");
+        return;
+    };
+    let o = render(&["--scenario", "replay", "--frames", "10", "-o", &format!("v4l2:{dev}")]);
+    // A capture-only device is refused with one line; an output device takes the frames.
+    if o.status.success() {
+        println!("wrote 10 frames to {dev}");
+    } else {
+        assert_bad(&o, &[dev.as_str()]);
+        println!("{dev} refused: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn every_subcommand_has_help_with_examples() {
+    for sub in ["render", "demo", "analyze", "inspect"] {
+        let o = bin().args([sub, "--help"]).output().expect("help");
+        let s = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{sub}");
+        assert!(s.contains("Example"), "{sub} --help: {s}");
+    }
+    let o = bin().args(["render", "--bogus"]).output().expect("run");
+    assert_eq!(o.status.code(), Some(2));
+}
