@@ -77,7 +77,15 @@ impl Label {
         writeln!(
             w,
             "{},{},{:.2},{:.2},{:.2},{:.2},{:.3},{},{}",
-            self.frame, self.id, self.x, self.y, self.w, self.h, self.visibility, self.model, self.event
+            self.frame,
+            self.id,
+            self.x,
+            self.y,
+            self.w,
+            self.h,
+            self.visibility,
+            self.model,
+            self.event
         )
     }
 
@@ -127,7 +135,10 @@ impl Labeller {
             row: Vec::new(),
             order: Vec::new(),
             names: (0..pack.vehicle_count())
-                .map(|v| pack.vehicle(v).map_or(String::new(), |m| m.name().to_string()))
+                .map(|v| {
+                    pack.vehicle(v)
+                        .map_or(String::new(), |m| m.name().to_string())
+                })
                 .collect(),
         }
     }
@@ -251,8 +262,8 @@ mod tests {
 
     #[test]
     fn replay_labels_have_boxes_inside_and_sane_visibility() {
-        let bytes = pack_bytes(&toy_scene(Layout::Yuv420, 64, 48, 4, 3, 7), Precision::I16)
-            .expect("pack");
+        let bytes =
+            pack_bytes(&toy_scene(Layout::Yuv420, 64, 48, 4, 3, 7), Precision::I16).expect("pack");
         let pack = ScenePack::parse(&bytes).expect("parse");
         let sc = crate::scenario::replay(&pack);
         let mut lab = Labeller::new(&pack, usize::MAX);
@@ -262,7 +273,9 @@ mod tests {
         }
         assert!(!out.is_empty());
         for l in &out {
-            assert!(l.x >= 0.0 && l.y >= 0.0 && l.x + l.w <= 64.0 + 1e-9 && l.y + l.h <= 48.0 + 1e-9);
+            assert!(
+                l.x >= 0.0 && l.y >= 0.0 && l.x + l.w <= 64.0 + 1e-9 && l.y + l.h <= 48.0 + 1e-9
+            );
             assert!((0.0..=1.0).contains(&l.visibility), "{l:?}");
             assert_eq!(l.event, Event::Moving);
             let mut s = Vec::new();

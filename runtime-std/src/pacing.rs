@@ -211,19 +211,27 @@ mod tests {
         }
         // Frame 0 leaves at once; the others at start + k·1001/30000 s unless late.
         let start = sent[0];
-        let period_ns = 1_001_000_000u128 / 30_000; // not exact: check against the exact formula
-        let _ = period_ns;
         for (k, &t) in sent.iter().enumerate().skip(1) {
-            let ideal = start + Duration::from_nanos((k as u128 * 1001 * 1_000_000_000 / 30000) as u64);
+            let ideal =
+                start + Duration::from_nanos((k as u128 * 1001 * 1_000_000_000 / 30000) as u64);
             assert!(t >= ideal, "frame {k} left early");
-            if !(100..106).contains(&k) {
+            // 3 × 80 ms of work puts it ~140 ms behind; 23 ms of slack per
+            // frame catches up within 10 frames.
+            if !(100..115).contains(&k) {
                 assert_eq!(t, ideal, "frame {k} on schedule");
             }
         }
-        assert!(pace.late() >= 2, "the slow frames are late: {}", pace.late());
+        assert!(
+            pace.late() >= 2,
+            "the slow frames are late: {}",
+            pace.late()
+        );
         assert_eq!(sent.len(), 300, "none dropped");
         // No drift after 300 frames: exactly 299 periods.
-        assert_eq!(sent[299] - start, Duration::from_nanos(299 * 1001 * 1_000_000_000 / 30000));
+        assert_eq!(
+            sent[299] - start,
+            Duration::from_nanos(299 * 1001 * 1_000_000_000 / 30000)
+        );
     }
 
     #[test]

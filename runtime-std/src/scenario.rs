@@ -358,7 +358,10 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
         text,
         pack,
         names: (0..pack.vehicle_count())
-            .map(|v| pack.vehicle(v).map_or(String::new(), |m| m.name().to_string()))
+            .map(|v| {
+                pack.vehicle(v)
+                    .map_or(String::new(), |m| m.name().to_string())
+            })
             .collect(),
     };
     let frames = match &raw.frames {
@@ -575,7 +578,10 @@ pub fn lane_geometry(pack: &ScenePack<'_>, v: u16) -> Option<LaneGeometry> {
     let (p0, p1) = (p0 as f64, p1 as f64);
     let mid = 0.5 * (p0 + p1);
     let w = window_at(pack, v, mid)?;
-    let (a, b) = (window_at(pack, v, mid - 1.0)?, window_at(pack, v, mid + 1.0)?);
+    let (a, b) = (
+        window_at(pack, v, mid - 1.0)?,
+        window_at(pack, v, mid + 1.0)?,
+    );
     let centre = |w: &[f64; 4]| (0.5 * (w[0] + w[2]), 0.5 * (w[1] + w[3]));
     let (ca, cb) = (centre(&a), centre(&b));
     let (dx, dy) = ((cb.0 - ca.0) / 2.0, (cb.1 - ca.1) / 2.0);
@@ -689,25 +695,29 @@ fn generate(
     };
     let rate = match &r.rate {
         Some(v) if !(v.get_ref().is_finite() && *v.get_ref() > 0.0) => {
-            return cx.err(v.span(), value("rate", "must be a positive number of vehicles per second"))
+            return cx.err(
+                v.span(),
+                value("rate", "must be a positive number of vehicles per second"),
+            )
         }
         Some(v) => *v.get_ref(),
         None => 0.5,
     };
-    let int = |f: &Option<Spanned<i64>>, name: &'static str, default: i64, min: i64| {
-        match f {
-            Some(v) if *v.get_ref() < min => cx.err(
-                v.span(),
-                value(name, format!("{} is below {min}", v.get_ref())),
-            ),
-            Some(v) => Ok(*v.get_ref()),
-            None => Ok(default),
-        }
+    let int = |f: &Option<Spanned<i64>>, name: &'static str, default: i64, min: i64| match f {
+        Some(v) if *v.get_ref() < min => cx.err(
+            v.span(),
+            value(name, format!("{} is below {min}", v.get_ref())),
+        ),
+        Some(v) => Ok(*v.get_ref()),
+        None => Ok(default),
     };
     let frac = |f: &Option<Spanned<f64>>, name: &'static str, default: f64| match f {
         Some(v) if !(0.0..=1.0).contains(v.get_ref()) => cx.err(
             v.span(),
-            value(name, format!("{} is not a fraction of the path in [0, 1]", v.get_ref())),
+            value(
+                name,
+                format!("{} is not a fraction of the path in [0, 1]", v.get_ref()),
+            ),
         ),
         Some(v) => Ok(*v.get_ref()),
         None => Ok(default),
@@ -775,7 +785,14 @@ fn generate(
                 out.push(gen_instance(model, lane, start as u64, t0, SPEED_ONE, &ev));
             } else {
                 let at = int(&r.at, "at", (frames / 5) as i64, 0)?;
-                out.push(gen_instance(model, lane, at as u64, geo.path.1, -SPEED_ONE, &[]));
+                out.push(gen_instance(
+                    model,
+                    lane,
+                    at as u64,
+                    geo.path.1,
+                    -SPEED_ONE,
+                    &[],
+                ));
             }
         }
     }
@@ -934,7 +951,8 @@ fn jam_lane(
             }
             let mut acc = IDM_A * (1.0 - (v / v0).powi(IDM_DELTA));
             if let Some((s, lv)) = gap_lead {
-                let star = s0 + (v * headway_t + v * (v - lv) / (2.0 * (IDM_A * IDM_B).sqrt())).max(0.0);
+                let star =
+                    s0 + (v * headway_t + v * (v - lv) / (2.0 * (IDM_A * IDM_B).sqrt())).max(0.0);
                 acc -= IDM_A * (star / s.max(0.01)).powi(2);
             }
             let mut nv = (v + acc).clamp(0.0, v0);
@@ -955,12 +973,14 @@ fn jam_lane(
         active.retain(|&c| cars[c].x[cars[c].x.len() - 1] < geo.path.1 + 4.0 * len);
         // Let the next car in when it is due and there is room.
         if arrivals.front().is_some_and(|&a| a <= ff) {
-            let room = active
-                .last()
-                .map_or(true, |&c| cars[c].x[cars[c].x.len() - 1] - geo.path.0 >= len + s0 + headway_t);
+            let room = active.last().is_none_or(|&c| {
+                cars[c].x[cars[c].x.len() - 1] - geo.path.0 >= len + s0 + headway_t
+            });
             if room {
                 arrivals.pop_front();
-                let v = active.last().map_or(v0, |&c| cars[c].v[cars[c].v.len() - 1]);
+                let v = active
+                    .last()
+                    .map_or(v0, |&c| cars[c].v[cars[c].v.len() - 1]);
                 cars.push(Car {
                     model: pick_model(pack, gen, lane, rng),
                     first: f,
@@ -1081,7 +1101,11 @@ fn fit_segments(xq: &[i64], tol: i64) -> Vec<(usize, i32)> {
 
 fn speed_between(t0: i64, t1: i64, n: i64) -> i32 {
     let d = t1 - t0;
-    let s = if d >= 0 { (d + n / 2) / n } else { -((-d + n / 2) / n) };
+    let s = if d >= 0 {
+        (d + n / 2) / n
+    } else {
+        -((-d + n / 2) / n)
+    };
     s.clamp(-(32 * SPEED_ONE as i64), 32 * SPEED_ONE as i64) as i32
 }
 

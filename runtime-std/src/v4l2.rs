@@ -105,7 +105,8 @@ mod imp {
                 ),
             ));
         }
-        let size = (got.size_image() as usize).max(Layout::Yuv420.frame_bytes(info.width, info.height));
+        let size =
+            (got.size_image() as usize).max(Layout::Yuv420.frame_bytes(info.width, info.height));
         Ok(Box::new(V4l2Sink {
             path: PathBuf::from(dev),
             out,
@@ -167,7 +168,9 @@ mod imp {
             .capabilities()
             .map_err(|e| io_err(dev, e))?
             .device_capabilities();
-        if !caps.contains(CapabilityFlags::VIDEO_CAPTURE) || !caps.contains(CapabilityFlags::READWRITE) {
+        if !caps.contains(CapabilityFlags::VIDEO_CAPTURE)
+            || !caps.contains(CapabilityFlags::READWRITE)
+        {
             return Err(VideoError::unsupported(
                 Path::new(dev),
                 "not a video capture device with read() I/O",
@@ -176,7 +179,10 @@ mod imp {
         let fmt = PixFormat::new(width as u32, height as u32, YU12);
         let cap = device.video_capture(fmt).map_err(|e| io_err(dev, e))?;
         let got = cap.format();
-        if got.pixel_format() != YU12 || got.width() as usize != width || got.height() as usize != height {
+        if got.pixel_format() != YU12
+            || got.width() as usize != width
+            || got.height() as usize != height
+        {
             return Err(VideoError::unsupported(
                 Path::new(dev),
                 format!(

@@ -24,7 +24,10 @@ fn ffprobe_reads_size_rate_and_count_of_a_y4m_file() {
     assert!(o.status.success(), "{}", stderr(&o));
     let p = Command::new("ffprobe")
         .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
-        .args(["-show_entries", "stream=width,height,r_frame_rate,nb_read_frames"])
+        .args([
+            "-show_entries",
+            "stream=width,height,r_frame_rate,nb_read_frames",
+        ])
         .args(["-of", "csv=p=0"])
         .arg(&out)
         .output()
@@ -40,13 +43,31 @@ fn stdout_piped_into_ffmpeg_counts_every_frame() {
         return;
     }
     let mut r = bin()
-        .args(["render", "--quiet", "--scenario", "replay", "-o", "-", "--scene"])
+        .args([
+            "render",
+            "--quiet",
+            "--scenario",
+            "replay",
+            "-o",
+            "-",
+            "--scene",
+        ])
         .arg(toy_pack())
         .stdout(Stdio::piped())
         .spawn()
         .expect("spawn render");
     let ff = Command::new("ffmpeg")
-        .args(["-hide_banner", "-nostats", "-f", "yuv4mpegpipe", "-i", "-", "-f", "null", "-"])
+        .args([
+            "-hide_banner",
+            "-nostats",
+            "-f",
+            "yuv4mpegpipe",
+            "-i",
+            "-",
+            "-f",
+            "null",
+            "-",
+        ])
         .stdin(r.stdout.take().expect("stdout"))
         .output()
         .expect("ffmpeg");
@@ -97,7 +118,10 @@ fn a_reader_that_goes_away_ends_the_run_cleanly() {
         .expect("sh");
     let se = String::from_utf8_lossy(&sh.stderr);
     assert!(sh.status.success(), "{se}");
-    assert!(!se.contains("panic") && !se.contains("internal error"), "{se}");
+    assert!(
+        !se.contains("panic") && !se.contains("internal error"),
+        "{se}"
+    );
 }
 
 #[test]
@@ -127,7 +151,14 @@ fn realtime_pacing_runs_and_reports_timing() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("r.y4m");
     let o = bin()
-        .args(["render", "--scenario", "replay", "--pace", "realtime", "--report-timing"])
+        .args([
+            "render",
+            "--scenario",
+            "replay",
+            "--pace",
+            "realtime",
+            "--report-timing",
+        ])
         .args(["--frames", "6", "-o"])
         .arg(&out)
         .arg("--scene")
@@ -136,7 +167,10 @@ fn realtime_pacing_runs_and_reports_timing() {
         .expect("run");
     let e = stderr(&o);
     assert!(o.status.success(), "{e}");
-    assert!(e.contains("timing: 6 frames") && e.contains("jitter p99"), "{e}");
+    assert!(
+        e.contains("timing: 6 frames") && e.contains("jitter p99"),
+        "{e}"
+    );
     assert!(e.contains("late") && e.contains("rendered 6 frames"), "{e}");
     assert_eq!(y4m_frames(&out), 6);
 }
@@ -156,14 +190,24 @@ fn bands_give_the_same_bytes_and_start_frames_select_the_range() {
         assert!(o.status.success(), "{}", stderr(&o));
     }
     assert_eq!(y4m_frames(&whole), 20);
-    assert_eq!(std::fs::read(&whole).expect("w"), std::fs::read(&banded).expect("b"));
+    assert_eq!(
+        std::fs::read(&whole).expect("w"),
+        std::fs::read(&banded).expect("b")
+    );
 }
 
 #[test]
 fn base_clip_is_composited_and_must_match_the_pack() {
     let dir = tempfile::tempdir().expect("tempdir");
     let base = dir.path().join("base.y4m");
-    let o = render(&["--scenario", "replay", "--frames", "30", "-o", base.to_str().expect("utf8")]);
+    let o = render(&[
+        "--scenario",
+        "replay",
+        "--frames",
+        "30",
+        "-o",
+        base.to_str().expect("utf8"),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     // Composited onto a 30-frame base: the run ends with the base.
     let out = dir.path().join("out.y4m");
@@ -203,7 +247,8 @@ fn base_clip_is_composited_and_must_match_the_pack() {
         frames: Some(1),
     };
     let mut s = Box::new(Y4mFileSink::create(&small, &info).expect("sink"));
-    s.write_frame(&Frame::filled(Layout::Yuv420, 32, 32, [16, 128, 128])).expect("w");
+    s.write_frame(&Frame::filled(Layout::Yuv420, 32, 32, [16, 128, 128]))
+        .expect("w");
     s.finish().expect("finish");
     let bad = dir.path().join("bad.y4m");
     let o = render(&[
@@ -245,7 +290,11 @@ fn bad_scenarios_exit_2_naming_file_and_line() {
         "frames = 10\n[[instance]]\nmodel = \"toy-0\"\nlane = \"lane-x\"\n",
         &["lane.toml:4:", "unknown lane \"lane-x\""],
     );
-    bad_scenario("zero.toml", "seed = 1\nframes = 0\n", &["zero.toml:2:", "frames = 0"]);
+    bad_scenario(
+        "zero.toml",
+        "seed = 1\nframes = 0\n",
+        &["zero.toml:2:", "frames = 0"],
+    );
     bad_scenario("neg.toml", "frames = -5\n", &["neg.toml:1:", "frames = -5"]);
     bad_scenario(
         "order.toml",
@@ -331,7 +380,14 @@ fn v4l2_output_without_the_feature_or_device() {
         println!("skipped: no /dev/video* device (load v4l2loopback to run this test)");
         return;
     };
-    let o = render(&["--scenario", "replay", "--frames", "10", "-o", &format!("v4l2:{dev}")]);
+    let o = render(&[
+        "--scenario",
+        "replay",
+        "--frames",
+        "10",
+        "-o",
+        &format!("v4l2:{dev}"),
+    ]);
     // A capture-only device is refused with one line; an output device takes the frames.
     if o.status.success() {
         println!("wrote 10 frames to {dev}");

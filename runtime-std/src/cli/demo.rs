@@ -19,10 +19,19 @@ pub fn demo_pack_bytes() -> &'static [u8] {
 
 /// The example scenarios, `(name, TOML)`, as shipped in `fixtures/scenarios/`.
 pub const SCENARIOS: [(&str, &str); 4] = [
-    ("normal", include_str!("../../../fixtures/scenarios/normal.toml")),
+    (
+        "normal",
+        include_str!("../../../fixtures/scenarios/normal.toml"),
+    ),
     ("jam", include_str!("../../../fixtures/scenarios/jam.toml")),
-    ("stopped", include_str!("../../../fixtures/scenarios/stopped.toml")),
-    ("wrong-way", include_str!("../../../fixtures/scenarios/wrong-way.toml")),
+    (
+        "stopped",
+        include_str!("../../../fixtures/scenarios/stopped.toml"),
+    ),
+    (
+        "wrong-way",
+        include_str!("../../../fixtures/scenarios/wrong-way.toml"),
+    ),
 ];
 
 /// Frames on a contact sheet.
@@ -81,12 +90,14 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
     let t0 = Instant::now();
     let pack = ScenePack::parse(demo_pack_bytes())
         .map_err(|e| CliError::failure(format!("built-in scene pack: {e}")))?;
-    std::fs::create_dir_all(&args.output).map_err(|e| CliError::failure(format!("{}: {e}", args.output.display())))?;
+    std::fs::create_dir_all(&args.output)
+        .map_err(|e| CliError::failure(format!("{}: {e}", args.output.display())))?;
     let zoom = (640 / pack.width()).clamp(1, 4);
     let mut wrote = Vec::new();
     for (name, text) in SCENARIOS {
-        let sc = scenario::parse(text, &pack)
-            .map_err(|e| CliError::failure(format!("built-in {}", e.message(&format!("{name}.toml")))))?;
+        let sc = scenario::parse(text, &pack).map_err(|e| {
+            CliError::failure(format!("built-in {}", e.message(&format!("{name}.toml"))))
+        })?;
         let fps = sc.fps.unwrap_or(pack.fps());
         let info = VideoInfo {
             layout: pack.layout(),

@@ -16,7 +16,9 @@ use crate::video::{self, Frame, FrameSink, FrameSource, TempFile, VideoError, Vi
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, plane_rows, render_band, scratch_words, Band, RenderOptions};
+use lanesprite_core::render::{
+    band_bytes, plane_rows, render_band, scratch_words, Band, RenderOptions,
+};
 use lanesprite_core::resample::Resample;
 use std::io::{BufReader, BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -223,7 +225,8 @@ pub fn read_pack(path: &Path) -> Result<Vec<u8>, CliError> {
             CliError::bad_input(path, e)
         }
     })?;
-    ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(path, format!("bad scene pack: {e}")))?;
+    ScenePack::parse(&bytes)
+        .map_err(|e| CliError::bad_input(path, format!("bad scene pack: {e}")))?;
     Ok(bytes)
 }
 
@@ -355,7 +358,9 @@ pub fn run_job(
 ) -> Result<Summary, CliError> {
     let sc = job.scenario;
     let mut r = Renderer::new(*pack, job.opts, job.band);
-    let mut labeller = labels.as_ref().map(|_| Labeller::new(pack, job.opts.levels));
+    let mut labeller = labels
+        .as_ref()
+        .map(|_| Labeller::new(pack, job.opts.levels));
     let mut rows: Vec<Label> = Vec::new();
     let clock = MonotonicClock::default();
     let mut realtime = Realtime::new(MonotonicClock::default(), job.fps);
@@ -501,8 +506,14 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
             let r: Box<dyn std::io::BufRead> = Box::new(BufReader::new(f));
             Some(Trigger::new(r))
         }
-        (Pace::Trigger, None) => return Err(CliError::usage("--pace trigger needs --trigger FILE")),
-        (_, Some(_)) => return Err(CliError::usage("--trigger is only used with --pace trigger")),
+        (Pace::Trigger, None) => {
+            return Err(CliError::usage("--pace trigger needs --trigger FILE"))
+        }
+        (_, Some(_)) => {
+            return Err(CliError::usage(
+                "--trigger is only used with --pace trigger",
+            ))
+        }
         (_, None) => None,
     };
     let base = match &args.base {
@@ -528,7 +539,10 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     let sink = match open_output(&args.output, &info) {
         Ok(s) => s,
         Err(VideoError::ReaderClosed { path }) => {
-            eprintln!("lanesprite: {}: reader closed the pipe before the first frame; stopped", path.display());
+            eprintln!(
+                "lanesprite: {}: reader closed the pipe before the first frame; stopped",
+                path.display()
+            );
             return Ok(());
         }
         Err(e) => return Err(e.into()),
@@ -552,7 +566,11 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         report_timing: args.report_timing,
     };
     let s = run_job(&pack, job, sink, labels, |_, _| {}, &bar)?;
-    let out = if args.output == "-" { "stdout" } else { &args.output };
+    let out = if args.output == "-" {
+        "stdout"
+    } else {
+        &args.output
+    };
     if s.reader_closed {
         eprintln!(
             "lanesprite: {out}: reader closed the pipe after {} frames; stopped",

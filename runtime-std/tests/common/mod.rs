@@ -27,7 +27,10 @@ pub fn example(name: &str) -> PathBuf {
 /// Runs `lanesprite render` on the toy pack with `args`.
 pub fn render(args: &[&str]) -> Output {
     let mut c = bin();
-    c.arg("render").arg("--scene").arg(toy_pack()).arg("--quiet");
+    c.arg("render")
+        .arg("--scene")
+        .arg(toy_pack())
+        .arg("--quiet");
     c.args(args);
     c.output().expect("run lanesprite")
 }

@@ -1,0 +1,278 @@
+//! The example scenarios render and their labels show the behaviour: the
+//! stopped vehicle's box constant while stopped, the wrong-way vehicle moving
+//! against its lane, no two boxes on one lane of the jam overlapping; plus
+//! the scenario compiler's event kinds, and the demo end to end.
+
+mod common;
+use common::*;
+use lanesprite::labels::{Event, Label};
+use lanesprite::scenario;
+use lanesprite_core::fixed::FRAME;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::scenario::SPEED_ONE;
+use std::collections::BTreeMap;
+
+/// Renders example `name` with labels; returns the labels and the compiled scenario.
+fn run_example(name: &str) -> (Vec<Label>, scenario::Scenario, Vec<u8>) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join(format!("{name}.y4m"));
+    let csv = dir.path().join(format!("{name}.csv"));
+    let o = render(&[
+        "--scenario",
+        example(name).to_str().expect("utf8"),
+        "-o",
+        out.to_str().expect("utf8"),
+        "--labels",
+        csv.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{name}: {}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).expect("labels");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(lanesprite::labels::HEADER));
+    let labels: Vec<Label> = lines.map(|l| Label::parse(l).expect("row")).collect();
+    let pack_bytes = std::fs::read(toy_pack()).expect("pack");
+    let sc = {
+        let pack = ScenePack::parse(&pack_bytes).expect("pack");
+        let t = std::fs::read_to_string(example(name)).expect("toml");
+        scenario::parse(&t, &pack).expect("scenario")
+    };
+    assert_eq!(y4m_frames(&out) as u64, sc.frames, "{name}");
+    (labels, sc, pack_bytes)
+}
+
+fn iou(a: &Label, b: &Label) -> f64 {
+    let ix = (a.x + a.w).min(b.x + b.w) - a.x.max(b.x);
+    let iy = (a.y + a.h).min(b.y + b.h) - a.y.max(b.y);
+    let i = ix.max(0.0) * iy.max(0.0);
+    let u = a.w * a.h + b.w * b.h - i;
+    if u > 0.0 {
+        i / u
+    } else {
+        0.0
+    }
+}
+
+#[test]
+fn normal_traffic_keeps_moving_on_every_lane() {
+    let (labels, sc, _) = run_example("normal");
+    // The toy's vehicles are long for their lanes (a car length is most of a
+    // path), so few fit at once: at least one per lane.
+    assert!(sc.instances.len() >= 3, "{} instances", sc.instances.len());
+    assert!(labels.iter().all(|l| l.event == Event::Moving));
+    let frames: std::collections::BTreeSet<u64> = labels.iter().map(|l| l.frame).collect();
+    assert!(
+        frames.len() as u64 > sc.frames * 3 / 4,
+        "traffic most of the time"
+    );
+    for l in &labels {
+        assert!(
+            l.x >= 0.0 && l.y >= 0.0 && l.x + l.w <= 64.001 && l.y + l.h <= 48.001,
+            "{l:?}"
+        );
+        assert!((0.0..=1.0).contains(&l.visibility));
+    }
+}
+
+#[test]
+fn the_stopped_vehicle_keeps_its_box_while_stopped() {
+    let (labels, _, _) = run_example("stopped");
+    let stopped: Vec<&Label> = labels
+        .iter()
+        .filter(|l| l.event == Event::Stopped)
+        .collect();
+    // stopped.toml: at = 60, duration = 120.
+    assert_eq!(stopped.len(), 120, "one vehicle stopped for 120 frames");
+    assert_eq!(
+        stopped[0].frame, 61,
+        "frame 60 0-based, 61 in MOT numbering"
+    );
+    let first = stopped[0];
+    for l in &stopped {
+        assert_eq!(l.id, first.id);
+        assert_eq!(
+            (l.x, l.y, l.w, l.h),
+            (first.x, first.y, first.w, first.h),
+            "{l:?}"
+        );
+    }
+    // It drives on afterwards.
+    assert!(labels
+        .iter()
+        .any(|l| l.id == first.id && l.frame > 181 && l.event == Event::Moving));
+    // Others carry on meanwhile.
+    assert!(labels
+        .iter()
+        .any(|l| l.id != first.id && (61..181).contains(&l.frame) && l.event == Event::Moving));
+}
+
+#[test]
+fn the_wrong_way_vehicle_moves_against_its_lane() {
+    let (labels, sc, bytes) = run_example("wrong-way");
+    let pack = ScenePack::parse(&bytes).expect("pack");
+    let rev: Vec<&Label> = labels
+        .iter()
+        .filter(|l| l.event == Event::Reversing)
+        .collect();
+    assert!(rev.len() > 10, "{} reversing rows", rev.len());
+    let id = rev[0].id;
+    assert!(rev.iter().all(|l| l.id == id), "one wrong-way vehicle");
+    // The lane's direction: where its own vehicle's window bottom goes.
+    let lane = sc.instances[id - 1].lane;
+    let (p0, p1) = pack.vehicle(lane as usize).expect("lane").path();
+    let b0 = scenario::window_at(&pack, lane, p0 as f64).expect("w")[3];
+    let b1 = scenario::window_at(&pack, lane, p1 as f64).expect("w")[3];
+    let lane_dir = (b1 - b0).signum();
+    assert!(lane_dir != 0.0);
+    for w in rev.windows(2) {
+        let d = (w[1].y + w[1].h) - (w[0].y + w[0].h);
+        assert!(
+            d * lane_dir <= 1e-9,
+            "bottom moves against the lane: {:?} -> {:?}",
+            w[0],
+            w[1]
+        );
+    }
+    let (a, b) = (rev[0], rev[rev.len() - 1]);
+    assert!(
+        ((b.y + b.h) - (a.y + a.h)) * lane_dir < -2.0,
+        "{a:?} -> {b:?}"
+    );
+}
+
+#[test]
+fn the_jam_queues_without_overlap_on_a_lane() {
+    let (labels, sc, _) = run_example("jam");
+    let queued = labels.iter().filter(|l| l.event == Event::Queued).count();
+    assert!(queued > 50, "{queued} queued rows");
+    // Stop and go: some vehicle is queued, then moving again, then queued.
+    let mut by_id: BTreeMap<usize, Vec<&Label>> = BTreeMap::new();
+    for l in &labels {
+        by_id.entry(l.id).or_default().push(l);
+    }
+    assert!(
+        by_id.values().any(|rows| {
+            let q = rows.iter().position(|l| l.event == Event::Queued);
+            q.is_some_and(|q| rows[q..].iter().any(|l| l.event == Event::Moving))
+        }),
+        "queued vehicles drive off again"
+    );
+    let mut by_frame: BTreeMap<u64, Vec<&Label>> = BTreeMap::new();
+    for l in &labels {
+        by_frame.entry(l.frame).or_default().push(l);
+    }
+    let mut worst = 0f64;
+    for rows in by_frame.values() {
+        for (i, a) in rows.iter().enumerate() {
+            for b in &rows[i + 1..] {
+                if sc.instances[a.id - 1].lane == sc.instances[b.id - 1].lane {
+                    worst = worst.max(iou(a, b));
+                }
+            }
+        }
+    }
+    assert!(worst < 0.1, "two boxes on one lane overlap: IoU {worst}");
+}
+
+#[test]
+fn named_events_compile_to_speeds() {
+    let bytes = std::fs::read(toy_pack()).expect("pack");
+    let pack = ScenePack::parse(&bytes).expect("pack");
+    let text = r#"
+frames = 200
+fps = 25
+[[instance]]
+model = "toy-1"
+lane = "toy-2"
+start = 10
+t0 = 3.5
+speed = 0.5
+offset = [1.5, -2]
+events = [
+  { at = 20, kind = "stop" },
+  { at = 30, kind = "resume" },
+  { at = 40, kind = "slow", speed = 0.25 },
+  { at = 50, kind = "reverse" },
+  { at = 60, speed = 2.0 },
+]
+"#;
+    let sc = scenario::parse(text, &pack).expect("parse");
+    assert_eq!((sc.frames, sc.fps), (200, Some((25, 1))));
+    let i = &sc.instances[0];
+    assert_eq!((i.model, i.lane, i.offset), (1, 2, (3 * 32768, -2 * 65536)));
+    let t = &i.time;
+    assert_eq!(t.source_time(9), None);
+    assert_eq!(t.source_time(10), Some(7 * FRAME / 2));
+    assert_eq!(t.speed(25), 0);
+    assert_eq!(t.speed(35), SPEED_ONE / 2, "resume: back to the base speed");
+    assert_eq!(t.speed(45), SPEED_ONE / 4);
+    assert_eq!(t.speed(55), -SPEED_ONE / 2, "reverse: minus the base speed");
+    assert_eq!(t.speed(65), 2 * SPEED_ONE);
+    // Defaults: own lane, t0 = the lane's first path frame, speed 1.
+    let sc = scenario::parse("frames = 5\n[[instance]]\nmodel = \"toy-3\"\n", &pack).expect("p");
+    let i = &sc.instances[0];
+    let p0 = pack.vehicle(3).expect("v").path_times().0;
+    assert_eq!(
+        (i.lane, i.time.source_time(0), i.time.speed(0)),
+        (3, Some(p0), SPEED_ONE)
+    );
+    // replay: output frame f is input frame f, for every source frame.
+    let r = scenario::replay(&pack);
+    assert_eq!(r.frames, u64::from(pack.source_frames()));
+    assert!(r
+        .instances
+        .iter()
+        .all(|i| i.time.source_time(17) == Some(17 * FRAME)));
+}
+
+#[test]
+fn generators_are_seeded_and_respect_listed_lanes() {
+    let bytes = std::fs::read(toy_pack()).expect("pack");
+    let pack = ScenePack::parse(&bytes).expect("pack");
+    let t = std::fs::read_to_string(example("normal")).expect("toml");
+    let a = scenario::parse(&t, &pack).expect("a");
+    let b = scenario::parse(&t, &pack).expect("b");
+    assert_eq!(a.instances, b.instances, "same seed, same traffic");
+    let c = scenario::parse(&t.replace("seed = 1", "seed = 99"), &pack).expect("c");
+    assert_ne!(a.instances, c.instances, "another seed, other traffic");
+    let one = "frames = 100\nlanes = [\"toy-1\"]\n[generate]\nkind = \"normal\"\n";
+    let d = scenario::parse(one, &pack).expect("d");
+    assert!(!d.instances.is_empty() && d.instances.iter().all(|i| i.lane == 1));
+    for i in &d.instances {
+        assert!(scenario::fits_lane(&pack, i.model, i.lane));
+    }
+}
+
+#[test]
+fn demo_writes_four_scenarios_with_labels_and_contact_sheets() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("demo");
+    let o = bin()
+        .args(["demo", "--quiet", "--output"])
+        .arg(&out)
+        .output()
+        .expect("demo");
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(s.contains("ffplay"), "{s}");
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .expect("ls")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let mut want = Vec::new();
+    for n in ["jam", "normal", "stopped", "wrong-way"] {
+        want.push(format!("{n}-contact.png"));
+        want.push(format!("{n}-labels.csv"));
+        want.push(format!("{n}.y4m"));
+    }
+    want.sort();
+    assert_eq!(names, want);
+    for n in &names {
+        assert!(
+            std::fs::metadata(out.join(n)).expect("meta").len() > 100,
+            "{n}"
+        );
+    }
+    let sheet = lanesprite::video::read_png(&out.join("jam-contact.png")).expect("png");
+    assert_eq!(sheet.layout, lanesprite::video::Layout::Rgb);
+}
