@@ -408,3 +408,33 @@ fn every_subcommand_has_help_with_examples() {
     let o = bin().args(["render", "--bogus"]).output().expect("run");
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn long_scenarios_with_more_instances_than_the_core_draws_render() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sc = dir.path().join("long.toml");
+    std::fs::write(
+        &sc,
+        "frames = 40000\nseed = 5\n[generate]\nkind = \"normal\"\nrate = 5.0\n",
+    )
+    .expect("w");
+    let bytes = std::fs::read(toy_pack()).expect("pack");
+    let pack = lanesprite_core::pack::ScenePack::parse(&bytes).expect("pack");
+    let text = std::fs::read_to_string(&sc).expect("read");
+    let n = lanesprite::scenario::parse(&text, &pack)
+        .expect("parse")
+        .instances
+        .len();
+    assert!(n > lanesprite_core::render::MAX_INSTANCES, "{n} instances");
+    let out = dir.path().join("long.y4m");
+    let o = render(&[
+        "--scenario",
+        sc.to_str().expect("utf8"),
+        "--start",
+        "39990",
+        "-o",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(y4m_frames(&out), 10);
+}

@@ -17,9 +17,10 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{
-    band_bytes, plane_rows, render_band, scratch_words, Band, RenderOptions,
+    band_bytes, place, plane_rows, render_band, scratch_words, Band, RenderOptions,
 };
 use lanesprite_core::resample::Resample;
+use lanesprite_core::scenario::Instance;
 use std::io::{BufReader, BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -65,7 +66,7 @@ Examples:
   lanesprite render --scene scene.lspk --scenario normal.toml -o - | ffplay -
   lanesprite render --scene scene.lspk --scenario normal.toml -o v4l2:/dev/video10 --pace realtime --loop
   lanesprite render --scene scene.lspk --scenario stopped.toml --base camera.y4m -o out.y4m
-  mkfifo /tmp/tick; lanesprite render ... --pace trigger --trigger /tmp/tick -o - &; echo > /tmp/tick
+  mkfifo /tmp/tick; lanesprite render ... --pace trigger --trigger /tmp/tick -o out.y4m & echo > /tmp/tick
 
 OUT is a .y4m file (written atomically: complete or absent), `-` (Y4M on
 stdout, flushed per frame), a folder (numbered PNGs) or v4l2:/dev/videoN
@@ -128,6 +129,9 @@ pub struct Renderer<'p> {
     band: Vec<u8>,
     scratch: Vec<i32>,
     frame: Frame,
+    /// The instances on screen this frame (the core draws at most
+    /// `MAX_INSTANCES`; a long scenario has more in all).
+    active: Vec<Instance>,
 }
 
 impl<'p> Renderer<'p> {
@@ -147,6 +151,7 @@ impl<'p> Renderer<'p> {
             band: vec![0; most],
             scratch: vec![0; scratch_words(&pack)],
             frame: Frame::filled(l, w, h, [0; 3]),
+            active: Vec::new(),
         }
     }
 
@@ -157,12 +162,17 @@ impl<'p> Renderer<'p> {
     }
 
     /// Renders scenario frame `f` of `instances` into the frame buffer.
-    pub fn render(
-        &mut self,
-        instances: &[lanesprite_core::scenario::Instance],
-        f: u64,
-    ) -> Result<&Frame, CliError> {
+    pub fn render(&mut self, instances: &[Instance], f: u64) -> Result<&Frame, CliError> {
         let (l, w, h) = (self.pack.layout(), self.pack.width(), self.pack.height());
+        // Only those on screen, in order (the draw order's ties stay the
+        // same); `Instance` is heapless, so once `active` has grown to its
+        // largest this allocates nothing.
+        self.active.clear();
+        for inst in instances {
+            if place(&self.pack, inst, f).is_some() {
+                self.active.push(inst.clone());
+            }
+        }
         let mut y0 = 0;
         while y0 < h {
             let y1 = (y0 + self.band_rows).min(h);
@@ -173,7 +183,7 @@ impl<'p> Renderer<'p> {
             }
             render_band(
                 &self.pack,
-                instances,
+                &self.active,
                 f,
                 &self.opts,
                 Band {
