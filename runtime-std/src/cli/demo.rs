@@ -14,7 +14,7 @@ use std::time::Instant;
 
 /// The scene pack built into the binary: the one place to switch it.
 pub fn demo_pack_bytes() -> &'static [u8] {
-    include_bytes!("../../../fixtures/toy/toy-yuv420.lspk")
+    include_bytes!("../../../fixtures/demo/demo.lspk")
 }
 
 /// The example scenarios, `(name, TOML)`, as shipped in `fixtures/scenarios/`.
