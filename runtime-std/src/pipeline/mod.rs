@@ -847,3 +847,58 @@ pub fn sample_vector(
     }
     (v, outside > 0 && dark * 50 >= outside)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A flat 8×8 window whose background is black on the left half and
+    /// saturated on the right: the shadow ratio is meaningless there and
+    /// must come out as exactly 1, never a division by zero or a wild ratio.
+    #[test]
+    fn shadow_guard_on_black_and_saturated_background() {
+        let (w, h) = (8, 8);
+        let bgv: Vec<u8> = (0..w * h)
+            .map(|i| if i % w < 4 { 0 } else { 255 })
+            .collect();
+        let background = Frame {
+            layout: Layout::Mono,
+            width: w,
+            height: h,
+            planes: vec![bgv],
+        };
+        let img: Vec<u8> = vec![120; w * h];
+        let win = [0.0, 0.0, w as f64, h as f64];
+        let crops = vec![Crop::take(&img, w, h, win, 3.0)];
+        // A tiny polygon in a corner: almost everything is shadow.
+        let timed = vec![(
+            0.0,
+            vec![[0.0, 0.0], [0.01, 0.0], [0.01, 0.01], [0.0, 0.01]],
+        )];
+        let opts = AnalyzeOptions {
+            resample: Resample::Nearest,
+            ..AnalyzeOptions::default()
+        };
+        let (v, _) = sample_vector(0.0, win, &crops, &background, &timed, (w, h), &opts, false);
+        let shadow = &v[v.len() - w * h..];
+        assert!(shadow.iter().all(|&r| r == 1.0), "{shadow:?}");
+        // A mid-grey background darkened to 10 clamps at 0.2, brightened to 250 at 1.5.
+        let bg = Frame {
+            layout: Layout::Mono,
+            width: w,
+            height: h,
+            planes: vec![vec![100; w * h]],
+        };
+        for (value, want) in [(10u8, 0.2f32), (250, 1.5)] {
+            let img = vec![value; w * h];
+            let crops = vec![Crop::take(&img, w, h, win, 3.0)];
+            let (v, _) = sample_vector(0.0, win, &crops, &bg, &timed, (w, h), &opts, false);
+            assert!(
+                v[v.len() - w * h + 40..]
+                    .iter()
+                    .all(|&r| (r - want).abs() < 1e-6),
+                "{value}"
+            );
+        }
+    }
+}
