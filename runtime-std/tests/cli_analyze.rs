@@ -243,3 +243,34 @@ fn corrupt_pack_for_inspect() {
         "{err}"
     );
 }
+
+#[test]
+fn a_closed_stdout_is_not_a_crash() {
+    let d = tempfile::tempdir().unwrap();
+    let video = clip(d.path());
+    let ann = annotations(d.path(), &[key(2), key(10), key(18)]);
+    let out = d.path().join("scene.lspk");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lanesprite"))
+        .args([
+            "analyze",
+            "-i",
+            video.to_str().unwrap(),
+            "-a",
+            ann.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away before the summary
+    let res = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(res.status.code(), Some(0), "{err}");
+    assert!(
+        !err.contains("internal error") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert!(out.exists(), "the pack is written all the same");
+}

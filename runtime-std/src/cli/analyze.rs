@@ -55,6 +55,14 @@ pub struct AnalyzeArgs {
     /// Also write the computed occlusion map (whole frame) as a PNG, for editing.
     #[arg(long)]
     pub save_occlusion: Option<PathBuf>,
+    /// Occlusion map: a pixel is static when it departs from the background in
+    /// at most this fraction of the frames.
+    #[arg(long, default_value_t = 0.002)]
+    pub static_fraction: f64,
+    /// Occlusion map: smallest departure threshold in grey levels (the rule
+    /// uses max(this, 3 × the estimated noise)).
+    #[arg(long, default_value_t = 3.0)]
+    pub static_threshold: f64,
     /// Largest common sprite width or height.
     #[arg(long, default_value_t = 192)]
     pub max_common: usize,
@@ -185,6 +193,11 @@ impl AnalyzeArgs {
             max_common: self.max_common,
             shadows: !self.no_shadows,
             feather: self.feather,
+            occlusion: crate::analysis::occlusion::OcclusionParams {
+                frac: self.static_fraction,
+                t_min: self.static_threshold,
+                ..AnalyzeOptions::default().occlusion
+            },
             ..AnalyzeOptions::default()
         })
     }
@@ -228,7 +241,7 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     }
 
     let m = &a.model;
-    println!(
+    crate::say!(
         "{}: {}x{} {:?}, {} frames, {} vehicles, occlusion map {}, median memory {:.1} MB",
         args.output.display(),
         m.width,
@@ -243,13 +256,20 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
         },
         a.median_bytes as f64 / 1e6
     );
-    println!(
+    crate::say!(
         "{:<14} {:>6} {:>6} {:>4} {:>8} {:>7} {:>9} {:>8}",
-        "vehicle", "used", "extrap", "K", "energy", "shadow", "fit rms", "bytes"
+        "vehicle",
+        "used",
+        "extrap",
+        "K",
+        "energy",
+        "shadow",
+        "fit rms",
+        "bytes"
     );
     let sizes = vehicle_bytes(&bytes);
     for (r, b) in a.vehicles.iter().zip(sizes) {
-        println!(
+        crate::say!(
             "{:<14} {:>6} {:>6} {:>4} {:>8.5} {:>7} {:>8.2}px {:>8}",
             r.name,
             r.used,
@@ -261,7 +281,7 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
             b
         );
     }
-    println!(
+    crate::say!(
         "pack {} bytes, {:.1} s",
         bytes.len(),
         started.elapsed().as_secs_f64()

@@ -147,7 +147,7 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
         wrote.push((name, s.frames, y4m, csv, png));
     }
     let shown = |p: &Path| p.display().to_string();
-    println!(
+    crate::say!(
         "lanesprite demo: {} scenarios from the built-in {}x{} scene pack in {:.2} s:",
         wrote.len(),
         pack.width(),
@@ -155,7 +155,7 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
         t0.elapsed().as_secs_f64()
     );
     for (name, frames, y4m, csv, png) in &wrote {
-        println!(
+        crate::say!(
             "  {name:<10} {frames} frames  {}  {}  {}",
             shown(y4m),
             shown(csv),
@@ -163,7 +163,7 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
         );
     }
     if let Some((_, _, y4m, _, _)) = wrote.first() {
-        println!("play: ffplay {}   (or mpv, or vlc)", shown(y4m));
+        crate::say!("play: ffplay {}   (or mpv, or vlc)", shown(y4m));
     }
     Ok(())
 }

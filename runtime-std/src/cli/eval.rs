@@ -365,7 +365,7 @@ fn print_table(args: &EvalArgs, names: &[String], rows: &[Row]) -> Result<(), Cl
             all.ssim()
         );
     }
-    print!("{out}");
+    crate::say!("{}", out.trim_end());
     if let Some(p) = &args.csv {
         crate::video::atomic_write(p, |w| w.write_all(csv.as_bytes()))?;
     }

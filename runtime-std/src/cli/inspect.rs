@@ -139,13 +139,13 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
             written.push(name);
         }
     }
-    println!(
+    crate::say!(
         "{}: wrote into {}:",
         args.scene.display(),
         args.output.display()
     );
     for wr in written {
-        println!("  {wr}");
+        crate::say!("  {wr}");
     }
     Ok(())
 }

@@ -2,6 +2,21 @@
 
 use crate::error::CliError;
 use clap::{Parser, Subcommand};
+use std::io::Write;
+
+/// Write one line of a report to stdout. A reader that went away (`| head`)
+/// is not an error of ours: the rest of the report is dropped quietly
+/// instead of `println!` panicking on the broken pipe.
+pub fn say(args: std::fmt::Arguments<'_>) {
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_fmt(args).and_then(|_| out.write_all(b"\n"));
+}
+
+/// `println!` for reports, through [`say`].
+#[macro_export]
+macro_rules! say {
+    ($($t:tt)*) => { $crate::cli::say(format_args!($($t)*)) };
+}
 
 pub mod analyze;
 pub mod demo;
