@@ -212,3 +212,67 @@ fn keys_without_masks_get_proposed_ones() {
         "y {y0}..{y1}"
     );
 }
+
+#[test]
+fn colour_in_colour_out() {
+    use lanesprite::video::{write_png, Frame, Layout};
+    let d = tempfile::tempdir().unwrap();
+    let frames = d.path().join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let (w, h) = (40usize, 24usize);
+    for f in 0..16usize {
+        let mut fr = Frame::filled(Layout::Rgb, w, h, [70, 75, 80]);
+        for y in 8..14 {
+            for x in 4 + f..12 + f {
+                let i = y * w + x;
+                fr.planes[0][i] = 200;
+                fr.planes[1][i] = 40 + (x - f) as u8 * 9;
+                fr.planes[2][i] = 30;
+            }
+        }
+        write_png(&frames.join(format!("{f:04}.png")), &fr).unwrap();
+    }
+    let key = |f: usize| {
+        let (x0, x1) = (3.0 + f as f64, 13.0 + f as f64);
+        format!(
+            "{{ frame = {f}, window = [{x0}, 7, {x1}, 15], mask = [[{0}, 8], [{1}, 8], [{1}, 14], [{0}, 14]] }}",
+            x0 + 1.0,
+            x1 - 1.0
+        )
+    };
+    let ann = d.path().join("cars.toml");
+    std::fs::write(
+        &ann,
+        format!(
+            "[[vehicle]]\nname = \"red\"\nkeys = [{}, {}, {}]\n",
+            key(2),
+            key(7),
+            key(12)
+        ),
+    )
+    .unwrap();
+    let a = analyze(&frames, &ann, &AnalyzeOptions::default(), &mut ()).unwrap();
+    assert_eq!(
+        a.model.layout,
+        Layout::Rgb,
+        "an RGB PNG folder gives an RGB pack"
+    );
+    let v = &a.model.vehicles[0];
+    // The red channel of the sprite's mean is red, green and blue are not.
+    let r = v.plane_range(Layout::Rgb, 0);
+    let b = v.plane_range(Layout::Rgb, 2);
+    let mid = |range: std::ops::Range<usize>| v.mean[range.start + (range.len() / 2)];
+    assert!(
+        mid(r) > 180.0 && mid(b) < 60.0,
+        "red {} blue {}",
+        mid(v.plane_range(Layout::Rgb, 0)),
+        mid(v.plane_range(Layout::Rgb, 2))
+    );
+    let bytes = lanesprite::pack_writer::pack_bytes(&a.model, Default::default()).unwrap();
+    assert_eq!(
+        lanesprite_core::pack::ScenePack::parse(&bytes)
+            .unwrap()
+            .layout(),
+        Layout::Rgb
+    );
+}

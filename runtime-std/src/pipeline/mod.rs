@@ -813,15 +813,31 @@ pub fn sample_vector(
         if p == 0 {
             luma = img.clone();
             luma_alpha = alpha.clone();
+        } else if layout == Layout::Rgb {
+            // RGB: the shadow is measured on the channel mean (it then
+            // multiplies every channel).
+            for (l, &x) in luma.iter_mut().zip(&img) {
+                *l += x;
+            }
         }
         if blur {
             blur_out(&mut img, &alpha, sw, sh);
         }
         v.extend(img);
     }
-    // Shadow map on the luma (every channel for RGB: the first, for now).
+    // Shadow map on the luma (on the channel mean for RGB).
     let bgc = Crop::take(&background.planes[0], w, h, win, 3.0);
-    let bg = to_grid(&bgc, win, cw, ch, opts.resample);
+    let mut bg = to_grid(&bgc, win, cw, ch, opts.resample);
+    if layout == Layout::Rgb {
+        for p in 1..3 {
+            let c = Crop::take(&background.planes[p], w, h, win, 3.0);
+            for (b, x) in bg.iter_mut().zip(to_grid(&c, win, cw, ch, opts.resample)) {
+                *b += x;
+            }
+        }
+        bg.iter_mut().for_each(|b| *b /= 3.0);
+        luma.iter_mut().for_each(|l| *l /= 3.0);
+    }
     let mut dark = 0usize;
     let mut outside = 0usize;
     for i in 0..cw * ch {
