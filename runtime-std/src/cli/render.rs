@@ -19,32 +19,12 @@ use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{
     band_bytes, place, plane_rows, render_band, scratch_words, Band, RenderOptions,
 };
-use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::Instance;
 use std::io::{BufReader, BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Resampling kernel names on the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ResampleArg {
-    /// Nearest sample.
-    Nearest,
-    /// Bilinear.
-    Bilinear,
-    /// Catmull–Rom bicubic.
-    Bicubic,
-}
-
-impl From<ResampleArg> for Resample {
-    fn from(r: ResampleArg) -> Resample {
-        match r {
-            ResampleArg::Nearest => Resample::Nearest,
-            ResampleArg::Bilinear => Resample::Bilinear,
-            ResampleArg::Bicubic => Resample::Bicubic,
-        }
-    }
-}
+pub use super::analyze::ResampleArg;
 
 /// How frames are paced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

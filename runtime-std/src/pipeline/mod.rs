@@ -456,14 +456,20 @@ pub fn analyze(
     })
 }
 
-/// Mark the pixels the polygon `poly` (window-normalised) covers in `win`.
-fn sweep(mask: &mut [bool], w: usize, h: usize, win: [f64; 4], poly: &[[f64; 2]]) {
+/// The pixel box of `win` clipped to the `w × h` frame, `(x0, y0, bw, bh)`,
+/// and the exact coverage of the window-normalised polygon `poly` on it.
+fn window_cover(
+    win: [f64; 4],
+    poly: &[[f64; 2]],
+    w: usize,
+    h: usize,
+) -> Option<(usize, usize, usize, usize, Vec<f32>)> {
     let x0 = win[0].floor().max(0.0) as usize;
     let y0 = win[1].floor().max(0.0) as usize;
     let x1 = (win[2].ceil().max(0.0) as usize).min(w);
     let y1 = (win[3].ceil().max(0.0) as usize).min(h);
     if x1 <= x0 || y1 <= y0 {
-        return;
+        return None;
     }
     let (bw, bh) = (x1 - x0, y1 - y0);
     let local: Vec<[f64; 2]> = poly
@@ -475,7 +481,14 @@ fn sweep(mask: &mut [bool], w: usize, h: usize, win: [f64; 4], poly: &[[f64; 2]]
             ]
         })
         .collect();
-    let cover = rasterize_soft(&local, bw, bh);
+    Some((x0, y0, bw, bh, rasterize_soft(&local, bw, bh)))
+}
+
+/// Mark the pixels the polygon `poly` (window-normalised) covers in `win`.
+fn sweep(mask: &mut [bool], w: usize, h: usize, win: [f64; 4], poly: &[[f64; 2]]) {
+    let Some((x0, y0, bw, bh, cover)) = window_cover(win, poly, w, h) else {
+        return;
+    };
     for y in 0..bh {
         for x in 0..bw {
             if cover[y * bw + x] > 0.5 {
@@ -509,21 +522,9 @@ fn usable(win: [f64; 4], poly: &[[f64; 2]], occlusion: &[bool], w: usize, h: usi
     if win[0] < 0.0 || win[1] < 0.0 || win[2] > w as f64 || win[3] > h as f64 {
         return false;
     }
-    let (x0, y0) = (win[0].floor() as usize, win[1].floor() as usize);
-    let (bw, bh) = (
-        (win[2].ceil() as usize).min(w) - x0,
-        (win[3].ceil() as usize).min(h) - y0,
-    );
-    let local: Vec<[f64; 2]> = poly
-        .iter()
-        .map(|q| {
-            [
-                win[0] - x0 as f64 + q[0] * (win[2] - win[0]),
-                win[1] - y0 as f64 + q[1] * (win[3] - win[1]),
-            ]
-        })
-        .collect();
-    let cover = rasterize_soft(&local, bw, bh);
+    let Some((x0, y0, bw, bh, cover)) = window_cover(win, poly, w, h) else {
+        return false;
+    };
     let (mut hidden, mut area) = (0f64, 0f64);
     for y in 0..bh {
         for x in 0..bw {
