@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 pub mod analysis;
 pub mod annotation;
+pub mod benchscene;
 pub mod cli;
 pub mod error;
 pub mod eval;
