@@ -14,7 +14,7 @@
 
 use crate::appearance::{reconstruct, reconstruct_row, Weights};
 use crate::composite::{paste, shade, SHADOW_MAX};
-use crate::fixed::{Time, SAMPLE_MAX, UNIT_BITS};
+use crate::fixed::{Time, ALPHA_ONE, SAMPLE_MAX, UNIT_BITS};
 use crate::frame::Layout;
 use crate::pack::{Part, ScenePack, VehicleModel, MAX_VERTICES};
 use crate::raster::coverage_row;
@@ -128,11 +128,20 @@ pub fn band_bytes(layout: Layout, width: usize, height: usize, y0: usize, y1: us
         .sum()
 }
 
-/// `i32` words of scratch the renderer needs for `pack`: four cached rows of
-/// sprite and of shadow at the widest common size, and one alpha row of the
-/// frame width.
+/// Most taps of a kernel ([`Resample::Bicubic`]).
+const MAX_TAPS: usize = 4;
+
+/// Words per output column in the precomputed column taps: the first source
+/// column and up to [`MAX_TAPS`] folded Q0.12 weights.
+const COL_STRIDE: usize = 1 + MAX_TAPS;
+
+/// `i32` words of scratch the renderer needs for `pack`. Per part (sprite,
+/// shadow): [`CACHE_ROWS`] cached common-size rows at the widest common width
+/// and as many words of per-column row tags; then one alpha row and the
+/// precomputed column taps ([`COL_STRIDE`] words a column) of the frame
+/// width: `16·W_max + 6·width`.
 pub fn scratch_words(pack: &ScenePack<'_>) -> usize {
-    2 * CACHE_ROWS * pack.max_common_width() + pack.width()
+    4 * CACHE_ROWS * pack.max_common_width() + (1 + COL_STRIDE) * pack.width()
 }
 
 /// Where an instance is at an output frame.
@@ -286,15 +295,16 @@ pub fn render_band(
     }
     order.sort_unstable();
 
-    let (cache, rest) = scratch.split_at_mut(2 * CACHE_ROWS * pack.max_common_width());
-    let alpha = &mut rest[..w];
+    let (cache, rest) = scratch.split_at_mut(4 * CACHE_ROWS * pack.max_common_width());
+    let (alpha, cols) = rest.split_at_mut(w);
+    let cols = &mut cols[..COL_STRIDE * w];
     for &(_, i) in order.iter() {
         let inst = &instances[i as usize];
         let (Some(pl), Some(model)) = (place(pack, inst, frame), pack.vehicle(inst.model as usize))
         else {
             continue;
         };
-        draw(pack, &model, &pl, opts, y0, y1, band, cache, alpha);
+        draw(pack, &model, &pl, opts, y0, y1, band, cache, alpha, cols);
     }
     Ok(order.len())
 }
@@ -376,6 +386,22 @@ impl<'s> RowCache<'s> {
     }
 }
 
+/// One plane's geometry of an instance: the clipped output rectangle and the
+/// window it maps from, in the plane's pixels.
+#[derive(Clone, Copy)]
+struct PlaneClip {
+    /// Clipped output columns `cx0..cx1` and rows `cy0..cy1` (plane pixels).
+    cx0: i64,
+    cx1: i64,
+    cy0: i64,
+    cy1: i64,
+    /// Window origin and size, Q16 plane pixels.
+    wx0: i64,
+    wy0: i64,
+    ww: i64,
+    wh: i64,
+}
+
 #[allow(clippy::too_many_arguments)]
 fn draw(
     pack: &ScenePack<'_>,
@@ -387,6 +413,7 @@ fn draw(
     band: &mut [u8],
     cache: &mut [i32],
     alpha: &mut [i32],
+    cols: &mut [i32],
 ) {
     let layout = pack.layout();
     let (fw, fh) = (pack.width(), pack.height());
@@ -399,6 +426,7 @@ fn draw(
 
     let win = pl.window;
     let mut band_off = 0;
+    let wmax = pack.max_common_width();
     for p in 0..layout.planes() {
         let s = layout.shift(p);
         let (pw, _) = layout.plane_size(p, fw, fh);
@@ -421,6 +449,16 @@ fn draw(
         if cx0 >= cx1 || cy0 >= cy1 {
             continue;
         }
+        let clip = PlaneClip {
+            cx0,
+            cx1,
+            cy0,
+            cy1,
+            wx0,
+            wy0,
+            ww,
+            wh,
+        };
 
         let poly = window_polygon(&poly_n[..2 * nv], &win, s);
 
@@ -430,34 +468,327 @@ fn draw(
         } else {
             None
         };
-        let (sprite_rows, shadow_rows) = cache.split_at_mut(CACHE_ROWS * pack.max_common_width());
-        let mut sprite_cache = RowCache::new(
-            &mut sprite_rows[..CACHE_ROWS * sprite.width],
-            sprite.width,
-            0,
-            SAMPLE_MAX,
-        );
-        let mut shadow_cache = shadow.map(|sp| {
-            RowCache::new(
-                &mut shadow_rows[..CACHE_ROWS * sp.width],
-                sp.width,
+        let (rows, tags) = cache.split_at_mut(2 * CACHE_ROWS * wmax);
+        let (sprite_rows, shadow_rows) = rows.split_at_mut(CACHE_ROWS * wmax);
+        let (sprite_tags, shadow_tags) = tags.split_at_mut(CACHE_ROWS * wmax);
+        let cx = DrawPlane {
+            pack,
+            model,
+            weights: &weights,
+            poly: &poly,
+            s,
+            pw,
+            r0,
+            plane,
+            clip,
+        };
+        let sup = opts.resample.support();
+        if sprite.width >= sup && sprite.height >= sup {
+            let sprite_cache = ColCache::new(sprite_rows, sprite_tags, sprite, 0, SAMPLE_MAX);
+            let shadow_cache = shadow
+                .map(|sp| ColCache::new(shadow_rows, shadow_tags, sp, 0, SHADOW_MAX));
+            match opts.resample {
+                Resample::Nearest => {
+                    cx.fast::<1>(opts.resample, band, alpha, cols, sprite_cache, shadow_cache)
+                }
+                Resample::Bilinear => {
+                    cx.fast::<2>(opts.resample, band, alpha, cols, sprite_cache, shadow_cache)
+                }
+                Resample::Bicubic => {
+                    cx.fast::<4>(opts.resample, band, alpha, cols, sprite_cache, shadow_cache)
+                }
+            }
+        } else {
+            let sprite_cache = RowCache::new(
+                &mut sprite_rows[..CACHE_ROWS * sprite.width],
+                sprite.width,
                 0,
-                SHADOW_MAX,
-            )
-        });
+                SAMPLE_MAX,
+            );
+            let shadow_cache = shadow.map(|sp| {
+                RowCache::new(
+                    &mut shadow_rows[..CACHE_ROWS * sp.width],
+                    sp.width,
+                    0,
+                    SHADOW_MAX,
+                )
+            });
+            cx.generic(opts.resample, band, alpha, sprite, sprite_cache, shadow, shadow_cache);
+        }
+    }
+}
 
-        let (sx0, sx_step) = mapping(cx0, wx0, ww, sprite.width);
-        let n = (cx1 - cx0) as usize;
-        for y in cy0..cy1 {
-            let (sy, _) = mapping(y, wy0, wh, sprite.height);
-            let ty = opts.resample.taps(sy);
-            coverage_row(&poly, y, cx0, &mut alpha[..n]);
-            let row = plane + (y as usize - r0) * pw;
-            let occ = pack.occlusion_row((y as usize) << s);
+/// What drawing one plane of one instance needs.
+struct DrawPlane<'p, 'a> {
+    pack: &'p ScenePack<'a>,
+    model: &'p VehicleModel<'a>,
+    weights: &'p Weights,
+    poly: &'p [(i32, i32)],
+    /// Subsampling shift of the plane.
+    s: u32,
+    /// Plane width.
+    pw: usize,
+    /// First plane row of the band.
+    r0: usize,
+    /// Offset of the plane in the band buffer.
+    plane: usize,
+    clip: PlaneClip,
+}
+
+/// Taps of `t` folded onto `n_eff = N` distinct, in-range, consecutive source
+/// indices `first..first + N` of a `len`-sample line (`len ≥ N`): taps that
+/// clamp to the same edge sample have their weights added. The weighted sum
+/// over the folded taps is the same integer as over the clamped ones (no
+/// rounding in between), so the result is exactly [`apply`]'s. Folded
+/// weights keep `Σ|w| ≤ 5120`.
+#[inline]
+fn fold<const N: usize>(t: &Taps, len: usize) -> (usize, [i32; N]) {
+    let last = len as i64 - 1;
+    let first = t.first.clamp(0, len as i64 - N as i64);
+    let mut w = [0i32; N];
+    for j in 0..t.n {
+        let c = (t.first + j as i64).clamp(0, last);
+        // c − first ∈ 0..N: if t.first ≤ 0, first = 0 and
+        // c ≤ t.first + N − 1 ≤ N − 1; if t.first ≥ len − N, first = len − N
+        // and c ≥ min(t.first, last) ≥ len − N; otherwise nothing clamps.
+        let m = ((c - first) as usize).min(N - 1);
+        w[m] += t.weights[j];
+    }
+    (first as usize, w)
+}
+
+/// Reconstructed common-size rows of one part with a per-column tag: column
+/// `c` of slot `r mod CACHE_ROWS` holds row `r` when `tags[slot·W + c] == r`.
+/// Only the columns some output pixel's taps read are reconstructed, so a
+/// far (small) instance costs in proportion to its window, not its common
+/// size; every value is the one a whole-row reconstruction would give.
+struct ColCache<'s> {
+    rows: &'s mut [i32],
+    tags: &'s mut [i32],
+    part: Part,
+    lo: i32,
+    hi: i32,
+}
+
+impl<'s> ColCache<'s> {
+    fn new(rows: &'s mut [i32], tags: &'s mut [i32], part: Part, lo: i32, hi: i32) -> Self {
+        let n = CACHE_ROWS * part.width;
+        for t in tags[..n].iter_mut() {
+            *t = -1;
+        }
+        ColCache {
+            rows: &mut rows[..n],
+            tags: &mut tags[..n],
+            part,
+            lo,
+            hi,
+        }
+    }
+
+    /// Make columns `fe..fe + N` of row `r` valid for every output column
+    /// `i` with `need(alpha[i])`, `fe` from the column taps.
+    #[allow(clippy::too_many_arguments)]
+    fn ensure<const N: usize>(
+        &mut self,
+        model: &VehicleModel<'_>,
+        w: &Weights,
+        r: usize,
+        cols: &[i32],
+        alpha: &[i32],
+        need: impl Fn(i32) -> bool,
+    ) {
+        let width = self.part.width;
+        let slot = (r % CACHE_ROWS) * width;
+        let tag = r as i32;
+        let start = self.part.start + r * width;
+        // Columns below `next` were looked at already; `run` is the pending
+        // stretch of invalid columns.
+        let mut next = 0usize;
+        let mut run: Option<(usize, usize)> = None;
+        for (i, &a) in alpha.iter().enumerate() {
+            if !need(a) {
+                continue;
+            }
+            let fe = cols[i * COL_STRIDE] as usize;
+            for c in fe.max(next)..fe + N {
+                if self.tags[slot + c] == tag {
+                    if let Some((c0, c1)) = run.take() {
+                        self.fill(model, w, start, slot, tag, c0, c1);
+                    }
+                } else {
+                    run = match run {
+                        Some((c0, c1)) if c1 == c => Some((c0, c + 1)),
+                        Some((c0, c1)) => {
+                            self.fill(model, w, start, slot, tag, c0, c1);
+                            Some((c, c + 1))
+                        }
+                        None => Some((c, c + 1)),
+                    };
+                }
+            }
+            next = next.max(fe + N);
+        }
+        if let Some((c0, c1)) = run {
+            self.fill(model, w, start, slot, tag, c0, c1);
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn fill(
+        &mut self,
+        model: &VehicleModel<'_>,
+        w: &Weights,
+        start: usize,
+        slot: usize,
+        tag: i32,
+        c0: usize,
+        c1: usize,
+    ) {
+        let buf = &mut self.rows[slot + c0..slot + c1];
+        reconstruct(model, start + c0, w, buf);
+        for v in buf.iter_mut() {
+            *v = (*v).clamp(self.lo, self.hi);
+        }
+        for t in self.tags[slot + c0..slot + c1].iter_mut() {
+            *t = tag;
+        }
+    }
+
+    fn row(&self, r: usize) -> &[i32] {
+        let width = self.part.width;
+        let slot = (r % CACHE_ROWS) * width;
+        &self.rows[slot..slot + width]
+    }
+}
+
+/// `round(Σ_m row[fe + m] · w[m] / 2^12)`: one horizontal pass.
+/// Bound: `|row| ≤ 2^15`, `Σ|w| ≤ 5120`: `|Σ| < 2^28`.
+#[inline(always)]
+fn hpass<const N: usize>(row: &[i32], fe: usize, w: &[i32]) -> i32 {
+    let src = &row[fe..fe + N];
+    let mut acc = 0i32;
+    for m in 0..N {
+        acc += src[m] * w[m];
+    }
+    (acc + (1 << (WEIGHT_BITS - 1))) >> WEIGHT_BITS
+}
+
+/// Horizontal passes on the `N` rows, then the vertical pass, rounded: the
+/// same integers as [`RowCache::sample`].
+/// Bound: `|h| < 2^16` after clamping and one pass; `Σ|wy| ≤ 5120`.
+#[inline(always)]
+fn sample<const N: usize>(rows: &[&[i32]; N], col: &[i32], wy: &[i32; N]) -> i32 {
+    let fe = col[0] as usize;
+    let wx = &col[1..1 + N];
+    let mut acc = 0i32;
+    for j in 0..N {
+        acc += hpass::<N>(rows[j], fe, wx) * wy[j];
+    }
+    (acc + (1 << (WEIGHT_BITS - 1))) >> WEIGHT_BITS
+}
+
+impl DrawPlane<'_, '_> {
+    /// The per-plane loop with precomputed, folded column taps and
+    /// column-restricted reconstruction; needs common sizes of at least `N`.
+    fn fast<const N: usize>(
+        &self,
+        resample: Resample,
+        band: &mut [u8],
+        alpha: &mut [i32],
+        cols: &mut [i32],
+        mut sprite_cache: ColCache<'_>,
+        mut shadow_cache: Option<ColCache<'_>>,
+    ) {
+        let c = self.clip;
+        let sprite = sprite_cache.part;
+        let n = (c.cx1 - c.cx0) as usize;
+        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, sprite.width);
+        let cols = &mut cols[..n * COL_STRIDE];
+        for (i, col) in cols.chunks_exact_mut(COL_STRIDE).enumerate() {
+            let (fe, w) = fold::<N>(&resample.taps(sx0 + i as i64 * sx_step), sprite.width);
+            col[0] = fe as i32;
+            col[1..1 + N].copy_from_slice(&w);
+        }
+        let cols = &*cols;
+        let fw = self.pack.width();
+        let alpha = &mut alpha[..n];
+        for y in c.cy0..c.cy1 {
+            let (sy, _) = mapping(y, c.wy0, c.wh, sprite.height);
+            let (ry, wy) = fold::<N>(&resample.taps(sy), sprite.height);
+            coverage_row(self.poly, y, c.cx0, alpha);
+            // Static pixels stay: marked −1, never sampled.
+            if let Some(bits) = self.pack.occlusion_row((y as usize) << self.s) {
+                for (i, a) in alpha.iter_mut().enumerate() {
+                    let lx = (c.cx0 as usize + i) << self.s;
+                    if lx < fw && (bits[lx / 8] >> (lx % 8)) & 1 != 0 {
+                        *a = -1;
+                    }
+                }
+            }
+            // The sprite is read where alpha > 0; the shadow where the
+            // frame shows through, 0 ≤ alpha < 256 (at alpha 256 `paste`
+            // does not look at the pixel underneath).
+            for j in 0..N {
+                sprite_cache.ensure::<N>(self.model, self.weights, ry + j, cols, alpha, |a| a > 0);
+                if let Some(sc) = &mut shadow_cache {
+                    sc.ensure::<N>(self.model, self.weights, ry + j, cols, alpha, |a| {
+                        (0..ALPHA_ONE as i32).contains(&a)
+                    });
+                }
+            }
+            let sprite_rows: [&[i32]; N] = core::array::from_fn(|j| sprite_cache.row(ry + j));
+            let shadow_rows: Option<[&[i32]; N]> = shadow_cache
+                .as_ref()
+                .map(|sc| core::array::from_fn(|j| sc.row(ry + j)));
+            let row = self.plane + (y as usize - self.r0) * self.pw + c.cx0 as usize;
+            let out = &mut band[row..row + n];
+            for ((px, &a), col) in out.iter_mut().zip(alpha.iter()).zip(cols.chunks_exact(COL_STRIDE)) {
+                if a < 0 {
+                    continue;
+                }
+                let under = match &shadow_rows {
+                    Some(sr) if a < ALPHA_ONE as i32 => shade(*px, sample::<N>(sr, col, &wy)),
+                    Some(_) => *px,
+                    None if a == 0 => continue,
+                    None => *px,
+                };
+                *px = if a == 0 {
+                    under
+                } else {
+                    paste(under, sample::<N>(&sprite_rows, col, &wy), a as u16)
+                };
+            }
+        }
+    }
+
+    /// The reference per-pixel loop, for common sizes smaller than the
+    /// kernel's support.
+    #[allow(clippy::too_many_arguments)]
+    fn generic(
+        &self,
+        resample: Resample,
+        band: &mut [u8],
+        alpha: &mut [i32],
+        sprite: Part,
+        mut sprite_cache: RowCache<'_>,
+        shadow: Option<Part>,
+        mut shadow_cache: Option<RowCache<'_>>,
+    ) {
+        let c = self.clip;
+        let (model, weights) = (self.model, self.weights);
+        let fw = self.pack.width();
+        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, sprite.width);
+        let n = (c.cx1 - c.cx0) as usize;
+        for y in c.cy0..c.cy1 {
+            let (sy, _) = mapping(y, c.wy0, c.wh, sprite.height);
+            let ty = resample.taps(sy);
+            coverage_row(self.poly, y, c.cx0, &mut alpha[..n]);
+            let row = self.plane + (y as usize - self.r0) * self.pw;
+            let occ = self.pack.occlusion_row((y as usize) << self.s);
             for (i, &a) in alpha[..n].iter().enumerate() {
-                let x = cx0 as usize + i;
+                let x = c.cx0 as usize + i;
                 if let Some(bits) = occ {
-                    let lx = x << s;
+                    let lx = x << self.s;
                     if lx < fw && (bits[lx / 8] >> (lx % 8)) & 1 != 0 {
                         continue;
                     }
@@ -465,10 +796,10 @@ fn draw(
                 if a == 0 && shadow_cache.is_none() {
                     continue;
                 }
-                let tx = opts.resample.taps(sx0 + i as i64 * sx_step);
+                let tx = resample.taps(sx0 + i as i64 * sx_step);
                 let px = &mut band[row + x];
                 let under = match (&mut shadow_cache, shadow) {
-                    (Some(sc), Some(sp)) => shade(*px, sc.sample(model, sp, &weights, &tx, &ty)),
+                    (Some(sc), Some(sp)) => shade(*px, sc.sample(model, sp, weights, &tx, &ty)),
                     _ => *px,
                 };
                 *px = if a == 0 {
@@ -476,7 +807,7 @@ fn draw(
                 } else {
                     paste(
                         under,
-                        sprite_cache.sample(model, sprite, &weights, &tx, &ty),
+                        sprite_cache.sample(model, sprite, weights, &tx, &ty),
                         a as u16,
                     )
                 };
