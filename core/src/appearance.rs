@@ -79,29 +79,107 @@ pub fn reconstruct_row(
     reconstruct(model, start, w, &mut out[..n]);
 }
 
+/// Elements per chunk of [`reconstruct`]: the chunk's accumulators stay in
+/// registers across all `K` components, and a full chunk is a fixed-length
+/// loop the compiler unrolls and vectorises.
+const CHUNK: usize = 16;
+
 /// Rebuild elements `start..start + out.len()` into `out`.
+///
+/// Chunk by chunk of [`CHUNK`] elements: accumulators start at the mean and
+/// take every component's rounded term in turn, in the same order as a
+/// component-outer loop would, so the sums are the same integers.
 pub fn reconstruct(model: &VehicleModel<'_>, start: usize, w: &Weights, out: &mut [i32]) {
     let n = out.len();
     let mean = model.mean_bytes(start, n);
-    for (o, m) in out.iter_mut().zip(mean.chunks_exact(2)) {
-        *o = i16::from_le_bytes([m[0], m[1]]) as i32;
+    let ws = w.as_slice();
+    let v = model.elements();
+    let basis = model.basis_all();
+    let i8_basis = model.basis_is_i8();
+    for (c, (o, m)) in out
+        .chunks_mut(CHUNK)
+        .zip(mean.chunks(2 * CHUNK))
+        .enumerate()
+    {
+        let at = start + c * CHUNK;
+        if o.len() == CHUNK {
+            chunk::<CHUNK>(o, m, basis, v, at, ws, i8_basis);
+        } else {
+            chunk_var(o, m, basis, v, at, ws, i8_basis);
+        }
     }
-    if model.basis_is_i8() {
-        for (k, &wk) in w.as_slice().iter().enumerate() {
+}
+
+/// One full chunk, `M` elements from element `at`.
+#[inline(always)]
+fn chunk<const M: usize>(
+    out: &mut [i32],
+    mean: &[u8],
+    basis: &[u8],
+    v: usize,
+    at: usize,
+    ws: &[i16],
+    i8_basis: bool,
+) {
+    let mut acc = [0i32; M];
+    for (a, m) in acc.iter_mut().zip(mean[..2 * M].chunks_exact(2)) {
+        *a = i16::from_le_bytes([m[0], m[1]]) as i32;
+    }
+    if i8_basis {
+        for (k, &wk) in ws.iter().enumerate() {
             let wk = wk as i32;
-            let b = model.basis_bytes(k, start, n);
-            for (o, &bv) in out.iter_mut().zip(b.iter()) {
-                *o += (wk * (bv as i8 as i32) + (1 << 6)) >> 7;
+            let o = k * v + at;
+            for (a, &bv) in acc.iter_mut().zip(basis[o..o + M].iter()) {
+                *a += (wk * (bv as i8 as i32) + (1 << 6)) >> 7;
             }
         }
     } else {
-        for (k, &wk) in w.as_slice().iter().enumerate() {
+        for (k, &wk) in ws.iter().enumerate() {
             let wk = wk as i32;
-            let b = model.basis_bytes(k, start, n);
-            for (o, bv) in out.iter_mut().zip(b.chunks_exact(2)) {
+            let o = 2 * (k * v + at);
+            for (a, bv) in acc.iter_mut().zip(basis[o..o + 2 * M].chunks_exact(2)) {
                 let bv = i16::from_le_bytes([bv[0], bv[1]]) as i32;
-                *o += (wk * bv + (1 << 14)) >> 15;
+                *a += (wk * bv + (1 << 14)) >> 15;
             }
         }
     }
+    out[..M].copy_from_slice(&acc);
+}
+
+/// A partial chunk (fewer than [`CHUNK`] elements).
+#[inline(never)]
+fn chunk_var(
+    out: &mut [i32],
+    mean: &[u8],
+    basis: &[u8],
+    v: usize,
+    at: usize,
+    ws: &[i16],
+    i8_basis: bool,
+) {
+    let n = out.len().min(CHUNK);
+    let mut acc = [0i32; CHUNK];
+    let acc = &mut acc[..n];
+    for (a, m) in acc.iter_mut().zip(mean.chunks_exact(2)) {
+        *a = i16::from_le_bytes([m[0], m[1]]) as i32;
+    }
+    if i8_basis {
+        for (k, &wk) in ws.iter().enumerate() {
+            let wk = wk as i32;
+            let o = k * v + at;
+            for (a, &bv) in acc.iter_mut().zip(basis[o..o + n].iter()) {
+                *a += (wk * (bv as i8 as i32) + (1 << 6)) >> 7;
+            }
+        }
+    } else {
+        for (k, &wk) in ws.iter().enumerate() {
+            let wk = wk as i32;
+            let o = 2 * (k * v + at);
+            for (a, bv) in acc.iter_mut().zip(basis[o..o + 2 * n].chunks_exact(2)) {
+                let bv = i16::from_le_bytes([bv[0], bv[1]]) as i32;
+                *a += (wk * bv + (1 << 14)) >> 15;
+            }
+        }
+    }
+    out[..n].copy_from_slice(acc);
 }

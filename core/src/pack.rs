@@ -782,6 +782,13 @@ impl<'a> VehicleModel<'a> {
         let o = self.basis + es * (k * self.elements + start);
         &self.record[o..o + es * len]
     }
+    /// The whole basis as stored: component `k`'s element `e` is at
+    /// `k · V + e` (times 2 bytes, little-endian, for an `i16` basis).
+    #[inline]
+    pub fn basis_all(&self) -> &'a [u8] {
+        let es = if self.basis_i8 { 1 } else { 2 };
+        &self.record[self.basis..self.basis + es * self.components * self.elements]
+    }
     /// Basis element `(k, e)` as stored.
     pub fn basis(&self, k: usize, e: usize) -> i16 {
         let b = self.basis_bytes(k, e, 1);

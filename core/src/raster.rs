@@ -19,6 +19,11 @@ pub const SUBROWS: i64 = 16;
 ///
 /// Accumulator bound: each sub-scanline adds at most `2^16` per pixel, so 16
 /// of them sum to at most `2^20`, well inside `i32`.
+///
+/// Work per row is linear in the edges and the width, not their product:
+/// the edges that cross the row are picked once, and the covered lengths
+/// are added as a difference array (exact integer sums, so the same alpha as
+/// adding every pixel of every span) then summed once.
 pub fn coverage_row(poly: &[(i32, i32)], y: i64, x0: i64, out: &mut [i32]) {
     for o in out.iter_mut() {
         *o = 0;
@@ -28,50 +33,94 @@ pub fn coverage_row(poly: &[(i32, i32)], y: i64, x0: i64, out: &mut [i32]) {
         return;
     }
     let x_end = x0 + out.len() as i64;
+    // Sub-scanline `s` is at Q16 y + (s + 1/2)/16 = (y << 16) + (2s + 1)·2^11.
+    let ys_first = (y << 16) + (1 << 16) / (2 * SUBROWS);
+    let ys_last = (y << 16) + ((2 * SUBROWS - 1) << 16) / (2 * SUBROWS);
+    // Edges with a crossing on some sub-scanline of this row: the crossing
+    // test `(ay ≤ ys) ≠ (by ≤ ys)` holds for ys in [min(ay,by), max(ay,by)).
+    let mut edges: Vec<(i32, i32, i32, i32), MAX_VERTICES> = Vec::new();
+    let mut prev = poly[n - 1];
+    for &v in &poly[..n] {
+        let (a, b) = (prev, v);
+        prev = v;
+        let (lo, hi) = if a.1 <= b.1 { (a.1, b.1) } else { (b.1, a.1) };
+        if (lo as i64) <= ys_last && (hi as i64) > ys_first {
+            let _ = edges.push((a.0, a.1, b.0, b.1)); // ≤ n ≤ MAX_VERTICES
+        }
+    }
+    if edges.len() < 2 {
+        return;
+    }
     for s in 0..SUBROWS {
         // Sub-scanline position, Q16: y + (s + 1/2) / 16.
         let ys = (y << 16) + ((2 * s + 1) << 16) / (2 * SUBROWS);
         let mut xs: Vec<i64, MAX_VERTICES> = Vec::new();
-        for i in 0..n {
-            let (ax, ay) = poly[i];
-            let (bx, by) = poly[(i + 1) % n];
+        for &(ax, ay, bx, by) in edges.iter() {
             let (ax, ay, bx, by) = (ax as i64, ay as i64, bx as i64, by as i64);
             if (ay <= ys) != (by <= ys) {
-                // |dx·dy| < 2^33 · 2^33: in i128.
-                let x = ax + ((bx - ax) as i128 * (ys - ay) as i128 / (by - ay) as i128) as i64;
+                let (dx, dy, t) = (bx - ax, by - ay, ys - ay);
+                // Truncating division either way; i64 when |dx·t| < 2^62,
+                // else |dx·t| < 2^33 · 2^33 in i128.
+                let x = if dx.unsigned_abs() < 1 << 31 && t.unsigned_abs() < 1 << 31 {
+                    ax + dx * t / dy
+                } else {
+                    ax + (dx as i128 * t as i128 / dy as i128) as i64
+                };
                 // At most one crossing per edge, n ≤ MAX_VERTICES: never full.
                 let _ = xs.push(x);
             }
         }
-        xs.sort_unstable();
+        // Insertion sort: a handful of crossings.
+        for i in 1..xs.len() {
+            let mut j = i;
+            while j > 0 && xs[j - 1] > xs[j] {
+                xs.swap(j - 1, j);
+                j -= 1;
+            }
+        }
         for pair in xs.chunks_exact(2) {
             add_span(pair[0], pair[1], x0, x_end, out);
         }
     }
+    // Prefix sum of the difference array: the covered length per pixel.
+    let mut run = 0i32;
     for o in out.iter_mut() {
+        run += *o;
         // Σ ≤ 2^20 → alpha in 0..=256, rounded.
-        *o = ((*o + (1 << 11)) >> 12).min(ALPHA_ONE as i32);
+        *o = ((run + (1 << 11)) >> 12).min(ALPHA_ONE as i32);
     }
 }
 
-/// Add the covered length of `[a, b)` (Q16 px) to the pixels it overlaps.
+/// Add the covered length of `[a, b)` (Q16 px) to the pixels it overlaps, as
+/// differences: pixel `i`'s length is `Σ_{k ≤ i} out[k]`. Every prefix is a
+/// partial coverage sum, so it stays within the `2^20` bound; single entries
+/// are sums of at most 16 · 3 terms of magnitude ≤ `2^17`.
 fn add_span(a: i64, b: i64, x0: i64, x_end: i64, out: &mut [i32]) {
     let a = a.max(x0 << 16);
     let b = b.min(x_end << 16);
     if b <= a {
         return;
     }
-    let first = a >> 16;
-    let last = (b - 1) >> 16;
+    let first = (a >> 16) - x0;
+    let last = ((b - 1) >> 16) - x0;
+    let len = out.len() as i64;
+    let mut add = |i: i64, v: i32| {
+        if i < len {
+            out[i as usize] += v;
+        }
+    };
     if first == last {
-        out[(first - x0) as usize] += (b - a) as i32;
+        let v = (b - a) as i32;
+        add(first, v);
+        add(first + 1, -v);
         return;
     }
-    out[(first - x0) as usize] += (((first + 1) << 16) - a) as i32;
-    for px in first + 1..last {
-        out[(px - x0) as usize] += 1 << 16;
-    }
-    out[(last - x0) as usize] += (b - (last << 16)) as i32;
+    let head = (((first + x0 + 1) << 16) - a) as i32;
+    let tail = (b - ((last + x0) << 16)) as i32;
+    add(first, head);
+    add(first + 1, (1 << 16) - head);
+    add(last, tail - (1 << 16));
+    add(last + 1, -tail);
 }
 
 #[cfg(test)]
