@@ -102,8 +102,19 @@ pub fn reconstruct(model: &VehicleModel<'_>, start: usize, w: &Weights, out: &mu
         .enumerate()
     {
         let at = start + c * CHUNK;
+        // A partial chunk is computed whole when the full chunk's elements
+        // exist (`at + CHUNK ≤ V`; then every component's are in the basis
+        // too), and only its first elements stored: the fixed-length loop is
+        // cheaper than a variable one, and an element's value does not depend
+        // on its neighbours.
+        let whole = at + CHUNK <= v;
         if o.len() == CHUNK {
             chunk::<CHUNK>(o, m, basis, v, at, ws, i8_basis);
+        } else if whole {
+            let mut tmp = [0i32; CHUNK];
+            chunk::<CHUNK>(&mut tmp, model.mean_bytes(at, CHUNK), basis, v, at, ws, i8_basis);
+            let k = o.len();
+            o.copy_from_slice(&tmp[..k]);
         } else {
             chunk_var(o, m, basis, v, at, ws, i8_basis);
         }

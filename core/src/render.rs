@@ -557,6 +557,10 @@ fn fold<const N: usize>(t: &Taps, len: usize) -> (usize, [i32; N]) {
     (first as usize, w)
 }
 
+/// Columns between two stretches to reconstruct that are reconstructed too
+/// rather than starting a new stretch.
+const MERGE_GAP: usize = 8;
+
 /// Reconstructed common-size rows of one part with a per-column tag: column
 /// `c` of slot `r mod CACHE_ROWS` holds row `r` when `tags[slot·W + c] == r`.
 /// Only the columns some output pixel's taps read are reconstructed, so a
@@ -602,7 +606,9 @@ impl<'s> ColCache<'s> {
         let tag = r as i32;
         let start = self.part.start + r * width;
         // Columns below `next` were looked at already; `run` is the pending
-        // stretch of invalid columns.
+        // stretch to reconstruct. Valid columns or unneeded ones closer than
+        // `MERGE_GAP` to the run join it (recomputed to the same values):
+        // fewer, longer runs.
         let mut next = 0usize;
         let mut run: Option<(usize, usize)> = None;
         for (i, &a) in alpha.iter().enumerate() {
@@ -611,13 +617,9 @@ impl<'s> ColCache<'s> {
             }
             let fe = cols[i * COL_STRIDE] as usize;
             for c in fe.max(next)..fe + N {
-                if self.tags[slot + c] == tag {
-                    if let Some((c0, c1)) = run.take() {
-                        self.fill(model, w, start, slot, tag, c0, c1);
-                    }
-                } else {
+                if self.tags[slot + c] != tag {
                     run = match run {
-                        Some((c0, c1)) if c1 == c => Some((c0, c + 1)),
+                        Some((c0, c1)) if c <= c1 + MERGE_GAP => Some((c0, c + 1)),
                         Some((c0, c1)) => {
                             self.fill(model, w, start, slot, tag, c0, c1);
                             Some((c, c + 1))
