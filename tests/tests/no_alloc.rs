@@ -15,12 +15,17 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 struct Counting;
 static COUNTING: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    // Only the rendering thread's allocations count: the test harness's
+    // other threads may allocate at any time.
+    static RENDERING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: AllocLayout) -> *mut u8 {
-        if COUNTING.load(Ordering::SeqCst) {
+        if COUNTING.load(Ordering::SeqCst) && RENDERING.with(|r| r.get()) {
             ALLOCS.fetch_add(1, Ordering::SeqCst);
         }
         // SAFETY: same contract as the caller's.
@@ -47,6 +52,7 @@ fn rendering_allocates_nothing() {
     let mut scratch = vec![0i32; scratch_words(&pack)];
     let mut drawn = 0;
 
+    RENDERING.with(|r| r.set(true));
     COUNTING.store(true, Ordering::SeqCst);
     for f in 0..200u64 {
         for resample in [Resample::Nearest, Resample::Bilinear, Resample::Bicubic] {
@@ -72,6 +78,7 @@ fn rendering_allocates_nothing() {
         }
     }
     COUNTING.store(false, Ordering::SeqCst);
+    RENDERING.with(|r| r.set(false));
     assert_eq!(
         ALLOCS.load(Ordering::SeqCst),
         0,
