@@ -112,7 +112,15 @@ pub fn reconstruct(model: &VehicleModel<'_>, start: usize, w: &Weights, out: &mu
             chunk::<CHUNK>(o, m, basis, v, at, ws, i8_basis);
         } else if whole {
             let mut tmp = [0i32; CHUNK];
-            chunk::<CHUNK>(&mut tmp, model.mean_bytes(at, CHUNK), basis, v, at, ws, i8_basis);
+            chunk::<CHUNK>(
+                &mut tmp,
+                model.mean_bytes(at, CHUNK),
+                basis,
+                v,
+                at,
+                ws,
+                i8_basis,
+            );
             let k = o.len();
             o.copy_from_slice(&tmp[..k]);
         } else {

@@ -485,8 +485,8 @@ fn draw(
         let sup = opts.resample.support();
         if sprite.width >= sup && sprite.height >= sup {
             let sprite_cache = ColCache::new(sprite_rows, sprite_tags, sprite, 0, SAMPLE_MAX);
-            let shadow_cache = shadow
-                .map(|sp| ColCache::new(shadow_rows, shadow_tags, sp, 0, SHADOW_MAX));
+            let shadow_cache =
+                shadow.map(|sp| ColCache::new(shadow_rows, shadow_tags, sp, 0, SHADOW_MAX));
             match opts.resample {
                 Resample::Nearest => {
                     cx.fast::<1>(opts.resample, band, alpha, cols, sprite_cache, shadow_cache)
@@ -513,7 +513,15 @@ fn draw(
                     SHADOW_MAX,
                 )
             });
-            cx.generic(opts.resample, band, alpha, sprite, sprite_cache, shadow, shadow_cache);
+            cx.generic(
+                opts.resample,
+                band,
+                alpha,
+                sprite,
+                sprite_cache,
+                shadow,
+                shadow_cache,
+            );
         }
     }
 }
@@ -744,7 +752,11 @@ impl DrawPlane<'_, '_> {
                 .map(|sc| core::array::from_fn(|j| sc.row(ry + j)));
             let row = self.plane + (y as usize - self.r0) * self.pw + c.cx0 as usize;
             let out = &mut band[row..row + n];
-            for ((px, &a), col) in out.iter_mut().zip(alpha.iter()).zip(cols.chunks_exact(COL_STRIDE)) {
+            for ((px, &a), col) in out
+                .iter_mut()
+                .zip(alpha.iter())
+                .zip(cols.chunks_exact(COL_STRIDE))
+            {
                 if a < 0 {
                     continue;
                 }

@@ -44,7 +44,13 @@ struct Renderer<'a> {
 }
 
 impl<'a> Renderer<'a> {
-    fn new(setup: &'a Setup, vehicles: usize, levels: usize, resample: Resample, band: usize) -> Self {
+    fn new(
+        setup: &'a Setup,
+        vehicles: usize,
+        levels: usize,
+        resample: Resample,
+        band: usize,
+    ) -> Self {
         let pack = ScenePack::parse(&setup.bytes).expect("parse");
         let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
         let rows = if band == 0 { h } else { band };
@@ -107,7 +113,9 @@ fn pal(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     for v in [1, 10, 50, 100] {
         let mut r = Renderer::new(&i16p, v, 20, Resample::Bilinear, 0);
-        g.bench_with_input(BenchmarkId::from_parameter(v), &v, |b, _| b.iter(|| r.next()));
+        g.bench_with_input(BenchmarkId::from_parameter(v), &v, |b, _| {
+            b.iter(|| r.next())
+        });
     }
     g.finish();
 
@@ -115,7 +123,9 @@ fn pal(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     for k in [0, 5, 10, 20] {
         let mut r = Renderer::new(&i16p, 10, k, Resample::Bilinear, 0);
-        g.bench_with_input(BenchmarkId::from_parameter(k), &k, |b, _| b.iter(|| r.next()));
+        g.bench_with_input(BenchmarkId::from_parameter(k), &k, |b, _| {
+            b.iter(|| r.next())
+        });
     }
     g.finish();
 
@@ -154,7 +164,9 @@ fn qvga(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     for k in [0, 5, 20] {
         let mut r = Renderer::new(&s, 10, k, Resample::Bilinear, 0);
-        g.bench_with_input(BenchmarkId::from_parameter(k), &k, |b, _| b.iter(|| r.next()));
+        g.bench_with_input(BenchmarkId::from_parameter(k), &k, |b, _| {
+            b.iter(|| r.next())
+        });
     }
     g.finish();
     let mut g = c.benchmark_group("qvga-y/resample(10 vehicles,K=5,i16)");

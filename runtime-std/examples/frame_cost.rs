@@ -9,6 +9,7 @@
 //!     --scene pal --vehicles 50 --levels 20 --precision i16 \
 //!     --resample bilinear --band 0 --frames 10
 //! ```
+#![allow(clippy::needless_range_loop)]
 
 use lanesprite::benchscene::{bench_instances, bench_model, BenchSize, BENCH_RUN};
 use lanesprite::pack_writer::{pack_bytes, Precision};
@@ -77,6 +78,7 @@ fn parse() -> Result<Args, String> {
 
 /// The measured region (callgrind collects inside this function only).
 #[inline(never)]
+#[allow(clippy::too_many_arguments)]
 fn render_frames(
     pack: &ScenePack<'_>,
     inst: &[Instance],
@@ -167,7 +169,9 @@ fn main() {
         }
     };
     let bytes = match &a.pack {
-        Some(path) if std::path::Path::new(path).exists() => std::fs::read(path).expect("read pack"),
+        Some(path) if std::path::Path::new(path).exists() => {
+            std::fs::read(path).expect("read pack")
+        }
         other => {
             let b = pack_bytes(&bench_model(a.scene), a.precision).expect("bench pack");
             if let Some(path) = other {
@@ -186,7 +190,14 @@ fn main() {
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut frame = vec![0u8; layout.frame_bytes(w, h)];
     let band_rows = a.band.min(h);
-    let mut band = vec![0u8; if band_rows > 0 { band_bytes(layout, w, h, 0, band_rows) } else { 0 }];
+    let mut band = vec![
+        0u8;
+        if band_rows > 0 {
+            band_bytes(layout, w, h, 0, band_rows)
+        } else {
+            0
+        }
+    ];
     let mut scratch = vec![0i32; scratch_words(&pack)];
     let t = Instant::now();
     let drawn = render_frames(

@@ -99,7 +99,11 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
         for (i, v) in plane.iter_mut().enumerate() {
             let (x, y) = (i % pw, i / pw);
             let tex = ((x * 5 + y * 11) % 17) as f64 - 8.0 + 3.0 * rng.signed();
-            let base = if p == 0 { 96.0 + 40.0 * y as f64 / pw as f64 } else { 128.0 };
+            let base = if p == 0 {
+                96.0 + 40.0 * y as f64 / pw as f64
+            } else {
+                128.0
+            };
             *v = (base + if p == 0 { tex } else { tex * 0.25 }).clamp(0.0, 255.0) as u8;
         }
     }
@@ -172,7 +176,11 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
                 mean[2 * j] = x;
                 mean[2 * j + 1] = y;
             }
-            let body = [40.0 + 25.0 * m as f64, 90.0 + 12.0 * m as f64, 170.0 - 11.0 * m as f64];
+            let body = [
+                40.0 + 25.0 * m as f64,
+                90.0 + 12.0 * m as f64,
+                170.0 - 11.0 * m as f64,
+            ];
             for (p, &cp) in body.iter().enumerate().take(layout.planes()) {
                 let (pw, ph) = layout.plane_size(p, cw, ch);
                 for (j, e) in v.plane_range(layout, p).enumerate() {
