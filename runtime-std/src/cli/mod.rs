@@ -19,6 +19,7 @@ macro_rules! say {
 }
 
 pub mod analyze;
+pub mod bench;
 pub mod demo;
 pub mod eval;
 pub mod inspect;
@@ -47,6 +48,11 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Render the example scenarios from the built-in scene pack.
     Demo(demo::DemoArgs),
+    /// The speed/accuracy trade on a real clip: one CSV row per setting, an SVG plot.
+    Bench(bench::BenchArgs),
+    /// Render frames of a replay, nothing else (what `bench --callgrind` counts).
+    #[command(hide = true)]
+    BenchRun(bench::BenchRunArgs),
 }
 
 /// Run one parsed command line.
@@ -57,5 +63,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Eval(a) => eval::run(a),
         Command::Render(a) => render::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::BenchRun(a) => bench::run_frames(a),
     }
 }

@@ -1,0 +1,454 @@
+//! `lanesprite bench`: the speed/accuracy trade on a real clip. Analyses it
+//! once, then replays it at every setting (PCA levels, basis precision,
+//! resampler) and writes one CSV row per setting — frames/s, instructions
+//! per frame (callgrind, optional), pack and scratch bytes, PSNR/SSIM in the
+//! vehicle windows against the real frames, PSNR against the f64 reference
+//! renderer — and an SVG plot of PSNR against frames/s with the Pareto front.
+
+use super::analyze::{parse_fps, ResampleArg};
+use super::progress::Bars;
+use crate::annotation;
+use crate::error::CliError;
+use crate::eval::{evaluate, Score, Setting};
+use crate::pack_writer::{pack_bytes, Precision};
+use crate::pipeline::{analyze, AnalyzeOptions};
+use crate::video::atomic_write;
+use clap::Args;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
+use lanesprite_core::resample::Resample;
+use lanesprite_core::scenario::Instance;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `bench`.
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Example (the committed docs/trade.csv and docs/trade.svg):
+  lanesprite bench -i ../shared/footage/cdnet-highway.avi -a fixtures/annotations/cdnet-highway.toml \\
+      --fps 30 --callgrind --csv docs/trade.csv --svg docs/trade.svg"
+)]
+pub struct BenchArgs {
+    /// Input video.
+    #[arg(long, short)]
+    pub input: PathBuf,
+    /// Key-frame annotations.
+    #[arg(long, short)]
+    pub annotations: PathBuf,
+    /// Frame rate override.
+    #[arg(long)]
+    pub fps: Option<String>,
+    /// Count instructions per frame with valgrind --tool=callgrind (slow).
+    #[arg(long)]
+    pub callgrind: bool,
+    /// CSV table to write.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// SVG plot to write.
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
+}
+
+/// Arguments of the hidden `bench-run` (what callgrind measures).
+#[derive(Args, Debug)]
+pub struct BenchRunArgs {
+    /// Scene pack.
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Levels.
+    #[arg(long)]
+    pub levels: usize,
+    /// Resampler.
+    #[arg(long, value_enum)]
+    pub resample: ResampleArg,
+    /// First frame.
+    #[arg(long)]
+    pub start: u64,
+    /// Frames to render.
+    #[arg(long)]
+    pub frames: u64,
+}
+
+/// Render frames of the replay and nothing else: the unit callgrind counts.
+pub fn run_frames(args: BenchRunArgs) -> Result<(), CliError> {
+    let bytes = std::fs::read(&args.scene).map_err(|e| CliError::bad_input(&args.scene, e))?;
+    let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(&args.scene, e))?;
+    let inst: Vec<Instance> = (0..pack.vehicle_count() as u16)
+        .map(|v| Instance::replay(v, 0, 0))
+        .collect();
+    let mut buf = vec![0u8; pack.layout().frame_bytes(pack.width(), pack.height())];
+    let mut scratch = vec![0i32; scratch_words(&pack)];
+    let opts = RenderOptions {
+        levels: args.levels,
+        resample: args.resample.into(),
+        fill_background: true,
+    };
+    for f in args.start..args.start + args.frames {
+        render_frame(&pack, &inst, f, &opts, &mut buf, &mut scratch).map_err(CliError::failure)?;
+    }
+    Ok(())
+}
+
+struct Row {
+    precision: Precision,
+    levels: usize,
+    resample: Resample,
+    fps: f64,
+    instructions: Option<f64>,
+    pack_bytes: usize,
+    scratch_bytes: usize,
+    real: Score,
+    reference_db: f64,
+}
+
+fn kernel_name(r: Resample) -> &'static str {
+    match r {
+        Resample::Nearest => "nearest",
+        Resample::Bilinear => "bilinear",
+        Resample::Bicubic => "bicubic",
+    }
+}
+
+/// Instructions of `lanesprite bench-run` under callgrind.
+fn callgrind(
+    scene: &std::path::Path,
+    levels: usize,
+    r: Resample,
+    start: u64,
+    frames: u64,
+) -> Option<f64> {
+    let exe = std::env::current_exe().ok()?;
+    let out = std::process::Command::new("valgrind")
+        .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
+        .arg(exe)
+        .args(["bench-run", "--scene"])
+        .arg(scene)
+        .args([
+            "--levels",
+            &levels.to_string(),
+            "--resample",
+            kernel_name(r),
+        ])
+        .args([
+            "--start",
+            &start.to_string(),
+            "--frames",
+            &frames.to_string(),
+        ])
+        .output()
+        .ok()?;
+    let err = String::from_utf8_lossy(&out.stderr);
+    let line = err.lines().find(|l| l.contains("Collected :"))?;
+    line.rsplit(':')
+        .next()?
+        .trim()
+        .replace(',', "")
+        .parse()
+        .ok()
+}
+
+/// Run `bench`.
+pub fn run(args: BenchArgs) -> Result<(), CliError> {
+    let fps = match &args.fps {
+        Some(s) => Some(
+            parse_fps(s).ok_or_else(|| CliError::usage(format!("--fps {s}: expected N or N/D")))?,
+        ),
+        None => None,
+    };
+    let mut bars = Bars::default();
+    let a = analyze(
+        &args.input,
+        &args.annotations,
+        &AnalyzeOptions {
+            fps,
+            ..AnalyzeOptions::default()
+        },
+        &mut bars,
+    )
+    .map_err(|e| CliError {
+        code: if e.is_bad_input() { 2 } else { 1 },
+        message: e.to_string(),
+    })?;
+    let ann = annotation::load(&args.annotations).map_err(|e| CliError::usage(e.to_string()))?;
+    let frames: Vec<Vec<i64>> = a
+        .vehicles
+        .iter()
+        .map(|r| {
+            let k = ann
+                .vehicle(&r.name)
+                .map(|v| v.keys.clone())
+                .unwrap_or_default();
+            let (k0, k1) = (
+                k.first().map_or(0, |k| k.frame as i64),
+                k.last().map_or(0, |k| k.frame as i64),
+            );
+            r.usable
+                .iter()
+                .copied()
+                .filter(|f| *f >= k0 && *f <= k1)
+                .collect()
+        })
+        .collect();
+    let mut all: Vec<i64> = frames.iter().flatten().copied().collect();
+    all.sort_unstable();
+    all.dedup();
+    // Frames for timing and the reference comparison: every 8th scored frame.
+    let sample: Vec<i64> = all.iter().copied().step_by(8).collect();
+    let levels = [0usize, 1, 2, 5, 10, 20];
+    let kernels = [Resample::Nearest, Resample::Bilinear, Resample::Bicubic];
+    let tmp = tempfile_path();
+    let mut rows = Vec::new();
+    for precision in [Precision::I16, Precision::I8] {
+        let bytes = pack_bytes(&a.model, precision).map_err(CliError::failure)?;
+        let pack =
+            ScenePack::parse(&bytes).map_err(|e| CliError::failure(format!("internal: {e}")))?;
+        let settings: Vec<Setting> = kernels
+            .iter()
+            .flat_map(|&r| {
+                levels.iter().map(move |&k| Setting {
+                    levels: k,
+                    resample: r,
+                })
+            })
+            .collect();
+        let scores = evaluate(&bytes, &args.input, fps, &frames, &settings)?;
+        if args.callgrind {
+            std::fs::write(&tmp, &bytes)
+                .map_err(|e| CliError::failure(format!("{}: {e}", tmp.display())))?;
+        }
+        let inst: Vec<Instance> = (0..pack.vehicle_count() as u16)
+            .map(|v| Instance::replay(v, 0, 0))
+            .collect();
+        let mut buf = vec![0u8; pack.layout().frame_bytes(pack.width(), pack.height())];
+        let mut scratch = vec![0i32; scratch_words(&pack)];
+        let (w, h) = (pack.width(), pack.height());
+        for (s, set) in settings.iter().enumerate() {
+            let opts = RenderOptions {
+                levels: set.levels,
+                resample: set.resample,
+                fill_background: true,
+            };
+            // Speed: three passes over the sample frames, the median.
+            let mut times = Vec::new();
+            for _ in 0..3 {
+                let t = Instant::now();
+                for &f in &sample {
+                    render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch)
+                        .map_err(CliError::failure)?;
+                }
+                times.push(t.elapsed().as_secs_f64());
+            }
+            times.sort_by(f64::total_cmp);
+            let fps_v = sample.len() as f64 / times[1];
+            // Against the f64 reference on the unquantised model, luma in the windows.
+            let (mut sse, mut n) = (0f64, 0usize);
+            for &f in sample.iter().step_by(4) {
+                render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch)
+                    .map_err(CliError::failure)?;
+                let r =
+                    crate::reference::render(&a.model, &inst, f as u64, set.levels, set.resample);
+                for i in &inst {
+                    if let Some((win, _)) = crate::reference::place(&a.model, i, f as u64) {
+                        let x0 = win[0].floor().max(0.0) as usize;
+                        let y0 = win[1].floor().max(0.0) as usize;
+                        let x1 = (win[2].ceil().max(0.0) as usize).min(w);
+                        let y1 = (win[3].ceil().max(0.0) as usize).min(h);
+                        for y in y0..y1 {
+                            for x in x0..x1 {
+                                let d = buf[y * w + x] as f64 - r.planes[0][y * w + x] as f64;
+                                sse += d * d;
+                                n += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            let reference_db = if sse == 0.0 {
+                f64::INFINITY
+            } else {
+                10.0 * (255.0f64 * 255.0 * n as f64 / sse).log10()
+            };
+            let instructions = if args.callgrind {
+                let n = 4u64;
+                let start = sample.get(sample.len() / 2).copied().unwrap_or(0) as u64;
+                match (
+                    callgrind(&tmp, set.levels, set.resample, start, n),
+                    callgrind(&tmp, set.levels, set.resample, start, 0),
+                ) {
+                    (Some(with), Some(without)) => Some((with - without) / n as f64),
+                    _ => None,
+                }
+            } else {
+                None
+            };
+            let mut real = Score::default();
+            scores.scores[s].iter().for_each(|x| real.add(x));
+            rows.push(Row {
+                precision,
+                levels: set.levels,
+                resample: set.resample,
+                fps: fps_v,
+                instructions,
+                pack_bytes: bytes.len(),
+                scratch_bytes: 4 * scratch_words(&pack),
+                real,
+                reference_db,
+            });
+            eprint!(".");
+        }
+    }
+    eprintln!();
+    let _ = std::fs::remove_file(&tmp);
+    let front = pareto(&rows);
+    let mut csv = String::from(
+        "precision,levels,resample,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
+    );
+    for (i, r) in rows.iter().enumerate() {
+        let _ = writeln!(
+            csv,
+            "{:?},{},{},{:.1},{},{},{},{:.3},{:.4},{:.2},{}",
+            r.precision,
+            r.levels,
+            kernel_name(r.resample),
+            r.fps,
+            r.instructions.map_or(String::new(), |v| format!("{v:.0}")),
+            r.pack_bytes,
+            r.scratch_bytes,
+            r.real.psnr(),
+            r.real.ssim(),
+            r.reference_db,
+            front.contains(&i)
+        );
+    }
+    crate::say!("{}", csv.trim_end());
+    if let Some(p) = &args.csv {
+        atomic_write(p, |w| w.write_all(csv.as_bytes()))?;
+    }
+    if let Some(p) = &args.svg {
+        let svg = plot(&rows, &front, &args.input.display().to_string());
+        atomic_write(p, |w| w.write_all(svg.as_bytes()))?;
+    }
+    Ok(())
+}
+
+fn tempfile_path() -> PathBuf {
+    std::env::temp_dir().join(format!("lanesprite-bench-{}.lspk", std::process::id()))
+}
+
+/// Indices of the settings no other setting beats in both speed and
+/// accuracy. Speed is instructions per frame when counted (repeatable),
+/// else frames/s (noisy on a shared machine).
+fn pareto(rows: &[Row]) -> Vec<usize> {
+    let speed = |r: &Row| r.instructions.map_or(r.fps, |i| 1.0 / i.max(1.0));
+    (0..rows.len())
+        .filter(|&i| {
+            let r = &rows[i];
+            !rows.iter().any(|o| {
+                let (so, sr) = (speed(o), speed(r));
+                so >= sr
+                    && o.real.psnr() >= r.real.psnr()
+                    && (so > sr || o.real.psnr() > r.real.psnr())
+            })
+        })
+        .collect()
+}
+
+fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
+    let (w, h, m) = (760.0, 480.0, 60.0);
+    let fmax = rows.iter().map(|r| r.fps).fold(0.0, f64::max) * 1.05;
+    let (pmin, pmax) = rows
+        .iter()
+        .map(|r| r.real.psnr())
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p), b.max(p)));
+    let (pmin, pmax) = ((pmin - 0.5).floor(), (pmax + 0.5).ceil());
+    let x = |f: f64| m + (w - 2.0 * m) * f / fmax;
+    let y = |p: f64| h - m - (h - 2.0 * m) * (p - pmin) / (pmax - pmin);
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    );
+    let _ = writeln!(s, "<text x=\"{m}\" y=\"20\" font-size=\"13\">Replay PSNR in vehicle windows vs render speed — {title}</text>");
+    let _ = writeln!(
+        s,
+        "<line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>",
+        h - m,
+        w - m,
+        h - m
+    );
+    let _ = writeln!(
+        s,
+        "<line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>",
+        h - m
+    );
+    for i in 0..=5 {
+        let f = fmax * i as f64 / 5.0;
+        let _ = writeln!(
+            s,
+            "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{:.0}</text>",
+            x(f),
+            h - m + 16.0,
+            f
+        );
+        let p = pmin + (pmax - pmin) * i as f64 / 5.0;
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{:.1}</text>",
+            m - 6.0,
+            y(p) + 4.0,
+            p
+        );
+    }
+    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">frames per second (replay, one thread)</text>", w / 2.0, h - 20.0);
+    let _ = writeln!(s, "<text x=\"16\" y=\"{}\" transform=\"rotate(-90 16 {})\" text-anchor=\"middle\">luma PSNR vs real frames (dB)</text>", h / 2.0, h / 2.0);
+    let mut pts: Vec<&usize> = front.iter().collect();
+    pts.sort_by(|a, b| rows[**a].fps.total_cmp(&rows[**b].fps));
+    let path: Vec<String> = pts
+        .iter()
+        .map(|&&i| format!("{:.1},{:.1}", x(rows[i].fps), y(rows[i].real.psnr())))
+        .collect();
+    let _ = writeln!(
+        s,
+        "<polyline points=\"{}\" fill=\"none\" stroke=\"#d33\" stroke-width=\"1.5\"/>",
+        path.join(" ")
+    );
+    for (i, r) in rows.iter().enumerate() {
+        let colour = match r.resample {
+            Resample::Nearest => "#888",
+            Resample::Bilinear => "#27c",
+            Resample::Bicubic => "#2a5",
+        };
+        let shape = if r.precision == Precision::I8 {
+            "rect"
+        } else {
+            "circle"
+        };
+        let (cx, cy) = (x(r.fps), y(r.real.psnr()));
+        if shape == "circle" {
+            let _ = writeln!(
+                s,
+                "<circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"4\" fill=\"{colour}\"/>"
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"7\" height=\"7\" fill=\"{colour}\"/>",
+                cx - 3.5,
+                cy - 3.5
+            );
+        }
+        if front.contains(&i) {
+            let _ = writeln!(
+                s,
+                "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#d33\">K{} {:?} {}</text>",
+                cx + 6.0,
+                cy - 4.0,
+                r.levels,
+                r.precision,
+                kernel_name(r.resample)
+            );
+        }
+    }
+    let _ = writeln!(s, "<text x=\"{}\" y=\"40\">circles i16, squares i8; grey nearest, blue bilinear, green bicubic; red: Pareto front</text>", m);
+    s.push_str("</svg>\n");
+    s
+}
