@@ -356,7 +356,11 @@ fn pareto(rows: &[Row]) -> Vec<usize> {
 
 fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
     let (w, h, m) = (760.0, 480.0, 60.0);
-    let fmax = rows.iter().map(|r| r.fps).fold(0.0, f64::max) * 1.05;
+    // With callgrind counts the x axis is frames/s at 10^9 instructions/s:
+    // repeatable, unlike wall-clock frames/s on a shared machine.
+    let counted = rows.iter().all(|r| r.instructions.is_some());
+    let speed = |r: &Row| if counted { 1e9 / r.instructions.unwrap_or(1.0).max(1.0) } else { r.fps };
+    let fmax = rows.iter().map(speed).fold(0.0, f64::max) * 1.05;
     let (pmin, pmax) = rows
         .iter()
         .map(|r| r.real.psnr())
@@ -398,13 +402,18 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
             p
         );
     }
-    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">frames per second (replay, one thread)</text>", w / 2.0, h - 20.0);
+    let xlabel = if counted {
+        "frames per second at 10^9 instructions/s (callgrind count; one thread)"
+    } else {
+        "frames per second (replay, one thread, wall clock)"
+    };
+    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{xlabel}</text>", w / 2.0, h - 20.0);
     let _ = writeln!(s, "<text x=\"16\" y=\"{}\" transform=\"rotate(-90 16 {})\" text-anchor=\"middle\">luma PSNR vs real frames (dB)</text>", h / 2.0, h / 2.0);
     let mut pts: Vec<&usize> = front.iter().collect();
-    pts.sort_by(|a, b| rows[**a].fps.total_cmp(&rows[**b].fps));
+    pts.sort_by(|a, b| speed(&rows[**a]).total_cmp(&speed(&rows[**b])));
     let path: Vec<String> = pts
         .iter()
-        .map(|&&i| format!("{:.1},{:.1}", x(rows[i].fps), y(rows[i].real.psnr())))
+        .map(|&&i| format!("{:.1},{:.1}", x(speed(&rows[i])), y(rows[i].real.psnr())))
         .collect();
     let _ = writeln!(
         s,
@@ -422,7 +431,7 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
         } else {
             "circle"
         };
-        let (cx, cy) = (x(r.fps), y(r.real.psnr()));
+        let (cx, cy) = (x(speed(r)), y(r.real.psnr()));
         if shape == "circle" {
             let _ = writeln!(
                 s,
