@@ -58,6 +58,11 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::limits::{
+    self, TooLarge, MAX_ANNOTATED_VEHICLES, MAX_ANNOTATION_BYTES, MAX_KEYS, MAX_LABELME_FILES,
+    MAX_MASK_VERTICES,
+};
+
 /// The minimum number of key windows per vehicle.
 pub const MIN_KEYS: usize = 3;
 
@@ -243,6 +248,14 @@ pub enum AnnotationError {
         /// What is wrong (boxed to keep the error small).
         fault: Box<Fault>,
     },
+    /// A file, or a count in it, over one of the [`crate::limits`].
+    #[error("{at}{limit}")]
+    TooLarge {
+        /// Where.
+        at: Location,
+        /// Which limit.
+        limit: TooLarge,
+    },
     /// A path that is neither a `.toml` file, a `.json` file nor a directory.
     #[error("{}: not an annotation file (expected .toml, .json or a directory of .json files)", .file.display())]
     UnknownFormat {
@@ -329,6 +342,19 @@ pub fn load_with_sources(path: &Path) -> Result<(Annotations, SourceMap), Annota
             let p = entry.path();
             if p.is_file() && has_extension(&p, "json") {
                 files.push(p);
+                limits::check(
+                    "LabelMe files",
+                    files.len() as u64,
+                    MAX_LABELME_FILES as u64,
+                    "MAX_LABELME_FILES",
+                )
+                .map_err(|limit| AnnotationError::TooLarge {
+                    at: Location {
+                        file: path.to_path_buf(),
+                        line: None,
+                    },
+                    limit,
+                })?;
             }
         }
         if files.is_empty() {
@@ -371,10 +397,20 @@ fn has_extension(p: &Path, ext: &str) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case(ext))
 }
 
+/// Reads a text file of at most [`MAX_ANNOTATION_BYTES`], refused from its
+/// size before it is read.
 fn read_text(path: &Path) -> Result<String, AnnotationError> {
-    std::fs::read_to_string(path).map_err(|source| AnnotationError::Io {
+    let io_err = |source| AnnotationError::Io {
         file: path.to_path_buf(),
         source,
+    };
+    let bytes = limits::read_file_limited(path, MAX_ANNOTATION_BYTES, "MAX_ANNOTATION_BYTES")
+        .map_err(io_err)?;
+    String::from_utf8(bytes).map_err(|_| {
+        io_err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        ))
     })
 }
 
@@ -503,6 +539,16 @@ impl Annotations {
         vertex_at: &[Vec<Vec<Location>>],
     ) -> Result<(), AnnotationError> {
         let mut seen: HashMap<&str, Option<usize>> = HashMap::new();
+        limits::check(
+            "annotated vehicles",
+            self.vehicles.len() as u64,
+            MAX_ANNOTATED_VEHICLES as u64,
+            "MAX_ANNOTATED_VEHICLES",
+        )
+        .map_err(|limit| AnnotationError::TooLarge {
+            at: map.vehicle(MAX_ANNOTATED_VEHICLES),
+            limit,
+        })?;
         for (vi, v) in self.vehicles.iter().enumerate() {
             let invalid = |at: Location, fault: Fault| AnnotationError::Invalid {
                 at,
@@ -525,14 +571,25 @@ impl Annotations {
                     },
                 ));
             }
-            let mut frames: Vec<u32> = Vec::with_capacity(v.keys.len());
+            let too_large = |at: Location, what, value: usize, limit: usize, name| {
+                limits::check(what, value as u64, limit as u64, name)
+                    .map_err(|limit| AnnotationError::TooLarge { at, limit })
+            };
+            too_large(
+                v_at.clone(),
+                "keys of one vehicle",
+                v.keys.len(),
+                MAX_KEYS,
+                "MAX_KEYS",
+            )?;
+            let mut frames: std::collections::HashSet<u32> =
+                std::collections::HashSet::with_capacity(v.keys.len());
             for (ki, k) in v.keys.iter().enumerate() {
                 let k_at = map.key(vi, ki);
                 let frame = k.frame;
-                if frames.contains(&frame) {
+                if !frames.insert(frame) {
                     return Err(invalid(k_at, Fault::DuplicateFrame { frame }));
                 }
-                frames.push(frame);
                 let w = k.window;
                 if w.iter().any(|c| !c.is_finite()) {
                     return Err(invalid(k_at, Fault::NotFinite { frame }));
@@ -541,6 +598,13 @@ impl Annotations {
                     return Err(invalid(k_at, Fault::EmptyWindow { frame, window: w }));
                 }
                 let Some(mask) = &k.mask else { continue };
+                too_large(
+                    k_at.clone(),
+                    "mask vertices",
+                    mask.len(),
+                    MAX_MASK_VERTICES,
+                    "MAX_MASK_VERTICES",
+                )?;
                 if mask.len() < 3 {
                     return Err(invalid(
                         k_at,
@@ -781,15 +845,33 @@ fn labelme_files(
     files: &[PathBuf],
     origin: &Path,
 ) -> Result<(Annotations, SourceMap), AnnotationError> {
+    let mut docs = Vec::with_capacity(files.len());
+    for file in files {
+        docs.push((file.clone(), read_text(file)?));
+    }
+    labelme_texts(docs, origin)
+}
+
+/// Imports and validates LabelMe JSON texts, each with the file name it
+/// would have (the frame number comes from it or from its `imagePath`).
+pub fn from_labelme_strs(docs: &[(PathBuf, String)]) -> Result<Annotations, AnnotationError> {
+    let origin = docs.first().map(|d| d.0.clone()).unwrap_or_default();
+    labelme_texts(docs.to_vec(), &origin).map(|(a, _)| a)
+}
+
+fn labelme_texts(
+    docs: Vec<(PathBuf, String)>,
+    origin: &Path,
+) -> Result<(Annotations, SourceMap), AnnotationError> {
     struct Entry {
         frame: u32,
         file: PathBuf,
         text: String,
         doc: LabelMeFile,
     }
-    let mut entries = Vec::with_capacity(files.len());
-    for file in files {
-        let text = read_text(file)?;
+    let mut entries = Vec::with_capacity(docs.len());
+    for (file, text) in docs {
+        let file = &file;
         let doc: LabelMeFile = serde_json::from_str(&text).map_err(|e| AnnotationError::Parse {
             at: Location {
                 file: file.clone(),
@@ -835,24 +917,44 @@ fn labelme_files(
     let mut map = SourceMap::default();
     let mut index: HashMap<String, usize> = HashMap::new();
     for e in &entries {
-        // Per label in this file: (rectangle, polygon).
+        // Per label in this file: (rectangle, polygon), and where each label
+        // is first written (looked up once per label: a file with many
+        // shapes must not be rescanned per shape).
         let mut found: Vec<Found> = Vec::new();
+        let mut slots: HashMap<&str, usize> = HashMap::new();
+        let mut lines: HashMap<&str, Option<usize>> = HashMap::new();
+        let mut new_labels = 0usize;
         for shape in &e.doc.shapes {
+            let label = shape.label.as_str();
+            let line = *lines
+                .entry(label)
+                .or_insert_with(|| label_line(&e.text, label));
             let at = Location {
                 file: e.file.clone(),
-                line: label_line(&e.text, &shape.label),
+                line,
             };
             let bad = |message: String| AnnotationError::LabelMe {
                 at: at.clone(),
                 message: format!("vehicle {:?}: {message}", shape.label),
             };
-            let slot = match found.iter().position(|f| f.0 == shape.label) {
-                Some(i) => i,
-                None => {
-                    found.push((shape.label.clone(), None, None));
-                    found.len() - 1
+            let slot = *slots.entry(label).or_insert_with(|| {
+                found.push((shape.label.clone(), None, None));
+                if !index.contains_key(label) {
+                    new_labels += 1;
                 }
-            };
+                found.len() - 1
+            });
+            if index.len() + new_labels > MAX_ANNOTATED_VEHICLES {
+                return Err(AnnotationError::TooLarge {
+                    at: at.clone(),
+                    limit: TooLarge {
+                        what: "annotated vehicles",
+                        value: (index.len() + new_labels) as u64,
+                        limit: MAX_ANNOTATED_VEHICLES as u64,
+                        name: "MAX_ANNOTATED_VEHICLES",
+                    },
+                });
+            }
             let kind = shape.shape_type.as_deref().unwrap_or("polygon");
             match kind {
                 "rectangle" => {
@@ -912,7 +1014,7 @@ fn labelme_files(
             });
             map.vehicles[vi].keys.push(Location {
                 file: e.file.clone(),
-                line: label_line(&e.text, &label),
+                line: lines.get(label.as_str()).copied().flatten(),
             });
         }
     }

@@ -6,6 +6,7 @@ pub mod analysis;
 pub mod annotation;
 pub mod cli;
 pub mod error;
+pub mod limits;
 pub mod eval;
 pub mod model;
 pub mod pack_writer;

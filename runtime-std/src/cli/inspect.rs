@@ -27,7 +27,8 @@ pub struct InspectArgs {
 
 /// Run `inspect`.
 pub fn run(args: InspectArgs) -> Result<(), CliError> {
-    let bytes = std::fs::read(&args.scene).map_err(|e| CliError::bad_input(&args.scene, e))?;
+    let bytes = crate::limits::read_pack_file(&args.scene)
+        .map_err(|e| CliError::bad_input(&args.scene, e))?;
     let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(&args.scene, e))?;
     std::fs::create_dir_all(&args.output)
         .map_err(|e| CliError::failure(format!("{}: {e}", args.output.display())))?;

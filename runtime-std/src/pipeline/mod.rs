@@ -24,6 +24,7 @@ use crate::analysis::pca::{choose_k, pca};
 use crate::analysis::polygon::{correspond, interpolate, normalize};
 use crate::analysis::trajectory_fit::{fit_independent, fit_joint, Key, TrajectoryFit};
 use crate::annotation::{self, Annotations};
+use crate::limits::MAX_VIDEO_FRAMES;
 use crate::model::{SceneModel, VehicleModel};
 use crate::video::{self, Frame, Layout, OpenOptions, VideoError};
 use lanesprite_core::resample::Resample;
@@ -264,6 +265,17 @@ pub fn analyze(
     let mut src = video::open_with(input, &open_opts)?;
     let info = src.info();
     let (layout, w, h) = (info.layout, info.width, info.height);
+    let too_many = |n: usize| {
+        crate::limits::check(
+            "video frames",
+            n as u64,
+            MAX_VIDEO_FRAMES as u64,
+            "MAX_VIDEO_FRAMES",
+        )
+        .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))
+    };
+    // Refused from the declared length before the first pass when known.
+    too_many(info.frames.unwrap_or(0))?;
     progress.start("background (median)", info.frames.map(|n| n as u64));
     let mut medians: Vec<MedianBuilder> = (0..layout.planes())
         .map(|p| {
@@ -284,6 +296,7 @@ pub fn analyze(
                 .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
         }
         frames += 1;
+        too_many(frames)?;
         progress.advance(1);
     }
     progress.finish();

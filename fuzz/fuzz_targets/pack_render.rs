@@ -1,0 +1,109 @@
+//! Arbitrary bytes as a scene pack; whatever parses is rendered: one frame
+//! whole and one band, every vehicle replayed, K and the options from the
+//! input, and the band must equal the same rows of the whole frame.
+//!
+//! Input: `[k, flags, frame_lo, frame_hi, band_y0, band_rows, pack...]`.
+//! `flags` bit 0: reseal the pack (write its length and CRC) so the fuzzer
+//! gets past the checksum to the field checks; bits 1–2: resampler; bit 3:
+//! composite onto the buffer's contents instead of the background; bits
+//! 4–7: a pixel offset for every instance (far off screen included).
+#![no_main]
+
+use lanesprite_core::checksum::crc32;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::render::{
+    band_bytes, plane_rows, render_band, render_frame, scratch_words, Band, RenderOptions,
+    MAX_INSTANCES,
+};
+use lanesprite_core::resample::Resample;
+use lanesprite_core::scenario::Instance;
+use libfuzzer_sys::fuzz_target;
+
+const PREFIX: usize = 6;
+
+fuzz_target!(|data: &[u8]| {
+    if data.len() < PREFIX {
+        return;
+    }
+    let (ctl, pack) = data.split_at(PREFIX);
+    let mut bytes = pack.to_vec();
+    let flags = ctl[1];
+    if flags & 1 != 0 && bytes.len() >= 16 {
+        let n = bytes.len() as u32;
+        bytes[8..12].copy_from_slice(&n.to_le_bytes());
+        bytes[12..16].fill(0);
+        let c = crc32(&bytes);
+        bytes[12..16].copy_from_slice(&c.to_le_bytes());
+    }
+    let Ok(pack) = ScenePack::parse(&bytes) else {
+        return;
+    };
+    let levels = if ctl[0] == 255 {
+        usize::MAX
+    } else {
+        ctl[0] as usize % 80
+    };
+    let resample = match (flags >> 1) & 3 {
+        0 => Resample::Nearest,
+        1 => Resample::Bilinear,
+        _ => Resample::Bicubic,
+    };
+    let opts = RenderOptions {
+        levels,
+        resample,
+        fill_background: flags & 8 == 0,
+    };
+    let offset = match flags >> 4 {
+        0 => (0, 0),
+        1 => (i32::MAX, i32::MIN),
+        2 => (i32::MIN, i32::MAX),
+        3 => (-(1 << 16) * 5000, 0),
+        n => ((n as i32 - 8) << 18, (n as i32 - 12) << 17),
+    };
+    let frame = u16::from_le_bytes([ctl[2], ctl[3]]) as u64;
+    let instances: Vec<Instance> = (0..pack.vehicle_count().min(MAX_INSTANCES) as u16)
+        .map(|v| {
+            let mut i = Instance::replay(v, 0, 0);
+            i.offset = offset;
+            i
+        })
+        .collect();
+
+    let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
+    let mut scratch = vec![0i32; scratch_words(&pack)];
+    let mut whole = vec![0x55u8; layout.frame_bytes(w, h)];
+    render_frame(&pack, &instances, frame, &opts, &mut whole, &mut scratch)
+        .expect("a parsed pack renders");
+
+    let y0 = ctl[4] as usize % h;
+    let y1 = y0 + 1 + ctl[5] as usize % (h - y0);
+    let mut band = vec![0x55u8; band_bytes(layout, w, h, y0, y1)];
+    render_band(
+        &pack,
+        &instances,
+        frame,
+        &opts,
+        Band {
+            y0,
+            y1,
+            data: &mut band,
+        },
+        &mut scratch,
+    )
+    .expect("a parsed pack renders a band");
+
+    // The band is the same rows of the whole frame.
+    let (mut frame_off, mut band_off) = (0, 0);
+    for p in 0..layout.planes() {
+        let (pw, ph) = layout.plane_size(p, w, h);
+        let (r0, r1) = plane_rows(layout, p, h, y0, y1);
+        let n = pw * (r1 - r0);
+        assert_eq!(
+            band[band_off..band_off + n],
+            whole[frame_off + r0 * pw..frame_off + r1 * pw],
+            "plane {p}, rows {r0}..{r1}"
+        );
+        band_off += n;
+        frame_off += pw * ph;
+    }
+});
