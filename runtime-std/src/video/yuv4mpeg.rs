@@ -475,9 +475,14 @@ impl<W: Write> Y4mWriter<W> {
 }
 
 /// Writes a Y4M file atomically: frames go to a temporary file beside the
-/// target, renamed to it in `finish`; dropped unfinished, nothing is left.
-pub struct Y4mFileSink {
-    writer: Option<Y4mWriter<BufWriter<File>>>,
+/// target, renamed to it in `finish`; dropped unfinished, or on any write
+/// error, nothing is left under the target's name.
+///
+/// `W` is what the temporary file is written through: a 64 KiB
+/// `BufWriter` unless [`Y4mFileSink::create_with`] says otherwise (tests
+/// inject failing writers there: a full disk mid-stream).
+pub struct Y4mFileSink<W: Write + Send = BufWriter<File>> {
+    writer: Option<Y4mWriter<W>>,
     temp: TempFile,
 }
 
@@ -485,9 +490,21 @@ impl Y4mFileSink {
     /// Starts `path` (a temporary file until [`FrameSink::finish`]) for frames
     /// described by `info`.
     pub fn create(path: &Path, info: &VideoInfo) -> Result<Y4mFileSink, VideoError> {
+        Y4mFileSink::create_with(path, info, |f| BufWriter::with_capacity(1 << 16, f))
+    }
+}
+
+impl<W: Write + Send> Y4mFileSink<W> {
+    /// Like [`Y4mFileSink::create`], writing the temporary file through
+    /// `wrap(file)`.
+    pub fn create_with(
+        path: &Path,
+        info: &VideoInfo,
+        wrap: impl FnOnce(File) -> W,
+    ) -> Result<Y4mFileSink<W>, VideoError> {
         let temp = TempFile::create(path)?;
         let file = temp.try_clone().map_err(|e| VideoError::io(path, e))?;
-        let writer = Y4mWriter::new(BufWriter::with_capacity(1 << 16, file), path, info)?;
+        let writer = Y4mWriter::new(wrap(file), path, info)?;
         Ok(Y4mFileSink {
             writer: Some(writer),
             temp,
@@ -495,7 +512,7 @@ impl Y4mFileSink {
     }
 }
 
-impl FrameSink for Y4mFileSink {
+impl<W: Write + Send> FrameSink for Y4mFileSink<W> {
     fn write_frame(&mut self, frame: &Frame) -> Result<(), VideoError> {
         match self.writer.as_mut() {
             Some(w) => w.write(frame),

@@ -1,0 +1,240 @@
+//! Every file of `tests/bad-input/` through the CLI, as its README table
+//! says: exit status 2, exactly one line on stderr, starting `lanesprite:`,
+//! naming the file and containing the expected fragment, and nothing left
+//! behind under the output name (nor a temporary file beside it). Then the
+//! limits that need files too large to commit, made here as sparse files.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const W: usize = 48;
+const H: usize = 32;
+const FRAMES: usize = 24;
+
+fn corpus() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/bad-input")
+}
+
+/// A grey clip with a bright block moving right and down.
+fn good_clip(dir: &Path) -> PathBuf {
+    let mut y4m = format!("YUV4MPEG2 W{W} H{H} F25:1 Ip A1:1 Cmono\n").into_bytes();
+    for f in 0..FRAMES {
+        y4m.extend_from_slice(b"FRAME\n");
+        for y in 0..H {
+            for x in 0..W {
+                let inside = (4 + f..12 + f).contains(&x) && (4 + f / 2..10 + f / 2).contains(&y);
+                y4m.push(if inside { 220 } else { 60 + ((x * 7 + y * 3) % 11) as u8 });
+            }
+        }
+    }
+    let p = dir.join("good.y4m");
+    std::fs::write(&p, y4m).unwrap();
+    p
+}
+
+fn key(frame: usize) -> String {
+    let (x, y) = (3 + frame, 3 + frame / 2);
+    format!("{{ frame = {frame}, window = [{x}, {y}, {}, {}] }}", x + 10, y + 8)
+}
+
+fn good_annotations(dir: &Path) -> PathBuf {
+    let p = dir.join("good.toml");
+    let keys = [key(2), key(10), key(18)].join(",\n  ");
+    std::fs::write(&p, format!("[[vehicle]]\nname = \"block\"\nkeys = [\n  {keys},\n]\n")).unwrap();
+    p
+}
+
+fn lanesprite(args: &[&Path]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_lanesprite"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+/// How a bad file is fed to the CLI.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Role {
+    /// `inspect --scene FILE`.
+    Pack,
+    /// `analyze -i FILE -a GOOD`.
+    Video,
+    /// `analyze -i GOOD -a FILE`.
+    Annotations,
+}
+
+/// Runs `file` in `role` in a fresh folder; asserts the bad-input contract.
+fn expect_bad(file: &Path, role: Role, fragment: &str) {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join(match role {
+        Role::Pack => "inspect",
+        _ => "scene.lspk",
+    });
+    let (code, err) = match role {
+        Role::Pack => lanesprite(&[
+            Path::new("inspect"),
+            Path::new("--scene"),
+            file,
+            Path::new("-o"),
+            &out,
+        ]),
+        Role::Video => {
+            let ann = good_annotations(d.path());
+            lanesprite(&[
+                Path::new("analyze"),
+                Path::new("-i"),
+                file,
+                Path::new("-a"),
+                &ann,
+                Path::new("-o"),
+                &out,
+            ])
+        }
+        Role::Annotations => {
+            let video = good_clip(d.path());
+            lanesprite(&[
+                Path::new("analyze"),
+                Path::new("-i"),
+                &video,
+                Path::new("-a"),
+                file,
+                Path::new("-o"),
+                &out,
+            ])
+        }
+    };
+    let name = file.file_name().unwrap().to_string_lossy();
+    let what = format!("{} ({role:?})", file.display());
+    assert_eq!(code, 2, "{what}: exit status; stderr: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{what}: one stderr line: {err}");
+    let line = lines[0];
+    assert!(line.starts_with("lanesprite:"), "{what}: {line}");
+    assert!(line.contains(name.as_ref()), "{what}: names the file: {line}");
+    assert!(
+        line.contains(fragment),
+        "{what}: {line:?} should contain {fragment:?}"
+    );
+    assert!(!out.exists(), "{what}: nothing left under the output name");
+    let left: Vec<String> = std::fs::read_dir(d.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{what}: temporary files left: {left:?}");
+}
+
+/// The README's table: `| \`path\` | role | \`fragment\` |`.
+fn table() -> Vec<(String, Role, String)> {
+    let text = std::fs::read_to_string(corpus().join("README.md")).unwrap();
+    let mut rows = Vec::new();
+    for line in text.lines().filter(|l| l.starts_with("| `")) {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        let tick = |s: &str| s.trim_matches('`').to_string();
+        let role = match cells[2] {
+            "pack" => Role::Pack,
+            "video" => Role::Video,
+            "annotations" => Role::Annotations,
+            other => panic!("unknown role {other:?} in {line}"),
+        };
+        rows.push((tick(cells[1]), role, tick(cells[3])));
+    }
+    rows
+}
+
+#[test]
+fn every_corpus_file_is_refused_as_the_table_says() {
+    let rows = table();
+    assert!(rows.len() >= 30, "{} rows", rows.len());
+    for (file, role, fragment) in &rows {
+        expect_bad(&corpus().join(file), *role, fragment);
+    }
+}
+
+#[test]
+fn the_table_lists_every_corpus_file() {
+    let listed: Vec<String> = table().into_iter().map(|r| r.0).collect();
+    for sub in ["packs", "annotations", "video"] {
+        for e in std::fs::read_dir(corpus().join(sub)).unwrap() {
+            let name = format!("{sub}/{}", e.unwrap().file_name().to_string_lossy());
+            assert!(listed.contains(&name), "{name} is not in README.md");
+        }
+    }
+}
+
+#[test]
+fn a_pack_over_the_size_limit_is_refused_before_it_is_read() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("huge.lspk");
+    // Sparse: the size is declared, no gigabyte is written or read.
+    let f = std::fs::File::create(&p).unwrap();
+    f.set_len(lanesprite::limits::MAX_PACK_BYTES + 1).unwrap();
+    expect_bad(&p, Role::Pack, "MAX_PACK_BYTES");
+}
+
+#[test]
+fn an_annotation_file_over_the_size_limit_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("huge.toml");
+    let f = std::fs::File::create(&p).unwrap();
+    f.set_len(lanesprite::limits::MAX_ANNOTATION_BYTES + 1).unwrap();
+    expect_bad(&p, Role::Annotations, "MAX_ANNOTATION_BYTES");
+}
+
+#[test]
+fn annotation_counts_over_their_limits_are_refused() {
+    use lanesprite::limits::{MAX_ANNOTATED_VEHICLES, MAX_KEYS, MAX_MASK_VERTICES};
+    let d = tempfile::tempdir().unwrap();
+    // One vehicle with a key more than the limit.
+    let keys: Vec<String> = (0..=MAX_KEYS).map(key).collect();
+    let p = d.path().join("many-keys.toml");
+    std::fs::write(
+        &p,
+        format!("[[vehicle]]\nname = \"a\"\nkeys = [\n{}\n]\n", keys.join(",\n")),
+    )
+    .unwrap();
+    expect_bad(&p, Role::Annotations, "MAX_KEYS");
+    // A vehicle more than the limit.
+    let one = format!("keys = [{}, {}, {}]\n", key(2), key(10), key(18));
+    let text: String = (0..=MAX_ANNOTATED_VEHICLES)
+        .map(|i| format!("[[vehicle]]\nname = \"v{i}\"\n{one}"))
+        .collect();
+    let p = d.path().join("many-vehicles.toml");
+    std::fs::write(&p, text).unwrap();
+    expect_bad(&p, Role::Annotations, "MAX_ANNOTATED_VEHICLES");
+    // A mask with a vertex more than the limit.
+    let mask: Vec<String> = (0..=MAX_MASK_VERTICES)
+        .map(|i| {
+            let a = i as f64 / (MAX_MASK_VERTICES + 1) as f64 * std::f64::consts::TAU;
+            format!("[{:.3}, {:.3}]", 10.0 + 4.0 * a.cos(), 8.0 + 3.0 * a.sin())
+        })
+        .collect();
+    let p = d.path().join("many-vertices.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "[[vehicle]]\nname = \"a\"\nkeys = [\n{{ frame = 2, window = [5, 4, 15, 12], mask = [{}] }},\n{},\n{}\n]\n",
+            mask.join(", "),
+            key(10),
+            key(18)
+        ),
+    )
+    .unwrap();
+    expect_bad(&p, Role::Annotations, "MAX_MASK_VERTICES");
+}
+
+#[test]
+fn a_video_declaring_too_many_frames_is_refused_before_the_first_pass() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("long.y4m");
+    let header = b"YUV4MPEG2 W1 H1 F25:1 Cmono\n";
+    std::fs::write(&p, header).unwrap();
+    // 1×1 mono: 7 bytes a frame ("FRAME\n" + 1); sparse beyond the header.
+    let frames = lanesprite::limits::MAX_VIDEO_FRAMES as u64 + 1;
+    let f = std::fs::OpenOptions::new().write(true).open(&p).unwrap();
+    f.set_len(header.len() as u64 + 7 * frames).unwrap();
+    expect_bad(&p, Role::Video, "MAX_VIDEO_FRAMES");
+}
