@@ -23,7 +23,11 @@ fn good_clip(dir: &Path) -> PathBuf {
         for y in 0..H {
             for x in 0..W {
                 let inside = (4 + f..12 + f).contains(&x) && (4 + f / 2..10 + f / 2).contains(&y);
-                y4m.push(if inside { 220 } else { 60 + ((x * 7 + y * 3) % 11) as u8 });
+                y4m.push(if inside {
+                    220
+                } else {
+                    60 + ((x * 7 + y * 3) % 11) as u8
+                });
             }
         }
     }
@@ -34,13 +38,29 @@ fn good_clip(dir: &Path) -> PathBuf {
 
 fn key(frame: usize) -> String {
     let (x, y) = (3 + frame, 3 + frame / 2);
-    format!("{{ frame = {frame}, window = [{x}, {y}, {}, {}] }}", x + 10, y + 8)
+    format!(
+        "{{ frame = {frame}, window = [{x}, {y}, {}, {}], mask = [[{}, {}], [{}, {}], [{}, {}], [{}, {}]] }}",
+        x + 10,
+        y + 8,
+        x + 1,
+        y + 1,
+        x + 9,
+        y + 1,
+        x + 9,
+        y + 7,
+        x + 1,
+        y + 7
+    )
 }
 
 fn good_annotations(dir: &Path) -> PathBuf {
     let p = dir.join("good.toml");
     let keys = [key(2), key(10), key(18)].join(",\n  ");
-    std::fs::write(&p, format!("[[vehicle]]\nname = \"block\"\nkeys = [\n  {keys},\n]\n")).unwrap();
+    std::fs::write(
+        &p,
+        format!("[[vehicle]]\nname = \"block\"\nkeys = [\n  {keys},\n]\n"),
+    )
+    .unwrap();
     p
 }
 
@@ -113,7 +133,10 @@ fn expect_bad(file: &Path, role: Role, fragment: &str) {
     assert_eq!(lines.len(), 1, "{what}: one stderr line: {err}");
     let line = lines[0];
     assert!(line.starts_with("lanesprite:"), "{what}: {line}");
-    assert!(line.contains(name.as_ref()), "{what}: names the file: {line}");
+    assert!(
+        line.contains(name.as_ref()),
+        "{what}: names the file: {line}"
+    );
     assert!(
         line.contains(fragment),
         "{what}: {line:?} should contain {fragment:?}"
@@ -155,6 +178,23 @@ fn every_corpus_file_is_refused_as_the_table_says() {
 }
 
 #[test]
+fn the_good_counterparts_are_good() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("scene.lspk");
+    let (code, err) = lanesprite(&[
+        Path::new("analyze"),
+        Path::new("-i"),
+        &good_clip(d.path()),
+        Path::new("-a"),
+        &good_annotations(d.path()),
+        Path::new("-o"),
+        &out,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.exists());
+}
+
+#[test]
 fn the_table_lists_every_corpus_file() {
     let listed: Vec<String> = table().into_iter().map(|r| r.0).collect();
     for sub in ["packs", "annotations", "video"] {
@@ -180,7 +220,8 @@ fn an_annotation_file_over_the_size_limit_is_refused() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path().join("huge.toml");
     let f = std::fs::File::create(&p).unwrap();
-    f.set_len(lanesprite::limits::MAX_ANNOTATION_BYTES + 1).unwrap();
+    f.set_len(lanesprite::limits::MAX_ANNOTATION_BYTES + 1)
+        .unwrap();
     expect_bad(&p, Role::Annotations, "MAX_ANNOTATION_BYTES");
 }
 
@@ -193,7 +234,10 @@ fn annotation_counts_over_their_limits_are_refused() {
     let p = d.path().join("many-keys.toml");
     std::fs::write(
         &p,
-        format!("[[vehicle]]\nname = \"a\"\nkeys = [\n{}\n]\n", keys.join(",\n")),
+        format!(
+            "[[vehicle]]\nname = \"a\"\nkeys = [\n{}\n]\n",
+            keys.join(",\n")
+        ),
     )
     .unwrap();
     expect_bad(&p, Role::Annotations, "MAX_KEYS");

@@ -38,7 +38,10 @@ fn unsafe_lines(text: &str) -> Vec<usize> {
 
 #[test]
 fn the_scanner_sees_unsafe() {
-    assert_eq!(unsafe_lines("fn a() {}\nunsafe { x() }\n// unsafe\n#![forbid(unsafe_code)]\n"), [2]);
+    assert_eq!(
+        unsafe_lines("fn a() {}\nunsafe { x() }\n// unsafe\n#![forbid(unsafe_code)]\n"),
+        [2]
+    );
     assert_eq!(unsafe_lines("pub unsafe fn f();"), [1]);
 }
 
@@ -52,7 +55,11 @@ fn no_unsafe_in_core_or_runtime_sources() {
     assert!(files.len() > 20, "scanned {} files", files.len());
     let mut found = Vec::new();
     for f in &files {
-        let rel = f.strip_prefix(&root).unwrap().to_string_lossy().replace('\\', "/");
+        let rel = f
+            .strip_prefix(&root)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
         if ALLOWED.contains(&rel.as_str()) {
             continue;
         }
@@ -60,7 +67,13 @@ fn no_unsafe_in_core_or_runtime_sources() {
             found.push(format!("{rel}:{line}"));
         }
     }
-    assert!(found.is_empty(), "unsafe outside the allowed files: {found:?}");
+    assert!(
+        found.is_empty(),
+        "unsafe outside the allowed files: {found:?}"
+    );
     let lib = std::fs::read_to_string(root.join("core/src/lib.rs")).unwrap();
-    assert!(lib.contains("#![forbid(unsafe_code)]"), "the core forbids unsafe");
+    assert!(
+        lib.contains("#![forbid(unsafe_code)]"),
+        "the core forbids unsafe"
+    );
 }

@@ -284,7 +284,7 @@ fn toy(layout: u8, w: usize, h: usize, n: usize, k: usize, seed: u64) -> SceneMo
 }
 
 proptest! {
-    #![proptest_config(cfg(256))]
+    #![proptest_config(cfg(1000))]
 
     #[test]
     fn bands_equal_the_whole_frame(
@@ -308,7 +308,7 @@ proptest! {
         seed in any::<u64>(), i8_basis in any::<bool>(), fps in (1u32..100_000, 1u32..1001),
         source_frames in any::<u32>(), occlusion in any::<bool>(),
         names in prop::collection::vec("[a-z0-9é-]{1,12}", 4),
-        t_ref in -1000i64..1000,
+        t_ref in -15i64..1000, // toy poles are ≥ 76 frames past t_ref; its path ends at 59
     ) {
         let mut m = toy(layout, w, h, n, k, seed);
         m.fps = fps;
@@ -403,14 +403,20 @@ proptest! {
         layout in 0u8..3, w in 8usize..40, h in 6usize..32, n in 1usize..4, k in 0usize..4,
         seed in any::<u64>(),
         trajs in prop::collection::vec(
-            ((-300.0f64..300.0, -20000.0f64..20000.0), (-400.0f64..400.0, -4000.0f64..4000.0), -0.05f64..0.05),
+            (
+                (-300.0f64..300.0, prop_oneof![-60.0f64..60.0, -20000.0f64..20000.0]),
+                (-400.0f64..400.0, prop_oneof![-40.0f64..40.0, -4000.0f64..4000.0]),
+                prop_oneof![Just(0.0), -0.05f64..0.05],
+            ),
             4),
         instances in prop::collection::vec((
-            0u16..4, 0u16..4, 0u64..50, -(1i64 << 44)..(1i64 << 44), any::<i32>(),
-            prop::collection::vec((0u64..40, any::<i32>()), 0..4),
-            prop_oneof![Just((0i32, 0i32)), any::<(i32, i32)>(), (-(64i32 << 16)..(64 << 16), -(64i32 << 16)..(64 << 16))],
-        ), 0..8),
-        frame in prop_oneof![0u64..100, any::<u64>()],
+            0u16..4, 0u16..4, 0u64..20,
+            prop_oneof![3 => 0i64..(60 << 16), 1 => -(1i64 << 44)..(1i64 << 44)],
+            prop_oneof![3 => -(2i32 << 16)..(2 << 16), 1 => any::<i32>()],
+            prop::collection::vec((0u64..40, prop_oneof![3 => -(2i32 << 16)..(2 << 16), 1 => any::<i32>()]), 0..4),
+            prop_oneof![3 => Just((0i32, 0i32)), 1 => any::<(i32, i32)>(), 2 => (-(64i32 << 16)..(64 << 16), -(64i32 << 16)..(64 << 16))],
+        ), 1..8),
+        frame in prop_oneof![4 => 0u64..60, 1 => any::<u64>()],
         levels in prop_oneof![0usize..6, any::<usize>()], resample in 0u8..3, fill in any::<bool>(),
     ) {
         let mut m = toy(layout, w, h, n, k, seed);

@@ -22,7 +22,10 @@ struct FailAfter<W> {
 impl<W: Write> Write for FailAfter<W> {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         if self.left == 0 {
-            return Err(io::Error::new(io::ErrorKind::StorageFull, "no space left on device"));
+            return Err(io::Error::new(
+                io::ErrorKind::StorageFull,
+                "no space left on device",
+            ));
         }
         let n = buf.len().min(self.left);
         let n = self.inner.write(&buf[..n])?;
@@ -50,18 +53,27 @@ fn a_full_disk_while_writing_a_pack_leaves_no_partial_pack() {
     let d = tempfile::tempdir().unwrap();
     let target = d.path().join("scene.lspk");
     for left in [0, 1, 63, 64, 1000, bytes.len() / 2, bytes.len() - 1] {
-        let err = atomic_write(&target, |w| {
-            FailAfter { inner: w, left }.write_all(&bytes)
-        })
-        .expect_err("the write fails");
+        let err = atomic_write(&target, |w| FailAfter { inner: w, left }.write_all(&bytes))
+            .expect_err("the write fails");
         let msg = err.to_string();
-        assert!(msg.contains("scene.lspk") && msg.contains("no space"), "{msg}");
-        assert!(names(d.path()).is_empty(), "after {left} bytes: {:?}", names(d.path()));
+        assert!(
+            msg.contains("scene.lspk") && msg.contains("no space"),
+            "{msg}"
+        );
+        assert!(
+            names(d.path()).is_empty(),
+            "after {left} bytes: {:?}",
+            names(d.path())
+        );
     }
     // With an old pack there, it survives a failed rewrite byte for byte.
     atomic_write(&target, |w| w.write_all(&bytes)).unwrap();
     let err = atomic_write(&target, |w| {
-        FailAfter { inner: w, left: 500 }.write_all(&[0xAA; 4000])
+        FailAfter {
+            inner: w,
+            left: 500,
+        }
+        .write_all(&[0xAA; 4000])
     });
     assert!(err.is_err());
     assert_eq!(std::fs::read(&target).unwrap(), bytes);
@@ -70,7 +82,10 @@ fn a_full_disk_while_writing_a_pack_leaves_no_partial_pack() {
 
 fn frame(i: u8) -> Frame {
     let mut f = Frame::filled(Layout::Yuv420, 32, 24, [i, 128, 128]);
-    f.planes[0].iter_mut().enumerate().for_each(|(j, v)| *v = (j as u8).wrapping_add(i));
+    f.planes[0]
+        .iter_mut()
+        .enumerate()
+        .for_each(|(j, v)| *v = (j as u8).wrapping_add(i));
     f
 }
 
@@ -123,13 +138,19 @@ fn a_full_disk_while_writing_a_y4m_leaves_no_partial_file() {
     .unwrap();
     for i in 0..5 {
         sink.write_frame(&frame(i)).unwrap();
-        assert!(!target.exists(), "nothing under the final name before finish");
+        assert!(
+            !target.exists(),
+            "nothing under the final name before finish"
+        );
     }
     Box::new(sink).finish().unwrap();
     assert_eq!(names(d.path()), ["out.y4m"]);
     let mut src = lanesprite::video::open(&target).unwrap();
     for i in 0..5 {
-        assert_eq!(src.next_frame().unwrap().unwrap().planes[0], frame(i).planes[0]);
+        assert_eq!(
+            src.next_frame().unwrap().unwrap().planes[0],
+            frame(i).planes[0]
+        );
     }
     assert!(src.next_frame().unwrap().is_none());
 }
@@ -139,7 +160,11 @@ fn a_full_disk_while_writing_a_y4m_leaves_no_partial_file() {
 fn unwritable_dir() -> Option<&'static Path> {
     let dir = Path::new("/sys/kernel");
     let probe = dir.join(".lanesprite-probe");
-    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
         Ok(_) => {
             let _ = std::fs::remove_file(&probe);
             None
@@ -167,9 +192,14 @@ fn an_uncreatable_target_is_an_error_naming_it_and_creates_nothing() {
         frames: None,
     };
     let target = dir.join("lanesprite-test.y4m");
-    let err = Y4mFileSink::create(&target, &info).err().expect("cannot create");
+    let err = Y4mFileSink::create(&target, &info)
+        .err()
+        .expect("cannot create");
     assert!(err.to_string().contains("lanesprite-test.y4m"), "{err}");
     assert!(!target.exists());
-    let leftovers: Vec<String> = names(dir).into_iter().filter(|n| n.contains("lanesprite")).collect();
+    let leftovers: Vec<String> = names(dir)
+        .into_iter()
+        .filter(|n| n.contains("lanesprite"))
+        .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }

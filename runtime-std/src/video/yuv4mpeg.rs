@@ -199,6 +199,14 @@ impl<R: BufRead + Send> Y4mSource<R> {
         if line.is_empty() {
             return Err(VideoError::malformed(path, "empty input, not a Y4M stream"));
         }
+        let sig = b"YUV4MPEG2 ";
+        if line[..line.len().min(sig.len())] != sig[..line.len().min(sig.len())] {
+            // Say what it is not before complaining about where it ends.
+            return Err(VideoError::malformed(
+                path,
+                "not a Y4M stream (no YUV4MPEG2 signature)",
+            ));
+        }
         if line.last() != Some(&b'\n') {
             if line.len() >= MAX_HEADER {
                 return Err(VideoError::malformed(
