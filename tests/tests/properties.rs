@@ -15,6 +15,8 @@
 //!   of an edge's horizontal extent, plus ½/256 alpha rounding a pixel).
 //! - Fits of exact rational data recover the windows to 1e-6 px.
 
+#![allow(clippy::needless_range_loop)] // the four window coordinates, side by side
+
 use lanesprite::analysis::trajectory_fit::{fit_independent, fit_joint, Key};
 use lanesprite::model::SceneModel;
 use lanesprite::pack_writer::{pack_bytes, Precision};
