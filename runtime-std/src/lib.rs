@@ -9,6 +9,7 @@ pub mod cli;
 pub mod error;
 pub mod eval;
 pub mod labels;
+pub mod limits;
 pub mod model;
 pub mod pacing;
 pub mod pack_writer;
