@@ -359,7 +359,13 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
     // With callgrind counts the x axis is frames/s at 10^9 instructions/s:
     // repeatable, unlike wall-clock frames/s on a shared machine.
     let counted = rows.iter().all(|r| r.instructions.is_some());
-    let speed = |r: &Row| if counted { 1e9 / r.instructions.unwrap_or(1.0).max(1.0) } else { r.fps };
+    let speed = |r: &Row| {
+        if counted {
+            1e9 / r.instructions.unwrap_or(1.0).max(1.0)
+        } else {
+            r.fps
+        }
+    };
     let fmax = rows.iter().map(speed).fold(0.0, f64::max) * 1.05;
     let (pmin, pmax) = rows
         .iter()
@@ -407,7 +413,12 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
     } else {
         "frames per second (replay, one thread, wall clock)"
     };
-    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{xlabel}</text>", w / 2.0, h - 20.0);
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{xlabel}</text>",
+        w / 2.0,
+        h - 20.0
+    );
     let _ = writeln!(s, "<text x=\"16\" y=\"{}\" transform=\"rotate(-90 16 {})\" text-anchor=\"middle\">luma PSNR vs real frames (dB)</text>", h / 2.0, h / 2.0);
     let mut pts: Vec<&usize> = front.iter().collect();
     pts.sort_by(|a, b| speed(&rows[**a]).total_cmp(&speed(&rows[**b])));
