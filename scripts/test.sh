@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The whole test suite: installs what the tests need (ffmpeg), then format,
-# lints (with and without the v4l2 feature), the defmt feature build, the
-# bare no_std build, and every workspace test in release mode.
+# The whole test suite: installs what the tests need (ffmpeg; cargo-fuzz for
+# the nightly fuzz smoke run), then format, lints (with and without the v4l2
+# feature), the defmt feature build, the bare no_std build, every workspace
+# test in release mode, and 30 s of each fuzz target on the committed corpus.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -11,3 +12,9 @@ cargo clippy --workspace --all-targets --features lanesprite/v4l2 -- -D warnings
 cargo build --quiet -p lanesprite-core --features defmt
 bash scripts/nostd-check.sh
 cargo test --workspace --release
+cargo bench --workspace --no-run --quiet
+if command -v cargo-fuzz >/dev/null 2>&1 || cargo install --locked --quiet cargo-fuzz; then
+    bash scripts/fuzz.sh --ci
+else
+    echo "fuzz: cargo-fuzz could not be installed; fuzz smoke run skipped"
+fi
