@@ -16,7 +16,7 @@
 #   fuzz TARGET: N execs in S s (E exec/s), corpus C inputs
 set -euo pipefail
 cd "$(dirname "$0")/.."
-TARGETS=(pack_render annotation y4m)
+TARGETS=(pack_render annotation y4m scenario)
 
 seeds() {
     python3 - <<'PY'
@@ -75,6 +75,25 @@ put("y4m", "444-4x4", y4m(b"YUV4MPEG2 W4 H4 F25:1 C444", [ramp(48, k) for k in r
 put("y4m", "mono-frame-params", y4m(b"YUV4MPEG2 W4 H2 Cmono", [ramp(8, k) for k in range(2)],
                                    b"FRAME Ixyz\n"))
 put("y4m", "truncated", y4m(b"YUV4MPEG2 W8 H6 Cmono", [ramp(48, 0), ramp(20, 1)]))
+for p in sorted(glob.glob("fixtures/scenarios/*.toml")):
+    put("scenario", os.path.basename(p), open(p, "rb").read())
+put("scenario", "design-minimal.toml", b'''frames = 300
+seed = 1
+[[instance]]
+model = "toy-1"
+lane = "toy-1"
+start = 0
+t0 = 12.0
+speed = 1.0
+offset = [0, 0]
+events = [ { at = 100, speed = 0.0 }, { at = 160, speed = -1.0 } ]
+''')
+put("scenario", "named-events.toml", b'''frames = 120
+[[instance]]
+model = "toy-0"
+lane = "toy-2"
+events = [ { at = 10, kind = "stop" }, { at = 40, kind = "resume" }, { at = 60, kind = "reverse" } ]
+''')
 PY
 }
 

@@ -13,7 +13,9 @@ cargo build --quiet -p lanesprite-core --features defmt
 bash scripts/nostd-check.sh
 cargo test --workspace --release
 cargo bench --workspace --no-run --quiet
-if command -v cargo-fuzz >/dev/null 2>&1 || cargo install --locked --quiet cargo-fuzz; then
+if ! cargo +nightly --version >/dev/null 2>&1; then
+    echo "fuzz: no nightly toolchain on this machine; fuzz smoke run skipped"
+elif command -v cargo-fuzz >/dev/null 2>&1 || cargo install --locked --quiet cargo-fuzz; then
     bash scripts/fuzz.sh --ci
 else
     echo "fuzz: cargo-fuzz could not be installed; fuzz smoke run skipped"
