@@ -2,7 +2,6 @@
 //! each vehicle's window, per vehicle and per rendering setting, with the
 //! background alone as the floor a replay must beat.
 
-use crate::model::SceneModel;
 use crate::video::{self, OpenOptions, VideoError};
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
@@ -197,23 +196,29 @@ pub fn ssim(a: &[f64], b: &[f64], w: usize, h: usize) -> f64 {
     total / n.max(1) as f64
 }
 
-/// Per vehicle, the frames between its first and last key that are usable
-/// (inside the picture, clear of occluders): what the accuracy figures of
-/// METHOD.md are measured over.
-pub fn key_frames_range(
-    model: &SceneModel,
-    keys: &[(i64, i64)],
-    usable: &[Vec<i64>],
+/// Per vehicle of an analysis, its usable frames (inside the picture, clear
+/// of occluders) between its first and last key in `annotations`: what the
+/// accuracy figures of METHOD.md are measured over.
+pub fn between_keys(
+    annotations: &crate::annotation::Annotations,
+    analysis: &crate::pipeline::Analysis,
 ) -> Vec<Vec<i64>> {
-    model
+    analysis
         .vehicles
         .iter()
-        .enumerate()
-        .map(|(v, _)| {
-            usable[v]
+        .map(|r| {
+            let keys = annotations
+                .vehicle(&r.name)
+                .map(|v| v.keys.as_slice())
+                .unwrap_or(&[]);
+            let (k0, k1) = (
+                keys.first().map_or(0, |k| k.frame as i64),
+                keys.last().map_or(0, |k| k.frame as i64),
+            );
+            r.usable
                 .iter()
                 .copied()
-                .filter(|f| *f >= keys[v].0 && *f <= keys[v].1)
+                .filter(|f| *f >= k0 && *f <= k1)
                 .collect()
         })
         .collect()

@@ -37,19 +37,7 @@ fn clip(name: &str, ann: &str, fps: Option<(u32, u32)>) -> Option<Clip> {
 }
 
 fn between_keys(c: &Clip, a: &Analysis) -> Vec<Vec<i64>> {
-    let ann = annotation::load(&c.annotations).unwrap();
-    a.vehicles
-        .iter()
-        .map(|r| {
-            let k = &ann.vehicle(&r.name).unwrap().keys;
-            let (k0, k1) = (k[0].frame as i64, k[k.len() - 1].frame as i64);
-            r.usable
-                .iter()
-                .copied()
-                .filter(|f| *f >= k0 && *f <= k1)
-                .collect()
-        })
-        .collect()
+    lanesprite::eval::between_keys(&annotation::load(&c.annotations).unwrap(), a)
 }
 
 fn pooled(v: &[Score]) -> f64 {

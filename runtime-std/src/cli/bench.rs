@@ -171,25 +171,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         message: e.to_string(),
     })?;
     let ann = annotation::load(&args.annotations).map_err(|e| CliError::usage(e.to_string()))?;
-    let frames: Vec<Vec<i64>> = a
-        .vehicles
-        .iter()
-        .map(|r| {
-            let k = ann
-                .vehicle(&r.name)
-                .map(|v| v.keys.clone())
-                .unwrap_or_default();
-            let (k0, k1) = (
-                k.first().map_or(0, |k| k.frame as i64),
-                k.last().map_or(0, |k| k.frame as i64),
-            );
-            r.usable
-                .iter()
-                .copied()
-                .filter(|f| *f >= k0 && *f <= k1)
-                .collect()
-        })
-        .collect();
+    let frames = crate::eval::between_keys(&ann, &a);
     let mut all: Vec<i64> = frames.iter().flatten().copied().collect();
     all.sort_unstable();
     all.dedup();

@@ -86,24 +86,24 @@ fn score(
 /// Usable frames between the first and last key of each vehicle.
 fn key_ranges(args: &EvalArgs, a: &Analysis) -> Result<Vec<Vec<i64>>, CliError> {
     let ann = annotation::load(&args.annotations).map_err(|e| CliError::usage(e.to_string()))?;
-    Ok(a.vehicles
-        .iter()
-        .map(|r| {
-            let keys = ann
-                .vehicle(&r.name)
-                .map(|v| v.keys.clone())
-                .unwrap_or_default();
-            let (k0, k1) = (
-                keys.first().map_or(0, |k| k.frame as i64),
-                keys.last().map_or(0, |k| k.frame as i64),
-            );
-            r.usable
-                .iter()
-                .copied()
-                .filter(|f| *f >= k0 && *f <= k1)
-                .collect()
-        })
-        .collect())
+    Ok(crate::eval::between_keys(&ann, a))
+}
+
+/// Analyse with `opts`, score the replay at `settings` (i16) between the
+/// keys: the vehicle names and, per setting, the per-vehicle scores.
+fn variant(
+    args: &EvalArgs,
+    fps: Option<(u32, u32)>,
+    opts: &AnalyzeOptions,
+    settings: &[Setting],
+) -> Result<(Vec<String>, Vec<Vec<Score>>), CliError> {
+    let a = run_analysis(args, opts)?;
+    let frames = key_ranges(args, &a)?;
+    let e = score(args, fps, &a, Precision::I16, &frames, settings)?;
+    Ok((
+        a.vehicles.iter().map(|r| r.name.clone()).collect(),
+        e.scores,
+    ))
 }
 
 /// Run `eval`.
@@ -123,7 +123,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         resample: r,
     };
     let mut rows: Vec<Row> = Vec::new();
-    let names: Vec<String>;
+    let mut names: Vec<String> = Vec::new();
     match args.study {
         Study::Levels => {
             let a = run_analysis(
@@ -231,89 +231,53 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             names = n;
         }
         Study::Resample => {
-            let mut n = Vec::new();
             for r in [ResampleArg::Bilinear, ResampleArg::Bicubic] {
-                let a = run_analysis(
-                    &args,
-                    &AnalyzeOptions {
-                        resample: r.into(),
-                        ..base.clone()
-                    },
-                )?;
-                n = a.vehicles.iter().map(|r| r.name.clone()).collect();
-                let frames = key_ranges(&args, &a)?;
-                let e = score(
+                let opts = AnalyzeOptions {
+                    resample: r.into(),
+                    ..base.clone()
+                };
+                let (n, s) = variant(
                     &args,
                     fps,
-                    &a,
-                    Precision::I16,
-                    &frames,
+                    &opts,
                     &[full(Resample::Bilinear), full(Resample::Bicubic)],
                 )?;
-                rows.push(Row {
-                    label: format!("analyse {r:?}, render Bilinear"),
-                    per_vehicle: e.scores[0].clone(),
-                });
-                rows.push(Row {
-                    label: format!("analyse {r:?}, render Bicubic"),
-                    per_vehicle: e.scores[1].clone(),
-                });
+                names = n;
+                for (kernel, per_vehicle) in ["Bilinear", "Bicubic"].iter().zip(s) {
+                    rows.push(Row {
+                        label: format!("analyse {r:?}, render {kernel}"),
+                        per_vehicle,
+                    });
+                }
             }
-            names = n;
         }
         Study::Feather => {
-            let mut n = Vec::new();
             for f in [0.0, 0.1, 0.2] {
-                let a = run_analysis(
-                    &args,
-                    &AnalyzeOptions {
-                        feather: f,
-                        ..base.clone()
-                    },
-                )?;
-                n = a.vehicles.iter().map(|r| r.name.clone()).collect();
-                let frames = key_ranges(&args, &a)?;
-                let e = score(
-                    &args,
-                    fps,
-                    &a,
-                    Precision::I16,
-                    &frames,
-                    &[full(Resample::Bicubic)],
-                )?;
+                let opts = AnalyzeOptions {
+                    feather: f,
+                    ..base.clone()
+                };
+                let (n, mut s) = variant(&args, fps, &opts, &[full(Resample::Bicubic)])?;
+                names = n;
                 rows.push(Row {
                     label: format!("feather {f}"),
-                    per_vehicle: e.scores[0].clone(),
+                    per_vehicle: s.remove(0),
                 });
             }
-            names = n;
         }
         Study::Fit => {
-            let mut n = Vec::new();
             for fit in [FitKind::Joint, FitKind::Independent] {
-                let a = run_analysis(
-                    &args,
-                    &AnalyzeOptions {
-                        fit,
-                        ..base.clone()
-                    },
-                )?;
-                n = a.vehicles.iter().map(|r| r.name.clone()).collect();
-                let frames = key_ranges(&args, &a)?;
-                let e = score(
-                    &args,
-                    fps,
-                    &a,
-                    Precision::I16,
-                    &frames,
-                    &[full(Resample::Bicubic)],
-                )?;
+                let opts = AnalyzeOptions {
+                    fit,
+                    ..base.clone()
+                };
+                let (n, mut s) = variant(&args, fps, &opts, &[full(Resample::Bicubic)])?;
+                names = n;
                 rows.push(Row {
                     label: format!("fit {fit:?}"),
-                    per_vehicle: e.scores[0].clone(),
+                    per_vehicle: s.remove(0),
                 });
             }
-            names = n;
         }
         Study::Precision => {
             let a = run_analysis(&args, &base)?;
