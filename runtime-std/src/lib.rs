@@ -10,7 +10,7 @@
 //! - Runtime ([`scenario`], [`labels`], [`pacing`], [`v4l2`], [`cli`]):
 //!   scenario TOML compiled to the core's time maps, Y4M / PNG / V4L2 output,
 //!   free / real-time / triggered pacing, MOTChallenge-style labels.
-//! - Measurement: [`reference`] (the core's maths in f64), [`eval`] (PSNR /
+//! - Measurement: [`reference`](mod@reference) (the core's maths in f64), [`eval`] (PSNR /
 //!   SSIM against real frames), [`synth`] (a synthetic scene with exact
 //!   truth), [`toy`] and [`benchscene`] (test and benchmark scenes).
 //!
