@@ -6,19 +6,22 @@
 # run ROUNDS times, interleaved; the median frames/s of each is printed and
 # the last line is `ratio R` = lanesprite fps / ffmpeg fps.
 #
-# lanesprite is measured through examples/frame_cost.rs for now (the
-# `lanesprite render` CLI will replace it).
+# lanesprite is measured end to end through `lanesprite render` (Y4M to
+# stdout, into /dev/null) on the benchmark pack and a scenario of the same
+# 50 instances, both written by examples/frame_cost.rs; its own summary
+# line gives the frames/s.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROUNDS=${ROUNDS:-3}
 FF_FRAMES=${FF_FRAMES:-250}
 LS_FRAMES=${LS_FRAMES:-60}
 command -v ffmpeg >/dev/null || { echo "ffmpeg not installed" >&2; exit 2; }
-cargo build --quiet --release -p lanesprite --example frame_cost
+cargo build --quiet --release -p lanesprite --example frame_cost --bin lanesprite
 bin=target/release/examples/frame_cost
 mkdir -p target/bench-packs
 pack=target/bench-packs/pal-i16.lspk
-[ -f "$pack" ] || "$bin" --scene pal --precision i16 --pack "$pack" --frames 0 >/dev/null
+scen=target/bench-packs/pal-50.toml
+"$bin" --scene pal --vehicles 50 --precision i16 --pack "$pack" --scenario "$scen" --frames 0 >/dev/null
 
 # The sprite: a 160x96 picture with a car-shaped alpha mask, made once and
 # looped from memory (the `loop` filter), so per frame ffmpeg only composites.
@@ -46,8 +49,9 @@ ffmpeg_fps() {
 }
 
 ls_fps() {
-  "$bin" --scene pal --vehicles 50 --levels 20 --precision i16 --resample bilinear \
-    --band 0 --frames "$LS_FRAMES" --pack "$pack" | sed -E 's/.* fps ([0-9.]+) .*/\1/'
+  target/release/lanesprite render --scene "$pack" --scenario "$scen" --levels 20 \
+    --resample bilinear --frames "$LS_FRAMES" -o - 2>&1 >/dev/null \
+    | sed -nE 's/.*\(([0-9.]+) fps.*/\1/p' | tail -1
 }
 
 median() { sort -g | awk '{ a[NR] = $1 } END { print a[int((NR + 1) / 2)] }'; }

@@ -29,6 +29,7 @@ struct Args {
     frames: u64,
     pack: Option<String>,
     dump: Option<String>,
+    scenario: Option<String>,
 }
 
 fn parse() -> Result<Args, String> {
@@ -42,6 +43,7 @@ fn parse() -> Result<Args, String> {
         frames: 10,
         pack: None,
         dump: None,
+        scenario: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
@@ -70,6 +72,7 @@ fn parse() -> Result<Args, String> {
             "--frames" => a.frames = num(&v)? as u64,
             "--pack" => a.pack = Some(v),
             "--dump" => a.dump = Some(v),
+            "--scenario" => a.scenario = Some(v),
             _ => return Err(format!("unknown option {k}")),
         }
     }
@@ -182,6 +185,23 @@ fn main() {
     };
     let pack = ScenePack::parse(&bytes).expect("parse");
     let inst = bench_instances(a.vehicles);
+    if let Some(path) = &a.scenario {
+        // The same instances as a scenario file, so `lanesprite render` can
+        // be timed on exactly this load (scripts/peer-ffmpeg.sh). Times and
+        // speeds are dyadic, printed exactly, and compile back to the same
+        // Q16 values.
+        let mut toml = format!("frames = {}\nseed = 1\n", lanesprite::benchscene::BENCH_RUN);
+        for i in &inst {
+            let name = pack.vehicle(i.model as usize).expect("model").name();
+            let lane = pack.vehicle(i.lane as usize).expect("lane").name();
+            let t0 = i.time.source_time(0).expect("starts at 0") as f64 / 65536.0;
+            let speed = i.time.speed(0) as f64 / 65536.0;
+            toml.push_str(&format!(
+                "[[instance]]\nmodel = \"{name}\"\nlane = \"{lane}\"\nstart = 0\nt0 = {t0:.17}\nspeed = {speed:.17}\n"
+            ));
+        }
+        std::fs::write(path, toml).expect("write scenario");
+    }
     let opts = RenderOptions {
         levels: a.levels,
         resample: a.resample,
