@@ -7,33 +7,14 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const W: usize = 48;
-const H: usize = 32;
-const FRAMES: usize = 24;
+mod common;
 
 fn corpus() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/bad-input")
 }
 
-/// A grey clip with a bright block moving right and down.
 fn good_clip(dir: &Path) -> PathBuf {
-    let mut y4m = format!("YUV4MPEG2 W{W} H{H} F25:1 Ip A1:1 Cmono\n").into_bytes();
-    for f in 0..FRAMES {
-        y4m.extend_from_slice(b"FRAME\n");
-        for y in 0..H {
-            for x in 0..W {
-                let inside = (4 + f..12 + f).contains(&x) && (4 + f / 2..10 + f / 2).contains(&y);
-                y4m.push(if inside {
-                    220
-                } else {
-                    60 + ((x * 7 + y * 3) % 11) as u8
-                });
-            }
-        }
-    }
-    let p = dir.join("good.y4m");
-    std::fs::write(&p, y4m).unwrap();
-    p
+    common::block_clip(dir, "good.y4m")
 }
 
 fn key(frame: usize) -> String {

@@ -5,29 +5,14 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const W: usize = 48;
-const H: usize = 32;
-const FRAMES: usize = 24;
+mod common;
 
-/// A grey clip with a bright 8×6 block moving right and down, 1 px a frame.
+const W: usize = common::BLOCK_CLIP.0;
+const H: usize = common::BLOCK_CLIP.1;
+const FRAMES: usize = common::BLOCK_CLIP.2;
+
 fn clip(dir: &Path) -> PathBuf {
-    let mut y4m = format!("YUV4MPEG2 W{W} H{H} F25:1 Ip A1:1 Cmono\n").into_bytes();
-    for f in 0..FRAMES {
-        y4m.extend_from_slice(b"FRAME\n");
-        for y in 0..H {
-            for x in 0..W {
-                let inside = (4 + f..12 + f).contains(&x) && (4 + f / 2..10 + f / 2).contains(&y);
-                y4m.push(if inside {
-                    220
-                } else {
-                    60 + ((x * 7 + y * 3) % 11) as u8
-                });
-            }
-        }
-    }
-    let p = dir.join("clip.y4m");
-    std::fs::write(&p, y4m).unwrap();
-    p
+    common::block_clip(dir, "clip.y4m")
 }
 
 fn key(frame: usize) -> String {

@@ -68,3 +68,29 @@ pub fn assert_bad(o: &Output, want: &[&str]) {
     }
     assert!(!e.contains("panic") && !e.contains("internal error"), "{e}");
 }
+
+/// Width, height and length of [`block_clip`].
+pub const BLOCK_CLIP: (usize, usize, usize) = (48, 32, 24);
+
+/// A grey mono Y4M clip with a bright 8×6 block moving right and down, 1 px
+/// a frame (down every other frame), written to `dir/name`.
+pub fn block_clip(dir: &Path, name: &str) -> PathBuf {
+    let (w, h, frames) = BLOCK_CLIP;
+    let mut y4m = format!("YUV4MPEG2 W{w} H{h} F25:1 Ip A1:1 Cmono\n").into_bytes();
+    for f in 0..frames {
+        y4m.extend_from_slice(b"FRAME\n");
+        for y in 0..h {
+            for x in 0..w {
+                let inside = (4 + f..12 + f).contains(&x) && (4 + f / 2..10 + f / 2).contains(&y);
+                y4m.push(if inside {
+                    220
+                } else {
+                    60 + ((x * 7 + y * 3) % 11) as u8
+                });
+            }
+        }
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, y4m).unwrap();
+    p
+}
