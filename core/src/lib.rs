@@ -32,4 +32,5 @@ pub mod raster;
 pub mod render;
 pub mod resample;
 pub mod scenario;
+pub mod still;
 pub mod trajectory;

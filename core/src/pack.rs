@@ -574,6 +574,10 @@ impl<'a> ScenePack<'a> {
     pub fn max_common_width(&self) -> usize {
         self.max_common_width
     }
+    /// The pack's stored CRC-32: identifies its contents (caches key on it).
+    pub fn checksum(&self) -> u32 {
+        u32_at(self.data, 12)
+    }
     /// The pack's bytes.
     pub fn bytes(&self) -> &'a [u8] {
         self.data

@@ -14,12 +14,13 @@
 
 use crate::appearance::{reconstruct, reconstruct_row, Weights};
 use crate::composite::{paste, shade, SHADOW_MAX};
-use crate::fixed::{Time, ALPHA_ONE, SAMPLE_MAX, UNIT_BITS};
+use crate::fixed::{Time, ALPHA_ONE, SAMPLE_MAX, UNIT, UNIT_BITS};
 use crate::frame::Layout;
 use crate::pack::{Part, ScenePack, VehicleModel, MAX_VERTICES};
 use crate::raster::coverage_row;
 use crate::resample::{apply, mapping, Resample, Taps, WEIGHT_BITS};
 use crate::scenario::Instance;
+use crate::still::{row_words, Key, StillCache};
 use crate::trajectory::Window;
 use core::fmt;
 use heapless::Vec;
@@ -244,6 +245,21 @@ pub fn render_band(
     band: Band<'_>,
     scratch: &mut [i32],
 ) -> Result<usize, RenderError> {
+    render_band_with(pack, instances, frame, opts, band, scratch, None)
+}
+
+/// [`render_band`] with a [`StillCache`] and its arena: instances whose
+/// source time and window stay the same from frame to frame are composited
+/// from the cache (same bytes, less work).
+pub fn render_band_with(
+    pack: &ScenePack<'_>,
+    instances: &[Instance],
+    frame: u64,
+    opts: &RenderOptions,
+    band: Band<'_>,
+    scratch: &mut [i32],
+    mut still: Option<(&mut StillCache, &mut [i16])>,
+) -> Result<usize, RenderError> {
     let Band { y0, y1, data: band } = band;
     let layout = pack.layout();
     let (w, h) = (pack.width(), pack.height());
@@ -287,24 +303,28 @@ pub fn render_band(
     }
 
     // Draw order: farther (smaller window bottom) first; ties by index.
-    let mut order: Vec<(i32, u16), MAX_INSTANCES> = Vec::new();
+    let mut order: Vec<(i32, u16, Placement), MAX_INSTANCES> = Vec::new();
     for (i, inst) in instances.iter().enumerate() {
         if let Some(pl) = place(pack, inst, frame) {
-            let _ = order.push((pl.window.y1, i as u16)); // ≤ MAX_INSTANCES
+            let _ = order.push((pl.window.y1, i as u16, pl)); // ≤ MAX_INSTANCES
         }
     }
-    order.sort_unstable();
+    order.sort_unstable_by_key(|&(y, i, _)| (y, i));
 
     let (cache, rest) = scratch.split_at_mut(4 * CACHE_ROWS * pack.max_common_width());
     let (alpha, cols) = rest.split_at_mut(w);
     let cols = &mut cols[..COL_STRIDE * w];
-    for &(_, i) in order.iter() {
+    for &(_, i, pl) in order.iter() {
         let inst = &instances[i as usize];
-        let (Some(pl), Some(model)) = (place(pack, inst, frame), pack.vehicle(inst.model as usize))
-        else {
+        let Some(model) = pack.vehicle(inst.model as usize) else {
             continue;
         };
-        draw(pack, &model, &pl, opts, y0, y1, band, cache, alpha, cols);
+        let still = still
+            .as_mut()
+            .map(|(c, d)| (&mut **c, &mut **d, frame, inst.model));
+        draw(
+            pack, &model, &pl, opts, y0, y1, band, cache, alpha, cols, still,
+        );
     }
     Ok(order.len())
 }
@@ -414,10 +434,34 @@ fn draw(
     cache: &mut [i32],
     alpha: &mut [i32],
     cols: &mut [i32],
+    still: Option<(&mut StillCache, &mut [i16], u64, u16)>,
 ) {
     let layout = pack.layout();
     let (fw, fh) = (pack.width(), pack.height());
     let weights = Weights::at(model, pl.model_time, opts.levels);
+
+    // The still-cache slot, laid out plane after plane over the window's
+    // whole-frame clip (not the band's): `row_words(cols)` per row.
+    let mut bases = [(0usize, 0i64, 0usize); 3];
+    let mut need = 0usize;
+    for (p, b) in bases.iter_mut().enumerate().take(layout.planes()) {
+        let (x0, x1, fy0, fy1) =
+            frame_clip(&pl.window, layout.shift(p), layout.plane_size(p, fw, fh));
+        let n = (x1 - x0).max(0) as usize;
+        *b = (need, fy0, n);
+        need += (fy1 - fy0).max(0) as usize * row_words(n);
+    }
+    let mut slot = still.and_then(|(c, data, frame, m)| {
+        let key = Key {
+            pack: pack.checksum(),
+            model: m,
+            time: pl.model_time,
+            window: pl.window,
+            levels: opts.levels.min(model.components()),
+            resample: opts.resample,
+        };
+        c.slot(data, key, frame, need)
+    });
 
     // Polygon, window-normalised Q2.13.
     let nv = model.vertices();
@@ -442,13 +486,18 @@ fn draw(
         if ww <= 0 || wh <= 0 {
             continue;
         }
-        let cx0 = (wx0 >> 16).max(0);
-        let cx1 = ((wx0 + ww + 0xFFFF) >> 16).min(pw as i64);
-        let cy0 = (wy0 >> 16).max(r0 as i64);
-        let cy1 = ((wy0 + wh + 0xFFFF) >> 16).min(r1 as i64);
+        let (cx0, cx1, fy0, fy1) = frame_clip(&win, s, layout.plane_size(p, fw, fh));
+        let cy0 = fy0.max(r0 as i64);
+        let cy1 = fy1.min(r1 as i64);
         if cx0 >= cx1 || cy0 >= cy1 {
             continue;
         }
+        let (base, _, n) = bases[p];
+        let still_rows = slot.as_mut().map(|(d, hits)| StillRows {
+            data: &mut d[base..base + (fy1 - fy0) as usize * row_words(n)],
+            fy0,
+            hits,
+        });
         let clip = PlaneClip {
             cx0,
             cx1,
@@ -488,15 +537,33 @@ fn draw(
             let shadow_cache =
                 shadow.map(|sp| ColCache::new(shadow_rows, shadow_tags, sp, 0, SHADOW_MAX));
             match opts.resample {
-                Resample::Nearest => {
-                    cx.fast::<1>(opts.resample, band, alpha, cols, sprite_cache, shadow_cache)
-                }
-                Resample::Bilinear => {
-                    cx.fast::<2>(opts.resample, band, alpha, cols, sprite_cache, shadow_cache)
-                }
-                Resample::Bicubic => {
-                    cx.fast::<4>(opts.resample, band, alpha, cols, sprite_cache, shadow_cache)
-                }
+                Resample::Nearest => cx.fast::<1>(
+                    opts.resample,
+                    band,
+                    alpha,
+                    cols,
+                    sprite_cache,
+                    shadow_cache,
+                    still_rows,
+                ),
+                Resample::Bilinear => cx.fast::<2>(
+                    opts.resample,
+                    band,
+                    alpha,
+                    cols,
+                    sprite_cache,
+                    shadow_cache,
+                    still_rows,
+                ),
+                Resample::Bicubic => cx.fast::<4>(
+                    opts.resample,
+                    band,
+                    alpha,
+                    cols,
+                    sprite_cache,
+                    shadow_cache,
+                    still_rows,
+                ),
             }
         } else {
             let sprite_cache = RowCache::new(
@@ -523,6 +590,56 @@ fn draw(
                 shadow_cache,
             );
         }
+    }
+}
+
+/// The columns `cx0..cx1` and rows `fy0..fy1` of a plane (subsampled by
+/// `2^s`, `size` pixels) that window `win` touches, in the whole frame.
+fn frame_clip(win: &Window, s: u32, size: (usize, usize)) -> (i64, i64, i64, i64) {
+    let wx0 = (win.x0 as i64) >> s;
+    let wy0 = (win.y0 as i64) >> s;
+    let ww = (win.width() as i64) >> s;
+    let wh = (win.height() as i64) >> s;
+    if ww <= 0 || wh <= 0 {
+        return (0, 0, 0, 0);
+    }
+    let cx0 = (wx0 >> 16).max(0);
+    let cx1 = ((wx0 + ww + 0xFFFF) >> 16).min(size.0 as i64);
+    let fy0 = (wy0 >> 16).max(0);
+    let fy1 = ((wy0 + wh + 0xFFFF) >> 16).min(size.1 as i64);
+    (cx0, cx1.max(cx0), fy0, fy1.max(fy0))
+}
+
+/// One plane's rows of a still-cache slot: row `y` of the plane at
+/// `(y − fy0) · row_words(n)`, `[flag, alpha × n, sprite × n, shadow × n]`.
+struct StillRows<'s> {
+    data: &'s mut [i16],
+    fy0: i64,
+    hits: &'s mut u64,
+}
+
+/// Composite one row from its cached `alpha`, `sprite` (Q8.7, clamped) and
+/// `shadow` (Q2.13, clamped; `UNIT` where none applies): the same operators
+/// in the same order as the uncached loop.
+#[inline]
+fn composite_cached(out: &mut [u8], rec: &[i16]) {
+    let n = out.len();
+    let (a, rest) = rec.split_at(n);
+    let (sp, sh) = rest.split_at(n);
+    for (((px, &a), &sp), &sh) in out.iter_mut().zip(a).zip(sp).zip(sh) {
+        if a < 0 {
+            continue;
+        }
+        let under = if sh as i32 == UNIT {
+            *px
+        } else {
+            shade(*px, sh as i32)
+        };
+        *px = if a == 0 {
+            under
+        } else {
+            paste(under, sp as i32, a as u16)
+        };
     }
 }
 
@@ -708,6 +825,7 @@ impl DrawPlane<'_, '_> {
         cols: &mut [i32],
         mut sprite_cache: ColCache<'_>,
         mut shadow_cache: Option<ColCache<'_>>,
+        mut still: Option<StillRows<'_>>,
     ) {
         let c = self.clip;
         let sprite = sprite_cache.part;
@@ -723,6 +841,19 @@ impl DrawPlane<'_, '_> {
         let fw = self.pack.width();
         let alpha = &mut alpha[..n];
         for y in c.cy0..c.cy1 {
+            let row = self.plane + (y as usize - self.r0) * self.pw + c.cx0 as usize;
+            let mut rec = None;
+            if let Some(st) = &mut still {
+                let rw = row_words(n);
+                let at = (y - st.fy0) as usize * rw;
+                let r = &mut st.data[at..at + rw];
+                if r[0] == 1 {
+                    composite_cached(&mut band[row..row + n], &r[1..]);
+                    *st.hits += 1;
+                    continue;
+                }
+                rec = Some(r);
+            }
             let (sy, _) = mapping(y, c.wy0, c.wh, sprite.height);
             let (ry, wy) = fold::<N>(&resample.taps(sy), sprite.height);
             coverage_row(self.poly, y, c.cx0, alpha);
@@ -750,8 +881,34 @@ impl DrawPlane<'_, '_> {
             let shadow_rows: Option<[&[i32]; N]> = shadow_cache
                 .as_ref()
                 .map(|sc| core::array::from_fn(|j| sc.row(ry + j)));
-            let row = self.plane + (y as usize - self.r0) * self.pw + c.cx0 as usize;
             let out = &mut band[row..row + n];
+            if let Some(r) = rec {
+                // Store this row's alpha, sprite and shadow, then composite
+                // from them: the values the loop below would use.
+                let (flag, vals) = r.split_at_mut(1);
+                let (ra, rest) = vals.split_at_mut(n);
+                let (rs, rsh) = rest.split_at_mut(n);
+                for (i, (&a, col)) in alpha.iter().zip(cols.chunks_exact(COL_STRIDE)).enumerate() {
+                    let mut sh = UNIT;
+                    let mut sp = 0;
+                    if a >= 0 {
+                        if let Some(sr) = &shadow_rows {
+                            if a < ALPHA_ONE as i32 {
+                                sh = sample::<N>(sr, col, &wy).clamp(0, SHADOW_MAX);
+                            }
+                        }
+                        if a > 0 {
+                            sp = sample::<N>(&sprite_rows, col, &wy).clamp(0, SAMPLE_MAX);
+                        }
+                    }
+                    ra[i] = a as i16;
+                    rs[i] = sp as i16;
+                    rsh[i] = sh as i16;
+                }
+                flag[0] = 1;
+                composite_cached(out, vals);
+                continue;
+            }
             for ((px, &a), col) in out
                 .iter_mut()
                 .zip(alpha.iter())
