@@ -1,15 +1,28 @@
 #!/usr/bin/env bash
 # Peer comparison: ffmpeg's `overlay` filter compositing 50 pre-rendered
-# sprites of 160x96 (with alpha) onto a 720x576 4:2:0 frame, one thread,
-# against lanesprite rendering 50 vehicles (K = 20, bilinear, i16 basis,
-# 720x576 4:2:0, whole frames, one thread) on the benchmark scene. Both are
-# run ROUNDS times, interleaved; the median frames/s of each is printed and
-# the last line is `ratio R` = lanesprite fps / ffmpeg fps.
+# sprites (yuva420p, with a car-shaped alpha) onto a 720x576 4:2:0 frame, one
+# thread, against lanesprite rendering 50 vehicles (K = 20, bilinear, i16
+# basis, 720x576 4:2:0, whole frames, one thread) on the benchmark scene.
+#
+# ffmpeg is measured twice:
+#  - same-size sprites: one sprite per window that lanesprite draws at output
+#    frame 0 of the benchmark instances, with that window's size and
+#    position (`x y w h` lines written by examples/frame_cost.rs --windows);
+#  - the older fixed case: 50 sprites of 160x96 at spread-out positions.
+# In both, every sprite is made once (a 1-frame testsrc2 picture, alpha by
+# geq, `scale` to its size) and then repeated from memory by
+# `loop=loop=-1:size=1`, so per output frame ffmpeg only composites.
 #
 # lanesprite is measured end to end through `lanesprite render` (Y4M to
 # stdout, into /dev/null) on the benchmark pack and a scenario of the same
 # 50 instances, both written by examples/frame_cost.rs; its own summary
-# line gives the frames/s.
+# line gives the frames/s. (Its windows move over the LS_FRAMES frames; the
+# same-size ffmpeg sprites stay at their frame-0 windows.)
+#
+# The three measurements are run ROUNDS times, interleaved; the median
+# frames/s of each is printed, then the total sprite areas, and the last
+# line is `ratio R` = lanesprite fps / ffmpeg fps for the same-size sprites.
+# DUMP=FILE.png also writes the first same-size ffmpeg frame, for a look.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROUNDS=${ROUNDS:-3}
@@ -21,29 +34,54 @@ bin=target/release/examples/frame_cost
 mkdir -p target/bench-packs
 pack=target/bench-packs/pal-i16.lspk
 scen=target/bench-packs/pal-50.toml
-"$bin" --scene pal --vehicles 50 --precision i16 --pack "$pack" --scenario "$scen" --frames 0 >/dev/null
+wins=target/bench-packs/pal-50-windows.txt
+"$bin" --scene pal --vehicles 50 --precision i16 --pack "$pack" --scenario "$scen" \
+  --windows "$wins" --frames 0 >/dev/null
+[ -s "$wins" ] || { echo "no windows drawn at frame 0" >&2; exit 1; }
 
-# The sprite: a 160x96 picture with a car-shaped alpha mask, made once and
-# looped from memory (the `loop` filter), so per frame ffmpeg only composites.
-sprite="testsrc2=s=160x96:r=25:d=1,format=yuva420p,geq=lum='lum(X,Y)':cb='cb(X,Y)':cr='cr(X,Y)':a='if(lt(abs(X-80)*0.55+abs(Y-48),46),255,0)',loop=loop=-1:size=25"
-graph="[1:v]split=50"
-for i in $(seq 0 49); do graph+="[s$i]"; done
-graph+=";"
-prev="0:v"
+fixed=target/bench-packs/fixed-160x96-windows.txt
 for i in $(seq 0 49); do
-  x=$(( (i * 137) % 560 )); y=$(( (i * 89) % 480 ))
-  out="t$i"; [ "$i" -eq 49 ] && out="out"
-  graph+="[$prev][s$i]overlay=x=$x:y=$y:format=yuv420[$out];"
-  prev=$out
-done
-graph=${graph%;}
+  echo "$(( (i * 137) % 560 )) $(( (i * 89) % 480 )) 160 96"
+done >"$fixed"
 
-ffmpeg_fps() {
-  local log
-  log=$(ffmpeg -hide_banner -nostats -benchmark -threads 1 -filter_threads 1 -filter_complex_threads 1 \
+# The sprite source: one 160x96 frame with a car-shaped alpha mask.
+sprite="testsrc2=s=160x96:r=25,trim=end_frame=1,format=yuva420p,geq=lum='lum(X,Y)':cb='cb(X,Y)':cr='cr(X,Y)':a='if(lt(abs(X-80)*0.55+abs(Y-48),46),255,0)'"
+
+# graph WINDOWS_FILE: split the source into one branch per line, scale each
+# branch once to its w x h, loop that frame forever, overlay it at x,y.
+graph() {
+  local n i=0 g="" prev="0:v" x y w h out
+  n=$(wc -l <"$1")
+  g="[1:v]split=$n"
+  for i in $(seq 0 $((n - 1))); do g+="[p$i]"; done
+  g+=";"
+  i=0
+  while read -r x y w h; do
+    g+="[p$i]scale=$w:$h,loop=loop=-1:size=1[s$i];"
+    i=$((i + 1))
+  done <"$1"
+  i=0
+  while read -r x y w h; do
+    out="t$i"; [ "$i" -eq $((n - 1)) ] && out="out"
+    g+="[$prev][s$i]overlay=x=$x:y=$y:format=yuv420[$out];"
+    prev=$out
+    i=$((i + 1))
+  done <"$1"
+  echo "${g%;}"
+}
+graph_same=$(graph "$wins")
+graph_fixed=$(graph "$fixed")
+
+ff_run() { # GRAPH OUTPUT-ARGS...
+  local g=$1; shift
+  ffmpeg -hide_banner -nostats -benchmark -threads 1 -filter_threads 1 -filter_complex_threads 1 \
     -f lavfi -i "color=c=gray:s=720x576:r=25,format=yuv420p" -f lavfi -i "$sprite" \
-    -filter_complex "$graph" -map "[out]" -frames:v "$FF_FRAMES" -f null - 2>&1)
-  local rt
+    -filter_complex "$g" -map "[out]" "$@" 2>&1
+}
+
+ffmpeg_fps() { # GRAPH
+  local log rt
+  log=$(ff_run "$1" -frames:v "$FF_FRAMES" -f null -)
   rt=$(echo "$log" | sed -nE 's/.*rtime=([0-9.]+)s.*/\1/p' | tail -1)
   awk -v n="$FF_FRAMES" -v t="$rt" 'BEGIN { printf "%.2f\n", n / t }'
 }
@@ -56,14 +94,27 @@ ls_fps() {
 
 median() { sort -g | awk '{ a[NR] = $1 } END { print a[int((NR + 1) / 2)] }'; }
 
-ff=(); ls=()
+if [ -n "${DUMP:-}" ]; then
+  ff_run "$graph_same" -frames:v 1 -y "$DUMP" >/dev/null
+fi
+
+ff=(); ffx=(); ls=()
 for r in $(seq 1 "$ROUNDS"); do
   ls+=("$(ls_fps)")
-  ff+=("$(ffmpeg_fps)")
-  echo "round $r: lanesprite ${ls[-1]} fps, ffmpeg overlay ${ff[-1]} fps"
+  ff+=("$(ffmpeg_fps "$graph_same")")
+  ffx+=("$(ffmpeg_fps "$graph_fixed")")
+  echo "round $r: lanesprite ${ls[-1]} fps, ffmpeg overlay same-size ${ff[-1]} fps, 160x96 ${ffx[-1]} fps"
 done
 lsm=$(printf '%s\n' "${ls[@]}" | median)
 ffm=$(printf '%s\n' "${ff[@]}" | median)
+ffxm=$(printf '%s\n' "${ffx[@]}" | median)
+n=$(wc -l <"$wins")
 echo "lanesprite (50 vehicles, K=20, bilinear, i16, 720x576 4:2:0, 1 thread): $lsm fps (median of $ROUNDS)"
-echo "ffmpeg overlay (50 sprites 160x96 yuva420p onto 720x576, 1 thread): $ffm fps (median of $ROUNDS)"
+echo "ffmpeg overlay ($n sprites of lanesprite's frame-0 window sizes, yuva420p onto 720x576, 1 thread): $ffm fps (median of $ROUNDS)"
+echo "ffmpeg overlay (50 sprites 160x96 yuva420p onto 720x576, 1 thread): $ffxm fps (median of $ROUNDS)"
+awk '{ a += $3 * $4; s = $3 "x" $4
+       if (NR == 1 || $3 * $4 < amin) { amin = $3 * $4; smin = s }
+       if (NR == 1 || $3 * $4 > amax) { amax = $3 * $4; smax = s } }
+     END { printf "sprite area: same-size %d windows, %d px (smallest %s, largest %s); fixed 50 x 160x96 = %d px\n",
+           NR, a, smin, smax, 50 * 160 * 96 }' "$wins"
 awk -v a="$lsm" -v b="$ffm" 'BEGIN { printf "ratio %.2f\n", a / b }'

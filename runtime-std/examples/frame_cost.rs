@@ -9,12 +9,17 @@
 //!     --scene pal --vehicles 50 --levels 20 --precision i16 \
 //!     --resample bilinear --band 0 --frames 10
 //! ```
+//!
+//! `--pack FILE` caches the benchmark pack, `--scenario FILE` writes the same
+//! instances as a scenario file, `--windows FILE` writes the windows drawn at
+//! output frame 0 as `x y w h` lines of luma pixels (used by
+//! `scripts/peer-ffmpeg.sh` to size and place its sprites).
 #![allow(clippy::needless_range_loop)]
 
 use lanesprite::benchscene::{bench_instances, bench_model, BenchSize, BENCH_RUN};
 use lanesprite::pack_writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, render_band, scratch_words, Band, RenderOptions};
+use lanesprite_core::render::{band_bytes, place, render_band, scratch_words, Band, RenderOptions};
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::Instance;
 use std::time::Instant;
@@ -30,6 +35,7 @@ struct Args {
     pack: Option<String>,
     dump: Option<String>,
     scenario: Option<String>,
+    windows: Option<String>,
 }
 
 fn parse() -> Result<Args, String> {
@@ -44,6 +50,7 @@ fn parse() -> Result<Args, String> {
         pack: None,
         dump: None,
         scenario: None,
+        windows: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
@@ -73,6 +80,7 @@ fn parse() -> Result<Args, String> {
             "--pack" => a.pack = Some(v),
             "--dump" => a.dump = Some(v),
             "--scenario" => a.scenario = Some(v),
+            "--windows" => a.windows = Some(v),
             _ => return Err(format!("unknown option {k}")),
         }
     }
@@ -201,6 +209,29 @@ fn main() {
             ));
         }
         std::fs::write(path, toml).expect("write scenario");
+    }
+    if let Some(path) = &a.windows {
+        // The window of every instance drawn at output frame 0, one
+        // `x y w h` line each in luma pixels: left/top rounded down,
+        // width/height rounded to nearest, then clipped to the frame;
+        // windows that clip to nothing are left out.
+        let (fw, fh) = (pack.width() as i64, pack.height() as i64);
+        let mut out = String::new();
+        for i in &inst {
+            let Some(p) = place(&pack, i, 0) else {
+                continue;
+            };
+            let win = p.window;
+            let x0 = (win.x0 as i64) >> 16;
+            let y0 = (win.y0 as i64) >> 16;
+            let x1 = x0 + ((win.width() as i64 + 0x8000) >> 16);
+            let y1 = y0 + ((win.height() as i64 + 0x8000) >> 16);
+            let (x0, y0, x1, y1) = (x0.max(0), y0.max(0), x1.min(fw), y1.min(fh));
+            if x1 > x0 && y1 > y0 {
+                out.push_str(&format!("{x0} {y0} {} {}\n", x1 - x0, y1 - y0));
+            }
+        }
+        std::fs::write(path, out).expect("write windows");
     }
     let opts = RenderOptions {
         levels: a.levels,
