@@ -128,6 +128,7 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
             trigger: None,
             base: None,
             report_timing: false,
+            still_bytes: super::render::DEFAULT_STILL_MIB << 20,
         };
         let s = run_job(
             &pack,

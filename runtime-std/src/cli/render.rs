@@ -17,9 +17,11 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{
-    band_bytes, place, plane_rows, render_band, scratch_words, Band, RenderOptions,
+    band_bytes, place, plane_rows, render_band_with, scratch_words, Band, RenderOptions,
+    MAX_INSTANCES,
 };
 use lanesprite_core::scenario::Instance;
+use lanesprite_core::still::StillCache;
 use std::io::{BufReader, BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -93,6 +95,10 @@ pub struct RenderArgs {
     /// Render in bands of this many rows (same bytes as whole frames).
     #[arg(long)]
     pub band: Option<usize>,
+    /// MiB of memory for the still cache (stopped vehicles are composited
+    /// from it instead of being rebuilt each frame; same bytes). 0: off.
+    #[arg(long, default_value_t = DEFAULT_STILL_MIB)]
+    pub still_cache_mib: usize,
     /// Print send-interval statistics (mean, p99 jitter) at the end.
     #[arg(long)]
     pub report_timing: bool,
@@ -101,13 +107,20 @@ pub struct RenderArgs {
     pub quiet: bool,
 }
 
-/// The reusable per-frame state: band buffer, scratch and output frame.
+/// Default memory of the still cache, MiB.
+pub const DEFAULT_STILL_MIB: usize = 64;
+
+/// The reusable per-frame state: band buffer, scratch, still cache and
+/// output frame.
 pub struct Renderer<'p> {
     pack: ScenePack<'p>,
     opts: RenderOptions,
     band_rows: usize,
     band: Vec<u8>,
     scratch: Vec<i32>,
+    /// The still cache and its arena (zeroed lazily by the OS: only slots
+    /// in use take memory).
+    still: Option<(Box<StillCache>, Vec<i16>)>,
     frame: Frame,
     /// The instances on screen this frame (the core draws at most
     /// `MAX_INSTANCES`; a long scenario has more in all).
@@ -115,8 +128,14 @@ pub struct Renderer<'p> {
 }
 
 impl<'p> Renderer<'p> {
-    /// A renderer for `pack` in bands of `band_rows` rows.
-    pub fn new(pack: ScenePack<'p>, opts: RenderOptions, band_rows: usize) -> Renderer<'p> {
+    /// A renderer for `pack` in bands of `band_rows` rows, with up to
+    /// `still_bytes` of still cache (0: none).
+    pub fn new(
+        pack: ScenePack<'p>,
+        opts: RenderOptions,
+        band_rows: usize,
+        still_bytes: usize,
+    ) -> Renderer<'p> {
         let (l, w, h) = (pack.layout(), pack.width(), pack.height());
         let band_rows = band_rows.clamp(1, h);
         let most = (0..h)
@@ -130,6 +149,7 @@ impl<'p> Renderer<'p> {
             band_rows,
             band: vec![0; most],
             scratch: vec![0; scratch_words(&pack)],
+            still: still_cache(&pack, still_bytes),
             frame: Frame::filled(l, w, h, [0; 3]),
             active: Vec::new(),
         }
@@ -161,7 +181,7 @@ impl<'p> Renderer<'p> {
             if !self.opts.fill_background {
                 rows_to_band(&self.frame, y0, y1, band);
             }
-            render_band(
+            render_band_with(
                 &self.pack,
                 &self.active,
                 f,
@@ -172,6 +192,7 @@ impl<'p> Renderer<'p> {
                     data: &mut *band,
                 },
                 &mut self.scratch,
+                self.still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
             )
             .map_err(|e| CliError::failure(format!("render: {e}")))?;
             band_to_rows(&mut self.frame, y0, y1, band);
@@ -179,6 +200,27 @@ impl<'p> Renderer<'p> {
         }
         Ok(&self.frame)
     }
+}
+
+/// A still cache of at most `bytes` for `pack`: slots for windows up to 1.5×
+/// the largest common size, as many as fit (at most the core's limit).
+fn still_cache(pack: &ScenePack<'_>, bytes: usize) -> Option<(Box<StillCache>, Vec<i16>)> {
+    let (mut w, mut h) = (1, 1);
+    for v in 0..pack.vehicle_count() {
+        if let Some(m) = pack.vehicle(v) {
+            let (cw, ch) = m.common_size();
+            w = w.max(cw);
+            h = h.max(ch);
+        }
+    }
+    let slot = StillCache::slot_words_for(pack, w * 3 / 2, h * 3 / 2);
+    let slots = (bytes / 2 / slot).min(MAX_INSTANCES);
+    if slots == 0 {
+        return None;
+    }
+    let cache = Box::new(StillCache::new(slot, slots));
+    let words = cache.words();
+    Some((cache, vec![0; words]))
 }
 
 /// Copies luma rows `[y0, y1)` of every plane of `frame` into a packed band.
@@ -334,6 +376,8 @@ pub struct Job<'a> {
     pub base: Option<(Box<dyn FrameSource>, Option<String>)>,
     /// Record send times.
     pub report_timing: bool,
+    /// Bytes of still cache.
+    pub still_bytes: usize,
 }
 
 /// Runs `job` on `pack` into `sink`; labels into `labels`, each sent frame
@@ -347,7 +391,7 @@ pub fn run_job(
     bar: &ProgressBar,
 ) -> Result<Summary, CliError> {
     let sc = job.scenario;
-    let mut r = Renderer::new(*pack, job.opts, job.band);
+    let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes);
     let mut labeller = labels
         .as_ref()
         .map(|_| Labeller::new(pack, job.opts.levels));
@@ -554,6 +598,7 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         trigger,
         base,
         report_timing: args.report_timing,
+        still_bytes: args.still_cache_mib << 20,
     };
     let s = run_job(&pack, job, sink, labels, |_, _| {}, &bar)?;
     let out = if args.output == "-" {
