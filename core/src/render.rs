@@ -471,7 +471,7 @@ fn draw(
     let win = pl.window;
     let mut band_off = 0;
     let wmax = pack.max_common_width();
-    for p in 0..layout.planes() {
+    for (p, &(base, _, n)) in bases.iter().enumerate().take(layout.planes()) {
         let s = layout.shift(p);
         let (pw, _) = layout.plane_size(p, fw, fh);
         let (r0, r1) = plane_rows(layout, p, fh, y0, y1);
@@ -492,7 +492,6 @@ fn draw(
         if cx0 >= cx1 || cy0 >= cy1 {
             continue;
         }
-        let (base, _, n) = bases[p];
         let still_rows = slot.as_mut().map(|(d, hits)| StillRows {
             data: &mut d[base..base + (fy1 - fy0) as usize * row_words(n)],
             fy0,
@@ -817,6 +816,7 @@ fn sample<const N: usize>(rows: &[&[i32]; N], col: &[i32], wy: &[i32; N]) -> i32
 impl DrawPlane<'_, '_> {
     /// The per-plane loop with precomputed, folded column taps and
     /// column-restricted reconstruction; needs common sizes of at least `N`.
+    #[allow(clippy::too_many_arguments)]
     fn fast<const N: usize>(
         &self,
         resample: Resample,

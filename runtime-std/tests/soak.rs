@@ -88,6 +88,7 @@ fn a_million_frames_do_not_drift_or_grow() {
         trigger: None,
         base: None,
         report_timing: false,
+        still_bytes: lanesprite::cli::render::DEFAULT_STILL_MIB << 20,
     };
     let t = std::time::Instant::now();
     let rss0 = rss();
