@@ -642,6 +642,31 @@ fn composite_cached(out: &mut [u8], rec: &[i16]) {
     }
 }
 
+/// Set `alpha[i] = −1` where plane pixel `x0 + i` (subsampled by `2^s`) lies
+/// on a static luma pixel of occlusion row `bits` (`fw` luma pixels, LSB
+/// first). Only the non-zero bytes of the row's span are looked at: most rows
+/// have no static pixel under a given window.
+fn mark_static(bits: &[u8], s: u32, x0: usize, fw: usize, alpha: &mut [i32]) {
+    let n = alpha.len();
+    let lx0 = x0 << s;
+    let lx1 = ((x0 + n) << s).min(fw);
+    if lx0 >= lx1 {
+        return;
+    }
+    for (j, &b) in bits.iter().enumerate().take(lx1.div_ceil(8)).skip(lx0 / 8) {
+        if b == 0 {
+            continue;
+        }
+        for k in 0..8 {
+            let lx = 8 * j + k;
+            // Only luma columns that are a plane pixel's first column count.
+            if (b >> k) & 1 != 0 && lx >= lx0 && lx < lx1 && lx & ((1 << s) - 1) == 0 {
+                alpha[(lx >> s) - x0] = -1;
+            }
+        }
+    }
+}
+
 /// What drawing one plane of one instance needs.
 struct DrawPlane<'p, 'a> {
     pack: &'p ScenePack<'a>,
@@ -859,12 +884,7 @@ impl DrawPlane<'_, '_> {
             coverage_row(self.poly, y, c.cx0, alpha);
             // Static pixels stay: marked −1, never sampled.
             if let Some(bits) = self.pack.occlusion_row((y as usize) << self.s) {
-                for (i, a) in alpha.iter_mut().enumerate() {
-                    let lx = (c.cx0 as usize + i) << self.s;
-                    if lx < fw && (bits[lx / 8] >> (lx % 8)) & 1 != 0 {
-                        *a = -1;
-                    }
-                }
+                mark_static(bits, self.s, c.cx0 as usize, fw, alpha);
             }
             // The sprite is read where alpha > 0; the shadow where the
             // frame shows through, 0 ≤ alpha < 256 (at alpha 256 `paste`
