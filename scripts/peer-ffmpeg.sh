@@ -19,7 +19,9 @@
 # line gives the frames/s. (Its windows move over the LS_FRAMES frames; the
 # same-size ffmpeg sprites stay at their frame-0 windows.)
 #
-# The three measurements are run ROUNDS times, interleaved; the median
+# lanesprite is also timed on the same 50 vehicles standing still (speed 0,
+# served by the still cache), printed before the last line.
+# The four measurements are run ROUNDS times, interleaved; the median
 # frames/s of each is printed, then the total sprite areas, and the last
 # line is `ratio R` = lanesprite fps / ffmpeg fps for the same-size sprites.
 # DUMP=FILE.png also writes the first same-size ffmpeg frame, for a look.
@@ -38,6 +40,11 @@ wins=target/bench-packs/pal-50-windows.txt
 "$bin" --scene pal --vehicles 50 --precision i16 --pack "$pack" --scenario "$scen" \
   --windows "$wins" --frames 0 >/dev/null
 [ -s "$wins" ] || { echo "no windows drawn at frame 0" >&2; exit 1; }
+# The same 50 vehicles standing still (speed 0): a queue, where the still
+# cache composites them from memory. Printed for information; the ratio on
+# the last line is for the moving ones.
+still=target/bench-packs/pal-50-still.toml
+sed -E 's/^speed = .*/speed = 0/' "$scen" >"$still"
 
 fixed=target/bench-packs/fixed-160x96-windows.txt
 for i in $(seq 0 49); do
@@ -87,7 +94,7 @@ ffmpeg_fps() { # GRAPH
 }
 
 ls_fps() {
-  target/release/lanesprite render --scene "$pack" --scenario "$scen" --levels 20 \
+  target/release/lanesprite render --scene "$pack" --scenario "${1:-$scen}" --levels 20 \
     --resample bilinear --frames "$LS_FRAMES" -o - 2>&1 >/dev/null \
     | sed -nE 's/.*\(([0-9.]+) fps.*/\1/p' | tail -1
 }
@@ -98,14 +105,16 @@ if [ -n "${DUMP:-}" ]; then
   ff_run "$graph_same" -frames:v 1 -y "$DUMP" >/dev/null
 fi
 
-ff=(); ffx=(); ls=()
+ff=(); ffx=(); ls=(); lss=()
 for r in $(seq 1 "$ROUNDS"); do
   ls+=("$(ls_fps)")
+  lss+=("$(ls_fps "$still")")
   ff+=("$(ffmpeg_fps "$graph_same")")
   ffx+=("$(ffmpeg_fps "$graph_fixed")")
-  echo "round $r: lanesprite ${ls[-1]} fps, ffmpeg overlay same-size ${ff[-1]} fps, 160x96 ${ffx[-1]} fps"
+  echo "round $r: lanesprite ${ls[-1]} fps (standing still ${lss[-1]}), ffmpeg overlay same-size ${ff[-1]} fps, 160x96 ${ffx[-1]} fps"
 done
 lsm=$(printf '%s\n' "${ls[@]}" | median)
+lssm=$(printf '%s\n' "${lss[@]}" | median)
 ffm=$(printf '%s\n' "${ff[@]}" | median)
 ffxm=$(printf '%s\n' "${ffx[@]}" | median)
 n=$(wc -l <"$wins")
@@ -117,4 +126,5 @@ awk '{ a += $3 * $4; s = $3 "x" $4
        if (NR == 1 || $3 * $4 > amax) { amax = $3 * $4; smax = s } }
      END { printf "sprite area: same-size %d windows, %d px (smallest %s, largest %s); fixed 50 x 160x96 = %d px\n",
            NR, a, smin, smax, 50 * 160 * 96 }' "$wins"
+awk -v a="$lssm" -v b="$ffm" -v n="$ROUNDS" 'BEGIN { printf "lanesprite, the same 50 vehicles standing still (still cache): %s fps (median of %d), ratio %.2f\n", a, n, a / b }'
 awk -v a="$lsm" -v b="$ffm" 'BEGIN { printf "ratio %.2f\n", a / b }'
