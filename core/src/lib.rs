@@ -16,6 +16,9 @@
 //!   never a panic; after parsing, rendering has no data-dependent failure.
 //! - A frame can be rendered whole or in bands of rows with identical bytes,
 //!   so a device with a few KiB of RAM can stream a frame out.
+//! - Optionally, a [`still::StillCache`] over a caller's arena keeps the
+//!   composite-ready rows of vehicles whose source time stands still
+//!   (queues), so later frames only composite them — same bytes.
 //!
 //! Features: `defmt` derives `defmt::Format` for the public types.
 #![no_std]
