@@ -86,7 +86,7 @@ const CHUNK: usize = 16;
 
 /// Rebuild elements `start..start + out.len()` into `out`.
 ///
-/// Chunk by chunk of [`CHUNK`] elements: accumulators start at the mean and
+/// Chunk by chunk of 16 elements: accumulators start at the mean and
 /// take every component's rounded term in turn, in the same order as a
 /// component-outer loop would, so the sums are the same integers.
 pub fn reconstruct(model: &VehicleModel<'_>, start: usize, w: &Weights, out: &mut [i32]) {

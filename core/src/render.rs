@@ -137,9 +137,9 @@ const MAX_TAPS: usize = 4;
 const COL_STRIDE: usize = 1 + MAX_TAPS;
 
 /// `i32` words of scratch the renderer needs for `pack`. Per part (sprite,
-/// shadow): [`CACHE_ROWS`] cached common-size rows at the widest common width
+/// shadow): 4 cached common-size rows at the widest common width
 /// and as many words of per-column row tags; then one alpha row and the
-/// precomputed column taps ([`COL_STRIDE`] words a column) of the frame
+/// precomputed column taps (5 words a column) of the frame
 /// width: `16·W_max + 6·width`.
 pub fn scratch_words(pack: &ScenePack<'_>) -> usize {
     4 * CACHE_ROWS * pack.max_common_width() + (1 + COL_STRIDE) * pack.width()

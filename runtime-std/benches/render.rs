@@ -1,7 +1,8 @@
 //! Criterion benchmarks of the core renderer on the fixed benchmark scenes
 //! (`lanesprite::benchscene`): vehicles on screen, PCA levels, basis
 //! precision, resampling kernel, whole frames against bands of 16 rows, and
-//! the 320×240 Y-only scene. Short by default; for numbers in
+//! the 320×240 Y-only scene, and the still cache on a queue of stopped
+//! vehicles. Short by default; for numbers in
 //! docs/performance.md:
 //!
 //! ```text
@@ -15,9 +16,10 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use lanesprite::benchscene::{bench_instances, bench_model, BenchSize, BENCH_RUN};
 use lanesprite::pack_writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, render_band, scratch_words, Band, RenderOptions};
+use lanesprite_core::render::{band_bytes, render_band_with, scratch_words, Band, RenderOptions};
 use lanesprite_core::resample::Resample;
-use lanesprite_core::scenario::Instance;
+use lanesprite_core::scenario::{Instance, TimeMap};
+use lanesprite_core::still::StillCache;
 use std::time::Duration;
 
 struct Setup {
@@ -40,6 +42,7 @@ struct Renderer<'a> {
     band: usize,
     buf: Vec<u8>,
     scratch: Vec<i32>,
+    still: Option<(Box<StillCache>, Vec<i16>)>,
     frame: u64,
 }
 
@@ -64,9 +67,26 @@ impl<'a> Renderer<'a> {
             band,
             buf: vec![0u8; band_bytes(layout, w, h, 0, rows)],
             scratch: vec![0i32; scratch_words(&pack)],
+            still: None,
             frame: 0,
             pack,
         }
+    }
+
+    /// Every instance standing still at its frame-0 place; with a still
+    /// cache sized for the scene when `cache`.
+    fn stopped(mut self, cache: bool) -> Self {
+        for inst in &mut self.inst {
+            let t0 = inst.time.source_time(0).expect("on screen at 0");
+            inst.time = TimeMap::new(0, t0, 0, &[]).expect("no events");
+        }
+        if cache {
+            let slot = StillCache::slot_words_for(&self.pack, 288, 192);
+            let c = Box::new(StillCache::new(slot, self.inst.len()));
+            let words = c.words();
+            self.still = Some((c, vec![0; words]));
+        }
+        self
     }
 
     fn next(&mut self) -> usize {
@@ -79,7 +99,7 @@ impl<'a> Renderer<'a> {
         while y0 < h {
             let y1 = (y0 + rows).min(h);
             let n = band_bytes(layout, w, h, y0, y1);
-            drawn = render_band(
+            drawn = render_band_with(
                 &self.pack,
                 &self.inst,
                 f,
@@ -90,6 +110,7 @@ impl<'a> Renderer<'a> {
                     data: &mut self.buf[..n],
                 },
                 &mut self.scratch,
+                self.still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
             )
             .expect("render");
             y0 = y1;
@@ -153,6 +174,14 @@ fn pal(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     for (name, band) in [("frame", 0), ("16-rows", 16)] {
         let mut r = Renderer::new(&i16p, 50, 20, Resample::Bilinear, band);
+        g.bench_function(name, |b| b.iter(|| r.next()));
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("pal/stopped(50 vehicles,K=20,bilinear,i16)");
+    g.throughput(Throughput::Elements(1));
+    for (name, cache) in [("uncached", false), ("still-cache", true)] {
+        let mut r = Renderer::new(&i16p, 50, 20, Resample::Bilinear, 0).stopped(cache);
         g.bench_function(name, |b| b.iter(|| r.next()));
     }
     g.finish();
