@@ -1065,6 +1065,10 @@ fn compile_track(
     ))
 }
 
+/// Frames a fitted segment must span before it may be fitted as standing
+/// still (shorter ones are slow moves, kept smooth).
+const STILL_FRAMES: i64 = 8;
+
 /// Greedy segments `(first index, Q16 speed)` following `xq` (Q16 times per
 /// frame) within `tol`, each starting where the previous one ends as the
 /// core computes it (quantised speeds, no drift). Linear time: the feasible
@@ -1089,7 +1093,15 @@ fn fit_segments(xq: &[i64], tol: i64) -> Vec<(usize, i32)> {
                 break;
             }
             (lo, hi) = (nl, nh);
-            let s = (speed_between(ta, xb, n) as i64).clamp(lo, hi);
+            // Standing still when the tolerance allows it over at least
+            // `STILL_FRAMES` frames: a queued vehicle then stops exactly (no
+            // creep of a few 1/65536 frames), which is also what lets the
+            // still cache serve it.
+            let s = if n >= STILL_FRAMES && lo <= 0 && 0 <= hi {
+                0
+            } else {
+                (speed_between(ta, xb, n) as i64).clamp(lo, hi)
+            };
             best = (b, s.clamp(i32::MIN as i64, i32::MAX as i64) as i32);
         }
         segs.push((a, best.1));
