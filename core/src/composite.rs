@@ -49,6 +49,16 @@ mod tests {
     }
 
     #[test]
+    fn identities_the_still_cache_relies_on() {
+        for px in 0..=255u8 {
+            assert_eq!(shade(px, crate::fixed::UNIT), px, "shade by 1.0");
+            for sprite in [0, 1, 128 << 7, SAMPLE_MAX] {
+                assert_eq!(paste(px, sprite, 0), px, "alpha 0");
+            }
+        }
+    }
+
+    #[test]
     fn paste_exact_bytes() {
         assert_eq!(paste(10, 200 << 7, 256), 200, "opaque");
         assert_eq!(paste(10, 200 << 7, 0), 10, "transparent");

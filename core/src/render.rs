@@ -438,8 +438,6 @@ fn draw(
 ) {
     let layout = pack.layout();
     let (fw, fh) = (pack.width(), pack.height());
-    let weights = Weights::at(model, pl.model_time, opts.levels);
-
     // The still-cache slot, laid out plane after plane over the window's
     // whole-frame clip (not the band's): `row_words(cols)` per row.
     let mut bases = [(0usize, 0i64, 0usize); 3];
@@ -462,6 +460,12 @@ fn draw(
         };
         c.slot(data, key, frame, need)
     });
+    if let Some((d, hits)) = &mut slot {
+        if composite_slot(pack, &pl.window, y0, y1, band, d, hits) {
+            return;
+        }
+    }
+    let weights = Weights::at(model, pl.model_time, opts.levels);
 
     // Polygon, window-normalised Q2.13.
     let nv = model.vertices();
@@ -609,6 +613,50 @@ fn frame_clip(win: &Window, s: u32, size: (usize, usize)) -> (i64, i64, i64, i64
     (cx0, cx1.max(cx0), fy0, fy1.max(fy0))
 }
 
+/// Composite every row of window `win` inside the band `[y0, y1)` from a
+/// still-cache slot when all of them are valid there (then nothing else of
+/// the instance is computed: no weights, polygon or taps); `false`, touching
+/// nothing, when some row still has to be rendered.
+fn composite_slot(
+    pack: &ScenePack<'_>,
+    win: &Window,
+    y0: usize,
+    y1: usize,
+    band: &mut [u8],
+    slot: &[i16],
+    hits: &mut u64,
+) -> bool {
+    let layout = pack.layout();
+    let (fw, fh) = (pack.width(), pack.height());
+    for pass in 0..2 {
+        let (mut base, mut band_off) = (0usize, 0usize);
+        for p in 0..layout.planes() {
+            let (pw, ph) = layout.plane_size(p, fw, fh);
+            let (r0, r1) = plane_rows(layout, p, fh, y0, y1);
+            let (x0, x1, fy0, fy1) = frame_clip(win, layout.shift(p), (pw, ph));
+            let n = (x1 - x0) as usize;
+            let rw = row_words(n);
+            if n > 0 {
+                for y in fy0.max(r0 as i64)..fy1.min(r1 as i64) {
+                    let at = base + (y - fy0) as usize * rw;
+                    if pass == 0 {
+                        if slot[at] != 1 {
+                            return false;
+                        }
+                    } else {
+                        let row = band_off + (y as usize - r0) * pw + x0 as usize;
+                        composite_cached(&mut band[row..row + n], &slot[at + 1..at + rw]);
+                        *hits += 1;
+                    }
+                }
+            }
+            base += (fy1 - fy0) as usize * rw;
+            band_off += pw * (r1 - r0);
+        }
+    }
+    true
+}
+
 /// One plane's rows of a still-cache slot: row `y` of the plane at
 /// `(y − fy0) · row_words(n)`, `[flag, alpha × n, sprite × n, shadow × n]`.
 struct StillRows<'s> {
@@ -619,26 +667,17 @@ struct StillRows<'s> {
 
 /// Composite one row from its cached `alpha`, `sprite` (Q8.7, clamped) and
 /// `shadow` (Q2.13, clamped; `UNIT` where none applies): the same operators
-/// in the same order as the uncached loop.
+/// as the uncached loop, written without branches so that the loop
+/// vectorises. Equal bytes because `shade(px, UNIT) == px` and
+/// `paste(under, _, 0) == under` for every byte (composite.rs tests both).
 #[inline]
 fn composite_cached(out: &mut [u8], rec: &[i16]) {
     let n = out.len();
     let (a, rest) = rec.split_at(n);
     let (sp, sh) = rest.split_at(n);
     for (((px, &a), &sp), &sh) in out.iter_mut().zip(a).zip(sp).zip(sh) {
-        if a < 0 {
-            continue;
-        }
-        let under = if sh as i32 == UNIT {
-            *px
-        } else {
-            shade(*px, sh as i32)
-        };
-        *px = if a == 0 {
-            under
-        } else {
-            paste(under, sp as i32, a as u16)
-        };
+        let v = paste(shade(*px, sh as i32), sp as i32, a.max(0) as u16);
+        *px = if a < 0 { *px } else { v };
     }
 }
 

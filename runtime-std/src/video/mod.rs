@@ -10,6 +10,7 @@
 
 use std::fs::File;
 use std::io::{self, BufReader};
+use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
 
 pub use lanesprite_core::frame::Layout;
@@ -171,11 +172,19 @@ pub fn open_with(path: &Path, options: &OpenOptions) -> Result<Box<dyn FrameSour
 /// (created if missing) of numbered PNGs.
 pub fn open_sink(spec: &str, info: &VideoInfo) -> Result<Box<dyn FrameSink>, VideoError> {
     if spec == "-" {
-        return Ok(Box::new(Y4mStreamSink::new(
-            io::stdout(),
-            Path::new(STDOUT),
-            info,
-        )?));
+        // Std's stdout is line-buffered: it scans every frame for newlines
+        // (about a byte an instruction). A duplicate of its descriptor as a
+        // plain file, buffered only for the small headers, writes the planes
+        // straight through; the same file description, so the same stream.
+        let name = Path::new(STDOUT);
+        return Ok(match io::stdout().as_fd().try_clone_to_owned() {
+            Ok(fd) => Box::new(Y4mStreamSink::new(
+                io::BufWriter::with_capacity(1 << 16, std::fs::File::from(fd)),
+                name,
+                info,
+            )?),
+            Err(_) => Box::new(Y4mStreamSink::new(io::stdout(), name, info)?),
+        });
     }
     let path = Path::new(spec);
     if spec.starts_with("v4l2:") {
