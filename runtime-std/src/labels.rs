@@ -20,6 +20,7 @@ use lanesprite_core::render::{place, polygon};
 use lanesprite_core::scenario::Instance;
 use std::fmt;
 use std::io::{self, Write};
+use std::sync::Arc;
 
 /// The CSV header line (without newline).
 pub const HEADER: &str = "frame,id,x,y,w,h,visibility,model,event";
@@ -65,8 +66,8 @@ pub struct Label {
     pub h: f64,
     /// Visible fraction of the polygon, 0..=1.
     pub visibility: f64,
-    /// Model (appearance) name.
-    pub model: String,
+    /// Model (appearance) name (shared: a label costs no allocation).
+    pub model: Arc<str>,
     /// What it is doing.
     pub event: Event,
 }
@@ -110,7 +111,7 @@ impl Label {
             w: f[4].parse().ok()?,
             h: f[5].parse().ok()?,
             visibility: f[6].parse().ok()?,
-            model: f[7].to_string(),
+            model: f[7].into(),
             event,
         })
     }
@@ -123,7 +124,7 @@ pub struct Labeller {
     nearer: Vec<f32>,
     row: Vec<i32>,
     order: Vec<(i32, usize)>,
-    names: Vec<String>,
+    names: Vec<Arc<str>>,
 }
 
 impl Labeller {
@@ -137,7 +138,7 @@ impl Labeller {
             names: (0..pack.vehicle_count())
                 .map(|v| {
                     pack.vehicle(v)
-                        .map_or(String::new(), |m| m.name().to_string())
+                        .map_or(Arc::from(""), |m| Arc::from(m.name()))
                 })
                 .collect(),
         }
@@ -245,7 +246,7 @@ impl Labeller {
                     .names
                     .get(inst.model as usize)
                     .cloned()
-                    .unwrap_or_default(),
+                    .unwrap_or_else(|| Arc::from("")),
                 event,
             });
         }

@@ -1,5 +1,7 @@
 //! Rendering allocates nothing: a counting global allocator sees zero
-//! allocations while many frames are rendered, whole and in bands.
+//! allocations while many frames are rendered, whole and in bands; and the
+//! runtime's render loop (base frames in, Y4M out, labels, still cache)
+//! allocates the same whatever the number of frames.
 
 use lanesprite::pack_writer::Precision;
 use lanesprite::toy::toy_scene;
@@ -11,22 +13,30 @@ use lanesprite_core::render::{
 use lanesprite_core::resample::Resample;
 use lanesprite_tests::{pack_of, replay};
 use std::alloc::{GlobalAlloc, Layout as AllocLayout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
 thread_local! {
-    // Only the rendering thread's allocations count: the test harness's
-    // other threads may allocate at any time.
-    static RENDERING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    // Only the counting thread's own allocations count: the test harness's
+    // other threads (and the other test) may allocate at any time.
+    static RENDERING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
 }
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+/// Allocations made on this thread while `f` runs.
+fn count<T>(f: impl FnOnce() -> T) -> (T, usize) {
+    ALLOCS.with(|a| a.set(0));
+    RENDERING.with(|r| r.set(true));
+    let v = f();
+    RENDERING.with(|r| r.set(false));
+    (v, ALLOCS.with(|a| a.get()))
+}
 
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: AllocLayout) -> *mut u8 {
-        if COUNTING.load(Ordering::SeqCst) && RENDERING.with(|r| r.get()) {
-            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if RENDERING.with(|r| r.get()) {
+            ALLOCS.with(|a| a.set(a.get() + 1));
         }
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(l) }
@@ -52,37 +62,115 @@ fn rendering_allocates_nothing() {
     let mut scratch = vec![0i32; scratch_words(&pack)];
     let mut drawn = 0;
 
-    RENDERING.with(|r| r.set(true));
-    COUNTING.store(true, Ordering::SeqCst);
-    for f in 0..200u64 {
-        for resample in [Resample::Nearest, Resample::Bilinear, Resample::Bicubic] {
-            let opts = RenderOptions {
-                resample,
-                levels: (f % 4) as usize,
-                ..Default::default()
-            };
-            drawn += render_frame(&pack, &inst, f, &opts, &mut frame, &mut scratch).unwrap_or(0);
-            drawn += render_band(
-                &pack,
-                &inst,
-                f,
-                &opts,
-                Band {
-                    y0: 16,
-                    y1: 24,
-                    data: &mut band,
-                },
-                &mut scratch,
-            )
-            .unwrap_or(0);
+    let ((), allocs) = count(|| {
+        for f in 0..200u64 {
+            for resample in [Resample::Nearest, Resample::Bilinear, Resample::Bicubic] {
+                let opts = RenderOptions {
+                    resample,
+                    levels: (f % 4) as usize,
+                    ..Default::default()
+                };
+                drawn +=
+                    render_frame(&pack, &inst, f, &opts, &mut frame, &mut scratch).unwrap_or(0);
+                drawn += render_band(
+                    &pack,
+                    &inst,
+                    f,
+                    &opts,
+                    Band {
+                        y0: 16,
+                        y1: 24,
+                        data: &mut band,
+                    },
+                    &mut scratch,
+                )
+                .unwrap_or(0);
+            }
         }
-    }
-    COUNTING.store(false, Ordering::SeqCst);
-    RENDERING.with(|r| r.set(false));
-    assert_eq!(
-        ALLOCS.load(Ordering::SeqCst),
-        0,
-        "allocations while rendering"
-    );
+    });
+    assert_eq!(allocs, 0, "allocations while rendering");
     assert!(drawn > 500, "the loop drew vehicles ({drawn})");
+}
+
+/// Allocations of one `run_job` of `frames` frames of the toy pack's replay
+/// onto base frames read from `base`, to a Y4M file, with labels and the
+/// default still cache (half the vehicles standing still).
+fn run_loop(dir: &std::path::Path, base: &std::path::Path, frames: u64) -> usize {
+    use lanesprite::cli::render::{run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
+    use lanesprite::scenario;
+    use lanesprite::video;
+    use lanesprite_core::scenario::TimeMap;
+    let model = toy_scene(Layout::Yuv420, 64, 48, 4, 3, 5);
+    let bytes = pack_of(&model, Precision::I16);
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let mut sc = scenario::replay(&pack);
+    for inst in sc.instances.iter_mut().step_by(2) {
+        inst.time = TimeMap::new(0, 10 << 16, 0, &[]).unwrap();
+    }
+    let out = dir.join(format!("out-{frames}.y4m"));
+    let info = video::open(base).unwrap().info();
+    let sink = video::open_sink(out.to_str().unwrap(), &info).unwrap();
+    let labels = LabelFile::create(&dir.join(format!("labels-{frames}.csv"))).unwrap();
+    let src = video::open(base).unwrap();
+    let job = Job {
+        scenario: &sc,
+        opts: RenderOptions {
+            fill_background: false,
+            ..Default::default()
+        },
+        band: 16,
+        start: 0,
+        count: Some(frames),
+        looping: true,
+        fps: (30, 1),
+        pace: Pace::Free,
+        trigger: None,
+        base: Some((src, None)),
+        report_timing: false,
+        still_bytes: DEFAULT_STILL_MIB << 20,
+    };
+    let bar = indicatif::ProgressBar::hidden();
+    let (summary, allocs) =
+        count(|| run_job(&pack, job, sink, Some(labels), |_, _| {}, &bar).unwrap());
+    assert_eq!(summary.frames, frames);
+    allocs
+}
+
+#[test]
+fn the_render_loop_allocates_nothing_per_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    // A base clip of 200 frames to composite onto.
+    let base = dir.path().join("base.y4m");
+    let model = toy_scene(Layout::Yuv420, 64, 48, 4, 3, 5);
+    let bytes = pack_of(&model, Precision::I16);
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let info = lanesprite::video::VideoInfo {
+        layout: Layout::Yuv420,
+        width: pack.width(),
+        height: pack.height(),
+        fps: (30, 1),
+        frames: None,
+    };
+    let mut sink = lanesprite::video::open_sink(base.to_str().unwrap(), &info).unwrap();
+    let mut f = lanesprite::video::Frame::filled(
+        Layout::Yuv420,
+        pack.width(),
+        pack.height(),
+        [90, 128, 128],
+    );
+    for i in 0..200u8 {
+        f.planes[0][0] = i;
+        sink.write_frame(&f).unwrap();
+    }
+    sink.finish().unwrap();
+
+    // Buffers grow to the most vehicles on screen at once (the replay's
+    // busiest frames come early), then stay: 60 and 180 frames must cost
+    // the same allocations.
+    let short = run_loop(dir.path(), &base, 60);
+    let long = run_loop(dir.path(), &base, 180);
+    assert_eq!(
+        short, long,
+        "allocations grow with frames: {short} for 60 frames, {long} for 180"
+    );
 }

@@ -401,6 +401,13 @@ pub fn run_job(
     let mut timing = Timing::default();
     let t0 = Instant::now();
     let mut sent = 0u64;
+    // Base frames are read into this one buffer (no allocation per frame).
+    let mut base_frame = Frame {
+        layout: pack.layout(),
+        width: pack.width(),
+        height: pack.height(),
+        planes: Vec::new(),
+    };
     let mut reader_closed = false;
     let total = sc.frames.max(1);
     loop {
@@ -416,15 +423,17 @@ pub fn run_job(
             break;
         }
         if let Some((src, reopen)) = job.base.as_mut() {
-            let mut next = src.next_frame()?;
-            if next.is_none() && job.looping {
+            let mut more = src.read_into(&mut base_frame)?;
+            if !more && job.looping {
                 if let Some(spec) = reopen.as_deref() {
                     *src = open_base(spec, pack)?;
-                    next = src.next_frame()?;
+                    more = src.read_into(&mut base_frame)?;
                 }
             }
-            let Some(b) = next else { break };
-            for (dst, s) in r.frame_mut().planes.iter_mut().zip(&b.planes) {
+            if !more {
+                break;
+            }
+            for (dst, s) in r.frame_mut().planes.iter_mut().zip(&base_frame.planes) {
                 if dst.len() != s.len() {
                     return Err(CliError::bad_input(
                         "base",

@@ -108,11 +108,13 @@ pub fn rgb_to_yuv420(frame: &Frame) -> Frame {
 }
 
 /// Averages each 2×2 block of a full-resolution `w × h` chroma plane into a
-/// `ceil(w/2) × ceil(h/2)` plane, rounding to nearest (half up); edge blocks
-/// of odd sizes average the 1 or 2 samples they have. Used for 4:4:4 input.
-pub(crate) fn subsample_2x2(plane: &[u8], w: usize, h: usize) -> Vec<u8> {
+/// `ceil(w/2) × ceil(h/2)` plane in `out` (cleared first; no allocation when
+/// its capacity suffices), rounding to nearest (half up); edge blocks of odd
+/// sizes average the 1 or 2 samples they have. Used for 4:4:4 input.
+pub(crate) fn subsample_2x2_into(plane: &[u8], w: usize, h: usize, out: &mut Vec<u8>) {
     let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
-    let mut out = Vec::with_capacity(cw * ch);
+    out.clear();
+    out.reserve(cw * ch);
     for cy in 0..ch {
         for cx in 0..cw {
             let (mut sum, mut n) = (0u32, 0u32);
@@ -125,7 +127,6 @@ pub(crate) fn subsample_2x2(plane: &[u8], w: usize, h: usize) -> Vec<u8> {
             out.push(((sum + n / 2) / n) as u8);
         }
     }
-    out
 }
 
 /// Returns `frame` converted to `layout`: Yuv420/Rgb by the BT.601 helpers
@@ -216,7 +217,9 @@ mod tests {
     fn subsample_rounds_and_handles_odd_edges() {
         // 3x3: blocks (0,0) 2x2, (1,0) 1x2, (0,1) 2x1, (1,1) 1x1.
         let plane = [1, 2, 10, 3, 5, 11, 7, 8, 9];
-        assert_eq!(subsample_2x2(&plane, 3, 3), vec![3, 11, 8, 9]);
+        let mut out = vec![99; 17];
+        subsample_2x2_into(&plane, 3, 3, &mut out);
+        assert_eq!(out, vec![3, 11, 8, 9], "cleared first, then filled");
     }
 
     #[test]

@@ -184,6 +184,24 @@ impl FrameSource for FfmpegSource {
             Err(e) => Err(self.fail(e)),
         }
     }
+
+    fn read_into(&mut self, dst: &mut Frame) -> Result<bool, VideoError> {
+        let Some(inner) = self.inner.as_mut() else {
+            return Ok(false);
+        };
+        match inner.read_into(dst) {
+            Ok(true) => Ok(true),
+            Ok(false) => match self.reap() {
+                Some(status) if !status.success() => Err(VideoError::FfmpegFailed {
+                    path: self.path.clone(),
+                    status: status.to_string(),
+                    stderr: self.stderr_line(),
+                }),
+                _ => Ok(false),
+            },
+            Err(e) => Err(self.fail(e)),
+        }
+    }
 }
 
 impl Drop for FfmpegSource {

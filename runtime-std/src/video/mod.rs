@@ -92,6 +92,19 @@ pub trait FrameSource: Send {
     fn info(&self) -> VideoInfo;
     /// The next frame, `Ok(None)` at the clean end of the stream.
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError>;
+
+    /// The next frame into `dst`, reusing its planes (sources that can do so
+    /// allocate nothing once `dst` has the stream's size); `Ok(false)` at the
+    /// clean end of the stream.
+    fn read_into(&mut self, dst: &mut Frame) -> Result<bool, VideoError> {
+        match self.next_frame()? {
+            Some(f) => {
+                *dst = f;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
 }
 
 /// A destination for frames; the output is complete only after `finish`.

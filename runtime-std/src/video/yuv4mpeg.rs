@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use super::atomic::TempFile;
-use super::color::{convert, subsample_2x2};
+use super::color::{convert, subsample_2x2_into};
 use super::error::{check_limits, MAX_DIMENSION};
 use super::{check_frame, Frame, FrameSink, FrameSource, Layout, VideoError, VideoInfo};
 
@@ -289,49 +289,64 @@ impl<R: BufRead + Send> FrameSource for Y4mSource<R> {
     }
 
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
+        let mut frame = Frame {
+            layout: self.info.layout,
+            width: self.info.width,
+            height: self.info.height,
+            planes: Vec::new(),
+        };
+        Ok(self.read_into(&mut frame)?.then_some(frame))
+    }
+
+    fn read_into(&mut self, dst: &mut Frame) -> Result<bool, VideoError> {
         if self.done {
-            return Ok(None);
+            return Ok(false);
         }
         let (w, h) = (self.info.width, self.info.height);
         let result = match self.decoder.read_frame() {
             Ok(f) => {
-                let planes = match self.chroma {
-                    Chroma::Mono => vec![f.get_y_plane().to_vec()],
-                    Chroma::C420 => {
-                        vec![
-                            f.get_y_plane().to_vec(),
-                            f.get_u_plane().to_vec(),
-                            f.get_v_plane().to_vec(),
-                        ]
-                    }
-                    Chroma::C444 => vec![
-                        f.get_y_plane().to_vec(),
-                        subsample_2x2(f.get_u_plane(), w, h),
-                        subsample_2x2(f.get_v_plane(), w, h),
-                    ],
+                let n = if matches!(self.chroma, Chroma::Mono) {
+                    1
+                } else {
+                    3
                 };
-                Ok(Frame {
-                    layout: self.info.layout,
-                    width: w,
-                    height: h,
-                    planes,
-                })
+                dst.layout = self.info.layout;
+                dst.width = w;
+                dst.height = h;
+                dst.planes.resize_with(n, Vec::new);
+                let copy = |d: &mut Vec<u8>, s: &[u8]| {
+                    d.clear();
+                    d.extend_from_slice(s);
+                };
+                copy(&mut dst.planes[0], f.get_y_plane());
+                match self.chroma {
+                    Chroma::Mono => {}
+                    Chroma::C420 => {
+                        copy(&mut dst.planes[1], f.get_u_plane());
+                        copy(&mut dst.planes[2], f.get_v_plane());
+                    }
+                    Chroma::C444 => {
+                        subsample_2x2_into(f.get_u_plane(), w, h, &mut dst.planes[1]);
+                        subsample_2x2_into(f.get_v_plane(), w, h, &mut dst.planes[2]);
+                    }
+                }
+                Ok(())
             }
             Err(e) => Err(e),
         };
         match result {
-            Ok(frame) => {
+            Ok(()) => {
                 self.index += 1;
                 let mut c = lock(&self.counts);
                 c.boundary = c.total;
                 c.header_end = None;
-                Ok(Some(frame))
+                Ok(true)
             }
             Err(y4m::Error::EOF) => {
                 self.done = true;
                 let c = lock(&self.counts);
                 if c.total == c.boundary {
-                    return Ok(None);
+                    return Ok(false);
                 }
                 let have = c.header_end.map_or(0, |e| c.total.saturating_sub(e)) as usize;
                 Err(VideoError::Truncated {
