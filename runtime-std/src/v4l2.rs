@@ -214,12 +214,18 @@ mod imp {
         }
 
         fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
+            let (w, h) = (self.info.width, self.info.height);
+            let mut frame = Frame::filled(Layout::Yuv420, w, h, [0; 3]);
+            Ok(self.read_into(&mut frame)?.then_some(frame))
+        }
+
+        fn read_into(&mut self, dst: &mut Frame) -> Result<bool, VideoError> {
             let n = self
                 .dev
                 .read(&mut self.buf)
                 .map_err(|e| VideoError::io(&self.path, e))?;
             if n == 0 {
-                return Ok(None);
+                return Ok(false);
             }
             let (w, h) = (self.info.width, self.info.height);
             let need = Layout::Yuv420.frame_bytes(w, h);
@@ -231,14 +237,18 @@ mod imp {
                     have: n,
                 });
             }
-            let mut frame = Frame::filled(Layout::Yuv420, w, h, [0; 3]);
+            dst.layout = Layout::Yuv420;
+            dst.width = w;
+            dst.height = h;
+            dst.planes.resize_with(3, Vec::new);
             let mut off = 0;
-            for p in frame.planes.iter_mut() {
-                let len = p.len();
-                p.copy_from_slice(&self.buf[off..off + len]);
-                off += len;
+            for (p, plane) in dst.planes.iter_mut().enumerate() {
+                let (pw, ph) = Layout::Yuv420.plane_size(p, w, h);
+                plane.clear();
+                plane.extend_from_slice(&self.buf[off..off + pw * ph]);
+                off += pw * ph;
             }
-            Ok(Some(frame))
+            Ok(true)
         }
     }
 }
