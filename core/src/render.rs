@@ -447,7 +447,8 @@ fn draw(
             frame_clip(&pl.window, layout.shift(p), layout.plane_size(p, fw, fh));
         let n = (x1 - x0).max(0) as usize;
         *b = (need, fy0, n);
-        need += (fy1 - fy0).max(0) as usize * row_words(n);
+        // Saturating: a slot that would overflow `usize` is never granted.
+        need = need.saturating_add(((fy1 - fy0).max(0) as usize).saturating_mul(row_words(n)));
     }
     let mut slot = still.and_then(|(c, data, frame, m)| {
         let key = Key {

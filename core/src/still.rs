@@ -60,7 +60,8 @@ pub struct StillCache {
 /// `i16` words a slot needs per row of a plane's clipped window `cols`
 /// pixels wide: a valid flag and three words per pixel.
 pub const fn row_words(cols: usize) -> usize {
-    1 + 3 * cols
+    // Saturating: a window wider than any slot just is not cached.
+    cols.saturating_mul(3).saturating_add(1)
 }
 
 impl StillCache {

@@ -1,6 +1,8 @@
 //! Arbitrary bytes as a scene pack; whatever parses is rendered: one frame
 //! whole and one band, every vehicle replayed, K and the options from the
-//! input, and the band must equal the same rows of the whole frame.
+//! input, and the band must equal the same rows of the whole frame; then
+//! every vehicle held still at that time for three frames through a still
+//! cache, each frame equal to an uncached render.
 //!
 //! Input: `[k, flags, frame_lo, frame_hi, band_y0, band_rows, pack...]`.
 //! `flags` bit 0: reseal the pack (write its length and CRC) so the fuzzer
@@ -12,11 +14,12 @@
 use lanesprite_core::checksum::crc32;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{
-    band_bytes, plane_rows, render_band, render_frame, scratch_words, Band, RenderOptions,
-    MAX_INSTANCES,
+    band_bytes, plane_rows, render_band, render_band_with, render_frame, scratch_words, Band,
+    RenderOptions, MAX_INSTANCES,
 };
 use lanesprite_core::resample::Resample;
-use lanesprite_core::scenario::Instance;
+use lanesprite_core::scenario::{Instance, TimeMap};
+use lanesprite_core::still::StillCache;
 use libfuzzer_sys::fuzz_target;
 
 const PREFIX: usize = 6;
@@ -105,5 +108,37 @@ fuzz_target!(|data: &[u8]| {
         );
         band_off += n;
         frame_off += pw * ph;
+    }
+
+    // Held still: the cache fills on the second frame and serves the third.
+    let still: Vec<Instance> = instances
+        .iter()
+        .map(|i| Instance {
+            time: TimeMap::new(0, (frame as i64) << 16, 0, &[]).expect("no events"),
+            ..i.clone()
+        })
+        .collect();
+    let slot = StillCache::slot_words_for(&pack, w.min(256), h.min(256));
+    let mut cache = StillCache::new(slot, still.len().max(1));
+    let mut arena = vec![0i16; cache.words()];
+    for f in frame..frame + 3 {
+        let mut plain = vec![0x55u8; layout.frame_bytes(w, h)];
+        render_frame(&pack, &still, f, &opts, &mut plain, &mut scratch).expect("renders");
+        let mut cached = vec![0x55u8; layout.frame_bytes(w, h)];
+        render_band_with(
+            &pack,
+            &still,
+            f,
+            &opts,
+            Band {
+                y0: 0,
+                y1: h,
+                data: &mut cached,
+            },
+            &mut scratch,
+            Some((&mut cache, &mut arena)),
+        )
+        .expect("renders with the still cache");
+        assert!(plain == cached, "frame {f}: the still cache changed bytes");
     }
 });
