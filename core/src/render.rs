@@ -438,18 +438,17 @@ fn draw(
 ) {
     let layout = pack.layout();
     let (fw, fh) = (pack.width(), pack.height());
-    // The still-cache slot, laid out plane after plane over the window's
-    // whole-frame clip (not the band's): `row_words(cols)` per row.
-    let mut bases = [(0usize, 0i64, 0usize); 3];
+    // Each plane's whole-frame clip (not the band's), and where its rows sit
+    // in a still-cache slot: plane after plane, `row_words(cols)` per row.
+    let mut clips = [FrameClip::default(); 3];
     let mut need = 0usize;
-    for (p, b) in bases.iter_mut().enumerate().take(layout.planes()) {
-        let (x0, x1, fy0, fy1) =
-            frame_clip(&pl.window, layout.shift(p), layout.plane_size(p, fw, fh));
-        let n = (x1 - x0).max(0) as usize;
-        *b = (need, fy0, n);
+    for (p, c) in clips.iter_mut().enumerate().take(layout.planes()) {
+        *c = frame_clip(&pl.window, layout.shift(p), layout.plane_size(p, fw, fh));
+        c.base = need;
         // Saturating: a slot that would overflow `usize` is never granted.
-        need = need.saturating_add(((fy1 - fy0).max(0) as usize).saturating_mul(row_words(n)));
+        need = need.saturating_add(c.slot_words());
     }
+    let clips = &clips[..layout.planes()];
     let mut slot = still.and_then(|(c, data, frame, m)| {
         let key = Key {
             pack: pack.checksum(),
@@ -462,7 +461,7 @@ fn draw(
         c.slot(data, key, frame, need)
     });
     if let Some((d, hits)) = &mut slot {
-        if composite_slot(pack, &pl.window, y0, y1, band, d, hits) {
+        if composite_slot(pack, clips, y0, y1, band, d, hits) {
             return;
         }
     }
@@ -476,7 +475,7 @@ fn draw(
     let win = pl.window;
     let mut band_off = 0;
     let wmax = pack.max_common_width();
-    for (p, &(base, _, n)) in bases.iter().enumerate().take(layout.planes()) {
+    for (p, fc) in clips.iter().enumerate() {
         let s = layout.shift(p);
         let (pw, _) = layout.plane_size(p, fw, fh);
         let (r0, r1) = plane_rows(layout, p, fh, y0, y1);
@@ -488,18 +487,16 @@ fn draw(
         let wy0 = (win.y0 as i64) >> s;
         let ww = (win.width() as i64) >> s;
         let wh = (win.height() as i64) >> s;
-        if ww <= 0 || wh <= 0 {
-            continue;
-        }
-        let (cx0, cx1, fy0, fy1) = frame_clip(&win, s, layout.plane_size(p, fw, fh));
-        let cy0 = fy0.max(r0 as i64);
-        let cy1 = fy1.min(r1 as i64);
+        let (cx0, cx1) = (fc.x0, fc.x1);
+        let cy0 = fc.y0.max(r0 as i64);
+        let cy1 = fc.y1.min(r1 as i64);
+        // An empty clip (also what a degenerate window gives) draws nothing.
         if cx0 >= cx1 || cy0 >= cy1 {
             continue;
         }
         let still_rows = slot.as_mut().map(|(d, hits)| StillRows {
-            data: &mut d[base..base + (fy1 - fy0) as usize * row_words(n)],
-            fy0,
+            data: &mut d[fc.base..fc.base + fc.slot_words()],
+            fy0: fc.y0,
             hits,
         });
         let clip = PlaneClip {
@@ -597,21 +594,51 @@ fn draw(
     }
 }
 
-/// The columns `cx0..cx1` and rows `fy0..fy1` of a plane (subsampled by
-/// `2^s`, `size` pixels) that window `win` touches, in the whole frame.
-fn frame_clip(win: &Window, s: u32, size: (usize, usize)) -> (i64, i64, i64, i64) {
+/// The columns `x0..x1` and rows `y0..y1` of one plane that a window
+/// touches in the whole frame, and where those rows start in a still-cache
+/// slot (`base`, words).
+#[derive(Clone, Copy, Default)]
+struct FrameClip {
+    x0: i64,
+    x1: i64,
+    y0: i64,
+    y1: i64,
+    base: usize,
+}
+
+impl FrameClip {
+    /// Columns of the clip.
+    fn cols(&self) -> usize {
+        (self.x1 - self.x0) as usize
+    }
+
+    /// Words of a still-cache slot the clip's rows take (saturating).
+    fn slot_words(&self) -> usize {
+        ((self.y1 - self.y0) as usize).saturating_mul(row_words(self.cols()))
+    }
+}
+
+/// The clip of window `win` in a plane subsampled by `2^s` of `size`
+/// pixels (empty for a degenerate window); `base` left at 0.
+fn frame_clip(win: &Window, s: u32, size: (usize, usize)) -> FrameClip {
     let wx0 = (win.x0 as i64) >> s;
     let wy0 = (win.y0 as i64) >> s;
     let ww = (win.width() as i64) >> s;
     let wh = (win.height() as i64) >> s;
     if ww <= 0 || wh <= 0 {
-        return (0, 0, 0, 0);
+        return FrameClip::default();
     }
-    let cx0 = (wx0 >> 16).max(0);
-    let cx1 = ((wx0 + ww + 0xFFFF) >> 16).min(size.0 as i64);
-    let fy0 = (wy0 >> 16).max(0);
-    let fy1 = ((wy0 + wh + 0xFFFF) >> 16).min(size.1 as i64);
-    (cx0, cx1.max(cx0), fy0, fy1.max(fy0))
+    let x0 = (wx0 >> 16).max(0);
+    let x1 = ((wx0 + ww + 0xFFFF) >> 16).min(size.0 as i64);
+    let y0 = (wy0 >> 16).max(0);
+    let y1 = ((wy0 + wh + 0xFFFF) >> 16).min(size.1 as i64);
+    FrameClip {
+        x0,
+        x1: x1.max(x0),
+        y0,
+        y1: y1.max(y0),
+        base: 0,
+    }
 }
 
 /// Composite every row of window `win` inside the band `[y0, y1)` from a
@@ -620,7 +647,7 @@ fn frame_clip(win: &Window, s: u32, size: (usize, usize)) -> (i64, i64, i64, i64
 /// nothing, when some row still has to be rendered.
 fn composite_slot(
     pack: &ScenePack<'_>,
-    win: &Window,
+    clips: &[FrameClip],
     y0: usize,
     y1: usize,
     band: &mut [u8],
@@ -630,28 +657,25 @@ fn composite_slot(
     let layout = pack.layout();
     let (fw, fh) = (pack.width(), pack.height());
     for pass in 0..2 {
-        let (mut base, mut band_off) = (0usize, 0usize);
-        for p in 0..layout.planes() {
-            let (pw, ph) = layout.plane_size(p, fw, fh);
+        let mut band_off = 0usize;
+        for (p, c) in clips.iter().enumerate() {
+            let pw = layout.plane_size(p, fw, fh).0;
             let (r0, r1) = plane_rows(layout, p, fh, y0, y1);
-            let (x0, x1, fy0, fy1) = frame_clip(win, layout.shift(p), (pw, ph));
-            let n = (x1 - x0) as usize;
-            let rw = row_words(n);
+            let (n, rw) = (c.cols(), row_words(c.cols()));
             if n > 0 {
-                for y in fy0.max(r0 as i64)..fy1.min(r1 as i64) {
-                    let at = base + (y - fy0) as usize * rw;
+                for y in c.y0.max(r0 as i64)..c.y1.min(r1 as i64) {
+                    let at = c.base + (y - c.y0) as usize * rw;
                     if pass == 0 {
                         if slot[at] != 1 {
                             return false;
                         }
                     } else {
-                        let row = band_off + (y as usize - r0) * pw + x0 as usize;
+                        let row = band_off + (y as usize - r0) * pw + c.x0 as usize;
                         composite_cached(&mut band[row..row + n], &slot[at + 1..at + rw]);
                         *hits += 1;
                     }
                 }
             }
-            base += (fy1 - fy0) as usize * rw;
             band_off += pw * (r1 - r0);
         }
     }
@@ -681,6 +705,47 @@ fn composite_cached(out: &mut [u8], rec: &[i16]) {
         *px = if a < 0 { *px } else { v };
     }
 }
+
+/// The composite-ready values of a row of pixels, into `rec` as
+/// `[alpha × m, sprite × m, shadow × m]` (`m = alpha.len()`): the sprite
+/// (Q8.7, clamped as `paste` clamps) where alpha > 0, else 0; the shadow
+/// (Q2.13, clamped as `shade` clamps) where the frame shows through,
+/// 0 ≤ alpha < 256 (at 256 `paste` does not look underneath), else `UNIT`.
+/// Static pixels (alpha −1) are never sampled.
+#[inline(always)]
+fn row_samples<const N: usize>(
+    alpha: &[i32],
+    cols: &[i32],
+    sprite_rows: &[&[i32]; N],
+    shadow_rows: Option<&[&[i32]; N]>,
+    wy: &[i32; N],
+    rec: &mut [i16],
+) {
+    let m = alpha.len();
+    let (ra, rest) = rec.split_at_mut(m);
+    let (rs, rsh) = rest.split_at_mut(m);
+    for (i, (&a, col)) in alpha.iter().zip(cols.chunks_exact(COL_STRIDE)).enumerate() {
+        let mut sh = UNIT;
+        let mut sp = 0;
+        if a >= 0 {
+            if let Some(sr) = shadow_rows {
+                if a < ALPHA_ONE as i32 {
+                    sh = sample::<N>(sr, col, wy).clamp(0, SHADOW_MAX);
+                }
+            }
+            if a > 0 {
+                sp = sample::<N>(sprite_rows, col, wy).clamp(0, SAMPLE_MAX);
+            }
+        }
+        ra[i] = a as i16;
+        rs[i] = sp as i16;
+        rsh[i] = sh as i16;
+    }
+}
+
+/// Pixels per chunk of the uncached per-row composite (a stack buffer of
+/// `3·SPAN` i16).
+const SPAN: usize = 64;
 
 /// Set `alpha[i] = −1` where plane pixel `x0 + i` (subsampled by `2^s`) lies
 /// on a static luma pixel of occlusion row `bits` (`fw` luma pixels, LSB
@@ -942,52 +1007,24 @@ impl DrawPlane<'_, '_> {
                 .as_ref()
                 .map(|sc| core::array::from_fn(|j| sc.row(ry + j)));
             let out = &mut band[row..row + n];
+            let shadow_rows = shadow_rows.as_ref();
             if let Some(r) = rec {
-                // Store this row's alpha, sprite and shadow, then composite
-                // from them: the values the loop below would use.
-                let (flag, vals) = r.split_at_mut(1);
-                let (ra, rest) = vals.split_at_mut(n);
-                let (rs, rsh) = rest.split_at_mut(n);
-                for (i, (&a, col)) in alpha.iter().zip(cols.chunks_exact(COL_STRIDE)).enumerate() {
-                    let mut sh = UNIT;
-                    let mut sp = 0;
-                    if a >= 0 {
-                        if let Some(sr) = &shadow_rows {
-                            if a < ALPHA_ONE as i32 {
-                                sh = sample::<N>(sr, col, &wy).clamp(0, SHADOW_MAX);
-                            }
-                        }
-                        if a > 0 {
-                            sp = sample::<N>(&sprite_rows, col, &wy).clamp(0, SAMPLE_MAX);
-                        }
-                    }
-                    ra[i] = a as i16;
-                    rs[i] = sp as i16;
-                    rsh[i] = sh as i16;
-                }
-                flag[0] = 1;
-                composite_cached(out, vals);
+                // Store this row's values in the slot, then composite them.
+                row_samples::<N>(alpha, cols, &sprite_rows, shadow_rows, &wy, &mut r[1..]);
+                r[0] = 1;
+                composite_cached(out, &r[1..]);
                 continue;
             }
-            for ((px, &a), col) in out
-                .iter_mut()
-                .zip(alpha.iter())
-                .zip(cols.chunks_exact(COL_STRIDE))
+            // In chunks of `SPAN` pixels through a stack buffer.
+            let mut rec = [0i16; 3 * SPAN];
+            for ((out, al), cl) in out
+                .chunks_mut(SPAN)
+                .zip(alpha.chunks(SPAN))
+                .zip(cols.chunks(SPAN * COL_STRIDE))
             {
-                if a < 0 {
-                    continue;
-                }
-                let under = match &shadow_rows {
-                    Some(sr) if a < ALPHA_ONE as i32 => shade(*px, sample::<N>(sr, col, &wy)),
-                    Some(_) => *px,
-                    None if a == 0 => continue,
-                    None => *px,
-                };
-                *px = if a == 0 {
-                    under
-                } else {
-                    paste(under, sample::<N>(&sprite_rows, col, &wy), a as u16)
-                };
+                let rec = &mut rec[..3 * out.len()];
+                row_samples::<N>(al, cl, &sprite_rows, shadow_rows, &wy, rec);
+                composite_cached(out, rec);
             }
         }
     }

@@ -136,20 +136,15 @@ impl StillCache {
         let i = match table.iter().position(|s| s.key == Some(key)) {
             Some(i) => i,
             None => {
-                let again = self
-                    .seen
-                    .iter()
-                    .any(|s| matches!(s, Some((k, f)) if *k == key && *f != frame));
-                if !again {
-                    if !self
-                        .seen
-                        .iter()
-                        .any(|s| matches!(s, Some((k, _)) if *k == key))
-                    {
+                // A slot only for a key already drawn in another frame.
+                match self.seen.iter().flatten().find(|(k, _)| *k == key) {
+                    Some(&(_, f)) if f != frame => {}
+                    Some(_) => return None,
+                    None => {
                         self.seen[self.seen_next] = Some((key, frame));
                         self.seen_next = (self.seen_next + 1) % MAX_INSTANCES;
+                        return None;
                     }
-                    return None;
                 }
                 let i = table
                     .iter()

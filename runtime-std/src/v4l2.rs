@@ -214,8 +214,7 @@ mod imp {
         }
 
         fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
-            let (w, h) = (self.info.width, self.info.height);
-            let mut frame = Frame::filled(Layout::Yuv420, w, h, [0; 3]);
+            let mut frame = Frame::empty(&self.info);
             Ok(self.read_into(&mut frame)?.then_some(frame))
         }
 

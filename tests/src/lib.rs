@@ -5,8 +5,9 @@ use lanesprite::model::SceneModel;
 use lanesprite::pack_writer::{pack_bytes, Precision};
 use lanesprite::video::{Frame, Layout};
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, render_band, scratch_words, Band, RenderOptions};
+use lanesprite_core::render::{band_bytes, render_band_with, scratch_words, Band, RenderOptions};
 use lanesprite_core::scenario::Instance;
+use lanesprite_core::still::StillCache;
 use std::path::PathBuf;
 
 /// Pack bytes of `model`.
@@ -30,6 +31,18 @@ pub fn render_core(
     opts: &RenderOptions,
     band: usize,
 ) -> Vec<u8> {
+    render_core_with(pack, inst, f, opts, band, None)
+}
+
+/// [`render_core`] through a still cache and its arena.
+pub fn render_core_with(
+    pack: &ScenePack<'_>,
+    inst: &[Instance],
+    f: u64,
+    opts: &RenderOptions,
+    band: usize,
+    mut still: Option<(&mut StillCache, &mut [i16])>,
+) -> Vec<u8> {
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut scratch = vec![0i32; scratch_words(pack)];
     let mut planes: Vec<Vec<u8>> = (0..layout.planes()).map(|_| Vec::new()).collect();
@@ -37,7 +50,7 @@ pub fn render_core(
     while y0 < h {
         let y1 = (y0 + band).min(h);
         let mut buf = vec![0u8; band_bytes(layout, w, h, y0, y1)];
-        render_band(
+        render_band_with(
             pack,
             inst,
             f,
@@ -48,6 +61,7 @@ pub fn render_core(
                 data: &mut buf,
             },
             &mut scratch,
+            still.as_mut().map(|(c, d)| (&mut **c, &mut **d)),
         )
         .expect("render");
         let mut off = 0;

@@ -7,57 +7,13 @@ use lanesprite::pack_writer::Precision;
 use lanesprite::toy::toy_scene;
 use lanesprite::video::Layout;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{
-    band_bytes, plane_rows, render_band_with, scratch_words, Band, RenderOptions,
-};
+use lanesprite_core::render::RenderOptions;
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::{Instance, TimeMap};
 use lanesprite_core::still::StillCache;
 use lanesprite_tests::*;
 
 const KERNELS: [Resample; 3] = [Resample::Nearest, Resample::Bilinear, Resample::Bicubic];
-
-/// Render frame `f` in bands of `band` rows through `render_band_with`.
-fn render_with(
-    pack: &ScenePack<'_>,
-    inst: &[Instance],
-    f: u64,
-    opts: &RenderOptions,
-    band: usize,
-    mut still: Option<(&mut StillCache, &mut [i16])>,
-) -> Vec<u8> {
-    let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
-    let mut scratch = vec![0i32; scratch_words(pack)];
-    let mut planes: Vec<Vec<u8>> = (0..layout.planes()).map(|_| Vec::new()).collect();
-    let mut y0 = 0;
-    while y0 < h {
-        let y1 = (y0 + band).min(h);
-        let mut buf = vec![0u8; band_bytes(layout, w, h, y0, y1)];
-        render_band_with(
-            pack,
-            inst,
-            f,
-            opts,
-            Band {
-                y0,
-                y1,
-                data: &mut buf,
-            },
-            &mut scratch,
-            still.as_mut().map(|(c, d)| (&mut **c, &mut **d)),
-        )
-        .expect("render");
-        let mut off = 0;
-        for (p, plane) in planes.iter_mut().enumerate() {
-            let (r0, r1) = plane_rows(layout, p, h, y0, y1);
-            let n = layout.plane_size(p, w, h).0 * (r1 - r0);
-            plane.extend_from_slice(&buf[off..off + n]);
-            off += n;
-        }
-        y0 = y1;
-    }
-    planes.concat()
-}
 
 /// Bench instances, every third stopped from the start, every third stopping
 /// at frame 3 and going again at frame 9, the rest crawling on.
@@ -94,9 +50,9 @@ fn still_cache_keeps_bytes_on_the_bench_scene() {
             let mut arena = vec![0i16; slot * inst.len()];
             let mut cache = StillCache::new(slot, inst.len());
             for f in 0..14 {
-                let plain = render_with(&pack, &inst, f, &opts, band, None);
+                let plain = render_core_with(&pack, &inst, f, &opts, band, None);
                 let cached =
-                    render_with(&pack, &inst, f, &opts, band, Some((&mut cache, &mut arena)));
+                    render_core_with(&pack, &inst, f, &opts, band, Some((&mut cache, &mut arena)));
                 assert!(
                     plain == cached,
                     "{resample:?} band {band} frame {f}: cached frame differs"
@@ -133,8 +89,8 @@ fn still_cache_keeps_bytes_for_every_layout_and_precision() {
                 let mut cache = StillCache::new(slot, n);
                 for f in 0..40 {
                     for band in [48, 7] {
-                        let plain = render_with(&pack, &inst, f, &opts, band, None);
-                        let cached = render_with(
+                        let plain = render_core_with(&pack, &inst, f, &opts, band, None);
+                        let cached = render_core_with(
                             &pack,
                             &inst,
                             f,
@@ -193,8 +149,8 @@ fn still_cache_never_serves_another_pack_or_setting() {
     .enumerate()
     {
         let f = f as u64;
-        let plain = render_with(pack, &inst, f, &opts, 48, None);
-        let cached = render_with(pack, &inst, f, &opts, 48, Some((&mut cache, &mut arena)));
+        let plain = render_core_with(pack, &inst, f, &opts, 48, None);
+        let cached = render_core_with(pack, &inst, f, &opts, 48, Some((&mut cache, &mut arena)));
         assert!(plain == cached, "{opts:?}");
     }
     assert!(cache.hits() > 0);
@@ -209,8 +165,8 @@ fn a_slot_too_small_renders_uncached() {
     let mut cache = StillCache::new(64, inst.len());
     let opts = RenderOptions::default();
     for f in 0..6 {
-        let plain = render_with(&pack, &inst, f, &opts, 240, None);
-        let cached = render_with(&pack, &inst, f, &opts, 240, Some((&mut cache, &mut arena)));
+        let plain = render_core_with(&pack, &inst, f, &opts, 240, None);
+        let cached = render_core_with(&pack, &inst, f, &opts, 240, Some((&mut cache, &mut arena)));
         assert!(plain == cached);
     }
     assert_eq!(cache.hits(), 0, "64-word slots hold no window");

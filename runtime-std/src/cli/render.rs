@@ -402,12 +402,7 @@ pub fn run_job(
     let t0 = Instant::now();
     let mut sent = 0u64;
     // Base frames are read into this one buffer (no allocation per frame).
-    let mut base_frame = Frame {
-        layout: pack.layout(),
-        width: pack.width(),
-        height: pack.height(),
-        planes: Vec::new(),
-    };
+    let mut base_frame = Frame::filled(pack.layout(), pack.width(), pack.height(), [0; 3]);
     let mut reader_closed = false;
     let total = sc.frames.max(1);
     loop {

@@ -168,21 +168,8 @@ impl FrameSource for FfmpegSource {
     }
 
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
-        let Some(inner) = self.inner.as_mut() else {
-            return Ok(None);
-        };
-        match inner.next_frame() {
-            Ok(Some(f)) => Ok(Some(f)),
-            Ok(None) => match self.reap() {
-                Some(status) if !status.success() => Err(VideoError::FfmpegFailed {
-                    path: self.path.clone(),
-                    status: status.to_string(),
-                    stderr: self.stderr_line(),
-                }),
-                _ => Ok(None),
-            },
-            Err(e) => Err(self.fail(e)),
-        }
+        let mut frame = Frame::empty(&self.info);
+        Ok(self.read_into(&mut frame)?.then_some(frame))
     }
 
     fn read_into(&mut self, dst: &mut Frame) -> Result<bool, VideoError> {

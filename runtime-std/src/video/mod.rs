@@ -49,6 +49,17 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// A frame of `info`'s layout and size with no samples yet: the target
+    /// of a first [`FrameSource::read_into`].
+    pub fn empty(info: &VideoInfo) -> Frame {
+        Frame {
+            layout: info.layout,
+            width: info.width,
+            height: info.height,
+            planes: Vec::new(),
+        }
+    }
+
     /// A frame with every sample of plane `p` set to `fill[p]`.
     pub fn filled(layout: Layout, width: usize, height: usize, fill: [u8; 3]) -> Frame {
         let planes = (0..layout.planes())

@@ -289,12 +289,7 @@ impl<R: BufRead + Send> FrameSource for Y4mSource<R> {
     }
 
     fn next_frame(&mut self) -> Result<Option<Frame>, VideoError> {
-        let mut frame = Frame {
-            layout: self.info.layout,
-            width: self.info.width,
-            height: self.info.height,
-            planes: Vec::new(),
-        };
+        let mut frame = Frame::empty(&self.info);
         Ok(self.read_into(&mut frame)?.then_some(frame))
     }
 
