@@ -6,7 +6,9 @@
 #
 #   scripts/callgrind.sh            # the standard points
 #   scripts/callgrind.sh qvga 10 5 i16 bicubic 0   # one point:
-#        scene vehicles K precision resample band-rows(0 = whole frame)
+#        scene vehicles K precision resample band-rows(0 = whole frame) [still]
+#   (a 7th argument `still` holds every vehicle still at its frame-0 place
+#   and renders through a filled still cache: examples/frame_cost.rs --still)
 #
 # Caveat: these are x86-64 instructions (the host's SSE2 baseline); a
 # Thumb-2 build differs in count. The MCU figure is an estimate, not a
@@ -21,23 +23,25 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 
 point() {
-  local scene=$1 veh=$2 k=$3 prec=$4 rs=$5 band=$6
+  local scene=$1 veh=$2 k=$3 prec=$4 rs=$5 band=$6 motion=${7:-moving}
+  local still=0
+  [ "$motion" = still ] && still=1
   local pack=target/bench-packs/$scene-$prec.lspk
   # Build the pack cache outside valgrind.
   [ -f "$pack" ] || "$bin" --scene "$scene" --precision "$prec" --pack "$pack" --frames 0 >/dev/null
   valgrind --tool=callgrind --callgrind-out-file="$out/cg" --toggle-collect='*render_frames*' \
     "$bin" --scene "$scene" --vehicles "$veh" --levels "$k" --precision "$prec" \
-    --resample "$rs" --band "$band" --frames "$FRAMES" --pack "$pack" >"$out/stdout" 2>"$out/stderr"
+    --resample "$rs" --band "$band" --still "$still" --frames "$FRAMES" --pack "$pack" >"$out/stdout" 2>"$out/stderr"
   local ir
   ir=$(grep -E '^summary:|^totals:' "$out/cg" | head -1 | awk '{print $2}')
   local hash
   hash=$(sed -E 's/.*hash ([0-9a-f]+).*/\1/' "$out/stdout")
-  awk -v s="$scene" -v v="$veh" -v k="$k" -v p="$prec" -v r="$rs" -v b="$band" -v ir="$ir" -v n="$FRAMES" -v h="$hash" \
-    'BEGIN { f = ir / n; printf "%-5s %4d %3d %-4s %-8s %4s %14.0f %9.1f %s\n", s, v, k, p, r, (b == 0 ? "frame" : b), f, 480e6 / f, h }'
+  awk -v s="$scene" -v m="$motion" -v v="$veh" -v k="$k" -v p="$prec" -v r="$rs" -v b="$band" -v ir="$ir" -v n="$FRAMES" -v h="$hash" \
+    'BEGIN { f = ir / n; printf "%-5s %-6s %4d %3d %-4s %-8s %4s %14.0f %9.1f %s\n", s, m, v, k, p, r, (b == 0 ? "frame" : b), f, 480e6 / f, h }'
 }
 
-printf "%-5s %4s %3s %-4s %-8s %4s %14s %9s %s\n" scene veh K prec resample band "instr/frame" "M7-fps" "hash(last frame)"
-if [ $# -eq 6 ]; then
+printf "%-5s %-6s %4s %3s %-4s %-8s %4s %14s %9s %s\n" scene motion veh K prec resample band "instr/frame" "M7-fps" "hash(last frame)"
+if [ $# -ge 6 ]; then
   point "$@"
   exit 0
 fi
@@ -52,3 +56,5 @@ point pal 50 20 i16 bilinear 0
 point pal 50 20 i16 bilinear 16
 point pal 50 20 i16 bicubic 0
 point pal 100 20 i16 bilinear 0
+point pal 50 20 i16 bilinear 0 still
+point pal 50 20 i16 bilinear 16 still

@@ -10,6 +10,11 @@
 //!     --resample bilinear --band 0 --frames 10
 //! ```
 //!
+//! `--still 1` holds every instance still at its frame-0 place and renders
+//! through a still cache (one slot each, sized like the bench's); two
+//! warm-up frames outside the measured region fill it, so the figure is the
+//! cached steady state.
+//!
 //! `--pack FILE` caches the benchmark pack, `--scenario FILE` writes the same
 //! instances as a scenario file, `--windows FILE` writes the windows drawn at
 //! output frame 0 as `x y w h` lines of luma pixels (used by
@@ -19,9 +24,12 @@
 use lanesprite::benchscene::{bench_instances, bench_model, BenchSize, BENCH_RUN};
 use lanesprite::pack_writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, place, render_band, scratch_words, Band, RenderOptions};
+use lanesprite_core::render::{
+    band_bytes, place, render_band_with, scratch_words, Band, RenderOptions,
+};
 use lanesprite_core::resample::Resample;
-use lanesprite_core::scenario::Instance;
+use lanesprite_core::scenario::{Instance, TimeMap};
+use lanesprite_core::still::StillCache;
 use std::time::Instant;
 
 struct Args {
@@ -32,6 +40,7 @@ struct Args {
     resample: Resample,
     band: usize,
     frames: u64,
+    still: bool,
     pack: Option<String>,
     dump: Option<String>,
     scenario: Option<String>,
@@ -47,6 +56,7 @@ fn parse() -> Result<Args, String> {
         resample: Resample::Bilinear,
         band: 0,
         frames: 10,
+        still: false,
         pack: None,
         dump: None,
         scenario: None,
@@ -77,6 +87,7 @@ fn parse() -> Result<Args, String> {
             }
             "--band" => a.band = num(&v)?,
             "--frames" => a.frames = num(&v)? as u64,
+            "--still" => a.still = num(&v)? != 0,
             "--pack" => a.pack = Some(v),
             "--dump" => a.dump = Some(v),
             "--scenario" => a.scenario = Some(v),
@@ -99,6 +110,7 @@ fn render_frames(
     frame: &mut [u8],
     band: &mut [u8],
     scratch: &mut [i32],
+    mut still: Option<(&mut StillCache, &mut [i16])>,
 ) -> usize {
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut drawn = 0;
@@ -106,7 +118,7 @@ fn render_frames(
         let f = f % BENCH_RUN as u64;
         if band_rows == 0 {
             let bb = band_bytes(layout, w, h, 0, h);
-            drawn = render_band(
+            drawn = render_band_with(
                 pack,
                 inst,
                 f,
@@ -117,6 +129,7 @@ fn render_frames(
                     data: &mut frame[..bb],
                 },
                 scratch,
+                still.as_mut().map(|(c, d)| (&mut **c, &mut **d)),
             )
             .expect("render");
         } else {
@@ -133,7 +146,7 @@ fn render_frames(
             while y0 < h {
                 let y1 = (y0 + band_rows).min(h);
                 let n = band_bytes(layout, w, h, y0, y1);
-                drawn = render_band(
+                drawn = render_band_with(
                     pack,
                     inst,
                     f,
@@ -144,6 +157,7 @@ fn render_frames(
                         data: &mut band[..n],
                     },
                     scratch,
+                    still.as_mut().map(|(c, d)| (&mut **c, &mut **d)),
                 )
                 .expect("render");
                 let mut off = 0;
@@ -160,6 +174,23 @@ fn render_frames(
         }
     }
     drawn
+}
+
+/// Frames rendered before the measured region (not collected by callgrind):
+/// with a still cache, frame 0 marks the keys seen and frame 1 fills slots.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn warm_up(
+    pack: &ScenePack<'_>,
+    inst: &[Instance],
+    opts: &RenderOptions,
+    band_rows: usize,
+    frame: &mut [u8],
+    band: &mut [u8],
+    scratch: &mut [i32],
+    still: Option<(&mut StillCache, &mut [i16])>,
+) {
+    render_frames(pack, inst, opts, band_rows, 2, frame, band, scratch, still);
 }
 
 fn fnv64(bytes: &[u8]) -> u64 {
@@ -192,7 +223,18 @@ fn main() {
         }
     };
     let pack = ScenePack::parse(&bytes).expect("parse");
-    let inst = bench_instances(a.vehicles);
+    let mut inst = bench_instances(a.vehicles);
+    let mut still = None;
+    if a.still {
+        for i in &mut inst {
+            let t0 = i.time.source_time(0).expect("on screen at 0");
+            i.time = TimeMap::new(0, t0, 0, &[]).expect("no events");
+        }
+        let slot = StillCache::slot_words_for(&pack, 288, 192);
+        let c = Box::new(StillCache::new(slot, inst.len()));
+        let words = c.words();
+        still = Some((c, vec![0i16; words]));
+    }
     if let Some(path) = &a.scenario {
         // The same instances as a scenario file, so `lanesprite render` can
         // be timed on exactly this load (scripts/peer-ffmpeg.sh). Times and
@@ -250,6 +292,18 @@ fn main() {
         }
     ];
     let mut scratch = vec![0i32; scratch_words(&pack)];
+    if a.still {
+        warm_up(
+            &pack,
+            &inst,
+            &opts,
+            band_rows,
+            &mut frame,
+            &mut band,
+            &mut scratch,
+            still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
+        );
+    }
     let t = Instant::now();
     let drawn = render_frames(
         &pack,
@@ -260,6 +314,7 @@ fn main() {
         &mut frame,
         &mut band,
         &mut scratch,
+        still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
     );
     let dt = t.elapsed().as_secs_f64();
     if let Some(path) = &a.dump {
