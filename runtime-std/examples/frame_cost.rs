@@ -11,7 +11,7 @@
 //! ```
 //!
 //! `--still 1` holds every instance still at its frame-0 place and renders
-//! through a still cache (one slot each, sized like the bench's); two
+//! through a still cache (one slot each, sized for the largest window); two
 //! warm-up frames outside the measured region fill it, so the figure is the
 //! cached steady state.
 //!
@@ -110,6 +110,24 @@ fn render_frames(
     frame: &mut [u8],
     band: &mut [u8],
     scratch: &mut [i32],
+    still: Option<(&mut StillCache, &mut [i16])>,
+) -> usize {
+    frame_loop(
+        pack, inst, opts, band_rows, frames, frame, band, scratch, still,
+    )
+}
+
+/// Frames `0..frames` (mod the run), whole or in bands.
+#[allow(clippy::too_many_arguments)]
+fn frame_loop(
+    pack: &ScenePack<'_>,
+    inst: &[Instance],
+    opts: &RenderOptions,
+    band_rows: usize,
+    frames: u64,
+    frame: &mut [u8],
+    band: &mut [u8],
+    scratch: &mut [i32],
     mut still: Option<(&mut StillCache, &mut [i16])>,
 ) -> usize {
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
@@ -190,7 +208,7 @@ fn warm_up(
     scratch: &mut [i32],
     still: Option<(&mut StillCache, &mut [i16])>,
 ) {
-    render_frames(pack, inst, opts, band_rows, 2, frame, band, scratch, still);
+    frame_loop(pack, inst, opts, band_rows, 2, frame, band, scratch, still);
 }
 
 fn fnv64(bytes: &[u8]) -> u64 {
@@ -230,7 +248,15 @@ fn main() {
             let t0 = i.time.source_time(0).expect("on screen at 0");
             i.time = TimeMap::new(0, t0, 0, &[]).expect("no events");
         }
-        let slot = StillCache::slot_words_for(&pack, 288, 192);
+        // Slots for the largest window on screen: every instance is cached.
+        let (mut sw, mut sh) = (1, 1);
+        for i in &inst {
+            if let Some(p) = place(&pack, i, 0) {
+                sw = sw.max((p.window.width() as usize >> 16) + 2);
+                sh = sh.max((p.window.height() as usize >> 16) + 2);
+            }
+        }
+        let slot = StillCache::slot_words_for(&pack, sw, sh);
         let c = Box::new(StillCache::new(slot, inst.len()));
         let words = c.words();
         still = Some((c, vec![0i16; words]));
@@ -323,8 +349,9 @@ fn main() {
         pgm.extend_from_slice(&frame[..w * h]);
         std::fs::write(path, pgm).expect("write dump");
     }
+    let hits = still.as_ref().map_or(0, |(c, _)| c.hits());
     println!(
-        "frames {} drawn {} ms/frame {:.3} fps {:.1} hash {:016x} scratch_bytes {} band_bytes {} pack_bytes {}",
+        "frames {} drawn {} ms/frame {:.3} fps {:.1} hash {:016x} scratch_bytes {} band_bytes {} pack_bytes {} still_rows {hits}",
         a.frames,
         drawn,
         1e3 * dt / a.frames.max(1) as f64,
