@@ -8,7 +8,8 @@
 //!
 //! # Layout, version 1
 //!
-//! All integers little-endian. Offsets are from the start of the pack.
+//! All integers little-endian. Offsets are from the start of the pack. The
+//! offsets below are named in [`layout`]; code uses those names.
 //!
 //! Header, [`HEADER_BYTES`] = 64 bytes:
 //!
@@ -64,17 +65,20 @@ use crate::fixed::{Time, FRAME};
 use crate::frame::Layout;
 use crate::trajectory::{Rational, Trajectory};
 use core::fmt;
+use layout::{header as hd, rational as rt, table as tb, vehicle as vh};
+
+pub mod layout;
 
 /// Magic bytes at the start of every pack.
 pub const MAGIC: [u8; 4] = *b"LSPK";
 /// The pack version this reader understands.
 pub const VERSION: u16 = 1;
-/// Bytes of the pack header.
-pub const HEADER_BYTES: usize = 64;
-/// Bytes of a vehicle record's fixed header.
-pub const VEHICLE_HEADER_BYTES: usize = 128;
-/// Bytes of a vehicle name field.
-pub const NAME_BYTES: usize = 24;
+/// Bytes of the pack header ([`layout::header::BYTES`]).
+pub const HEADER_BYTES: usize = hd::BYTES;
+/// Bytes of a vehicle record's fixed header ([`layout::vehicle::ARRAYS`]).
+pub const VEHICLE_HEADER_BYTES: usize = vh::ARRAYS;
+/// Bytes of a vehicle name field ([`layout::vehicle::NAME_BYTES`]).
+pub const NAME_BYTES: usize = vh::NAME_BYTES;
 /// Largest frame width or height a pack may declare.
 pub const MAX_FRAME_DIM: usize = 8192;
 /// Largest common sprite width or height.
@@ -244,6 +248,88 @@ fn limit(what: &'static str, value: usize, max: usize) -> Result<(), PackError> 
     }
 }
 
+/// Bytes of the NUL-padded name at the start of record `r`.
+fn name_len(r: &[u8]) -> usize {
+    r[vh::NAME..vh::NAME + NAME_BYTES]
+        .iter()
+        .position(|&b| b == 0)
+        .unwrap_or(NAME_BYTES)
+}
+
+/// The four trajectory coordinates of record `r`.
+fn trajectory_of(r: &[u8]) -> Trajectory {
+    let mut coords = [Rational { p: 0, q: 0, r: 0 }; 4];
+    for (c, rat) in coords.iter_mut().enumerate() {
+        let o = vh::TRAJECTORY + c * rt::BYTES;
+        *rat = Rational {
+            p: i32_at(r, o + rt::P),
+            q: i32_at(r, o + rt::Q),
+            r: i32_at(r, o + rt::R),
+        };
+    }
+    Trajectory {
+        t_ref: i32_at(r, vh::T_REF) as i64 * FRAME,
+        coords,
+    }
+}
+
+/// Where a vehicle record's arrays sit (offsets from the record's start)
+/// and how long the record is, from its header fields.
+struct Arrays {
+    plane_len: [usize; 3],
+    elements: usize,
+    mean: usize,
+    basis: usize,
+    scale: usize,
+    eigen: usize,
+    track: usize,
+    total: usize,
+}
+
+impl Arrays {
+    /// Called only after the limits are checked (`W, H ≤ 1024`, `nv ≤ 64`,
+    /// `K ≤ 64`, track `≤ 2^20`). Bound: `V ≤ 128 + 4·2^20`, so the basis is
+    /// at most `64 · V · 2 < 2^30` bytes, the track `2 · 2^20 · 64 = 2^27`,
+    /// and the total stays below `2^31`: no overflow even in a 32-bit
+    /// `usize`.
+    fn of(
+        layout: Layout,
+        (width, height): (usize, usize),
+        vertices: usize,
+        components: usize,
+        vflags: u16,
+        track_len: usize,
+    ) -> Arrays {
+        let mut plane_len = [0usize; 3];
+        let mut elements = 2 * vertices;
+        for (p, pl) in plane_len.iter_mut().enumerate().take(layout.planes()) {
+            let (w, h) = layout.plane_size(p, width, height);
+            *pl = w * h;
+            elements += w * h;
+        }
+        if vflags & VFLAG_SHADOW != 0 {
+            elements += width * height;
+        }
+        let es = if vflags & VFLAG_BASIS_I8 != 0 { 1 } else { 2 };
+        let mean = VEHICLE_HEADER_BYTES;
+        let basis = mean + 2 * elements;
+        let scale = basis + es * components * elements;
+        let eigen = scale + 4 * components;
+        let track = eigen + 4 * components;
+        let total = track + 2 * track_len * components;
+        Arrays {
+            plane_len,
+            elements,
+            mean,
+            basis,
+            scale,
+            eigen,
+            track,
+            total,
+        }
+    }
+}
+
 impl<'a> ScenePack<'a> {
     /// Validate `data` as a scene pack: magic, version, length, checksum, then
     /// every section's bounds and every field's range.
@@ -259,37 +345,37 @@ impl<'a> ScenePack<'a> {
                 have,
             });
         }
-        if data[..4] != MAGIC {
+        if data[hd::MAGIC..hd::MAGIC + 4] != MAGIC {
             return Err(PackError::BadMagic);
         }
-        let version = u16_at(data, 4);
+        let version = u16_at(data, hd::VERSION);
         if version != VERSION {
             return Err(PackError::Version(version));
         }
         section(data, "header", 0, HEADER_BYTES as u64)?;
-        let header = u16_at(data, 6) as usize;
+        let header = u16_at(data, hd::HEADER_BYTES) as usize;
         if header != HEADER_BYTES {
             return Err(PackError::Invalid {
                 field: "header size",
                 value: header as i64,
             });
         }
-        let declared = u32_at(data, 8) as u64;
+        let declared = u32_at(data, hd::TOTAL_BYTES) as u64;
         if declared != have {
             return Err(PackError::Length { declared, have });
         }
-        let stored = u32_at(data, 12);
+        let stored = u32_at(data, hd::CRC);
         let mut crc = Crc32::new();
-        crc.update(&data[..12]);
+        crc.update(&data[..hd::CRC]);
         crc.update(&[0; 4]);
-        crc.update(&data[16..]);
+        crc.update(&data[hd::CRC + 4..]);
         let computed = crc.finish();
         if stored != computed {
             return Err(PackError::Checksum { stored, computed });
         }
 
-        let width = u16_at(data, 16) as usize;
-        let height = u16_at(data, 18) as usize;
+        let width = u16_at(data, hd::WIDTH) as usize;
+        let height = u16_at(data, hd::HEIGHT) as usize;
         if width == 0 {
             return Err(PackError::Invalid {
                 field: "frame width",
@@ -304,36 +390,36 @@ impl<'a> ScenePack<'a> {
         }
         limit("frame width", width, MAX_FRAME_DIM)?;
         limit("frame height", height, MAX_FRAME_DIM)?;
-        let layout = Layout::from_code(data[20]).ok_or(PackError::Invalid {
+        let layout = Layout::from_code(data[hd::LAYOUT]).ok_or(PackError::Invalid {
             field: "layout",
-            value: data[20] as i64,
+            value: data[hd::LAYOUT] as i64,
         })?;
-        let flags = data[21];
+        let flags = data[hd::FLAGS];
         if flags & !FLAG_OCCLUSION != 0 {
             return Err(PackError::Invalid {
                 field: "pack flags",
                 value: flags as i64,
             });
         }
-        let vehicles = u16_at(data, 22) as usize;
+        let vehicles = u16_at(data, hd::VEHICLES) as usize;
         limit("vehicle count", vehicles, MAX_VEHICLES)?;
-        let fps = (u32_at(data, 24), u32_at(data, 28));
+        let fps = (u32_at(data, hd::FPS_NUM), u32_at(data, hd::FPS_DEN));
         if fps.0 == 0 || fps.1 == 0 {
             return Err(PackError::Invalid {
                 field: "frame rate",
                 value: fps.0 as i64,
             });
         }
-        let source_frames = u32_at(data, 32);
+        let source_frames = u32_at(data, hd::SOURCE_FRAMES);
 
-        let background = u32_at(data, 36) as usize;
+        let background = u32_at(data, hd::BACKGROUND) as usize;
         section(
             data,
             "background",
             background as u64,
             layout.frame_bytes(width, height) as u64,
         )?;
-        let occ_off = u32_at(data, 40) as usize;
+        let occ_off = u32_at(data, hd::OCCLUSION) as usize;
         let occlusion = if flags & FLAG_OCCLUSION != 0 {
             section(
                 data,
@@ -350,8 +436,13 @@ impl<'a> ScenePack<'a> {
         } else {
             None
         };
-        let table = u32_at(data, 44) as usize;
-        section(data, "vehicle table", table as u64, vehicles as u64 * 8)?;
+        let table = u32_at(data, hd::TABLE) as usize;
+        section(
+            data,
+            "vehicle table",
+            table as u64,
+            (vehicles * tb::BYTES) as u64,
+        )?;
 
         let mut pack = ScenePack {
             data,
@@ -367,16 +458,26 @@ impl<'a> ScenePack<'a> {
             max_common_width: 0,
         };
         for v in 0..vehicles {
-            let model = pack.validate_vehicle(v)?;
-            pack.max_common_width = pack.max_common_width.max(model.width);
+            let width = pack.check_vehicle(v)?;
+            pack.max_common_width = pack.max_common_width.max(width);
         }
         Ok(pack)
     }
 
-    fn validate_vehicle(&self, v: usize) -> Result<VehicleModel<'a>, PackError> {
+    /// Where vehicle `v`'s record is: `(offset, bytes)` from its table entry.
+    fn record_span(&self, v: usize) -> (usize, usize) {
+        let e = self.table + v * tb::BYTES;
+        (
+            u32_at(self.data, e + tb::RECORD) as usize,
+            u32_at(self.data, e + tb::RECORD_BYTES) as usize,
+        )
+    }
+
+    /// Validate vehicle `v`'s record (bounds, every field, its arrays'
+    /// size, the trajectory's poles); its common width on success.
+    fn check_vehicle(&self, v: usize) -> Result<usize, PackError> {
         let d = self.data;
-        let off = u32_at(d, self.table + 8 * v) as usize;
-        let len = u32_at(d, self.table + 8 * v + 4) as usize;
+        let (off, len) = self.record_span(v);
         section(d, "vehicle record", off as u64, len as u64)?;
         if len < VEHICLE_HEADER_BYTES {
             return Err(PackError::Truncated {
@@ -386,24 +487,24 @@ impl<'a> ScenePack<'a> {
             });
         }
         let r = &d[off..off + len];
-        let name_end = r[..NAME_BYTES]
-            .iter()
-            .position(|&b| b == 0)
-            .unwrap_or(NAME_BYTES);
-        if name_end == 0 || core::str::from_utf8(&r[..name_end]).is_err() {
+        let name_end = name_len(r);
+        if name_end == 0 || core::str::from_utf8(&r[vh::NAME..vh::NAME + name_end]).is_err() {
             return Err(PackError::Invalid {
                 field: "vehicle name",
                 value: v as i64,
             });
         }
-        if r[name_end..NAME_BYTES].iter().any(|&b| b != 0) {
+        if r[vh::NAME + name_end..vh::NAME + NAME_BYTES]
+            .iter()
+            .any(|&b| b != 0)
+        {
             return Err(PackError::Invalid {
                 field: "vehicle name padding",
                 value: v as i64,
             });
         }
-        let width = u16_at(r, 24) as usize;
-        let height = u16_at(r, 26) as usize;
+        let width = u16_at(r, vh::COMMON_WIDTH) as usize;
+        let height = u16_at(r, vh::COMMON_HEIGHT) as usize;
         if width == 0 || height == 0 {
             return Err(PackError::Invalid {
                 field: "common size",
@@ -412,7 +513,7 @@ impl<'a> ScenePack<'a> {
         }
         limit("common width", width, MAX_COMMON_DIM)?;
         limit("common height", height, MAX_COMMON_DIM)?;
-        let vertices = u16_at(r, 28) as usize;
+        let vertices = u16_at(r, vh::VERTICES) as usize;
         if vertices < 3 {
             return Err(PackError::Invalid {
                 field: "polygon vertex count",
@@ -420,16 +521,16 @@ impl<'a> ScenePack<'a> {
             });
         }
         limit("polygon vertex count", vertices, MAX_VERTICES)?;
-        let components = u16_at(r, 30) as usize;
+        let components = u16_at(r, vh::COMPONENTS) as usize;
         limit("component count", components, MAX_COMPONENTS)?;
-        let vflags = u16_at(r, 32);
+        let vflags = u16_at(r, vh::FLAGS);
         if vflags & !(VFLAG_SHADOW | VFLAG_BASIS_I8) != 0 {
             return Err(PackError::Invalid {
                 field: "vehicle flags",
                 value: vflags as i64,
             });
         }
-        let t_ref = i32_at(r, 36) as i64;
+        let t_ref = i32_at(r, vh::T_REF) as i64;
         let frame_field = |field: &'static str, at: usize| -> Result<i64, PackError> {
             let x = i32_at(r, at) as i64;
             if x.abs() > MAX_FRAME_NUMBER {
@@ -438,14 +539,17 @@ impl<'a> ScenePack<'a> {
                 Ok(x)
             }
         };
-        frame_field("t_ref", 36)?;
-        let path = (frame_field("path start", 88)?, frame_field("path end", 92)?);
-        let observed = (
-            frame_field("observed start", 96)?,
-            frame_field("observed end", 100)?,
+        frame_field("t_ref", vh::T_REF)?;
+        let path = (
+            frame_field("path start", vh::PATH_START)?,
+            frame_field("path end", vh::PATH_END)?,
         );
-        let track_first = frame_field("track start", 104)?;
-        let track_len = u32_at(r, 108) as usize;
+        let observed = (
+            frame_field("observed start", vh::OBSERVED_START)?,
+            frame_field("observed end", vh::OBSERVED_END)?,
+        );
+        frame_field("track start", vh::TRACK_START)?;
+        let track_len = u32_at(r, vh::TRACK_LEN) as usize;
         if path.1 < path.0 {
             return Err(PackError::Invalid {
                 field: "path end",
@@ -466,24 +570,15 @@ impl<'a> ScenePack<'a> {
         }
         limit("track length", track_len, MAX_TRACK)?;
 
-        let shadow = vflags & VFLAG_SHADOW != 0;
-        let basis_i8 = vflags & VFLAG_BASIS_I8 != 0;
-        let mut plane_len = [0usize; 3];
-        let mut elements = 2 * vertices;
-        for (p, pl) in plane_len.iter_mut().enumerate().take(self.layout.planes()) {
-            let (w, h) = self.layout.plane_size(p, width, height);
-            *pl = w * h;
-            elements += w * h;
-        }
-        if shadow {
-            elements += width * height;
-        }
-        let basis_bytes = components * elements * if basis_i8 { 1 } else { 2 };
-        let need = VEHICLE_HEADER_BYTES as u64
-            + 2 * elements as u64
-            + basis_bytes as u64
-            + 8 * components as u64
-            + 2 * (track_len as u64) * components as u64;
+        let arrays = Arrays::of(
+            self.layout,
+            (width, height),
+            vertices,
+            components,
+            vflags,
+            track_len,
+        );
+        let need = arrays.total as u64;
         if need != len as u64 {
             return Err(PackError::Truncated {
                 section: "vehicle arrays",
@@ -491,26 +586,8 @@ impl<'a> ScenePack<'a> {
                 have: off as u64 + len as u64,
             });
         }
-        let mean = VEHICLE_HEADER_BYTES;
-        let basis = mean + 2 * elements;
-        let scale = basis + basis_bytes;
-        let eigen = scale + 4 * components;
-        let track = eigen + 4 * components;
-
-        let mut coords = [Rational { p: 0, q: 0, r: 0 }; 4];
-        for (c, rat) in coords.iter_mut().enumerate() {
-            let o = 40 + 12 * c;
-            *rat = Rational {
-                p: i32_at(r, o),
-                q: i32_at(r, o + 4),
-                r: i32_at(r, o + 8),
-            };
-        }
-        let trajectory = Trajectory {
-            t_ref: t_ref * FRAME,
-            coords,
-        };
-        for (c, rat) in coords.iter().enumerate() {
+        let trajectory = trajectory_of(r);
+        for (c, rat) in trajectory.coords.iter().enumerate() {
             for end in [path.0, path.1] {
                 if rat.denominator((end - t_ref) * FRAME) < MIN_DENOMINATOR {
                     return Err(PackError::PoleInPath {
@@ -520,30 +597,54 @@ impl<'a> ScenePack<'a> {
                 }
             }
         }
-        Ok(VehicleModel {
+        Ok(width)
+    }
+
+    /// The view of vehicle `v` (`v` < the count): its record read without
+    /// checks, which [`ScenePack::parse`] made once. Cheap: a few header
+    /// fields and offset sums.
+    fn view(&self, v: usize) -> VehicleModel<'a> {
+        let (off, len) = self.record_span(v);
+        let r = &self.data[off..off + len];
+        let width = u16_at(r, vh::COMMON_WIDTH) as usize;
+        let height = u16_at(r, vh::COMMON_HEIGHT) as usize;
+        let vertices = u16_at(r, vh::VERTICES) as usize;
+        let components = u16_at(r, vh::COMPONENTS) as usize;
+        let vflags = u16_at(r, vh::FLAGS);
+        let track_len = u32_at(r, vh::TRACK_LEN) as usize;
+        let arrays = Arrays::of(
+            self.layout,
+            (width, height),
+            vertices,
+            components,
+            vflags,
+            track_len,
+        );
+        let frame_at = |at: usize| i32_at(r, at) as i64;
+        VehicleModel {
             record: r,
             index: v,
-            name_len: name_end,
+            name_len: name_len(r),
             width,
             height,
             vertices,
             components,
-            shadow,
-            basis_i8,
-            elements,
-            plane_len,
+            shadow: vflags & VFLAG_SHADOW != 0,
+            basis_i8: vflags & VFLAG_BASIS_I8 != 0,
+            elements: arrays.elements,
+            plane_len: arrays.plane_len,
             layout: self.layout,
-            trajectory,
-            path,
-            observed,
-            track_first,
+            trajectory: trajectory_of(r),
+            path: (frame_at(vh::PATH_START), frame_at(vh::PATH_END)),
+            observed: (frame_at(vh::OBSERVED_START), frame_at(vh::OBSERVED_END)),
+            track_first: frame_at(vh::TRACK_START),
             track_len,
-            mean,
-            basis,
-            scale,
-            eigen,
-            track,
-        })
+            mean: arrays.mean,
+            basis: arrays.basis,
+            scale: arrays.scale,
+            eigen: arrays.eigen,
+            track: arrays.track,
+        }
     }
 
     /// Pixel layout of frames and sprites.
@@ -576,7 +677,7 @@ impl<'a> ScenePack<'a> {
     }
     /// The pack's stored CRC-32: identifies its contents (caches key on it).
     pub fn checksum(&self) -> u32 {
-        u32_at(self.data, 12)
+        u32_at(self.data, hd::CRC)
     }
     /// The pack's bytes.
     pub fn bytes(&self) -> &'a [u8] {
@@ -625,14 +726,14 @@ impl<'a> ScenePack<'a> {
         Some(&self.data[off + y * stride..off + (y + 1) * stride])
     }
 
-    /// Vehicle model `v`, or `None` past the count.
+    /// Vehicle model `v`, or `None` past the count. Validated once in
+    /// [`ScenePack::parse`]; this only reads the record's header (the pack
+    /// stays `Copy`, without a table of views).
     pub fn vehicle(&self, v: usize) -> Option<VehicleModel<'a>> {
         if v >= self.vehicles {
             return None;
         }
-        // Validated in `parse`; re-deriving the view is cheap and keeps the
-        // pack `Copy` without a table of views.
-        self.validate_vehicle(v).ok()
+        Some(self.view(v))
     }
 
     /// The index of the vehicle named `name`.
