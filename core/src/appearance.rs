@@ -63,6 +63,16 @@ impl Weights {
     pub fn as_slice(&self) -> &[i16] {
         &self.w[..self.k]
     }
+
+    /// The first `levels` of these weights (all when fewer). Each weight
+    /// is interpolated on its own, so `Weights::at(m, t, K).truncated(k)`
+    /// equals `Weights::at(m, t, k)`.
+    pub fn truncated(&self, levels: usize) -> Weights {
+        let k = levels.min(self.k);
+        let mut w = [0i16; MAX_COMPONENTS];
+        w[..k].copy_from_slice(&self.w[..k]);
+        Weights { w, k }
+    }
 }
 
 /// Rebuild `out.len()` elements of `part` starting at row `row`, column 0,

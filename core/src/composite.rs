@@ -31,6 +31,26 @@ pub fn paste(under: u8, sprite: i32, alpha: u16) -> u8 {
     sat_u8((v + (1 << 14)) >> 15)
 }
 
+/// Composite one row from its composite-ready values `rec`, laid out as
+/// `[alpha × n, sprite × n, shadow × n]` (`n = out.len()`): alpha in
+/// `-1..=256` (−1: a static pixel, left as it is), the sprite Q8.7 clamped
+/// to `0..=SAMPLE_MAX`, the shadow Q2.13 clamped to `0..=SHADOW_MAX`
+/// (`UNIT` where none applies). Written without branches so that the loop
+/// vectorises; the same bytes as shading then pasting pixel by pixel
+/// because `shade(px, UNIT) == px` and `paste(under, _, 0) == under` for
+/// every byte (tested below). Used for rows just sampled and for rows from
+/// the still cache alike.
+#[inline]
+pub(crate) fn composite_row(out: &mut [u8], rec: &[i16]) {
+    let n = out.len();
+    let (a, rest) = rec.split_at(n);
+    let (sp, sh) = rest.split_at(n);
+    for (((px, &a), &sp), &sh) in out.iter_mut().zip(a).zip(sp).zip(sh) {
+        let v = paste(shade(*px, sh as i32), sp as i32, a.max(0) as u16);
+        *px = if a < 0 { *px } else { v };
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -54,6 +74,47 @@ mod tests {
             assert_eq!(shade(px, crate::fixed::UNIT), px, "shade by 1.0");
             for sprite in [0, 1, 128 << 7, SAMPLE_MAX] {
                 assert_eq!(paste(px, sprite, 0), px, "alpha 0");
+            }
+        }
+    }
+
+    #[test]
+    fn composite_row_equals_shading_then_pasting_each_pixel() {
+        let alphas = [-1i16, 0, 1, 100, 255, 256];
+        let sprites = [0i16, 1, 77 << 7, SAMPLE_MAX as i16];
+        let shadows = [0i16, 1, 4096, crate::fixed::UNIT as i16, SHADOW_MAX as i16];
+        let mut n = 0;
+        let mut rec = [0i16; 3 * 32];
+        let mut out = [0u8; 32];
+        let mut want = [0u8; 32];
+        for &a in &alphas {
+            for &sp in &sprites {
+                for &sh in &shadows {
+                    for px in [0u8, 3, 128, 255] {
+                        let i = n % 32;
+                        out[i] = px;
+                        rec[i] = a;
+                        rec[32 + i] = sp;
+                        rec[64 + i] = sh;
+                        // The per-pixel loop: static pixels stay, else
+                        // shade, then paste where alpha > 0.
+                        want[i] = if a < 0 {
+                            px
+                        } else {
+                            let under = shade(px, sh as i32);
+                            if a == 0 {
+                                under
+                            } else {
+                                paste(under, sp as i32, a as u16)
+                            }
+                        };
+                        n += 1;
+                        if n % 32 == 0 {
+                            composite_row(&mut out, &rec);
+                            assert_eq!(out, want);
+                        }
+                    }
+                }
             }
         }
     }

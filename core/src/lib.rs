@@ -26,11 +26,13 @@
 #![deny(missing_docs)]
 
 pub mod appearance;
+pub mod band;
 pub mod checksum;
 pub mod composite;
 pub mod fixed;
 pub mod frame;
 pub mod pack;
+pub mod plan;
 pub mod raster;
 pub mod render;
 pub mod resample;

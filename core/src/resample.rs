@@ -122,6 +122,46 @@ pub fn apply(row: &[i32], taps: &Taps) -> i32 {
     (acc + (1 << (WEIGHT_BITS - 1))) >> WEIGHT_BITS
 }
 
+impl Taps {
+    /// These taps folded onto `N` distinct, in-range, consecutive source
+    /// indices `first..first + N` of a `len`-sample line (`len ≥ N`; a
+    /// shorter line gives `first = 0`): taps that clamp to the same edge
+    /// sample have their weights added. Returns `first` and the `N` Q0.12
+    /// weights. The weighted sum over the folded taps is the same integer as
+    /// over the clamped ones (no rounding in between), so
+    /// [`apply_folded`] gives exactly [`apply`]'s result. Folded weights
+    /// keep `Σ|w| ≤ 5120`.
+    #[inline]
+    pub fn folded<const N: usize>(&self, len: usize) -> (usize, [i32; N]) {
+        let last = len as i64 - 1;
+        let first = self.first.clamp(0, (len as i64 - N as i64).max(0));
+        let mut w = [0i32; N];
+        for j in 0..self.n.min(4) {
+            let c = (self.first + j as i64).clamp(0, last.max(0));
+            // c − first ∈ 0..N: if self.first ≤ 0, first = 0 and
+            // c ≤ self.first + N − 1 ≤ N − 1; if self.first ≥ len − N,
+            // first = len − N and c ≥ min(self.first, last) ≥ len − N;
+            // otherwise nothing clamps.
+            let m = ((c - first).max(0) as usize).min(N - 1);
+            w[m] += self.weights[j];
+        }
+        (first as usize, w)
+    }
+}
+
+/// `round(Σ_m row[first + m] · w[m] / 2^12)`: taps folded by
+/// [`Taps::folded`] applied without clamping (they are in range).
+/// Bound: `|row| ≤ 2^15`, `Σ|w| ≤ 5120`: `|Σ| < 2^28`.
+#[inline(always)]
+pub fn apply_folded<const N: usize>(row: &[i32], first: usize, w: &[i32]) -> i32 {
+    let src = &row[first..first + N];
+    let mut acc = 0i32;
+    for m in 0..N {
+        acc += src[m] * w[m];
+    }
+    (acc + (1 << (WEIGHT_BITS - 1))) >> WEIGHT_BITS
+}
+
 /// Source coordinate of destination sample `i` for a `dst_len` (Q15.16)
 /// long destination starting at `dst0` (Q15.16) mapped onto `src_len`
 /// samples: `s = (i + ½ − dst0) · src_len / dst_len − ½`, plus the per-sample
@@ -167,6 +207,35 @@ mod tests {
         for k in [Resample::Bilinear, Resample::Bicubic] {
             let t = k.taps((3 << 16) + (1 << 14)); // 3.25
             assert_eq!(apply(&row, &t), 3250, "{k:?}");
+        }
+    }
+
+    #[test]
+    fn folded_taps_apply_exactly_as_clamped_taps() {
+        let row: [i32; 9] = core::array::from_fn(|i| (i as i32 * 7919) % 32641 - 9000);
+        for len in 4..=row.len() {
+            let row = &row[..len];
+            for s in (-6i64 << 16..(len as i64 + 6) << 16).step_by(4099) {
+                for k in [Resample::Nearest, Resample::Bilinear, Resample::Bicubic] {
+                    let t = k.taps(s);
+                    let want = apply(row, &t);
+                    let got = match k {
+                        Resample::Nearest => {
+                            let (f, w) = t.folded::<1>(len);
+                            apply_folded::<1>(row, f, &w)
+                        }
+                        Resample::Bilinear => {
+                            let (f, w) = t.folded::<2>(len);
+                            apply_folded::<2>(row, f, &w)
+                        }
+                        Resample::Bicubic => {
+                            let (f, w) = t.folded::<4>(len);
+                            apply_folded::<4>(row, f, &w)
+                        }
+                    };
+                    assert_eq!(got, want, "{k:?} at {s} on {len} samples");
+                }
+            }
         }
     }
 

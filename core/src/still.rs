@@ -17,27 +17,195 @@
 //! output frame, so a moving vehicle costs a few key comparisons a frame,
 //! never cache writes. An instance whose windows need more words than a
 //! slot is rendered without the cache.
+//!
+//! # Slot layout
+//!
+//! A slot holds, plane after plane, the rows of the instance's whole-frame
+//! clip in that plane ([`PlaneClip`]), `row_words(cols)` words a row:
+//! `[stored, alpha × cols, sprite × cols, shadow × cols]` — the stored flag
+//! (1 once the row's values are in), then the values
+//! [`crate::composite`] composites a row from. A band uses the rows it
+//! holds; a row once stored serves every later frame with the same key.
 
+use crate::band::BandPlane;
+use crate::composite::composite_row;
 use crate::fixed::Time;
 use crate::pack::ScenePack;
-use crate::render::MAX_INSTANCES;
+use crate::plan::{InstancePlan, PlaneClip, MAX_INSTANCES};
 use crate::resample::Resample;
 use crate::trajectory::Window;
 
 /// Everything the cached pixels of one instance depend on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Key {
-    pub(crate) pack: u32,
-    pub(crate) model: u16,
-    pub(crate) time: Time,
-    pub(crate) window: Window,
-    pub(crate) levels: usize,
-    pub(crate) resample: Resample,
+    pack: u32,
+    model: u16,
+    time: Time,
+    window: Window,
+    levels: usize,
+    resample: Resample,
+}
+
+impl Key {
+    /// The key of planned instance `ip` of `pack` drawn with `levels`
+    /// effective PCA levels (already capped at what the model stores) and
+    /// kernel `resample`.
+    pub(crate) fn new(
+        pack: &ScenePack<'_>,
+        ip: &InstancePlan,
+        levels: usize,
+        resample: Resample,
+    ) -> Key {
+        Key {
+            pack: pack.checksum(),
+            model: ip.model(),
+            time: ip.placement().model_time,
+            window: ip.window(),
+            levels,
+            resample,
+        }
+    }
+}
+
+/// Where one instance's rows sit in its slot (see the module docs).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SlotLayout {
+    clips: [PlaneClip; 3],
+    base: [usize; 3],
+    planes: usize,
+    words: usize,
+}
+
+impl SlotLayout {
+    /// The layout for the whole-frame clips of an instance, one per plane.
+    /// Sizes saturate: a slot that would overflow `usize` is never granted.
+    pub(crate) fn of(clips: &[PlaneClip]) -> SlotLayout {
+        let mut l = SlotLayout {
+            clips: [PlaneClip::default(); 3],
+            base: [0; 3],
+            planes: clips.len().min(3),
+            words: 0,
+        };
+        for (p, c) in clips.iter().enumerate().take(3) {
+            l.clips[p] = *c;
+            l.base[p] = l.words;
+            l.words = l.words.saturating_add(plane_words(c));
+        }
+        l
+    }
+
+    /// Words the slot needs.
+    pub(crate) fn words(&self) -> usize {
+        self.words
+    }
+}
+
+/// Words of one plane's rows in a slot (saturating).
+fn plane_words(c: &PlaneClip) -> usize {
+    c.rows().saturating_mul(row_words(c.cols()))
+}
+
+/// An instance's slot for one frame: its words and where its rows are.
+pub(crate) struct Slot<'a> {
+    data: &'a mut [i16],
+    layout: SlotLayout,
+    hits: &'a mut u64,
+}
+
+impl<'a> Slot<'a> {
+    /// Composite every row of the band that belongs to the instance from
+    /// the slot, when all of them are stored (then nothing else of it has to
+    /// be computed: no weights, polygon or taps); `false`, touching nothing,
+    /// when some row still has to be rendered. `planes` are the band's
+    /// planes ([`crate::band::band_planes`]).
+    pub(crate) fn composite_band(&mut self, planes: &[BandPlane], band: &mut [u8]) -> bool {
+        let l = &self.layout;
+        let rows = |p: usize, bp: &BandPlane| l.clips[p].rows_in(bp.rows.0, bp.rows.1);
+        for (p, bp) in planes.iter().enumerate().take(l.planes) {
+            let (c, rw) = (l.clips[p], row_words(l.clips[p].cols()));
+            let (lo, hi) = rows(p, bp);
+            for y in lo..hi {
+                if self.data[l.base[p] + (y - c.y0 as usize) * rw] != 1 {
+                    return false;
+                }
+            }
+        }
+        for (p, bp) in planes.iter().enumerate().take(l.planes) {
+            let (c, rw) = (l.clips[p], row_words(l.clips[p].cols()));
+            let n = c.cols();
+            let (lo, hi) = rows(p, bp);
+            for y in lo..hi {
+                let at = l.base[p] + (y - c.y0 as usize) * rw;
+                let row = bp.offset + (y - bp.rows.0) * bp.width + c.x0 as usize;
+                composite_row(&mut band[row..row + n], &self.data[at + 1..at + rw]);
+                *self.hits += 1;
+            }
+        }
+        true
+    }
+
+    /// Plane `p`'s rows of the slot.
+    pub(crate) fn plane(&mut self, p: usize) -> SlotRows<'_> {
+        let c = self.layout.clips[p];
+        let at = self.layout.base[p];
+        SlotRows {
+            data: &mut self.data[at..at + plane_words(&c)],
+            y0: c.y0 as usize,
+            row_words: row_words(c.cols()),
+            hits: &mut *self.hits,
+        }
+    }
+}
+
+/// One plane's rows of a slot: row `y` at `(y − y0) · row_words`.
+pub(crate) struct SlotRows<'s> {
+    data: &'s mut [i16],
+    y0: usize,
+    row_words: usize,
+    hits: &'s mut u64,
+}
+
+/// A row of a slot: stored (its values, counted as a hit) or to be filled.
+pub(crate) enum SlotRow<'r> {
+    /// The row's composite-ready values.
+    Stored(&'r [i16]),
+    /// Not stored yet: fill its values, then [`EmptyRow::store`].
+    Empty(EmptyRow<'r>),
+}
+
+impl SlotRows<'_> {
+    /// Plane row `y` (inside the clip).
+    pub(crate) fn row(&mut self, y: usize) -> SlotRow<'_> {
+        let at = (y - self.y0) * self.row_words;
+        let r = &mut self.data[at..at + self.row_words];
+        if r[0] == 1 {
+            *self.hits += 1;
+            SlotRow::Stored(&r[1..])
+        } else {
+            SlotRow::Empty(EmptyRow(r))
+        }
+    }
+}
+
+/// A slot row not stored yet.
+pub(crate) struct EmptyRow<'r>(&'r mut [i16]);
+
+impl<'r> EmptyRow<'r> {
+    /// Where its values go: `[alpha × n, sprite × n, shadow × n]`.
+    pub(crate) fn values(&mut self) -> &mut [i16] {
+        &mut self.0[1..]
+    }
+
+    /// Mark the row stored; its values.
+    pub(crate) fn store(self) -> &'r [i16] {
+        self.0[0] = 1;
+        &self.0[1..]
+    }
 }
 
 /// A slot in use: whose pixels it holds and when it was last used.
 #[derive(Clone, Copy, Debug)]
-struct Slot {
+struct Entry {
     key: Option<Key>,
     used: u64,
 }
@@ -48,7 +216,7 @@ struct Slot {
 pub struct StillCache {
     slot_len: usize,
     slots: usize,
-    table: [Slot; MAX_INSTANCES],
+    table: [Entry; MAX_INSTANCES],
     /// Keys drawn uncached lately, with the output frame they were drawn in
     /// (a ring): a key seen again in a later frame gets a slot.
     seen: [Option<(Key, u64)>; MAX_INSTANCES],
@@ -72,7 +240,7 @@ impl StillCache {
         StillCache {
             slot_len,
             slots,
-            table: [Slot { key: None, used: 0 }; MAX_INSTANCES],
+            table: [Entry { key: None, used: 0 }; MAX_INSTANCES],
             seen: [None; MAX_INSTANCES],
             seen_next: 0,
             tick: 0,
@@ -112,18 +280,18 @@ impl StillCache {
         self.seen = [None; MAX_INSTANCES];
     }
 
-    /// The slot holding `key`'s rows (`need` words), if it has one or earns
-    /// one now: a key drawn in an earlier frame `frame` and again now takes
-    /// the least recently used slot. Returns the slot's words and the hit
-    /// counter.
+    /// The slot holding `key`'s rows (laid out as `layout`), if it has one
+    /// or earns one now: a key drawn in an earlier frame than `frame` and
+    /// again now takes the least recently used slot.
     /// Slots past the end of a short `data` are not used.
-    pub(crate) fn slot<'d>(
-        &mut self,
-        data: &'d mut [i16],
+    pub(crate) fn slot<'a>(
+        &'a mut self,
+        data: &'a mut [i16],
         key: Key,
         frame: u64,
-        need: usize,
-    ) -> Option<(&'d mut [i16], &mut u64)> {
+        layout: SlotLayout,
+    ) -> Option<Slot<'a>> {
+        let need = layout.words();
         if need > self.slot_len || need == 0 {
             return None;
         }
@@ -159,6 +327,10 @@ impl StillCache {
         };
         table[i].used = self.tick;
         let at = i * self.slot_len;
-        Some((&mut data[at..at + need], &mut self.hits))
+        Some(Slot {
+            data: &mut data[at..at + need],
+            layout,
+            hits: &mut self.hits,
+        })
     }
 }

@@ -1,0 +1,439 @@
+//! A frame's plan: where every instance is at one output frame, what it
+//! looks like there, and in which order instances are drawn — computed once
+//! per frame and read by every band of it, by the still cache and by
+//! consumers such as label writers.
+//!
+//! Per instance ([`InstancePlan`]): source time from its time map → window
+//! from its lane's trajectory (plus its offset) → the model's time on its
+//! own track → PCA weights there → each plane's whole-frame clip of the
+//! window. Instances whose window misses the frame (or whose time is off
+//! their lane's path, or near a pole) are not in the plan. Draw order is
+//! back to front: farther first (smaller window bottom edge), ties by
+//! instance index.
+//!
+//! A [`FramePlan`] is heapless, bounded by its capacity `N` (by default
+//! [`MAX_INSTANCES`]); it can be kept and re-planned in place every frame.
+
+use crate::appearance::{reconstruct, Weights};
+use crate::fixed::{Time, UNIT_BITS};
+use crate::frame::Layout;
+use crate::pack::{ScenePack, VehicleModel, MAX_VERTICES};
+use crate::render::RenderError;
+use crate::scenario::Instance;
+use crate::trajectory::Window;
+use heapless::Vec;
+
+/// Most instances drawn in one frame (the default plan capacity).
+pub const MAX_INSTANCES: usize = 256;
+
+/// Where an instance is at an output frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Placement {
+    /// Window in Q15.16 frame pixels (offset applied).
+    pub window: Window,
+    /// Source time on the lane's path.
+    pub lane_time: Time,
+    /// Source time on the model's own track.
+    pub model_time: Time,
+}
+
+/// Where `inst` is drawn at output frame `frame`: `None` when its time lies
+/// outside its lane's drawable path, near a pole, or its window misses the
+/// frame (or it names a vehicle the pack does not have).
+pub fn place(pack: &ScenePack<'_>, inst: &Instance, frame: u64) -> Option<Placement> {
+    let lane = pack.vehicle(inst.lane as usize)?;
+    let model = pack.vehicle(inst.model as usize)?;
+    place_models(pack, &lane, &model, inst, frame)
+}
+
+/// [`place`] with the lane's and model's views at hand.
+fn place_models(
+    pack: &ScenePack<'_>,
+    lane: &VehicleModel<'_>,
+    model: &VehicleModel<'_>,
+    inst: &Instance,
+    frame: u64,
+) -> Option<Placement> {
+    let t = inst.time.source_time(frame)?;
+    let (p0, p1) = lane.path_times();
+    if t < p0 || t > p1 {
+        return None;
+    }
+    let window = lane
+        .trajectory()
+        .window(t)?
+        .offset(inst.offset.0, inst.offset.1);
+    if !window.meets_frame(pack.width(), pack.height()) {
+        return None;
+    }
+    let model_time = if inst.model == inst.lane {
+        t
+    } else {
+        // Same fraction of the model's own path as of the lane's.
+        // Bound: path times are below 2^41 in magnitude (frame numbers
+        // < 2^24, Q16), so the product is below 2^83: i128.
+        let (m0, m1) = model.path_times();
+        let span = (p1 - p0).max(1) as i128;
+        m0 + ((t - p0) as i128 * (m1 - m0) as i128 / span) as i64
+    };
+    Some(Placement {
+        window,
+        lane_time: t,
+        model_time,
+    })
+}
+
+/// The polygon of `inst` at output frame `frame` in luma frame pixels
+/// (Q15.16), reconstructed with `levels` PCA levels; `None` when not drawn.
+/// One-off use; a frame's consumers read [`InstancePlan::polygon`].
+pub fn polygon(
+    pack: &ScenePack<'_>,
+    inst: &Instance,
+    frame: u64,
+    levels: usize,
+) -> Option<Vec<(i32, i32), MAX_VERTICES>> {
+    let pl = place(pack, inst, frame)?;
+    let model = pack.vehicle(inst.model as usize)?;
+    let weights = Weights::at(&model, pl.model_time, levels);
+    let mut n = [0i32; 2 * MAX_VERTICES];
+    let n = normalised_polygon(&model, &weights, &mut n);
+    Some(window_polygon(n, &pl.window, 0))
+}
+
+/// The window-normalised polygon (Q2.13 pairs `u, v`) of `model` with
+/// `weights`, into `buf`; the filled part is returned.
+pub(crate) fn normalised_polygon<'b>(
+    model: &VehicleModel<'_>,
+    weights: &Weights,
+    buf: &'b mut [i32; 2 * MAX_VERTICES],
+) -> &'b [i32] {
+    let nv = model.vertices().min(MAX_VERTICES);
+    reconstruct(model, 0, weights, &mut buf[..2 * nv]);
+    &buf[..2 * nv]
+}
+
+/// Window-normalised Q2.13 vertices → Q15.16 pixels of a plane subsampled
+/// by `2^s`, rounded, saturated to `i32`.
+pub(crate) fn window_polygon(n: &[i32], win: &Window, s: u32) -> Vec<(i32, i32), MAX_VERTICES> {
+    let wx0 = (win.x0 as i64) >> s;
+    let wy0 = (win.y0 as i64) >> s;
+    let ww = (win.width() as i64) >> s;
+    let wh = (win.height() as i64) >> s;
+    let mut poly = Vec::new();
+    // Bound: |v| < 2^22 (appearance.rs) and |ww| < 2^32: the product fits i64.
+    for v in n.chunks_exact(2) {
+        let x = wx0 + ((v[0] as i64 * ww + (1 << (UNIT_BITS - 1))) >> UNIT_BITS);
+        let y = wy0 + ((v[1] as i64 * wh + (1 << (UNIT_BITS - 1))) >> UNIT_BITS);
+        let _ = poly.push((crate::fixed::sat_i32(x), crate::fixed::sat_i32(y)));
+        // ≤ MAX_VERTICES pairs
+    }
+    poly
+}
+
+/// The pixels of one plane that a window touches in the whole frame:
+/// columns `x0..x1`, rows `y0..y1` (plane pixels, clipped to the plane;
+/// empty for a degenerate window).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct PlaneClip {
+    /// First column.
+    pub x0: u16,
+    /// End column (exclusive).
+    pub x1: u16,
+    /// First row.
+    pub y0: u16,
+    /// End row (exclusive).
+    pub y1: u16,
+}
+
+impl PlaneClip {
+    /// The clip of window `win` in a plane subsampled by `2^s` of `size`
+    /// pixels (each at most [`crate::pack::MAX_FRAME_DIM`], so `u16` holds
+    /// it).
+    pub fn of(win: &Window, s: u32, size: (usize, usize)) -> PlaneClip {
+        let wx0 = (win.x0 as i64) >> s;
+        let wy0 = (win.y0 as i64) >> s;
+        let ww = (win.width() as i64) >> s;
+        let wh = (win.height() as i64) >> s;
+        if ww <= 0 || wh <= 0 {
+            return PlaneClip::default();
+        }
+        let (w, h) = (size.0.min(u16::MAX as usize), size.1.min(u16::MAX as usize));
+        let x0 = (wx0 >> 16).clamp(0, w as i64);
+        let x1 = ((wx0 + ww + 0xFFFF) >> 16).clamp(x0, w as i64);
+        let y0 = (wy0 >> 16).clamp(0, h as i64);
+        let y1 = ((wy0 + wh + 0xFFFF) >> 16).clamp(y0, h as i64);
+        PlaneClip {
+            x0: x0 as u16,
+            x1: x1 as u16,
+            y0: y0 as u16,
+            y1: y1 as u16,
+        }
+    }
+
+    /// Columns of the clip.
+    pub fn cols(&self) -> usize {
+        (self.x1 - self.x0) as usize
+    }
+
+    /// Rows of the clip.
+    pub fn rows(&self) -> usize {
+        (self.y1 - self.y0) as usize
+    }
+
+    /// Whether it covers no pixel.
+    pub fn is_empty(&self) -> bool {
+        self.x0 >= self.x1 || self.y0 >= self.y1
+    }
+
+    /// Its rows inside plane rows `[r0, r1)`, `(lo, hi)`; `lo >= hi` when
+    /// none (or when the clip has no column).
+    pub fn rows_in(&self, r0: usize, r1: usize) -> (usize, usize) {
+        if self.x0 >= self.x1 {
+            return (0, 0);
+        }
+        ((self.y0 as usize).max(r0), (self.y1 as usize).min(r1))
+    }
+}
+
+/// One instance at one output frame: everything drawing it needs that does
+/// not depend on the band.
+#[derive(Clone, Copy, Debug)]
+pub struct InstancePlan {
+    index: u32,
+    model: u16,
+    lane: u16,
+    placement: Placement,
+    /// All stored components at the model's time; truncated at use.
+    weights: Weights,
+    clips: [PlaneClip; 3],
+}
+
+impl InstancePlan {
+    /// The instance's index in the slice the plan was made from.
+    pub fn index(&self) -> usize {
+        self.index as usize
+    }
+
+    /// Vehicle index of the appearance model.
+    pub fn model(&self) -> u16 {
+        self.model
+    }
+
+    /// Vehicle index of the lane it follows.
+    pub fn lane(&self) -> u16 {
+        self.lane
+    }
+
+    /// Window, lane time and model time.
+    pub fn placement(&self) -> &Placement {
+        &self.placement
+    }
+
+    /// Window in Q15.16 luma frame pixels.
+    pub fn window(&self) -> Window {
+        self.placement.window
+    }
+
+    /// Draw-order key: drawn before every instance with a larger key.
+    pub fn draw_key(&self) -> (i32, u32) {
+        (self.placement.window.y1, self.index)
+    }
+
+    /// PCA weights with `levels` levels (at most what the model stores).
+    pub fn weights(&self, levels: usize) -> Weights {
+        self.weights.truncated(levels)
+    }
+
+    /// The whole-frame clip of the window in plane `p` (empty past the
+    /// layout's planes).
+    pub fn clip(&self, p: usize) -> PlaneClip {
+        self.clips.get(p).copied().unwrap_or_default()
+    }
+
+    /// The pixels of the frame it touches: the luma clip.
+    pub fn visible(&self) -> PlaneClip {
+        self.clips[0]
+    }
+
+    /// Whether some plane's clip has rows in the luma band `[y0, y1)`.
+    pub fn meets_band(&self, layout: Layout, height: usize, y0: usize, y1: usize) -> bool {
+        (0..layout.planes()).any(|p| {
+            let (r0, r1) = crate::band::plane_rows(layout, p, height, y0, y1);
+            let (lo, hi) = self.clips[p].rows_in(r0, r1);
+            lo < hi
+        })
+    }
+
+    /// Its polygon in luma frame pixels (Q15.16) with `levels` PCA levels,
+    /// from the planned weights (nothing is placed again); `None` when
+    /// `pack` is not the pack planned with.
+    pub fn polygon(
+        &self,
+        pack: &ScenePack<'_>,
+        levels: usize,
+    ) -> Option<Vec<(i32, i32), MAX_VERTICES>> {
+        let model = pack.vehicle(self.model as usize)?;
+        let w = self.weights.truncated(levels.min(model.components()));
+        let mut n = [0i32; 2 * MAX_VERTICES];
+        let n = normalised_polygon(&model, &w, &mut n);
+        Some(window_polygon(n, &self.placement.window, 0))
+    }
+}
+
+/// Every drawn instance of one output frame, planned once, in draw order.
+/// See the module docs.
+#[derive(Clone, Debug)]
+pub struct FramePlan<const N: usize = MAX_INSTANCES> {
+    /// The pack planned with: checksum and frame size.
+    pack: (u32, usize, usize),
+    frame: u64,
+    /// Drawn instances in instance order.
+    entries: Vec<InstancePlan, N>,
+    /// Positions in `entries`, back to front.
+    order: Vec<u16, N>,
+}
+
+impl<const N: usize> Default for FramePlan<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize> FramePlan<N> {
+    /// An empty plan (no instance drawn) to fill with [`FramePlan::update`].
+    pub const fn new() -> Self {
+        const { assert!(N <= 1 << 16, "plan positions are u16") };
+        FramePlan {
+            pack: (0, 0, 0),
+            frame: 0,
+            entries: Vec::new(),
+            order: Vec::new(),
+        }
+    }
+
+    /// The plan of output frame `frame` of `instances`.
+    pub fn of(
+        pack: &ScenePack<'_>,
+        instances: &[Instance],
+        frame: u64,
+    ) -> Result<Self, RenderError> {
+        let mut plan = Self::new();
+        plan.update(pack, instances, frame)?;
+        Ok(plan)
+    }
+
+    /// Re-plan in place for output frame `frame` of `instances` (any number;
+    /// at most `N` may be on screen). Returns how many are drawn.
+    ///
+    /// Errors: [`RenderError::UnknownVehicle`] when an instance names a
+    /// vehicle the pack does not have, [`RenderError::TooManyVisible`] when
+    /// more than `N` are on screen. On error the plan is left empty.
+    pub fn update(
+        &mut self,
+        pack: &ScenePack<'_>,
+        instances: &[Instance],
+        frame: u64,
+    ) -> Result<usize, RenderError> {
+        self.pack = (pack.checksum(), pack.width(), pack.height());
+        self.frame = frame;
+        self.entries.clear();
+        self.order.clear();
+        for inst in instances {
+            for v in [inst.model, inst.lane] {
+                if v as usize >= pack.vehicle_count() {
+                    return Err(RenderError::UnknownVehicle(v));
+                }
+            }
+        }
+        let layout = pack.layout();
+        let (w, h) = (pack.width(), pack.height());
+        for (i, inst) in instances.iter().enumerate() {
+            let (Some(lane), Some(model)) = (
+                pack.vehicle(inst.lane as usize),
+                pack.vehicle(inst.model as usize),
+            ) else {
+                continue; // checked above
+            };
+            let Some(pl) = place_models(pack, &lane, &model, inst, frame) else {
+                continue;
+            };
+            let mut clips = [PlaneClip::default(); 3];
+            for (p, c) in clips.iter_mut().enumerate().take(layout.planes()) {
+                *c = PlaneClip::of(&pl.window, layout.shift(p), layout.plane_size(p, w, h));
+            }
+            let entry = InstancePlan {
+                index: i.min(u32::MAX as usize) as u32,
+                model: inst.model,
+                lane: inst.lane,
+                placement: pl,
+                weights: Weights::at(&model, pl.model_time, usize::MAX),
+                clips,
+            };
+            if self.entries.push(entry).is_err() {
+                let visible = N
+                    + 1
+                    + instances[i + 1..]
+                        .iter()
+                        .filter(|inst| place(pack, inst, frame).is_some())
+                        .count();
+                self.entries.clear();
+                return Err(RenderError::TooManyVisible {
+                    visible,
+                    capacity: N,
+                });
+            }
+        }
+        for p in 0..self.entries.len() {
+            let _ = self.order.push(p as u16); // as many as entries
+        }
+        let entries = &self.entries;
+        self.order
+            .sort_unstable_by_key(|&p| entries[p as usize].draw_key());
+        Ok(self.entries.len())
+    }
+
+    /// The output frame planned.
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    /// How many instances are drawn.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether no instance is drawn.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The drawn instances in draw order, back to front (`.rev()`: nearest
+    /// first).
+    pub fn in_draw_order(
+        &self,
+    ) -> impl DoubleEndedIterator<Item = &InstancePlan> + ExactSizeIterator + '_ {
+        self.order.iter().map(|&p| &self.entries[p as usize])
+    }
+
+    /// The drawn instances in instance order.
+    pub fn instances(&self) -> &[InstancePlan] {
+        &self.entries
+    }
+
+    /// The plan of instance `index`, if it is drawn.
+    pub fn get(&self, index: usize) -> Option<&InstancePlan> {
+        let i = self
+            .entries
+            .binary_search_by_key(&index, |e| e.index())
+            .ok()?;
+        self.entries.get(i)
+    }
+
+    /// Whether this plan was made with `pack` (same contents checksum and
+    /// frame size).
+    pub fn is_for(&self, pack: &ScenePack<'_>) -> bool {
+        self.pack == (pack.checksum(), pack.width(), pack.height())
+    }
+}
