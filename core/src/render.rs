@@ -169,7 +169,8 @@ pub fn render_band_with(
     if instances.len() > MAX_INSTANCES {
         return Err(RenderError::TooManyInstances(instances.len()));
     }
-    let plan = FramePlan::<MAX_INSTANCES>::of(pack, instances, frame)?;
+    let mut plan = FramePlan::<MAX_INSTANCES>::new();
+    plan.update(pack, instances, frame)?;
     Ok(draw_band(pack, &plan, opts, band, scratch, still))
 }
 

@@ -119,29 +119,7 @@ impl<'a> Slot<'a> {
     /// when some row still has to be rendered. `planes` are the band's
     /// planes ([`crate::band::band_planes`]).
     pub(crate) fn composite_band(&mut self, planes: &[BandPlane], band: &mut [u8]) -> bool {
-        let l = &self.layout;
-        let rows = |p: usize, bp: &BandPlane| l.clips[p].rows_in(bp.rows.0, bp.rows.1);
-        for (p, bp) in planes.iter().enumerate().take(l.planes) {
-            let (c, rw) = (l.clips[p], row_words(l.clips[p].cols()));
-            let (lo, hi) = rows(p, bp);
-            for y in lo..hi {
-                if self.data[l.base[p] + (y - c.y0 as usize) * rw] != 1 {
-                    return false;
-                }
-            }
-        }
-        for (p, bp) in planes.iter().enumerate().take(l.planes) {
-            let (c, rw) = (l.clips[p], row_words(l.clips[p].cols()));
-            let n = c.cols();
-            let (lo, hi) = rows(p, bp);
-            for y in lo..hi {
-                let at = l.base[p] + (y - c.y0 as usize) * rw;
-                let row = bp.offset + (y - bp.rows.0) * bp.width + c.x0 as usize;
-                composite_row(&mut band[row..row + n], &self.data[at + 1..at + rw]);
-                *self.hits += 1;
-            }
-        }
-        true
+        composite_rows(&self.layout, self.data, planes, band, self.hits)
     }
 
     /// Plane `p`'s rows of the slot.
@@ -155,6 +133,39 @@ impl<'a> Slot<'a> {
             hits: &mut *self.hits,
         }
     }
+}
+
+/// [`Slot::composite_band`] with the slot's parts as plain references (so
+/// that the compiler knows the slot and the band do not overlap).
+fn composite_rows(
+    l: &SlotLayout,
+    data: &[i16],
+    planes: &[BandPlane],
+    band: &mut [u8],
+    hits: &mut u64,
+) -> bool {
+    let rows = |p: usize, bp: &BandPlane| l.clips[p].rows_in(bp.rows.0, bp.rows.1);
+    for (p, bp) in planes.iter().enumerate().take(l.planes) {
+        let (c, rw) = (l.clips[p], row_words(l.clips[p].cols()));
+        let (lo, hi) = rows(p, bp);
+        for y in lo..hi {
+            if data[l.base[p] + (y - c.y0 as usize) * rw] != 1 {
+                return false;
+            }
+        }
+    }
+    for (p, bp) in planes.iter().enumerate().take(l.planes) {
+        let (c, rw) = (l.clips[p], row_words(l.clips[p].cols()));
+        let n = c.cols();
+        let (lo, hi) = rows(p, bp);
+        for y in lo..hi {
+            let at = l.base[p] + (y - c.y0 as usize) * rw;
+            let row = bp.offset + (y - bp.rows.0) * bp.width + c.x0 as usize;
+            composite_row(&mut band[row..row + n], &data[at + 1..at + rw]);
+            *hits += 1;
+        }
+    }
+    true
 }
 
 /// One plane's rows of a slot: row `y` at `(y − y0) · row_words`.

@@ -15,6 +15,10 @@
 //! warm-up frames outside the measured region fill it, so the figure is the
 //! cached steady state.
 //!
+//! Each frame is planned once (`FramePlan`) and every band rendered from the
+//! plan; `--plan 0` renders through `render_band_with` instead, which plans
+//! again for every band (the API before frame plans).
+//!
 //! `--pack FILE` caches the benchmark pack, `--scenario FILE` writes the same
 //! instances as a scenario file, `--windows FILE` writes the windows drawn at
 //! output frame 0 as `x y w h` lines of luma pixels (used by
@@ -24,8 +28,9 @@
 use lanesprite::benchscene::{bench_instances, bench_model, BenchSize, BENCH_RUN};
 use lanesprite::pack_writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
 use lanesprite_core::render::{
-    band_bytes, place, render_band_with, scratch_words, Band, RenderOptions,
+    band_bytes, place, render_band_with, render_plan, scratch_words, Band, RenderOptions,
 };
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::{Instance, TimeMap};
@@ -41,6 +46,7 @@ struct Args {
     band: usize,
     frames: u64,
     still: bool,
+    plan: bool,
     pack: Option<String>,
     dump: Option<String>,
     scenario: Option<String>,
@@ -57,6 +63,7 @@ fn parse() -> Result<Args, String> {
         band: 0,
         frames: 10,
         still: false,
+        plan: true,
         pack: None,
         dump: None,
         scenario: None,
@@ -88,6 +95,7 @@ fn parse() -> Result<Args, String> {
             "--band" => a.band = num(&v)?,
             "--frames" => a.frames = num(&v)? as u64,
             "--still" => a.still = num(&v)? != 0,
+            "--plan" => a.plan = num(&v)? != 0,
             "--pack" => a.pack = Some(v),
             "--dump" => a.dump = Some(v),
             "--scenario" => a.scenario = Some(v),
@@ -111,9 +119,10 @@ fn render_frames(
     band: &mut [u8],
     scratch: &mut [i32],
     still: Option<(&mut StillCache, &mut [i16])>,
+    plan: Option<&mut FramePlan>,
 ) -> usize {
     frame_loop(
-        pack, inst, opts, band_rows, frames, frame, band, scratch, still,
+        pack, inst, opts, band_rows, frames, frame, band, scratch, still, plan,
     )
 }
 
@@ -129,24 +138,29 @@ fn frame_loop(
     band: &mut [u8],
     scratch: &mut [i32],
     mut still: Option<(&mut StillCache, &mut [i16])>,
+    mut plan: Option<&mut FramePlan>,
 ) -> usize {
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut drawn = 0;
     for f in 0..frames {
         let f = f % BENCH_RUN as u64;
+        if let Some(plan) = plan.as_mut() {
+            plan.update(pack, inst, f).expect("plan");
+        }
+        // One band: from the frame's plan, or planned by the call.
+        let mut render = |band: Band<'_>, still: Option<(&mut StillCache, &mut [i16])>| match &plan
+        {
+            Some(plan) => render_plan(pack, plan, opts, band, scratch, still),
+            None => render_band_with(pack, inst, f, opts, band, scratch, still),
+        };
         if band_rows == 0 {
             let bb = band_bytes(layout, w, h, 0, h);
-            drawn = render_band_with(
-                pack,
-                inst,
-                f,
-                opts,
+            drawn = render(
                 Band {
                     y0: 0,
                     y1: h,
                     data: &mut frame[..bb],
                 },
-                scratch,
                 still.as_mut().map(|(c, d)| (&mut **c, &mut **d)),
             )
             .expect("render");
@@ -164,17 +178,12 @@ fn frame_loop(
             while y0 < h {
                 let y1 = (y0 + band_rows).min(h);
                 let n = band_bytes(layout, w, h, y0, y1);
-                drawn = render_band_with(
-                    pack,
-                    inst,
-                    f,
-                    opts,
+                drawn = render(
                     Band {
                         y0,
                         y1,
                         data: &mut band[..n],
                     },
-                    scratch,
                     still.as_mut().map(|(c, d)| (&mut **c, &mut **d)),
                 )
                 .expect("render");
@@ -207,8 +216,11 @@ fn warm_up(
     band: &mut [u8],
     scratch: &mut [i32],
     still: Option<(&mut StillCache, &mut [i16])>,
+    plan: Option<&mut FramePlan>,
 ) {
-    frame_loop(pack, inst, opts, band_rows, 2, frame, band, scratch, still);
+    frame_loop(
+        pack, inst, opts, band_rows, 2, frame, band, scratch, still, plan,
+    );
 }
 
 fn fnv64(bytes: &[u8]) -> u64 {
@@ -318,6 +330,7 @@ fn main() {
         }
     ];
     let mut scratch = vec![0i32; scratch_words(&pack)];
+    let mut plan = a.plan.then(|| Box::new(FramePlan::new()));
     if a.still {
         warm_up(
             &pack,
@@ -328,6 +341,7 @@ fn main() {
             &mut band,
             &mut scratch,
             still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
+            plan.as_deref_mut(),
         );
     }
     let t = Instant::now();
@@ -341,6 +355,7 @@ fn main() {
         &mut band,
         &mut scratch,
         still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
+        plan.as_deref_mut(),
     );
     let dt = t.elapsed().as_secs_f64();
     if let Some(path) = &a.dump {

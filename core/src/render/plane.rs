@@ -3,18 +3,21 @@
 //! (cached), rasterise the polygon row to alpha, mark static pixels, sample
 //! the sprite and shadow, composite.
 //!
-//! Two paths give the same integers:
-//! - [`DrawPlane::fast`], for common sizes of at least the kernel's support:
-//!   column taps computed once per plane and folded into range
+//! One row loop ([`DrawPlane::rows`]) serves both kernels' paths: it takes
+//! a row from the still cache or has a [`Sampler`] turn the row's pixels
+//! into composite-ready values (which the still cache stores), then
+//! composites them in one branch-free loop. Two samplers give the same
+//! integers:
+//! - [`Folded`], for common sizes of at least the kernel's support: column
+//!   taps computed once per plane and folded into range
 //!   ([`Taps::folded`]), only the columns some pixel reads reconstructed
-//!   ([`ColCache`]), rows composited in one branch-free loop from
-//!   composite-ready values — which the still cache stores and serves;
-//! - [`DrawPlane::generic`], the reference loop, for smaller common sizes
-//!   (taps clamped per pixel, whole rows reconstructed: [`RowCache`]).
+//!   ([`ColCache`]);
+//! - [`Clamped`], the reference, for smaller common sizes: taps clamped per
+//!   pixel, whole rows reconstructed ([`RowCache`]).
 
-use super::occlusion::{mark_static, STATIC};
+use super::occlusion::mark_static;
 use crate::appearance::{reconstruct, reconstruct_row, Weights};
-use crate::composite::{composite_row, paste, shade, SHADOW_MAX};
+use crate::composite::{composite_row, SHADOW_MAX};
 use crate::fixed::{ALPHA_ONE, SAMPLE_MAX, UNIT};
 use crate::pack::{Part, ScenePack, VehicleModel};
 use crate::raster::coverage_row;
@@ -118,7 +121,7 @@ pub(crate) struct DrawPlane<'p, 'a> {
     pub(crate) shadow: Option<Part>,
 }
 
-impl DrawPlane<'_, '_> {
+impl<'a> DrawPlane<'_, 'a> {
     /// Draw the plane into `band`, storing rows into (or serving them from)
     /// the instance's still-cache rows when given.
     pub(crate) fn draw(
@@ -143,33 +146,18 @@ impl DrawPlane<'_, '_> {
             });
             let (alpha, cols) = (&mut *scratch.alpha, &mut *scratch.cols);
             match resample {
-                Resample::Nearest => self.fast::<1>(
-                    resample,
-                    band,
-                    alpha,
-                    cols,
-                    sprite_cache,
-                    shadow_cache,
-                    still,
-                ),
-                Resample::Bilinear => self.fast::<2>(
-                    resample,
-                    band,
-                    alpha,
-                    cols,
-                    sprite_cache,
-                    shadow_cache,
-                    still,
-                ),
-                Resample::Bicubic => self.fast::<4>(
-                    resample,
-                    band,
-                    alpha,
-                    cols,
-                    sprite_cache,
-                    shadow_cache,
-                    still,
-                ),
+                Resample::Nearest => {
+                    let f = Folded::<1>::new(self, resample, cols, sprite_cache, shadow_cache);
+                    self.rows(band, alpha, f, still)
+                }
+                Resample::Bilinear => {
+                    let f = Folded::<2>::new(self, resample, cols, sprite_cache, shadow_cache);
+                    self.rows(band, alpha, f, still)
+                }
+                Resample::Bicubic => {
+                    let f = Folded::<4>::new(self, resample, cols, sprite_cache, shadow_cache);
+                    self.rows(band, alpha, f, still)
+                }
             }
         } else {
             let sprite_cache = RowCache::new(
@@ -186,36 +174,25 @@ impl DrawPlane<'_, '_> {
                     SHADOW_MAX,
                 )
             });
-            self.generic(resample, band, scratch.alpha, sprite_cache, shadow_cache);
+            let c = Clamped::new(self, resample, sprite_cache, shadow_cache);
+            self.rows(band, scratch.alpha, c, still)
         }
     }
 
-    /// The per-plane loop with precomputed, folded column taps and
-    /// column-restricted reconstruction; needs common sizes of at least `N`.
-    #[allow(clippy::too_many_arguments)]
-    fn fast<const N: usize>(
+    /// The row loop both samplers share: per row of the region, the stored
+    /// row from the still cache, or coverage → static pixels → the
+    /// sampler's composite-ready values (stored when the slot wants them) →
+    /// [`composite_row`].
+    #[inline(always)]
+    fn rows<S: Sampler<'a>>(
         &self,
-        resample: Resample,
         band: &mut [u8],
         alpha: &mut [i32],
-        cols: &mut [i32],
-        mut sprite_cache: ColCache<'_>,
-        mut shadow_cache: Option<ColCache<'_>>,
+        mut sampler: S,
         mut still: Option<SlotRows<'_>>,
     ) {
         let c = self.region;
-        let sprite = sprite_cache.part;
         let n = (c.cx1 - c.cx0) as usize;
-        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, sprite.width);
-        let cols = &mut cols[..n * COL_STRIDE];
-        for (i, col) in cols.chunks_exact_mut(COL_STRIDE).enumerate() {
-            let (fe, w) = resample
-                .taps(sx0 + i as i64 * sx_step)
-                .folded::<N>(sprite.width);
-            col[0] = fe as i32;
-            col[1..1 + N].copy_from_slice(&w);
-        }
-        let cols = &*cols;
         let alpha = &mut alpha[..n];
         for y in c.cy0..c.cy1 {
             let row = self.plane + (y as usize - self.r0) * self.pw + c.cx0 as usize;
@@ -229,91 +206,197 @@ impl DrawPlane<'_, '_> {
                     SlotRow::Empty(r) => rec = Some(r),
                 }
             }
-            let (sy, _) = mapping(y, c.wy0, c.wh, sprite.height);
-            let (ry, wy) = resample.taps(sy).folded::<N>(sprite.height);
             coverage_row(self.poly, y, c.cx0, alpha);
             // Static pixels stay: marked, never sampled.
             mark_static(self.pack, self.s, y as usize, c.cx0 as usize, alpha);
-            // The sprite is read where alpha > 0; the shadow where the
-            // frame shows through, 0 ≤ alpha < 256 (at alpha 256 `paste`
-            // does not look at the pixel underneath).
-            for j in 0..N {
-                sprite_cache.ensure::<N>(self.model, self.weights, ry + j, cols, alpha, |a| a > 0);
-                if let Some(sc) = &mut shadow_cache {
-                    sc.ensure::<N>(self.model, self.weights, ry + j, cols, alpha, |a| {
-                        (0..ALPHA_ONE as i32).contains(&a)
-                    });
-                }
-            }
-            let sprite_rows: [&[i32]; N] = core::array::from_fn(|j| sprite_cache.row(ry + j));
-            let shadow_rows: Option<[&[i32]; N]> = shadow_cache
-                .as_ref()
-                .map(|sc| core::array::from_fn(|j| sc.row(ry + j)));
+            sampler.prepare(self, y, alpha);
             let out = &mut band[row..row + n];
-            let shadow_rows = shadow_rows.as_ref();
             if let Some(mut r) = rec {
                 // Store this row's values in the slot, then composite them.
-                row_samples::<N>(alpha, cols, &sprite_rows, shadow_rows, &wy, r.values());
+                sampler.values(self, 0, alpha, r.values());
                 composite_row(out, r.store());
                 continue;
             }
             // In chunks of `SPAN` pixels through a stack buffer.
             let mut rec = [0i16; 3 * SPAN];
-            for ((out, al), cl) in out
-                .chunks_mut(SPAN)
-                .zip(alpha.chunks(SPAN))
-                .zip(cols.chunks(SPAN * COL_STRIDE))
-            {
+            for (k, (out, al)) in out.chunks_mut(SPAN).zip(alpha.chunks(SPAN)).enumerate() {
                 let rec = &mut rec[..3 * out.len()];
-                row_samples::<N>(al, cl, &sprite_rows, shadow_rows, &wy, rec);
+                sampler.values(self, k * SPAN, al, rec);
                 composite_row(out, rec);
             }
         }
     }
+}
 
-    /// The reference per-pixel loop, for common sizes smaller than the
-    /// kernel's support.
-    fn generic(
-        &self,
+/// How a path samples a row's sprite and shadow into composite-ready
+/// values: `[alpha × m, sprite × m, shadow × m]`, the sprite (Q8.7, clamped
+/// as `paste` clamps) where alpha > 0, else 0; the shadow (Q2.13, clamped as
+/// `shade` clamps) where the frame shows through, 0 ≤ alpha < 256 (at 256
+/// `paste` does not look underneath), else `UNIT`. Static pixels (alpha
+/// −1) are never sampled. Composited by [`composite_row`], these give the
+/// bytes of shading then pasting pixel by pixel.
+trait Sampler<'a> {
+    /// Ready plane row `y` whose alpha is `alpha` (the region's columns):
+    /// reconstruct what its pixels read.
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]);
+
+    /// The values of the region's pixels `i0..i0 + alpha.len()` into `rec`.
+    fn values(&mut self, dp: &DrawPlane<'_, 'a>, i0: usize, alpha: &[i32], rec: &mut [i16]);
+}
+
+/// The fast sampler, for common sizes of at least the kernel's support
+/// `N`: column taps computed once per plane and folded into range, only the
+/// columns some pixel reads reconstructed.
+struct Folded<'c, const N: usize> {
+    resample: Resample,
+    /// Per region column: the first source column and `N` folded weights.
+    cols: &'c [i32],
+    sprite: ColCache<'c>,
+    shadow: Option<ColCache<'c>>,
+    /// The current row's first source row and folded row weights.
+    ry: usize,
+    wy: [i32; N],
+}
+
+impl<'c, const N: usize> Folded<'c, N> {
+    fn new(
+        dp: &DrawPlane<'_, '_>,
         resample: Resample,
-        band: &mut [u8],
-        alpha: &mut [i32],
-        mut sprite_cache: RowCache<'_>,
-        mut shadow_cache: Option<RowCache<'_>>,
-    ) {
-        let c = self.region;
-        let (model, weights) = (self.model, self.weights);
-        let (sprite, shadow) = (self.sprite, self.shadow);
-        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, sprite.width);
+        cols: &'c mut [i32],
+        sprite: ColCache<'c>,
+        shadow: Option<ColCache<'c>>,
+    ) -> Self {
+        let c = dp.region;
         let n = (c.cx1 - c.cx0) as usize;
-        let alpha = &mut alpha[..n];
-        for y in c.cy0..c.cy1 {
-            let (sy, _) = mapping(y, c.wy0, c.wh, sprite.height);
-            let ty = resample.taps(sy);
-            coverage_row(self.poly, y, c.cx0, alpha);
-            mark_static(self.pack, self.s, y as usize, c.cx0 as usize, alpha);
-            let row = self.plane + (y as usize - self.r0) * self.pw;
-            for (i, &a) in alpha.iter().enumerate() {
-                if a == STATIC || (a == 0 && shadow_cache.is_none()) {
-                    continue;
-                }
-                let x = c.cx0 as usize + i;
-                let tx = resample.taps(sx0 + i as i64 * sx_step);
-                let px = &mut band[row + x];
-                let under = match (&mut shadow_cache, shadow) {
-                    (Some(sc), Some(sp)) => shade(*px, sc.sample(model, sp, weights, &tx, &ty)),
-                    _ => *px,
-                };
-                *px = if a == 0 {
-                    under
-                } else {
-                    paste(
-                        under,
-                        sprite_cache.sample(model, sprite, weights, &tx, &ty),
-                        a as u16,
-                    )
-                };
+        let width = sprite.part.width;
+        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, width);
+        let cols = &mut cols[..n * COL_STRIDE];
+        for (i, col) in cols.chunks_exact_mut(COL_STRIDE).enumerate() {
+            let (fe, w) = resample.taps(sx0 + i as i64 * sx_step).folded::<N>(width);
+            col[0] = fe as i32;
+            col[1..1 + N].copy_from_slice(&w);
+        }
+        Folded {
+            resample,
+            cols,
+            sprite,
+            shadow,
+            ry: 0,
+            wy: [0; N],
+        }
+    }
+}
+
+impl<'a, const N: usize> Sampler<'a> for Folded<'_, N> {
+    #[inline(always)]
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]) {
+        let c = dp.region;
+        let height = self.sprite.part.height;
+        let (sy, _) = mapping(y, c.wy0, c.wh, height);
+        let (ry, wy) = self.resample.taps(sy).folded::<N>(height);
+        (self.ry, self.wy) = (ry, wy);
+        // The sprite is read where alpha > 0; the shadow where the frame
+        // shows through, 0 ≤ alpha < 256.
+        let (m, w, cols) = (dp.model, dp.weights, self.cols);
+        for j in 0..N {
+            self.sprite
+                .ensure::<N>(m, w, ry + j, cols, alpha, |a| a > 0);
+            if let Some(sc) = &mut self.shadow {
+                sc.ensure::<N>(m, w, ry + j, cols, alpha, |a| {
+                    (0..ALPHA_ONE as i32).contains(&a)
+                });
             }
+        }
+    }
+
+    #[inline(always)]
+    fn values(&mut self, _dp: &DrawPlane<'_, 'a>, i0: usize, alpha: &[i32], rec: &mut [i16]) {
+        let ry = self.ry;
+        let sprite_rows: [&[i32]; N] = core::array::from_fn(|j| self.sprite.row(ry + j));
+        let shadow_rows: Option<[&[i32]; N]> = self
+            .shadow
+            .as_ref()
+            .map(|sc| core::array::from_fn(|j| sc.row(ry + j)));
+        let cols = &self.cols[i0 * COL_STRIDE..];
+        row_samples::<N>(
+            alpha,
+            cols,
+            &sprite_rows,
+            shadow_rows.as_ref(),
+            &self.wy,
+            rec,
+        );
+    }
+}
+
+/// The reference sampler, for common sizes smaller than the kernel's
+/// support: taps clamped per pixel ([`apply`]), whole rows reconstructed.
+struct Clamped<'c> {
+    resample: Resample,
+    sprite: RowCache<'c>,
+    shadow: Option<RowCache<'c>>,
+    /// Source column of the region's first pixel and the step, Q16.
+    sx0: i64,
+    sx_step: i64,
+    /// The current row's taps.
+    ty: Taps,
+}
+
+impl<'c> Clamped<'c> {
+    fn new(
+        dp: &DrawPlane<'_, '_>,
+        resample: Resample,
+        sprite: RowCache<'c>,
+        shadow: Option<RowCache<'c>>,
+    ) -> Self {
+        let c = dp.region;
+        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, dp.sprite.width);
+        Clamped {
+            resample,
+            sprite,
+            shadow,
+            sx0,
+            sx_step,
+            ty: resample.taps(0),
+        }
+    }
+}
+
+impl<'a> Sampler<'a> for Clamped<'_> {
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, _alpha: &[i32]) {
+        let c = dp.region;
+        let (sy, _) = mapping(y, c.wy0, c.wh, dp.sprite.height);
+        self.ty = self.resample.taps(sy);
+    }
+
+    fn values(&mut self, dp: &DrawPlane<'_, 'a>, i0: usize, alpha: &[i32], rec: &mut [i16]) {
+        let m = alpha.len();
+        let (ra, rest) = rec.split_at_mut(m);
+        let (rs, rsh) = rest.split_at_mut(m);
+        let (model, weights, ty) = (dp.model, dp.weights, self.ty);
+        for (i, &a) in alpha.iter().enumerate() {
+            let mut sh = UNIT;
+            let mut sp = 0;
+            let shaded = a >= 0 && a < ALPHA_ONE as i32 && self.shadow.is_some();
+            if shaded || a > 0 {
+                let tx = self
+                    .resample
+                    .taps(self.sx0 + (i0 + i) as i64 * self.sx_step);
+                if let (true, Some(sc), Some(part)) = (shaded, &mut self.shadow, dp.shadow) {
+                    sh = sc
+                        .sample(model, part, weights, &tx, &ty)
+                        .clamp(0, SHADOW_MAX);
+                }
+                if a > 0 {
+                    sp = self
+                        .sprite
+                        .sample(model, dp.sprite, weights, &tx, &ty)
+                        .clamp(0, SAMPLE_MAX);
+                }
+            }
+            ra[i] = a as i16;
+            rs[i] = sp as i16;
+            rsh[i] = sh as i16;
         }
     }
 }
