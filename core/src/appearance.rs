@@ -212,3 +212,103 @@ fn chunk_var(
     }
     out[..n].copy_from_slice(acc);
 }
+
+#[cfg(test)]
+#[allow(clippy::needless_range_loop)] // pixel coordinates read best as indices
+mod tests {
+    use super::*;
+    use crate::frame::Layout;
+    use crate::testpack::{build, scene};
+
+    /// Element `e` by the formula in the module docs, one term at a time.
+    fn naive(model: &VehicleModel<'_>, e: usize, w: &Weights) -> i32 {
+        let shift = if model.basis_is_i8() { 7 } else { 15 };
+        let mut v = model.mean(e) as i32;
+        for (k, &wk) in w.as_slice().iter().enumerate() {
+            v += (wk as i32 * model.basis(k, e) as i32 + (1 << (shift - 1))) >> shift;
+        }
+        v
+    }
+
+    #[test]
+    fn reconstruction_follows_the_formula_for_every_span() {
+        let b = build(&scene(Layout::Rgb));
+        let pack = b.pack();
+        for v in 0..pack.vehicle_count() {
+            let model = pack.vehicle(v).expect("vehicle");
+            let n = model.elements();
+            let w = Weights::at(&model, 7 * FRAME + 12345, usize::MAX);
+            assert_eq!(w.as_slice().len(), model.components());
+            let mut out = [0i32; 512];
+            // Spans across the 16-element chunks, up to the vector's end.
+            let spans = [
+                (0, n),
+                (0, 1),
+                (3, 16),
+                (5, 17),
+                (n - 17, 17),
+                (n - 1, 1),
+                (16, 33),
+            ];
+            for (start, len) in spans.into_iter().filter(|&(s, l)| s + l <= n) {
+                reconstruct(&model, start, &w, &mut out[..len]);
+                for i in 0..len {
+                    assert_eq!(
+                        out[i],
+                        naive(&model, start + i, &w),
+                        "vehicle {v} element {}",
+                        start + i
+                    );
+                }
+            }
+            let part = model.plane_part(1);
+            let mut row = [0i32; 64];
+            reconstruct_row(&model, part, 1, &w, &mut row[..part.width]);
+            for x in 0..part.width {
+                assert_eq!(row[x], naive(&model, part.start + part.width + x, &w));
+            }
+        }
+    }
+
+    #[test]
+    fn weights_interpolate_between_frames_and_hold_at_the_ends() {
+        let b = build(&scene(Layout::Mono));
+        let pack = b.pack();
+        let model = pack.vehicle(0).expect("vehicle");
+        let (first, len) = model.track_range();
+        let k = model.components();
+        for i in 0..len {
+            let w = Weights::at(&model, (first + i as i64) * FRAME, usize::MAX);
+            for c in 0..k {
+                assert_eq!(w.as_slice()[c], model.weight(i, c), "frame {i}");
+            }
+        }
+        let half = Weights::at(&model, (first + 4) * FRAME + FRAME / 2, usize::MAX);
+        for c in 0..k {
+            let (a, b) = (model.weight(4, c) as i32, model.weight(5, c) as i32);
+            // Rounded to nearest, ties up.
+            assert_eq!(
+                half.as_slice()[c] as i32,
+                a + ((b - a + 1).div_euclid(2)),
+                "c {c}"
+            );
+        }
+        let before = Weights::at(&model, (first - 10) * FRAME, usize::MAX);
+        let after = Weights::at(&model, (first + len as i64 + 10) * FRAME, usize::MAX);
+        for c in 0..k {
+            assert_eq!(before.as_slice()[c], model.weight(0, c));
+            assert_eq!(after.as_slice()[c], model.weight(len - 1, c));
+        }
+        let t = (first + 3) * FRAME + 777;
+        for levels in 0..=k + 1 {
+            let w = Weights::at(&model, t, levels);
+            assert_eq!(w.as_slice().len(), levels.min(k));
+            assert_eq!(
+                Weights::at(&model, t, usize::MAX)
+                    .truncated(levels)
+                    .as_slice(),
+                w.as_slice()
+            );
+        }
+    }
+}

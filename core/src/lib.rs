@@ -38,4 +38,6 @@ pub mod render;
 pub mod resample;
 pub mod scenario;
 pub mod still;
+#[cfg(test)]
+mod testpack;
 pub mod trajectory;

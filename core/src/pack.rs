@@ -918,3 +918,200 @@ impl<'a> VehicleModel<'a> {
         i16::from_le_bytes([self.record[o], self.record[o + 1]])
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testpack::{build, scene, Built, VEHICLES};
+
+    fn yuv() -> Built {
+        build(&scene(Layout::Yuv420))
+    }
+
+    fn err(b: &Built) -> PackError {
+        ScenePack::parse(b.bytes()).expect_err("must not parse")
+    }
+
+    #[test]
+    fn a_good_pack_reads_back_its_fields() {
+        for layout in [Layout::Mono, Layout::Yuv420, Layout::Rgb] {
+            let b = build(&scene(layout));
+            let pack = b.pack();
+            assert_eq!(pack.layout(), layout);
+            assert_eq!((pack.width(), pack.height()), (40, 30));
+            assert_eq!(pack.fps(), (25, 1));
+            assert_eq!(pack.vehicle_count(), VEHICLES.len());
+            assert!(pack.has_occlusion());
+            assert!(pack.is_static(4, 12) && pack.is_static(29, 14));
+            assert!(!pack.is_static(5, 11) && !pack.is_static(5, 15));
+            assert!(!pack.is_static(3, 12) && !pack.is_static(30, 14));
+            assert!(!pack.is_static(40, 12), "outside the frame");
+            let widest = VEHICLES.iter().map(|v| v.common.0).max();
+            assert_eq!(Some(pack.max_common_width()), widest);
+            for (i, spec) in VEHICLES.iter().enumerate() {
+                let m = pack.vehicle(i).expect("vehicle");
+                assert_eq!(m.index(), i);
+                assert_eq!(m.name(), spec.name);
+                assert_eq!(pack.find(spec.name), Some(i));
+                assert_eq!(m.common_size(), spec.common);
+                assert_eq!(m.vertices(), spec.vertices);
+                assert_eq!(m.components(), spec.components);
+                assert_eq!(m.has_shadow(), spec.shadow);
+                assert_eq!(m.basis_is_i8(), spec.basis_i8);
+                assert_eq!(m.path(), (spec.path.0 as i64, spec.path.1 as i64));
+                assert_eq!(m.track_range(), (spec.path.0 as i64, spec.track_len));
+                let win = m.trajectory().window(0).expect("window at 0");
+                assert_eq!(win.x0, (spec.window.0 * 65536.0) as i32);
+                assert_eq!(win.y1, (spec.window.3 * 65536.0) as i32);
+                // The parts tile the appearance vector.
+                let mut next = m.polygon_part().width;
+                for p in 0..layout.planes() {
+                    let part = m.plane_part(p);
+                    assert_eq!(part.start, next);
+                    next += part.width * part.height;
+                }
+                if let Some(s) = m.shadow_part() {
+                    assert_eq!(s.start, next);
+                    next += s.width * s.height;
+                }
+                assert_eq!(next, m.elements());
+            }
+            assert!(pack.vehicle(VEHICLES.len()).is_none());
+            assert!(pack.find("nobody").is_none());
+        }
+    }
+
+    #[test]
+    fn every_truncation_and_a_flipped_bit_are_errors() {
+        let b = yuv();
+        for n in 0..b.len {
+            assert!(ScenePack::parse(&b.bytes()[..n]).is_err(), "{n} bytes");
+        }
+        let mut flipped = Built {
+            buf: b.buf,
+            len: b.len,
+        };
+        flipped.buf[b.len / 2] ^= 0x10;
+        assert!(matches!(err(&flipped), PackError::Checksum { .. }));
+        let mut longer = Built {
+            buf: b.buf,
+            len: b.len + 1,
+        };
+        longer.buf[b.len] = 0;
+        assert!(matches!(err(&longer), PackError::Length { .. }));
+    }
+
+    #[test]
+    fn broken_header_fields_are_named() {
+        let b = yuv();
+        let magic = b.patched(|d| d[hd::MAGIC] = b'X');
+        assert_eq!(err(&magic), PackError::BadMagic);
+        let version = b.patched(|d| d[hd::VERSION] = 2);
+        assert_eq!(err(&version), PackError::Version(2));
+        type Patch = fn(&mut [u8]);
+        let cases: [(&str, Patch, &str); 6] = [
+            (
+                "width 0",
+                |d| d[hd::WIDTH..hd::WIDTH + 2].fill(0),
+                "frame width",
+            ),
+            ("layout 9", |d| d[hd::LAYOUT] = 9, "layout"),
+            ("flag bit 3", |d| d[hd::FLAGS] |= 8, "pack flags"),
+            (
+                "fps 0",
+                |d| d[hd::FPS_DEN..hd::FPS_DEN + 4].fill(0),
+                "frame rate",
+            ),
+            ("header bytes", |d| d[hd::HEADER_BYTES] = 60, "header size"),
+            (
+                "occlusion offset without the flag",
+                |d| d[hd::FLAGS] = 0,
+                "occlusion offset",
+            ),
+        ];
+        for (what, f, field) in cases {
+            match err(&b.patched(f)) {
+                PackError::Invalid { field: got, .. } => assert_eq!(got, field, "{what}"),
+                e => panic!("{what}: {e:?}"),
+            }
+        }
+        let many = b
+            .patched(|d| d[hd::VEHICLES..hd::VEHICLES + 2].copy_from_slice(&2000u16.to_le_bytes()));
+        assert!(matches!(
+            err(&many),
+            PackError::TooLarge {
+                what: "vehicle count",
+                ..
+            }
+        ));
+        let table =
+            b.patched(|d| d[hd::TABLE..hd::TABLE + 4].copy_from_slice(&u32::MAX.to_le_bytes()));
+        assert!(matches!(
+            err(&table),
+            PackError::Truncated {
+                section: "vehicle table",
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn broken_vehicle_fields_are_named() {
+        let b = yuv();
+        let r = b.record(0);
+        let field = |f: &dyn Fn(&mut [u8])| match ScenePack::parse(b.patched(f).bytes()) {
+            Err(PackError::Invalid { field, .. }) => field,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(field(&|d| d[r + vh::NAME] = 0), "vehicle name");
+        assert_eq!(
+            field(&|d| d[r + vh::NAME + 20] = b'x'),
+            "vehicle name padding"
+        );
+        assert_eq!(field(&|d| d[r + vh::VERTICES] = 2), "polygon vertex count");
+        assert_eq!(field(&|d| d[r + vh::FLAGS] |= 4), "vehicle flags");
+        assert_eq!(
+            field(&|d| d[r + vh::TRACK_LEN..r + vh::TRACK_LEN + 4].fill(0)),
+            "track length"
+        );
+        assert_eq!(
+            field(&|d| d[r + vh::PATH_END..r + vh::PATH_END + 4]
+                .copy_from_slice(&(-1i32).to_le_bytes())),
+            "path end"
+        );
+        assert_eq!(
+            field(&|d| d[r + vh::T_REF..r + vh::T_REF + 4]
+                .copy_from_slice(&(1i32 << 25).to_le_bytes())),
+            "t_ref"
+        );
+        // More components than the record's arrays hold.
+        let more = b.patched(|d| d[r + vh::COMPONENTS] += 1);
+        assert!(matches!(
+            err(&more),
+            PackError::Truncated {
+                section: "vehicle arrays",
+                ..
+            }
+        ));
+        let huge = b.patched(|d| d[r + vh::COMPONENTS] = 100);
+        assert!(matches!(
+            err(&huge),
+            PackError::TooLarge {
+                what: "component count",
+                ..
+            }
+        ));
+        // A pole inside the path: 1 + r·t reaches 0 at t = 20 frames.
+        let pole = b.patched(|d| {
+            let o = r + vh::TRAJECTORY + rt::R;
+            d[o..o + 4].copy_from_slice(&(-(1i32 << 30) / 20).to_le_bytes())
+        });
+        assert!(matches!(
+            err(&pole),
+            PackError::PoleInPath {
+                vehicle: 0,
+                coord: 0
+            }
+        ));
+    }
+}

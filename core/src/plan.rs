@@ -437,3 +437,142 @@ impl<const N: usize> FramePlan<N> {
         self.pack == (pack.checksum(), pack.width(), pack.height())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::TimeMap;
+    use crate::testpack::{build, replay, scene};
+
+    #[test]
+    fn placement_follows_the_lane_and_maps_the_models_time() {
+        let b = build(&scene(Layout::Yuv420));
+        let pack = b.pack();
+        let lane = pack.vehicle(0).expect("lane");
+        let mut inst = Instance::replay(0, 0, 0);
+        inst.offset = (3 << 16, -(1 << 15));
+        for f in 0..40u64 {
+            let t = f as i64 * crate::fixed::FRAME;
+            let want = lane
+                .trajectory()
+                .window(t)
+                .map(|w| w.offset(3 << 16, -(1 << 15)));
+            let got = place(&pack, &inst, f);
+            match (got, want) {
+                (Some(p), Some(w)) => {
+                    assert_eq!(p.window, w);
+                    assert_eq!((p.lane_time, p.model_time), (t, t));
+                }
+                (None, Some(w)) => assert!(!w.meets_frame(40, 30), "frame {f}"),
+                (g, w) => panic!("frame {f}: {g:?} vs {w:?}"),
+            }
+        }
+        // Before the start and past the path's end nothing is drawn.
+        let late = Instance {
+            time: TimeMap::constant(5, 0),
+            ..Instance::replay(0, 0, 0)
+        };
+        assert_eq!(place(&pack, &late, 4), None);
+        assert_eq!(place(&pack, &Instance::replay(0, 0, 0), 40), None);
+        // A window pushed off the frame is not drawn.
+        let off = Instance {
+            offset: (100 << 16, 0),
+            ..Instance::replay(0, 0, 0)
+        };
+        assert_eq!(place(&pack, &off, 10), None);
+        // Another model on this lane: the same fraction of its own path.
+        let other = Instance {
+            model: 1,
+            ..Instance::replay(0, 0, 0)
+        };
+        let (m0, m1) = pack.vehicle(1).expect("model").path_times();
+        let first = place(&pack, &other, 6).expect("drawn at 6").model_time;
+        let (p0, p1) = lane.path_times();
+        let t = 6 * crate::fixed::FRAME;
+        assert_eq!(first, m0 + (t - p0) * (m1 - m0) / (p1 - p0));
+    }
+
+    #[test]
+    fn the_plan_holds_the_drawn_instances_in_draw_order() {
+        let b = build(&scene(Layout::Rgb));
+        let pack = b.pack();
+        let mut inst: heapless::Vec<Instance, 8> = replay(&pack);
+        // One never drawn, one the same as the first, one off the frame.
+        let _ = inst.push(Instance {
+            time: TimeMap::constant(1000, 0),
+            ..Instance::replay(1, 0, 0)
+        });
+        let _ = inst.push(inst[0].clone());
+        let _ = inst.push(Instance {
+            offset: (-(200 << 16), 0),
+            ..Instance::replay(2, 0, 0)
+        });
+        for f in [0u64, 9, 25, 38] {
+            let plan = FramePlan::<8>::of(&pack, &inst, f).expect("plan");
+            assert_eq!(plan.frame(), f);
+            let drawn: heapless::Vec<usize, 8> = (0..inst.len())
+                .filter(|&i| place(&pack, &inst[i], f).is_some())
+                .collect();
+            assert_eq!(plan.len(), drawn.len(), "frame {f}");
+            let mut prev = None;
+            for ip in plan.in_draw_order() {
+                assert!(prev < Some(ip.draw_key()), "frame {f}: sorted");
+                prev = Some(ip.draw_key());
+                let i = ip.index();
+                assert!(drawn.contains(&i));
+                assert_eq!(plan.get(i).map(|e| e.index()), Some(i));
+                assert_eq!(Some(*ip.placement()), place(&pack, &inst[i], f));
+                assert_eq!((ip.model(), ip.lane()), (inst[i].model, inst[i].lane));
+                for levels in [0, 1, 2, usize::MAX] {
+                    assert_eq!(
+                        ip.polygon(&pack, levels),
+                        polygon(&pack, &inst[i], f, levels)
+                    );
+                    let model = pack.vehicle(ip.model() as usize).expect("model");
+                    let w = Weights::at(&model, ip.placement().model_time, levels);
+                    assert_eq!(ip.weights(levels).as_slice(), w.as_slice());
+                }
+                let win = ip.window();
+                let v = ip.visible();
+                assert!(!v.is_empty());
+                assert_eq!(v.x0 as i64, (win.x0 as i64 >> 16).max(0));
+                assert_eq!(v.y1 as i64, ((win.y1 as i64 + 0xFFFF) >> 16).min(30));
+            }
+            for i in 0..inst.len() {
+                assert_eq!(plan.get(i).is_some(), drawn.contains(&i));
+            }
+        }
+        // Re-planning in place gives the same plan as a new one.
+        let mut plan = FramePlan::<8>::of(&pack, &inst, 3).expect("plan");
+        plan.update(&pack, &inst, 25).expect("plan");
+        let fresh = FramePlan::<8>::of(&pack, &inst, 25).expect("plan");
+        let keys = |p: &FramePlan<8>| -> heapless::Vec<(i32, u32), 8> {
+            p.in_draw_order().map(|ip| ip.draw_key()).collect()
+        };
+        assert_eq!(keys(&plan), keys(&fresh));
+    }
+
+    #[test]
+    fn plane_clips_cover_the_window_inside_the_plane() {
+        let win = Window {
+            x0: -(3 << 16) + 5,
+            y0: (7 << 16) + (1 << 15),
+            x1: 20 << 16,
+            y1: (31 << 16) + 1,
+        };
+        let luma = PlaneClip::of(&win, 0, (40, 30));
+        assert_eq!((luma.x0, luma.x1, luma.y0, luma.y1), (0, 20, 7, 30));
+        let chroma = PlaneClip::of(&win, 1, (20, 15));
+        assert_eq!((chroma.x0, chroma.x1, chroma.y0, chroma.y1), (0, 10, 3, 15));
+        assert_eq!(luma.rows_in(10, 12), (10, 12));
+        assert_eq!(luma.rows_in(0, 5), (7, 5), "empty: lo >= hi");
+        let flat = Window { y1: win.y0, ..win };
+        assert!(PlaneClip::of(&flat, 0, (40, 30)).is_empty());
+        let beyond = Window {
+            x0: 50 << 16,
+            x1: 60 << 16,
+            ..win
+        };
+        assert!(PlaneClip::of(&beyond, 0, (40, 30)).is_empty());
+    }
+}

@@ -441,3 +441,460 @@ fn draw_instance(
         );
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::needless_range_loop)] // pixel coordinates read best as indices
+mod tests {
+    use super::*;
+    use crate::band::plane_offsets;
+    use crate::frame::Layout;
+    use crate::testpack::{build, replay, scene, VehicleSpec};
+
+    const LAYOUTS: [Layout; 3] = [Layout::Mono, Layout::Yuv420, Layout::Rgb];
+    const KERNELS: [Resample; 3] = [Resample::Nearest, Resample::Bilinear, Resample::Bicubic];
+    /// Bytes of the largest test frame.
+    const FRAME: usize = 4096;
+
+    fn opts(resample: Resample) -> RenderOptions {
+        RenderOptions {
+            resample,
+            ..RenderOptions::default()
+        }
+    }
+
+    /// Frame `f` rendered whole.
+    fn whole(pack: &ScenePack<'_>, inst: &[Instance], f: u64, o: &RenderOptions) -> [u8; FRAME] {
+        let mut buf = [0u8; FRAME];
+        let n = pack.layout().frame_bytes(pack.width(), pack.height());
+        let mut scratch = [0i32; 1024];
+        render_frame(pack, inst, f, o, &mut buf[..n], &mut scratch).expect("renders");
+        buf
+    }
+
+    /// Frame `f` rendered in bands of `rows` from one plan, reassembled.
+    fn banded(
+        pack: &ScenePack<'_>,
+        inst: &[Instance],
+        f: u64,
+        o: &RenderOptions,
+        rows: usize,
+    ) -> [u8; FRAME] {
+        let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
+        let plan = FramePlan::<8>::of(pack, inst, f).expect("plan");
+        let off = plane_offsets(layout, w, h);
+        let mut out = [0u8; FRAME];
+        let mut scratch = [0i32; 1024];
+        let mut y0 = 0;
+        while y0 < h {
+            let y1 = (y0 + rows).min(h);
+            let mut buf = [0u8; FRAME];
+            let n = band_bytes(layout, w, h, y0, y1);
+            let data = &mut buf[..n];
+            render_plan(pack, &plan, o, Band { y0, y1, data }, &mut scratch, None)
+                .expect("renders");
+            for bp in band_planes(layout, w, h, y0, y1) {
+                out[bp.frame_span(off[bp.plane])].copy_from_slice(&buf[bp.span()]);
+            }
+            y0 = y1;
+        }
+        out
+    }
+
+    #[test]
+    fn bands_equal_the_whole_frame() {
+        for layout in LAYOUTS {
+            let b = build(&scene(layout));
+            let pack = b.pack();
+            let inst = replay(&pack);
+            for k in KERNELS {
+                for f in [0, 7, 19, 33] {
+                    let want = whole(&pack, &inst, f, &opts(k));
+                    for rows in [1, 2, 3, 7, 16, 30] {
+                        let got = banded(&pack, &inst, f, &opts(k), rows);
+                        assert!(got == want, "{layout:?} {k:?} frame {f} bands of {rows}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn instances_change_only_pixels_of_their_clips() {
+        for layout in LAYOUTS {
+            let b = build(&scene(layout));
+            let pack = b.pack();
+            let (w, h) = (pack.width(), pack.height());
+            let inst = replay(&pack);
+            let empty = whole(&pack, &[], 0, &opts(Resample::Bicubic));
+            let off = plane_offsets(layout, w, h);
+            for f in [3, 21] {
+                let plan = FramePlan::<8>::of(&pack, &inst, f).expect("plan");
+                assert!(!plan.is_empty(), "frame {f} draws something");
+                let got = whole(&pack, &inst, f, &opts(Resample::Bicubic));
+                let mut changed = 0;
+                for p in 0..layout.planes() {
+                    let (pw, ph) = layout.plane_size(p, w, h);
+                    for y in 0..ph {
+                        for x in 0..pw {
+                            let i = off[p] + y * pw + x;
+                            let inside = plan.instances().iter().any(|ip| {
+                                let c = ip.clip(p);
+                                (c.x0 as usize..c.x1 as usize).contains(&x)
+                                    && (c.y0 as usize..c.y1 as usize).contains(&y)
+                            });
+                            if got[i] != empty[i] {
+                                assert!(inside, "{layout:?} frame {f} plane {p} ({x}, {y})");
+                                changed += 1;
+                            }
+                        }
+                    }
+                }
+                assert!(changed > 0, "{layout:?} frame {f}");
+            }
+        }
+    }
+
+    #[test]
+    fn static_pixels_stay_in_front() {
+        for layout in LAYOUTS {
+            let b = build(&scene(layout));
+            let pack = b.pack();
+            let (w, h) = (pack.width(), pack.height());
+            let off = plane_offsets(layout, w, h);
+            let empty = whole(&pack, &[], 0, &opts(Resample::Bilinear));
+            // Vehicles 0 and 1 cross the gantry's rows 12..15.
+            let inst = replay(&pack);
+            let mut covered = 0;
+            for f in 10..24 {
+                let got = whole(&pack, &inst, f, &opts(Resample::Bilinear));
+                for p in 0..layout.planes() {
+                    let s = layout.shift(p);
+                    let (pw, ph) = layout.plane_size(p, w, h);
+                    for y in 0..ph {
+                        for x in 0..pw {
+                            let i = off[p] + y * pw + x;
+                            if pack.is_static(x << s, y << s) {
+                                assert_eq!(got[i], empty[i], "{layout:?} {f} plane {p} ({x}, {y})");
+                            } else if (12..15).contains(&(y << s)) && got[i] != empty[i] {
+                                covered += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            // Non-static pixels of the gantry's rows are drawn over: the
+            // vehicles do cross it.
+            assert!(covered > 0, "{layout:?}");
+        }
+    }
+
+    /// Two instances of vehicle 0, the second `dy` px lower (nearer) and
+    /// `dx` px to the right.
+    fn pair(dx: i32, dy: i32) -> [Instance; 2] {
+        let a = Instance::replay(0, 0, 0);
+        let mut b = a.clone();
+        b.offset = (dx << 16, dy << 16);
+        [a, b]
+    }
+
+    /// `first` rendered alone, then `second` composited onto it.
+    fn one_then_other(
+        pack: &ScenePack<'_>,
+        first: &Instance,
+        second: &Instance,
+        f: u64,
+    ) -> [u8; FRAME] {
+        let mut buf = whole(
+            pack,
+            core::slice::from_ref(first),
+            f,
+            &RenderOptions::default(),
+        );
+        let n = pack.layout().frame_bytes(pack.width(), pack.height());
+        let onto = RenderOptions {
+            fill_background: false,
+            ..RenderOptions::default()
+        };
+        let mut scratch = [0i32; 1024];
+        render_frame(
+            pack,
+            core::slice::from_ref(second),
+            f,
+            &onto,
+            &mut buf[..n],
+            &mut scratch,
+        )
+        .expect("renders");
+        buf
+    }
+
+    #[test]
+    fn nearer_instances_are_drawn_over_farther_ones() {
+        let b = build(&scene(Layout::Yuv420));
+        let pack = b.pack();
+        let f = 8;
+        let [far, near] = pair(2, 3);
+        let plan = FramePlan::<8>::of(&pack, &[near.clone(), far.clone()], f).expect("plan");
+        let order: heapless::Vec<usize, 8> = plan.in_draw_order().map(|ip| ip.index()).collect();
+        assert_eq!(order.as_slice(), &[1, 0], "the far one (index 1) first");
+        let want = one_then_other(&pack, &far, &near, f);
+        let other = one_then_other(&pack, &near, &far, f);
+        assert!(want != other, "the overlap shows which is on top");
+        for inst in [[far.clone(), near.clone()], [near.clone(), far.clone()]] {
+            assert!(whole(&pack, &inst, f, &RenderOptions::default()) == want);
+        }
+    }
+
+    #[test]
+    fn ties_are_drawn_in_instance_order() {
+        let b = build(&scene(Layout::Mono));
+        let pack = b.pack();
+        let f = 8;
+        let [a, b2] = pair(3, 0);
+        let ab = one_then_other(&pack, &a, &b2, f);
+        let ba = one_then_other(&pack, &b2, &a, f);
+        assert!(ab != ba, "the overlap shows the order");
+        assert!(
+            whole(
+                &pack,
+                &[a.clone(), b2.clone()],
+                f,
+                &RenderOptions::default()
+            ) == ab
+        );
+        assert!(whole(&pack, &[b2, a], f, &RenderOptions::default()) == ba);
+    }
+
+    /// A sink that takes at most `take` bytes a write and fails after
+    /// `limit` bytes in all.
+    struct Sink<'b> {
+        out: &'b mut [u8],
+        at: usize,
+        take: usize,
+        limit: usize,
+    }
+
+    #[derive(Debug)]
+    struct Full;
+
+    impl embedded_io::Error for Full {
+        fn kind(&self) -> embedded_io::ErrorKind {
+            embedded_io::ErrorKind::OutOfMemory
+        }
+    }
+
+    impl core::fmt::Display for Full {
+        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            f.write_str("full")
+        }
+    }
+
+    impl core::error::Error for Full {}
+
+    impl embedded_io::ErrorType for Sink<'_> {
+        type Error = Full;
+    }
+
+    impl embedded_io::Write for Sink<'_> {
+        fn write(&mut self, buf: &[u8]) -> Result<usize, Full> {
+            if self.at >= self.limit {
+                return Err(Full);
+            }
+            let n = buf.len().min(self.take).min(self.limit - self.at);
+            self.out[self.at..self.at + n].copy_from_slice(&buf[..n]);
+            self.at += n;
+            Ok(n)
+        }
+
+        fn flush(&mut self) -> Result<(), Full> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_streamed_frame_is_its_bands_in_order() {
+        for layout in LAYOUTS {
+            let b = build(&scene(layout));
+            let pack = b.pack();
+            let (w, h) = (pack.width(), pack.height());
+            let inst = replay(&pack);
+            let off = plane_offsets(layout, w, h);
+            for rows in [1, 5, 8, 30, 100] {
+                let f = 17;
+                let want = whole(&pack, &inst, f, &RenderOptions::default());
+                let plan = FramePlan::<8>::of(&pack, &inst, f).expect("plan");
+                let mut out = [0u8; FRAME];
+                let mut sink = Sink {
+                    out: &mut out,
+                    at: 0,
+                    take: 33,
+                    limit: FRAME,
+                };
+                let mut buf = [0u8; FRAME];
+                let mut scratch = [0i32; 1024];
+                let n = render_frame_to(
+                    &pack,
+                    &plan,
+                    &RenderOptions::default(),
+                    rows,
+                    &mut buf,
+                    &mut scratch,
+                    None,
+                    &mut sink,
+                )
+                .expect("streams");
+                assert_eq!(n, plan.len());
+                let total = sink.at;
+                assert_eq!(total, layout.frame_bytes(w, h));
+                // Band after band, each plane after plane.
+                let (mut at, mut y0) = (0, 0);
+                while y0 < h {
+                    let y1 = (y0 + rows).min(h);
+                    for bp in band_planes(layout, w, h, y0, y1) {
+                        assert_eq!(
+                            out[at + bp.offset..at + bp.offset + bp.len()],
+                            want[bp.frame_span(off[bp.plane])],
+                            "{layout:?} rows {rows} band {y0}"
+                        );
+                    }
+                    at += band_bytes(layout, w, h, y0, y1);
+                    y0 = y1;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sink_and_buffer_faults_are_errors() {
+        let b = build(&scene(Layout::Yuv420));
+        let pack = b.pack();
+        let plan = FramePlan::<8>::of(&pack, &replay(&pack), 5).expect("plan");
+        let o = RenderOptions::default();
+        let mut out = [0u8; FRAME];
+        let mut buf = [0u8; 2048];
+        let mut scratch = [0i32; 1024];
+        let mut run = |take: usize, limit: usize, rows: usize, buf: &mut [u8]| {
+            let mut sink = Sink {
+                out: &mut out,
+                at: 0,
+                take,
+                limit,
+            };
+            render_frame_to(&pack, &plan, &o, rows, buf, &mut scratch, None, &mut sink)
+        };
+        assert_eq!(
+            run(64, 100, 4, &mut buf),
+            Err(RenderError::Sink(embedded_io::ErrorKind::OutOfMemory))
+        );
+        assert_eq!(
+            run(0, FRAME, 4, &mut buf),
+            Err(RenderError::Sink(embedded_io::ErrorKind::WriteZero))
+        );
+        assert_eq!(
+            run(64, FRAME, 0, &mut buf),
+            Err(RenderError::Rows { y0: 0, y1: 0 })
+        );
+        let need = band_bytes(pack.layout(), pack.width(), pack.height(), 0, 8);
+        assert_eq!(
+            run(64, FRAME, 8, &mut buf[..need - 1]),
+            Err(RenderError::Band {
+                need,
+                have: need - 1
+            })
+        );
+    }
+
+    #[test]
+    fn caller_misuse_is_an_error_not_a_panic() {
+        let b = build(&scene(Layout::Yuv420));
+        let pack = b.pack();
+        let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
+        let inst = replay(&pack);
+        let o = RenderOptions::default();
+        let mut buf = [0u8; FRAME];
+        let mut scratch = [0i32; 1024];
+        let n = band_bytes(layout, w, h, 2, 9);
+        let mut band = |y0: usize, y1: usize, len: usize, words: usize, inst: &[Instance]| {
+            let data = &mut buf[..len];
+            render_band(
+                &pack,
+                inst,
+                0,
+                &o,
+                Band { y0, y1, data },
+                &mut scratch[..words],
+            )
+        };
+        assert_eq!(
+            band(9, 9, 0, 1024, &inst),
+            Err(RenderError::Rows { y0: 9, y1: 9 })
+        );
+        assert_eq!(
+            band(2, 31, n, 1024, &inst),
+            Err(RenderError::Rows { y0: 2, y1: 31 })
+        );
+        assert_eq!(
+            band(2, 9, n + 1, 1024, &inst),
+            Err(RenderError::Band {
+                need: n,
+                have: n + 1
+            })
+        );
+        let need = scratch_words(&pack);
+        assert_eq!(
+            band(2, 9, n, need - 1, &inst),
+            Err(RenderError::ScratchTooSmall {
+                need,
+                have: need - 1
+            })
+        );
+        let mut unknown = inst[0].clone();
+        unknown.lane = 3;
+        assert_eq!(
+            band(2, 9, n, need, &[unknown]),
+            Err(RenderError::UnknownVehicle(3))
+        );
+        let many: [Instance; MAX_INSTANCES + 1] = core::array::from_fn(|_| inst[0].clone());
+        assert_eq!(
+            band(2, 9, n, need, &many),
+            Err(RenderError::TooManyInstances(MAX_INSTANCES + 1))
+        );
+        // A plan holds at most its capacity on screen, and only its pack.
+        assert_eq!(
+            FramePlan::<2>::of(
+                &pack,
+                &[inst[0].clone(), inst[0].clone(), inst[0].clone()],
+                9
+            )
+            .map(|p| p.len()),
+            Err(RenderError::TooManyVisible {
+                visible: 3,
+                capacity: 2
+            })
+        );
+        let other = build(&crate::testpack::PackSpec {
+            vehicles: &[VehicleSpec::new(
+                "one",
+                (4, 4),
+                (1.0, 1.0, 9.0, 9.0),
+                (0.0, 0.0),
+            )],
+            ..scene(Layout::Yuv420)
+        });
+        let plan =
+            FramePlan::<8>::of(&other.pack(), &[Instance::replay(0, 0, 0)], 0).expect("plan");
+        assert!(plan.is_for(&other.pack()) && !plan.is_for(&pack));
+        let data = &mut buf[..n];
+        assert_eq!(
+            render_plan(
+                &pack,
+                &plan,
+                &o,
+                Band { y0: 2, y1: 9, data },
+                &mut scratch,
+                None
+            ),
+            Err(RenderError::PlanMismatch)
+        );
+    }
+}

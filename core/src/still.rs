@@ -345,3 +345,170 @@ impl StillCache {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::band::{band_bytes, band_planes, plane_offsets, Band};
+    use crate::frame::Layout;
+    use crate::plan::FramePlan;
+    use crate::render::{render_frame, render_plan, RenderOptions};
+    use crate::scenario::Instance;
+    use crate::testpack::{build, scene, standing};
+
+    const FRAME: usize = 4096;
+
+    /// Frame `f` of `inst` in bands of `rows` through `cache`, reassembled.
+    fn cached(
+        pack: &ScenePack<'_>,
+        inst: &[Instance],
+        f: u64,
+        o: &RenderOptions,
+        rows: usize,
+        cache: &mut StillCache,
+        arena: &mut [i16],
+    ) -> [u8; FRAME] {
+        let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
+        let plan = FramePlan::<8>::of(pack, inst, f).expect("plan");
+        let off = plane_offsets(layout, w, h);
+        let mut out = [0u8; FRAME];
+        let mut scratch = [0i32; 1024];
+        let mut y0 = 0;
+        while y0 < h {
+            let y1 = (y0 + rows).min(h);
+            let mut buf = [0u8; FRAME];
+            let data = &mut buf[..band_bytes(layout, w, h, y0, y1)];
+            let still = Some((&mut *cache, &mut *arena));
+            render_plan(pack, &plan, o, Band { y0, y1, data }, &mut scratch, still)
+                .expect("renders");
+            for bp in band_planes(layout, w, h, y0, y1) {
+                out[bp.frame_span(off[bp.plane])].copy_from_slice(&buf[bp.span()]);
+            }
+            y0 = y1;
+        }
+        out
+    }
+
+    fn uncached(pack: &ScenePack<'_>, inst: &[Instance], f: u64, o: &RenderOptions) -> [u8; FRAME] {
+        let mut buf = [0u8; FRAME];
+        let n = pack.layout().frame_bytes(pack.width(), pack.height());
+        let mut scratch = [0i32; 1024];
+        render_frame(pack, inst, f, o, &mut buf[..n], &mut scratch).expect("renders");
+        buf
+    }
+
+    #[test]
+    fn cached_frames_equal_uncached_ones() {
+        let mut arena = [0i16; 16 * 1024];
+        for layout in [Layout::Mono, Layout::Yuv420, Layout::Rgb] {
+            let b = build(&scene(layout));
+            let pack = b.pack();
+            // Every vehicle standing still, one of them twice; vehicle 0 also
+            // moving (never cached).
+            let inst = [
+                standing(0, 12),
+                standing(1, 20),
+                standing(2, 9),
+                standing(1, 20),
+                Instance::replay(0, 0, 0),
+            ];
+            for resample in [Resample::Nearest, Resample::Bilinear, Resample::Bicubic] {
+                for rows in [30, 4] {
+                    let o = RenderOptions {
+                        resample,
+                        levels: 2,
+                        ..RenderOptions::default()
+                    };
+                    let slot = StillCache::slot_words_for(&pack, 16, 12);
+                    let mut cache = StillCache::new(slot, 6);
+                    assert!(cache.words() <= arena.len());
+                    let mut hits = 0;
+                    for f in 0..6 {
+                        let got = cached(&pack, &inst, f, &o, rows, &mut cache, &mut arena);
+                        assert!(
+                            got == uncached(&pack, &inst, f, &o),
+                            "{layout:?} {resample:?} frame {f}"
+                        );
+                        if f == 0 {
+                            // Keys seen first get no slot.
+                            assert_eq!(cache.hits(), 0);
+                        }
+                        assert!(f < 3 || cache.hits() > hits, "frame {f} is served");
+                        hits = cache.hits();
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_slot_too_small_or_another_setting_is_not_used() {
+        let b = build(&scene(Layout::Yuv420));
+        let pack = b.pack();
+        let inst = [standing(0, 12), standing(1, 20)];
+        let o = RenderOptions::default();
+        let mut arena = [0i16; 16 * 1024];
+        let mut tiny = StillCache::new(8, 4);
+        for f in 0..4 {
+            let got = cached(&pack, &inst, f, &o, 30, &mut tiny, &mut arena);
+            assert!(got == uncached(&pack, &inst, f, &o));
+        }
+        assert_eq!(tiny.hits(), 0, "8-word slots hold no window");
+        // Filled with K = 1, then rendered with K = 2 and another kernel:
+        // other keys, so the same bytes as uncached.
+        let slot = StillCache::slot_words_for(&pack, 16, 12);
+        let mut cache = StillCache::new(slot, 4);
+        let k1 = RenderOptions { levels: 1, ..o };
+        for f in 0..3 {
+            cached(&pack, &inst, f, &k1, 30, &mut cache, &mut arena);
+        }
+        let served = cache.hits();
+        assert!(served > 0);
+        let bilinear = RenderOptions {
+            resample: Resample::Bilinear,
+            ..o
+        };
+        for other in [o, bilinear] {
+            let got = cached(&pack, &inst, 3, &other, 30, &mut cache, &mut arena);
+            assert!(got == uncached(&pack, &inst, 3, &other));
+        }
+        assert_eq!(cache.hits(), served, "nothing served across settings");
+        cache.clear();
+        cached(&pack, &inst, 4, &k1, 30, &mut cache, &mut arena);
+        assert_eq!(cache.hits(), served, "cleared: seen anew");
+    }
+
+    #[test]
+    fn slot_layouts_tile_the_planes() {
+        let clips = [
+            PlaneClip {
+                x0: 2,
+                x1: 9,
+                y0: 3,
+                y1: 8,
+            },
+            PlaneClip {
+                x0: 1,
+                x1: 5,
+                y0: 1,
+                y1: 4,
+            },
+            PlaneClip::default(),
+        ];
+        let l = SlotLayout::of(&clips);
+        assert_eq!(
+            l.base,
+            [0, 5 * row_words(7), 5 * row_words(7) + 3 * row_words(4)]
+        );
+        assert_eq!(l.words(), l.base[2]);
+        let huge = PlaneClip {
+            x0: 0,
+            x1: u16::MAX,
+            y0: 0,
+            y1: u16::MAX,
+        };
+        assert!(
+            SlotLayout::of(&[huge; 3]).words() >= 3 * (u16::MAX as usize) * (u16::MAX as usize)
+        );
+    }
+}
