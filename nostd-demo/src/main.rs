@@ -1,15 +1,21 @@
 //! Bare-metal style check of `lanesprite-core` on the host: no std, no
-//! alloc, no C runtime. `_start` renders frames 0, 20, 40 and 59 of the
-//! replay of the embedded toy pack band by band (16 rows, so the frame is
-//! only ever built from band buffers), hashes each frame (FNV-1a 64), writes
-//! `frame hash` lines to stdout and exits — through raw Linux syscalls, the
-//! only `unsafe` here.
+//! alloc, no C runtime. `_start` plans frames 0, 20, 40 and 59 of the replay
+//! of the embedded toy pack once each and streams them band by band (16
+//! rows, so the frame is only ever built from band buffers) into an
+//! `embedded_io::Write` sink that hashes (FNV-1a 64) one plane of the
+//! band-after-band stream — once per plane, so the hash is the packed
+//! frame's — then writes `frame hash` lines to stdout and exits, through raw
+//! Linux syscalls, the only `unsafe` here.
 #![no_std]
 #![no_main]
 
 use core::arch::asm;
+use core::convert::Infallible;
+use lanesprite_core::band::{band_bytes, band_planes};
+use lanesprite_core::frame::Layout;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, render_band, Band, RenderOptions};
+use lanesprite_core::plan::FramePlan;
+use lanesprite_core::render::{render_frame_to, scratch_words, RenderOptions};
 use lanesprite_core::scenario::Instance;
 
 static PACK: &[u8] = include_bytes!("../../fixtures/toy/toy-yuv420.lspk");
@@ -20,6 +26,8 @@ const BAND: usize = 16;
 const SCRATCH: usize = 8 * 128 + 256;
 /// Band buffer bytes: 16 rows of a 256-wide 4:2:0 frame.
 const BAND_BYTES: usize = 256 * BAND * 3 / 2;
+/// Instances on screen at most (the plan's capacity).
+const MAX_ON_SCREEN: usize = 8;
 
 fn sys_write(fd: usize, buf: &[u8]) {
     // SAFETY: write(2) reads `buf.len()` bytes from a valid slice; the
@@ -44,41 +52,88 @@ fn hex(v: u64, out: &mut [u8; 16]) {
     }
 }
 
+/// A row sink that hashes the bytes of one plane of a band-after-band
+/// stream (bands of `rows` rows, each band plane after plane) and skips the
+/// others: where a device would send the rows out.
+struct PlaneHash {
+    layout: Layout,
+    width: usize,
+    height: usize,
+    rows: usize,
+    plane: usize,
+    /// The band being received and how many of its bytes came.
+    y0: usize,
+    at: usize,
+    hash: u64,
+}
+
+impl PlaneHash {
+    fn new(pack: &ScenePack<'_>, rows: usize, plane: usize, hash: u64) -> PlaneHash {
+        PlaneHash { layout: pack.layout(), width: pack.width(), height: pack.height(), rows, plane, y0: 0, at: 0, hash }
+    }
+}
+
+impl embedded_io::ErrorType for PlaneHash {
+    type Error = Infallible;
+}
+
+impl embedded_io::Write for PlaneHash {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
+        let (l, w, h) = (self.layout, self.width, self.height);
+        let mut rest = buf;
+        while !rest.is_empty() && self.y0 < h {
+            let y1 = (self.y0 + self.rows).min(h);
+            let n = band_bytes(l, w, h, self.y0, y1);
+            let take = (n - self.at).min(rest.len());
+            if let Some(bp) = band_planes(l, w, h, self.y0, y1).nth(self.plane) {
+                let span = bp.span();
+                for (i, &b) in rest[..take].iter().enumerate() {
+                    if span.contains(&(self.at + i)) {
+                        self.hash ^= b as u64;
+                        self.hash = self.hash.wrapping_mul(0x100000001b3);
+                    }
+                }
+            }
+            self.at += take;
+            rest = &rest[take..];
+            if self.at == n {
+                self.y0 = y1;
+                self.at = 0;
+            }
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> Result<(), Infallible> {
+        Ok(())
+    }
+}
+
 fn run() -> usize {
     let Ok(pack) = ScenePack::parse(PACK) else { return 2 };
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
-    if lanesprite_core::render::scratch_words(&pack) > SCRATCH || band_bytes(layout, w, h, 0, BAND) > BAND_BYTES {
+    if scratch_words(&pack) > SCRATCH || band_bytes(layout, w, h, 0, BAND) > BAND_BYTES {
         return 3;
     }
     let all: [Instance; 8] = core::array::from_fn(|v| Instance::replay(v as u16, 0, 0));
     let inst = &all[..pack.vehicle_count().min(8)];
     let mut scratch = [0i32; SCRATCH];
     let mut band = [0u8; BAND_BYTES];
+    let mut plan = FramePlan::<MAX_ON_SCREEN>::new();
     for f in [0u64, 20, 40, 59] {
-        // Hash the frame in the same order as a packed frame: plane by plane.
-        // Render the frame once per plane and hash that plane's rows of each band.
+        if plan.update(&pack, inst, f).is_err() {
+            return 4;
+        }
+        // Hash the frame in the same order as a packed frame: plane by
+        // plane, streaming the frame once per plane.
         let mut hash: u64 = 0xcbf29ce484222325;
         for p in 0..layout.planes() {
-            let mut y0 = 0;
-            while y0 < h {
-                let y1 = (y0 + BAND).min(h);
-                let n = band_bytes(layout, w, h, y0, y1);
-                if render_band(&pack, inst, f, &RenderOptions::default(), Band { y0, y1, data: &mut band[..n] }, &mut scratch).is_err() {
-                    return 4;
-                }
-                let mut off = 0;
-                for q in 0..p {
-                    let (r0, r1) = lanesprite_core::render::plane_rows(layout, q, h, y0, y1);
-                    off += layout.plane_size(q, w, h).0 * (r1 - r0);
-                }
-                let (r0, r1) = lanesprite_core::render::plane_rows(layout, p, h, y0, y1);
-                let len = layout.plane_size(p, w, h).0 * (r1 - r0);
-                for &b in &band[off..off + len] {
-                    hash ^= b as u64;
-                    hash = hash.wrapping_mul(0x100000001b3);
-                }
-                y0 = y1;
+            let mut sink = PlaneHash::new(&pack, BAND, p, hash);
+            let opts = RenderOptions::default();
+            if render_frame_to(&pack, &plan, &opts, BAND, &mut band, &mut scratch, None, &mut sink).is_err() {
+                return 5;
             }
+            hash = sink.hash;
         }
         let mut line = [b' '; 40];
         let mut n = 0;
