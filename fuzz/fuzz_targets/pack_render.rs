@@ -1,8 +1,9 @@
 //! Arbitrary bytes as a scene pack; whatever parses is rendered: one frame
 //! whole and one band, every vehicle replayed, K and the options from the
-//! input, and the band must equal the same rows of the whole frame; then
-//! every vehicle held still at that time for three frames through a still
-//! cache, each frame equal to an uncached render.
+//! input, and the band must equal the same rows of the whole frame, as must
+//! the frame planned once and streamed band by band into a sink; then every
+//! vehicle held still at that time for three frames through a still cache,
+//! each frame equal to an uncached render.
 //!
 //! Input: `[k, flags, frame_lo, frame_hi, band_y0, band_rows, pack...]`.
 //! `flags` bit 0: reseal the pack (write its length and CRC) so the fuzzer
@@ -11,10 +12,13 @@
 //! 4–7: a pixel offset for every instance (far off screen included).
 #![no_main]
 
+use lanesprite_core::band::{band_bytes, band_planes, plane_offsets};
 use lanesprite_core::checksum::crc32;
+use lanesprite_core::pack::layout::header;
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
 use lanesprite_core::render::{
-    band_bytes, plane_rows, render_band, render_band_with, render_frame, scratch_words, Band,
+    render_band, render_band_with, render_frame, render_frame_to, scratch_words, Band,
     RenderOptions, MAX_INSTANCES,
 };
 use lanesprite_core::resample::Resample;
@@ -31,12 +35,13 @@ fuzz_target!(|data: &[u8]| {
     let (ctl, pack) = data.split_at(PREFIX);
     let mut bytes = pack.to_vec();
     let flags = ctl[1];
-    if flags & 1 != 0 && bytes.len() >= 16 {
+    let (len_at, crc_at) = (header::TOTAL_BYTES, header::CRC);
+    if flags & 1 != 0 && bytes.len() >= crc_at + 4 {
         let n = bytes.len() as u32;
-        bytes[8..12].copy_from_slice(&n.to_le_bytes());
-        bytes[12..16].fill(0);
+        bytes[len_at..len_at + 4].copy_from_slice(&n.to_le_bytes());
+        bytes[crc_at..crc_at + 4].fill(0);
         let c = crc32(&bytes);
-        bytes[12..16].copy_from_slice(&c.to_le_bytes());
+        bytes[crc_at..crc_at + 4].copy_from_slice(&c.to_le_bytes());
     }
     let Ok(pack) = ScenePack::parse(&bytes) else {
         return;
@@ -96,18 +101,38 @@ fuzz_target!(|data: &[u8]| {
     .expect("a parsed pack renders a band");
 
     // The band is the same rows of the whole frame.
-    let (mut frame_off, mut band_off) = (0, 0);
-    for p in 0..layout.planes() {
-        let (pw, ph) = layout.plane_size(p, w, h);
-        let (r0, r1) = plane_rows(layout, p, h, y0, y1);
-        let n = pw * (r1 - r0);
+    let off = plane_offsets(layout, w, h);
+    for bp in band_planes(layout, w, h, y0, y1) {
         assert_eq!(
-            band[band_off..band_off + n],
-            whole[frame_off + r0 * pw..frame_off + r1 * pw],
-            "plane {p}, rows {r0}..{r1}"
+            band[bp.span()],
+            whole[bp.frame_span(off[bp.plane])],
+            "plane {}, rows {:?}",
+            bp.plane,
+            bp.rows
         );
-        band_off += n;
-        frame_off += pw * ph;
+    }
+
+    // Planned once and streamed in bands of `y1 - y0` rows: the bands of
+    // the whole frame, one after another (onto the background only: a
+    // stream has no incoming frame).
+    if opts.fill_background {
+        let plan = FramePlan::<MAX_INSTANCES>::of(&pack, &instances, frame).expect("plans");
+        let rows = y1 - y0;
+        let mut buf = vec![0u8; band_bytes(layout, w, h, 0, rows)];
+        let mut out: Vec<u8> = Vec::new();
+        render_frame_to(&pack, &plan, &opts, rows, &mut buf, &mut scratch, None, &mut out)
+            .expect("a parsed pack streams");
+        let (mut at, mut b0) = (0, 0);
+        while b0 < h {
+            let b1 = (b0 + rows).min(h);
+            for bp in band_planes(layout, w, h, b0, b1) {
+                let got = &out[at + bp.offset..at + bp.offset + bp.len()];
+                assert!(got == &whole[bp.frame_span(off[bp.plane])], "streamed band {b0}");
+            }
+            at += band_bytes(layout, w, h, b0, b1);
+            b0 = b1;
+        }
+        assert_eq!(at, out.len());
     }
 
     // Held still: the cache fills on the second frame and serves the third.

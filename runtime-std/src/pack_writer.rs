@@ -10,6 +10,7 @@
 
 use crate::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
+use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
 use lanesprite_core::pack::{
     FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
     VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
@@ -130,15 +131,18 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         0
     };
     let table = out.len();
-    out.resize(table + 8 * model.vehicles.len(), 0);
-    for (i, v) in model.vehicles.iter().enumerate() {
+    out.resize(table + tb::BYTES * model.vehicles.len(), 0);
+    for i in 0..model.vehicles.len() {
         let rec = vehicle_record(model, i, precision)?;
         let off = out.len() as u32;
-        out[table + 8 * i..table + 8 * i + 4].copy_from_slice(&off.to_le_bytes());
-        out[table + 8 * i + 4..table + 8 * i + 8]
-            .copy_from_slice(&(rec.len() as u32).to_le_bytes());
+        let entry = table + tb::BYTES * i;
+        put(&mut out, entry + tb::RECORD, &off.to_le_bytes());
+        put(
+            &mut out,
+            entry + tb::RECORD_BYTES,
+            &(rec.len() as u32).to_le_bytes(),
+        );
         out.extend_from_slice(&rec);
-        let _ = v;
     }
     let total = out.len();
     if total > u32::MAX as usize {
@@ -149,30 +153,40 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         });
     }
     let h = &mut out[..HEADER_BYTES];
-    h[0..4].copy_from_slice(&MAGIC);
-    h[4..6].copy_from_slice(&VERSION.to_le_bytes());
-    h[6..8].copy_from_slice(&(HEADER_BYTES as u16).to_le_bytes());
-    h[8..12].copy_from_slice(&(total as u32).to_le_bytes());
-    h[16..18].copy_from_slice(&(model.width as u16).to_le_bytes());
-    h[18..20].copy_from_slice(&(model.height as u16).to_le_bytes());
-    h[20] = layout.code();
-    h[21] = if model.occlusion.is_some() {
+    put(h, hd::MAGIC, &MAGIC);
+    put(h, hd::VERSION, &VERSION.to_le_bytes());
+    put(h, hd::HEADER_BYTES, &(HEADER_BYTES as u16).to_le_bytes());
+    put(h, hd::TOTAL_BYTES, &(total as u32).to_le_bytes());
+    put(h, hd::WIDTH, &(model.width as u16).to_le_bytes());
+    put(h, hd::HEIGHT, &(model.height as u16).to_le_bytes());
+    h[hd::LAYOUT] = layout.code();
+    h[hd::FLAGS] = if model.occlusion.is_some() {
         FLAG_OCCLUSION
     } else {
         0
     };
-    h[22..24].copy_from_slice(&(model.vehicles.len() as u16).to_le_bytes());
-    h[24..28].copy_from_slice(&model.fps.0.to_le_bytes());
-    h[28..32].copy_from_slice(&model.fps.1.to_le_bytes());
-    h[32..36].copy_from_slice(&model.source_frames.to_le_bytes());
-    h[36..40].copy_from_slice(&(background as u32).to_le_bytes());
-    h[40..44].copy_from_slice(&(occlusion as u32).to_le_bytes());
-    h[44..48].copy_from_slice(&(table as u32).to_le_bytes());
+    put(
+        h,
+        hd::VEHICLES,
+        &(model.vehicles.len() as u16).to_le_bytes(),
+    );
+    put(h, hd::FPS_NUM, &model.fps.0.to_le_bytes());
+    put(h, hd::FPS_DEN, &model.fps.1.to_le_bytes());
+    put(h, hd::SOURCE_FRAMES, &model.source_frames.to_le_bytes());
+    put(h, hd::BACKGROUND, &(background as u32).to_le_bytes());
+    put(h, hd::OCCLUSION, &(occlusion as u32).to_le_bytes());
+    put(h, hd::TABLE, &(table as u32).to_le_bytes());
+    // The CRC field is still zero: the checksum of the pack with it as 0.
     let mut crc = Crc32::new();
     crc.update(&out);
     let sum = crc.finish();
-    out[12..16].copy_from_slice(&sum.to_le_bytes());
+    put(&mut out, hd::CRC, &sum.to_le_bytes());
     Ok(out)
+}
+
+/// `bytes` into `buf` at `at` (a field of `lanesprite_core::pack::layout`).
+fn put(buf: &mut [u8], at: usize, bytes: &[u8]) {
+    buf[at..at + bytes.len()].copy_from_slice(bytes);
 }
 
 fn vehicle_record(
@@ -216,11 +230,15 @@ fn vehicle_record(
     };
 
     let mut r = vec![0u8; VEHICLE_HEADER_BYTES];
-    r[..name.len()].copy_from_slice(name.as_bytes());
-    r[24..26].copy_from_slice(&(v.common.0 as u16).to_le_bytes());
-    r[26..28].copy_from_slice(&(v.common.1 as u16).to_le_bytes());
-    r[28..30].copy_from_slice(&(v.vertices as u16).to_le_bytes());
-    r[30..32].copy_from_slice(&(k as u16).to_le_bytes());
+    put(&mut r, vh::NAME, name.as_bytes());
+    put(&mut r, vh::COMMON_WIDTH, &(v.common.0 as u16).to_le_bytes());
+    put(
+        &mut r,
+        vh::COMMON_HEIGHT,
+        &(v.common.1 as u16).to_le_bytes(),
+    );
+    put(&mut r, vh::VERTICES, &(v.vertices as u16).to_le_bytes());
+    put(&mut r, vh::COMPONENTS, &(k as u16).to_le_bytes());
     let mut flags = 0u16;
     if v.has_shadow {
         flags |= VFLAG_SHADOW;
@@ -228,13 +246,15 @@ fn vehicle_record(
     if precision == Precision::I8 {
         flags |= VFLAG_BASIS_I8;
     }
-    r[32..34].copy_from_slice(&flags.to_le_bytes());
-    r[36..40].copy_from_slice(&(v.t_ref as i32).to_le_bytes());
+    put(&mut r, vh::FLAGS, &flags.to_le_bytes());
+    put(&mut r, vh::T_REF, &(v.t_ref as i32).to_le_bytes());
     for c in 0..4 {
         let [p, qq, rr] = v.traj[c];
-        let o = 40 + 12 * c;
-        r[o..o + 4].copy_from_slice(&q(p, 65536.0, name, "trajectory p")?.to_le_bytes());
-        r[o + 4..o + 8].copy_from_slice(&q(qq, 65536.0, name, "trajectory q")?.to_le_bytes());
+        let o = vh::TRAJECTORY + rt::BYTES * c;
+        let pq = q(p, 65536.0, name, "trajectory p")?;
+        put(&mut r, o + rt::P, &pq.to_le_bytes());
+        let qq = q(qq, 65536.0, name, "trajectory q")?;
+        put(&mut r, o + rt::Q, &qq.to_le_bytes());
         if rr.abs() >= 2.0 {
             return Err(PackWriteError::OutOfRange {
                 vehicle: name.into(),
@@ -242,25 +262,29 @@ fn vehicle_record(
                 value: rr,
             });
         }
-        r[o + 8..o + 12]
-            .copy_from_slice(&q(rr, (1u64 << 30) as f64, name, "trajectory r")?.to_le_bytes());
+        let rq = q(rr, (1u64 << 30) as f64, name, "trajectory r")?;
+        put(&mut r, o + rt::R, &rq.to_le_bytes());
     }
     let frames = [
-        v.path.0,
-        v.path.1,
-        v.observed.0,
-        v.observed.1,
-        v.track_first,
+        (vh::PATH_START, v.path.0),
+        (vh::PATH_END, v.path.1),
+        (vh::OBSERVED_START, v.observed.0),
+        (vh::OBSERVED_END, v.observed.1),
+        (vh::TRACK_START, v.track_first),
     ];
-    for (j, f) in frames.iter().enumerate() {
-        let f32_ = i32::try_from(*f).map_err(|_| PackWriteError::OutOfRange {
+    for (at, f) in frames {
+        let f32_ = i32::try_from(f).map_err(|_| PackWriteError::OutOfRange {
             vehicle: name.into(),
             what: "frame number",
-            value: *f as f64,
+            value: f as f64,
         })?;
-        r[88 + 4 * j..92 + 4 * j].copy_from_slice(&f32_.to_le_bytes());
+        put(&mut r, at, &f32_.to_le_bytes());
     }
-    r[108..112].copy_from_slice(&(v.coeffs.len() as u32).to_le_bytes());
+    put(
+        &mut r,
+        vh::TRACK_LEN,
+        &(v.coeffs.len() as u32).to_le_bytes(),
+    );
 
     for (e, &m) in v.mean.iter().enumerate() {
         r.extend_from_slice(&sat16(m as f64 * units[e]).to_le_bytes());
