@@ -120,14 +120,26 @@ fuzz_target!(|data: &[u8]| {
         let rows = y1 - y0;
         let mut buf = vec![0u8; band_bytes(layout, w, h, 0, rows)];
         let mut out: Vec<u8> = Vec::new();
-        render_frame_to(&pack, &plan, &opts, rows, &mut buf, &mut scratch, None, &mut out)
-            .expect("a parsed pack streams");
+        render_frame_to(
+            &pack,
+            &plan,
+            &opts,
+            rows,
+            &mut buf,
+            &mut scratch,
+            None,
+            &mut out,
+        )
+        .expect("a parsed pack streams");
         let (mut at, mut b0) = (0, 0);
         while b0 < h {
             let b1 = (b0 + rows).min(h);
             for bp in band_planes(layout, w, h, b0, b1) {
                 let got = &out[at + bp.offset..at + bp.offset + bp.len()];
-                assert!(got == &whole[bp.frame_span(off[bp.plane])], "streamed band {b0}");
+                assert!(
+                    got == &whole[bp.frame_span(off[bp.plane])],
+                    "streamed band {b0}"
+                );
             }
             at += band_bytes(layout, w, h, b0, b1);
             b0 = b1;

@@ -69,7 +69,16 @@ struct PlaneHash {
 
 impl PlaneHash {
     fn new(pack: &ScenePack<'_>, rows: usize, plane: usize, hash: u64) -> PlaneHash {
-        PlaneHash { layout: pack.layout(), width: pack.width(), height: pack.height(), rows, plane, y0: 0, at: 0, hash }
+        PlaneHash {
+            layout: pack.layout(),
+            width: pack.width(),
+            height: pack.height(),
+            rows,
+            plane,
+            y0: 0,
+            at: 0,
+            hash,
+        }
     }
 }
 
@@ -110,7 +119,9 @@ impl embedded_io::Write for PlaneHash {
 }
 
 fn run() -> usize {
-    let Ok(pack) = ScenePack::parse(PACK) else { return 2 };
+    let Ok(pack) = ScenePack::parse(PACK) else {
+        return 2;
+    };
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     if scratch_words(&pack) > SCRATCH || band_bytes(layout, w, h, 0, BAND) > BAND_BYTES {
         return 3;
@@ -130,7 +141,18 @@ fn run() -> usize {
         for p in 0..layout.planes() {
             let mut sink = PlaneHash::new(&pack, BAND, p, hash);
             let opts = RenderOptions::default();
-            if render_frame_to(&pack, &plan, &opts, BAND, &mut band, &mut scratch, None, &mut sink).is_err() {
+            if render_frame_to(
+                &pack,
+                &plan,
+                &opts,
+                BAND,
+                &mut band,
+                &mut scratch,
+                None,
+                &mut sink,
+            )
+            .is_err()
+            {
                 return 5;
             }
             hash = sink.hash;
@@ -233,7 +255,12 @@ pub unsafe extern "C" fn memset(dst: *mut u8, c: i32, n: usize) -> *mut u8 {
 pub unsafe extern "C" fn memcmp(a: *const u8, b: *const u8, n: usize) -> i32 {
     for i in 0..n {
         // SAFETY: the caller guarantees `n` readable bytes at both.
-        let (x, y) = unsafe { (core::ptr::read_volatile(a.add(i)), core::ptr::read_volatile(b.add(i))) };
+        let (x, y) = unsafe {
+            (
+                core::ptr::read_volatile(a.add(i)),
+                core::ptr::read_volatile(b.add(i)),
+            )
+        };
         if x != y {
             return x as i32 - y as i32;
         }
