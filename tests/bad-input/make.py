@@ -3,10 +3,16 @@
 fixtures: `python3 tests/bad-input/make.py` from the repository root.
 What each file is and the message it must give: README.md (the test
 runtime-std/tests/bad_input.rs reads that table)."""
-import os, struct, zlib
+import os, struct, sys, zlib
 
 here = os.path.dirname(os.path.abspath(__file__))
 root = os.path.dirname(os.path.dirname(here))
+# Pack offsets by name: scripts/pack_layout.py mirrors the core's
+# lanesprite_core::pack::layout (generated and checked by
+# core/tests/layout_mirror.rs).
+sys.path.insert(0, os.path.join(root, "scripts"))
+sys.dont_write_bytecode = True
+import pack_layout as L  # noqa: E402
 toy = open(os.path.join(root, "fixtures/toy/toy-yuv420.lspk"), "rb").read()
 
 
@@ -19,9 +25,9 @@ def put(rel, data):
 
 def reseal(b):
     b = bytearray(b)
-    struct.pack_into("<I", b, 8, len(b))
-    b[12:16] = b"\0\0\0\0"
-    struct.pack_into("<I", b, 12, zlib.crc32(bytes(b)))
+    struct.pack_into("<I", b, L.HEADER_TOTAL_BYTES, len(b))
+    b[L.HEADER_CRC:L.HEADER_CRC + 4] = b"\0\0\0\0"
+    struct.pack_into("<I", b, L.HEADER_CRC, zlib.crc32(bytes(b)))
     return bytes(b)
 
 
@@ -34,17 +40,17 @@ def patched(fmt, off, value):
 # ---- packs (lanesprite inspect)
 put("packs/empty.lspk", b"")
 put("packs/truncated.lspk", toy[:1000])
-put("packs/header-only.lspk", toy[:40])
+put("packs/header-only.lspk", toy[:40])  # a cut inside the header
 flip = bytearray(toy)
 flip[len(toy) // 2] ^= 0x10
 put("packs/bit-flipped.lspk", bytes(flip))
-put("packs/wrong-version.lspk", patched("<H", 4, 2))
-put("packs/bad-magic.lspk", b"LSPX" + toy[4:])
-put("packs/oversized-frame.lspk", patched("<H", 16, 9000))
-put("packs/too-many-vehicles.lspk", patched("<H", 22, 2000))
-table = struct.unpack_from("<I", toy, 44)[0]
-rec = struct.unpack_from("<I", toy, table)[0]
-put("packs/too-many-components.lspk", patched("<H", rec + 30, 100))
+put("packs/wrong-version.lspk", patched("<H", L.HEADER_VERSION, 2))
+put("packs/bad-magic.lspk", b"LSPX" + toy[L.HEADER_MAGIC + 4:])
+put("packs/oversized-frame.lspk", patched("<H", L.HEADER_WIDTH, 9000))
+put("packs/too-many-vehicles.lspk", patched("<H", L.HEADER_VEHICLES, 2000))
+table = struct.unpack_from("<I", toy, L.HEADER_TABLE)[0]
+rec = struct.unpack_from("<I", toy, table + L.TABLE_RECORD)[0]
+put("packs/too-many-components.lspk", patched("<H", rec + L.VEHICLE_COMPONENTS, 100))
 put("packs/appended-garbage.lspk", toy + b"\0" * 16)
 put("packs/not-a-pack.lspk", b"P5\n8 6\n255\n" + bytes(48))
 

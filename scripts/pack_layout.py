@@ -1,0 +1,53 @@
+# Generated from core/src/pack/layout.rs (lanesprite_core::pack::layout::ALL)
+# by core/tests/layout_mirror.rs, which checks it; do not edit. Regenerate:
+#   LANESPRITE_BLESS=1 cargo test -p lanesprite-core --test layout_mirror
+"""Byte offsets and sizes of the scene pack format, version 1: GROUP_NAME
+here is lanesprite_core::pack::layout::group::NAME (header offsets from the
+start of the pack, table and vehicle offsets from their entry or record,
+rational offsets from one trajectory coordinate)."""
+
+HEADER_MAGIC = 0
+HEADER_VERSION = 4
+HEADER_HEADER_BYTES = 6
+HEADER_TOTAL_BYTES = 8
+HEADER_CRC = 12
+HEADER_WIDTH = 16
+HEADER_HEIGHT = 18
+HEADER_LAYOUT = 20
+HEADER_FLAGS = 21
+HEADER_VEHICLES = 22
+HEADER_FPS_NUM = 24
+HEADER_FPS_DEN = 28
+HEADER_SOURCE_FRAMES = 32
+HEADER_BACKGROUND = 36
+HEADER_OCCLUSION = 40
+HEADER_TABLE = 44
+HEADER_RESERVED = 48
+HEADER_RESERVED_BYTES = 16
+HEADER_BYTES = 64
+TABLE_RECORD = 0
+TABLE_RECORD_BYTES = 4
+TABLE_BYTES = 8
+VEHICLE_NAME = 0
+VEHICLE_NAME_BYTES = 24
+VEHICLE_COMMON_WIDTH = 24
+VEHICLE_COMMON_HEIGHT = 26
+VEHICLE_VERTICES = 28
+VEHICLE_COMPONENTS = 30
+VEHICLE_FLAGS = 32
+VEHICLE_RESERVED_U16 = 34
+VEHICLE_T_REF = 36
+VEHICLE_TRAJECTORY = 40
+VEHICLE_PATH_START = 88
+VEHICLE_PATH_END = 92
+VEHICLE_OBSERVED_START = 96
+VEHICLE_OBSERVED_END = 100
+VEHICLE_TRACK_START = 104
+VEHICLE_TRACK_LEN = 108
+VEHICLE_RESERVED = 112
+VEHICLE_RESERVED_BYTES = 16
+VEHICLE_ARRAYS = 128
+RATIONAL_P = 0
+RATIONAL_Q = 4
+RATIONAL_R = 8
+RATIONAL_BYTES = 12
