@@ -5,8 +5,8 @@
 //! Per band, for each planned instance back to front that has rows in the
 //! band: its still-cache slot if it has one (a fully stored instance is only
 //! composited), else the planned weights → polygon → for each plane, the
-//! plane path ([`plane`]: reconstruct, rasterise, mask static pixels,
-//! sample, composite) over the window's rows inside the band.
+//! plane path (`render/plane.rs`: reconstruct, rasterise, mask static
+//! pixels, sample, composite) over the window's rows inside the band.
 //!
 //! Memory is the caller's: the band buffer and an `i32` scratch slice of
 //! [`scratch_words`] words. Nothing here allocates or panics on pack data.
