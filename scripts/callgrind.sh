@@ -14,7 +14,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FRAMES=${FRAMES:-4}
-cargo build --quiet --release -p lanesprite --example frame_cost
+cargo build --quiet --release -p lanesprite-testkit --example frame_cost
 bin=target/release/examples/frame_cost
 mkdir -p target/bench-packs
 out=$(mktemp -d)

@@ -2,7 +2,7 @@
 //! fine; a panic, an out-of-memory or a frame of the wrong shape is not.
 #![no_main]
 
-use lanesprite::video::{FrameSource, Y4mSource};
+use lanesprite::io::{FrameSource, Y4mSource};
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 

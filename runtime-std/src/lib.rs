@@ -2,38 +2,38 @@
 //! video into a scene pack, and the streaming runtime that renders scenarios
 //! from a pack through the no_std core (`lanesprite-core`).
 //!
-//! - Analysis ([`pipeline`], built on [`analysis`], [`annotation`],
-//!   [`video`]): median background, occlusion map, rational trajectory fits,
-//!   Kent-corresponded masks, sprites and shadow maps, Gram-matrix PCA,
-//!   stable AR extrapolation; [`model`] holds the unquantised result and
-//!   [`pack_writer`] quantises it into the core's pack format.
-//! - Runtime ([`scenario`], [`labels`], [`pacing`], [`v4l2`], [`cli`]):
-//!   scenario TOML compiled to the core's time maps, Y4M / PNG / V4L2 output,
-//!   free / real-time / triggered pacing, MOTChallenge-style labels.
-//! - Measurement: [`reference`](mod@reference) (the core's maths in f64), [`eval`] (PSNR /
-//!   SSIM against real frames), [`synth`] (a synthetic scene with exact
-//!   truth), [`toy`] and [`benchscene`] (test and benchmark scenes).
+//! Each module is one role (`docs/architecture.md` follows both data flows
+//! file by file):
 //!
-//! The binary's subcommands are `analyze`, `inspect`, `eval`, `render`,
-//! `demo` and `bench`; see the README for what each measured.
+//! - [`analysis`]: a video plus keys → a [`scene::model::SceneModel`]: the
+//!   median background, the occlusion map, trajectories, masks, sprites,
+//!   shadow maps, PCA and extrapolation. Keys come through
+//!   [`analysis::KeySource`] (an annotation file today).
+//! - [`annotation`]: the user's key windows and masks, TOML or LabelMe,
+//!   validated.
+//! - [`scene`]: the unquantised scene model and the pack writer that
+//!   quantises it into the core's byte layout.
+//! - [`scenario`]: scenario TOML and the generators → the core's instances.
+//! - [`runtime`]: the streaming engine (frame by frame through the core),
+//!   ground-truth labels and output pacing, with its own error type.
+//! - [`io`]: frames, video sources and sinks behind one dispatcher (Y4M,
+//!   PNG folders, ffmpeg, V4L2), atomic files, and reading a pack through
+//!   its size limit.
+//! - [`measure`]: accuracy against real frames, and the f64 reference
+//!   renderer.
+//! - [`cli`]: arguments, printing and exit statuses only.
+//!
+//! Test scenes (the synthetic scene, the toy pack, the bench scenes) live in
+//! the `lanesprite-testkit` crate, not here.
 // Image code indexes several planes and kernels by the same loop index;
 // iterator chains would hide that, so the range-loop lint is off here.
 #![allow(clippy::needless_range_loop)]
 pub mod analysis;
 pub mod annotation;
-pub mod benchscene;
 pub mod cli;
-pub mod error;
-pub mod eval;
-pub mod labels;
+pub mod io;
 pub mod limits;
-pub mod model;
-pub mod pacing;
-pub mod pack_writer;
-pub mod pipeline;
-pub mod reference;
+pub mod measure;
+pub mod runtime;
 pub mod scenario;
-pub mod synth;
-pub mod toy;
-pub mod v4l2;
-pub mod video;
+pub mod scene;

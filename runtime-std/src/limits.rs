@@ -6,7 +6,7 @@
 //! |---|---|---|
 //! | scene pack file | [`MAX_PACK_BYTES`] (1 GiB), from `stat` before reading | [`read_file_limited`] |
 //! | pack frame size, vehicles, components, vertices, track | `lanesprite_core::pack::MAX_*` | `ScenePack::parse` |
-//! | video frame width/height | [`crate::video::MAX_DIMENSION`] (8192), from the header | video readers |
+//! | video frame width/height | [`crate::io::MAX_DIMENSION`] (8192), from the header | video readers |
 //! | video frames | [`MAX_VIDEO_FRAMES`] (2^24, the pack's frame-number range) | `pipeline::analyze` |
 //! | annotation file | [`MAX_ANNOTATION_BYTES`] (8 MiB) per file, from `stat` | `annotation::load` |
 //! | annotated vehicles | [`MAX_ANNOTATED_VEHICLES`] (the pack's vehicle limit) | `annotation::load` |

@@ -4,7 +4,7 @@
 //! on every key, keys without masks (proposed from the background
 //! difference), and black / saturated background under a shadow.
 
-use lanesprite::pipeline::{analyze, AnalyzeOptions};
+use lanesprite::analysis::{analyze, AnalyzeOptions};
 use std::path::{Path, PathBuf};
 
 /// A mono clip `w × h` with a bright block `bw × bh` whose top-left is
@@ -75,7 +75,7 @@ fn annotations(dir: &Path, keys: &[(usize, [f64; 4], bool)]) -> PathBuf {
     p
 }
 
-fn finite(model: &lanesprite::model::SceneModel) -> bool {
+fn finite(model: &lanesprite::scene::model::SceneModel) -> bool {
     model.vehicles.iter().all(|v| {
         v.mean
             .iter()
@@ -101,7 +101,7 @@ fn one_usable_frame_gives_the_mean_only() {
     assert_eq!(r.used, 1, "exactly one usable frame");
     assert_eq!(r.k, 0, "one sample: the mean only");
     assert!(finite(&a.model));
-    lanesprite::pack_writer::pack_bytes(&a.model, Default::default()).unwrap();
+    lanesprite::scene::writer::pack_bytes(&a.model, Default::default()).unwrap();
 }
 
 #[test]
@@ -215,7 +215,7 @@ fn keys_without_masks_get_proposed_ones() {
 
 #[test]
 fn colour_in_colour_out() {
-    use lanesprite::video::{write_png, Frame, Layout};
+    use lanesprite::io::{write_png, Frame, Layout};
     let d = tempfile::tempdir().unwrap();
     let frames = d.path().join("frames");
     std::fs::create_dir_all(&frames).unwrap();
@@ -268,7 +268,7 @@ fn colour_in_colour_out() {
         mid(v.plane_range(Layout::Rgb, 0)),
         mid(v.plane_range(Layout::Rgb, 2))
     );
-    let bytes = lanesprite::pack_writer::pack_bytes(&a.model, Default::default()).unwrap();
+    let bytes = lanesprite::scene::writer::pack_bytes(&a.model, Default::default()).unwrap();
     assert_eq!(
         lanesprite_core::pack::ScenePack::parse(&bytes)
             .unwrap()

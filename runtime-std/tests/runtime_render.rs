@@ -237,7 +237,7 @@ fn base_clip_is_composited_and_must_match_the_pack() {
     assert_eq!(y4m_frames(&out), 75);
 
     // A base of another size.
-    use lanesprite::video::{Frame, FrameSink, Layout, VideoInfo, Y4mFileSink};
+    use lanesprite::io::{Frame, FrameSink, Layout, VideoInfo, Y4mFileSink};
     let small = dir.path().join("small.y4m");
     let info = VideoInfo {
         layout: Layout::Yuv420,
@@ -367,7 +367,7 @@ fn a_run_failing_after_the_output_opened_leaves_no_file() {
 #[test]
 fn v4l2_output_without_the_feature_or_device() {
     let dir = tempfile::tempdir().expect("tempdir");
-    if !lanesprite::v4l2::AVAILABLE {
+    if !lanesprite::io::v4l2::AVAILABLE {
         let o = render(&["--scenario", "replay", "-o", "v4l2:/dev/video0"]);
         assert_bad(&o, &["/dev/video0", "--features v4l2"]);
         return;

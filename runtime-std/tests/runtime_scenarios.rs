@@ -5,7 +5,7 @@
 
 mod common;
 use common::*;
-use lanesprite::labels::{Event, Label};
+use lanesprite::runtime::labels::{Event, Label};
 use lanesprite::scenario;
 use lanesprite_core::fixed::FRAME;
 use lanesprite_core::pack::ScenePack;
@@ -28,7 +28,7 @@ fn run_example(name: &str) -> (Vec<Label>, scenario::Scenario, Vec<u8>) {
     assert!(o.status.success(), "{name}: {}", stderr(&o));
     let text = std::fs::read_to_string(&csv).expect("labels");
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some(lanesprite::labels::HEADER));
+    assert_eq!(lines.next(), Some(lanesprite::runtime::labels::HEADER));
     let labels: Vec<Label> = lines.map(|l| Label::parse(l).expect("row")).collect();
     let pack_bytes = std::fs::read(toy_pack()).expect("pack");
     let sc = {
@@ -273,6 +273,6 @@ fn demo_writes_four_scenarios_with_labels_and_contact_sheets() {
             "{n}"
         );
     }
-    let sheet = lanesprite::video::read_png(&out.join("jam-contact.png")).expect("png");
-    assert_eq!(sheet.layout, lanesprite::video::Layout::Rgb);
+    let sheet = lanesprite::io::read_png(&out.join("jam-contact.png")).expect("png");
+    assert_eq!(sheet.layout, lanesprite::io::Layout::Rgb);
 }

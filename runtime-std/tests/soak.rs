@@ -5,8 +5,8 @@
 
 use indicatif::ProgressBar;
 use lanesprite::cli::render::{run_job, Job, Pace};
+use lanesprite::io::{Frame, FrameSink, VideoError};
 use lanesprite::scenario;
-use lanesprite::video::{Frame, FrameSink, VideoError};
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use std::sync::{Arc, Mutex};

@@ -2,12 +2,12 @@
 //! occluder map, fitted windows, replay accuracy.
 
 use lanesprite::analysis::occlusion::mask_iou;
-use lanesprite::pack_writer::Precision;
-use lanesprite::pipeline::{analyze, AnalyzeOptions};
-use lanesprite::synth::{write_y4m, SynthParams, SynthScene};
+use lanesprite::analysis::{analyze, AnalyzeOptions};
+use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
-use lanesprite_tests::*;
+use lanesprite_testkit::synth::{write_y4m, SynthParams, SynthScene};
+use lanesprite_testkit::*;
 use std::path::PathBuf;
 
 #[test]
@@ -44,8 +44,8 @@ fn analysis_recovers_the_synthetic_truth() {
     let iou = mask_iou(&stored, &truth);
     println!("occlusion map IoU {iou:.3} (where vehicles pass)");
     save_png(
-        &lanesprite::video::Frame {
-            layout: lanesprite::video::Layout::Mono,
+        &lanesprite::io::Frame {
+            layout: lanesprite::io::Layout::Mono,
             width: model.width,
             height: model.height,
             planes: vec![stored
@@ -114,7 +114,7 @@ fn analysis_recovers_the_synthetic_truth() {
         if f == 60 {
             let fr = to_frame(model.layout, model.width, model.height, &core);
             save_png(
-                &lanesprite::video::yuv420_to_rgb(&fr),
+                &lanesprite::io::yuv420_to_rgb(&fr),
                 "synth-analysed-replay.png",
                 2,
             );

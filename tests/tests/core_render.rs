@@ -1,13 +1,13 @@
 //! The core renderer against the f64 reference, band equality, goldens.
 
-use lanesprite::pack_writer::Precision;
-use lanesprite::reference;
-use lanesprite::toy::toy_scene;
-use lanesprite::video::Layout;
+use lanesprite::io::Layout;
+use lanesprite::measure::reference;
+use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use lanesprite_core::resample::Resample;
-use lanesprite_tests::*;
+use lanesprite_testkit::toy::toy_scene;
+use lanesprite_testkit::*;
 
 const KERNELS: [Resample; 3] = [Resample::Nearest, Resample::Bilinear, Resample::Bicubic];
 

@@ -4,14 +4,14 @@
 //! of zero area, K = 0, coefficients at ±max, black and saturated pixels
 //! under a shadow.
 
-use lanesprite::model::{SceneModel, VehicleModel};
-use lanesprite::pack_writer::Precision;
-use lanesprite::video::{Frame, Layout};
+use lanesprite::io::{Frame, Layout};
+use lanesprite::scene::model::{SceneModel, VehicleModel};
+use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::Instance;
-use lanesprite_tests::pack_of;
+use lanesprite_testkit::pack_of;
 
 const W: usize = 12;
 const H: usize = 8;

@@ -2,14 +2,14 @@
 //! and compare byte for byte. `LANESPRITE_REGEN=1 cargo test -p
 //! lanesprite-tests --test fixtures_current` rewrites them.
 
-use lanesprite::pack_writer::Precision;
-use lanesprite::synth::truth::{truth_model, TruthOptions};
-use lanesprite::synth::{SynthParams, SynthScene};
-use lanesprite::toy::toy_scene;
-use lanesprite::video::Layout;
+use lanesprite::io::Layout;
+use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
-use lanesprite_tests::{fnv64, pack_of, render_core, replay};
+use lanesprite_testkit::synth::truth::{truth_model, TruthOptions};
+use lanesprite_testkit::synth::{SynthParams, SynthScene};
+use lanesprite_testkit::toy::toy_scene;
+use lanesprite_testkit::{fnv64, pack_of, render_core, replay};
 use std::path::PathBuf;
 
 fn fixtures() -> PathBuf {

@@ -2,13 +2,13 @@
 //! byte, every single flipped byte (with the checksum left stale and with it
 //! recomputed, so the field checks are reached), absurd sizes and offsets.
 
-use lanesprite::pack_writer::Precision;
-use lanesprite::toy::toy_scene;
-use lanesprite::video::Layout;
+use lanesprite::io::Layout;
+use lanesprite::scene::writer::Precision;
 use lanesprite_core::checksum::crc32;
 use lanesprite_core::pack::{PackError, ScenePack};
 use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
-use lanesprite_tests::{pack_of, replay};
+use lanesprite_testkit::toy::toy_scene;
+use lanesprite_testkit::{pack_of, replay};
 
 fn small_pack() -> Vec<u8> {
     pack_of(&toy_scene(Layout::Yuv420, 16, 12, 2, 2, 3), Precision::I16)

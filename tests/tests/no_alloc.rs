@@ -3,15 +3,15 @@
 //! runtime's render loop (base frames in, Y4M out, labels, still cache)
 //! allocates the same whatever the number of frames.
 
-use lanesprite::pack_writer::Precision;
-use lanesprite::toy::toy_scene;
-use lanesprite::video::Layout;
+use lanesprite::io::Layout;
+use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{
     band_bytes, render_band, render_frame, scratch_words, Band, RenderOptions,
 };
 use lanesprite_core::resample::Resample;
-use lanesprite_tests::{pack_of, replay};
+use lanesprite_testkit::toy::toy_scene;
+use lanesprite_testkit::{pack_of, replay};
 use std::alloc::{GlobalAlloc, Layout as AllocLayout, System};
 use std::cell::Cell;
 
@@ -97,8 +97,8 @@ fn rendering_allocates_nothing() {
 /// default still cache (half the vehicles standing still).
 fn run_loop(dir: &std::path::Path, base: &std::path::Path, frames: u64) -> usize {
     use lanesprite::cli::render::{run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
+    use lanesprite::io as video;
     use lanesprite::scenario;
-    use lanesprite::video;
     use lanesprite_core::scenario::TimeMap;
     let model = toy_scene(Layout::Yuv420, 64, 48, 4, 3, 5);
     let bytes = pack_of(&model, Precision::I16);
@@ -144,20 +144,16 @@ fn the_render_loop_allocates_nothing_per_frame() {
     let model = toy_scene(Layout::Yuv420, 64, 48, 4, 3, 5);
     let bytes = pack_of(&model, Precision::I16);
     let pack = ScenePack::parse(&bytes).unwrap();
-    let info = lanesprite::video::VideoInfo {
+    let info = lanesprite::io::VideoInfo {
         layout: Layout::Yuv420,
         width: pack.width(),
         height: pack.height(),
         fps: (30, 1),
         frames: None,
     };
-    let mut sink = lanesprite::video::open_sink(base.to_str().unwrap(), &info).unwrap();
-    let mut f = lanesprite::video::Frame::filled(
-        Layout::Yuv420,
-        pack.width(),
-        pack.height(),
-        [90, 128, 128],
-    );
+    let mut sink = lanesprite::io::open_sink(base.to_str().unwrap(), &info).unwrap();
+    let mut f =
+        lanesprite::io::Frame::filled(Layout::Yuv420, pack.width(), pack.height(), [90, 128, 128]);
     for i in 0..200u8 {
         f.planes[0][0] = i;
         sink.write_frame(&f).unwrap();

@@ -18,10 +18,9 @@
 #![allow(clippy::needless_range_loop)] // the four window coordinates, side by side
 
 use lanesprite::analysis::trajectory_fit::{fit_independent, fit_joint, Key};
-use lanesprite::model::SceneModel;
-use lanesprite::pack_writer::{pack_bytes, Precision};
-use lanesprite::toy::toy_scene;
-use lanesprite::video::Layout;
+use lanesprite::io::Layout;
+use lanesprite::scene::model::SceneModel;
+use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::fixed::{
     div_q16, div_round_i128, mul_q16, round_shift, round_shift_i64, sat_u8, Time,
 };
@@ -31,7 +30,8 @@ use lanesprite_core::render::{place, render_frame, scratch_words, RenderOptions}
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::{Instance, TimeMap};
 use lanesprite_core::trajectory::{Rational, COORD_LIMIT};
-use lanesprite_tests::render_core;
+use lanesprite_testkit::render_core;
+use lanesprite_testkit::toy::toy_scene;
 use proptest::prelude::*;
 
 const Q16: f64 = 65536.0;
@@ -365,7 +365,7 @@ proptest! {
             }
             let units: Vec<f64> = (0..v.elements(m.layout))
                 .map(|e| match v.kind(m.layout, e) {
-                    lanesprite::model::PartKind::Sprite => 128.0,
+                    lanesprite::scene::model::PartKind::Sprite => 128.0,
                     _ => 8192.0,
                 })
                 .collect();

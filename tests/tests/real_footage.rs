@@ -4,10 +4,10 @@
 //! baselines. Skips (and says so) when the footage or ffmpeg is missing.
 
 use lanesprite::analysis::ar::ArMethod;
+use lanesprite::analysis::{analyze, Analysis, AnalyzeOptions};
 use lanesprite::annotation;
-use lanesprite::eval::{evaluate, Score, Setting};
-use lanesprite::pack_writer::{pack_bytes, Precision};
-use lanesprite::pipeline::{analyze, Analysis, AnalyzeOptions};
+use lanesprite::measure::eval::{evaluate, Score, Setting};
+use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::resample::Resample;
 use std::path::PathBuf;
 
@@ -37,7 +37,7 @@ fn clip(name: &str, ann: &str, fps: Option<(u32, u32)>) -> Option<Clip> {
 }
 
 fn between_keys(c: &Clip, a: &Analysis) -> Vec<Vec<i64>> {
-    lanesprite::eval::between_keys(&annotation::load(&c.annotations).unwrap(), a)
+    lanesprite::measure::eval::between_keys(&annotation::load(&c.annotations).unwrap(), a)
 }
 
 fn pooled(v: &[Score]) -> f64 {

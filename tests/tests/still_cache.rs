@@ -2,16 +2,16 @@
 //! occluded instances render the same with and without it, whole and in
 //! bands, with every kernel; and it is actually used for stopped vehicles.
 
-use lanesprite::benchscene::{bench_instances, bench_model, BenchSize};
-use lanesprite::pack_writer::Precision;
-use lanesprite::toy::toy_scene;
-use lanesprite::video::Layout;
+use lanesprite::io::Layout;
+use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::{Instance, TimeMap};
 use lanesprite_core::still::StillCache;
-use lanesprite_tests::*;
+use lanesprite_testkit::benchscene::{bench_instances, bench_model, BenchSize};
+use lanesprite_testkit::toy::toy_scene;
+use lanesprite_testkit::*;
 
 const KERNELS: [Resample; 3] = [Resample::Nearest, Resample::Bilinear, Resample::Bicubic];
 

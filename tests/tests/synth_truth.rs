@@ -2,14 +2,14 @@
 //! ground-truth pack: every resampler, i16 and i8 bases, full K, PSNR inside
 //! the vehicle windows. Writes the pictures to target/test-pictures/.
 
-use lanesprite::pack_writer::Precision;
-use lanesprite::reference;
-use lanesprite::synth::truth::{truth_model, TruthOptions};
-use lanesprite::synth::{SynthParams, SynthScene};
+use lanesprite::measure::reference;
+use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use lanesprite_core::resample::Resample;
-use lanesprite_tests::*;
+use lanesprite_testkit::synth::truth::{truth_model, TruthOptions};
+use lanesprite_testkit::synth::{SynthParams, SynthScene};
+use lanesprite_testkit::*;
 
 #[test]
 fn core_matches_reference_on_the_synthetic_truth_pack() {
@@ -35,13 +35,13 @@ fn core_matches_reference_on_the_synthetic_truth_pack() {
                 if f == 60 && precision == Precision::I16 && resample == Resample::Bicubic {
                     let (w, h) = (model.width, model.height);
                     save_png(
-                        &lanesprite::video::yuv420_to_rgb(&to_frame(model.layout, w, h, &core)),
+                        &lanesprite::io::yuv420_to_rgb(&to_frame(model.layout, w, h, &core)),
                         "synth-core.png",
                         2,
                     );
-                    save_png(&lanesprite::video::yuv420_to_rgb(&refr), "synth-ref.png", 2);
+                    save_png(&lanesprite::io::yuv420_to_rgb(&refr), "synth-ref.png", 2);
                     save_png(
-                        &lanesprite::video::yuv420_to_rgb(&scene.frame(60)),
+                        &lanesprite::io::yuv420_to_rgb(&scene.frame(60)),
                         "synth-input.png",
                         2,
                     );

@@ -6,10 +6,10 @@
 //! unwritable target is a file under `/sys/kernel`, which sysfs refuses to
 //! create even for root.
 
-use lanesprite::pack_writer::Precision;
-use lanesprite::toy::toy_scene;
-use lanesprite::video::{atomic_write, Frame, FrameSink, Layout, VideoInfo, Y4mFileSink};
-use lanesprite_tests::pack_of;
+use lanesprite::io::{atomic_write, Frame, FrameSink, Layout, VideoInfo, Y4mFileSink};
+use lanesprite::scene::writer::Precision;
+use lanesprite_testkit::pack_of;
+use lanesprite_testkit::toy::toy_scene;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
@@ -145,7 +145,7 @@ fn a_full_disk_while_writing_a_y4m_leaves_no_partial_file() {
     }
     Box::new(sink).finish().unwrap();
     assert_eq!(names(d.path()), ["out.y4m"]);
-    let mut src = lanesprite::video::open(&target).unwrap();
+    let mut src = lanesprite::io::open(&target).unwrap();
     for i in 0..5 {
         assert_eq!(
             src.next_frame().unwrap().unwrap().planes[0],

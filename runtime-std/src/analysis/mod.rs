@@ -6,6 +6,8 @@
 //! glues these together lives elsewhere.
 
 pub mod ar;
+pub mod crop;
+mod driver;
 pub mod mask;
 pub mod median;
 pub mod morph;
@@ -13,3 +15,5 @@ pub mod occlusion;
 pub mod pca;
 pub mod polygon;
 pub mod trajectory_fit;
+
+pub use driver::*;

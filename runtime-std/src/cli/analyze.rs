@@ -2,10 +2,10 @@
 
 use super::progress::Bars;
 use crate::analysis::ar::ArMethod;
-use crate::error::CliError;
-use crate::pack_writer::{pack_bytes, Precision};
-use crate::pipeline::{analyze, AnalyzeError, AnalyzeOptions, FitKind};
-use crate::video::{atomic_write, write_gray_png};
+use crate::analysis::{analyze, AnalyzeError, AnalyzeOptions, FitKind};
+use crate::cli::error::CliError;
+use crate::io::{atomic_write, write_gray_png};
+use crate::scene::writer::{pack_bytes, Precision};
 use clap::{Args, ValueEnum};
 use lanesprite_core::resample::Resample;
 use std::io::Write;

@@ -5,14 +5,14 @@
 //! vehicle windows against the real frames, PSNR against the f64 reference
 //! renderer — and an SVG plot of PSNR against frames/s with the Pareto front.
 
-use super::analyze::{parse_fps, ResampleArg};
+use super::analyze::parse_fps;
 use super::progress::Bars;
+use crate::analysis::{analyze, AnalyzeOptions};
 use crate::annotation;
-use crate::error::CliError;
-use crate::eval::{evaluate, Score, Setting};
-use crate::pack_writer::{pack_bytes, Precision};
-use crate::pipeline::{analyze, AnalyzeOptions};
-use crate::video::atomic_write;
+use crate::cli::error::CliError;
+use crate::io::atomic_write;
+use crate::measure::eval::{evaluate, Score, Setting};
+use crate::scene::writer::{pack_bytes, Precision};
 use clap::Args;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
@@ -50,46 +50,6 @@ pub struct BenchArgs {
     pub svg: Option<PathBuf>,
 }
 
-/// Arguments of the hidden `bench-run` (what callgrind measures).
-#[derive(Args, Debug)]
-pub struct BenchRunArgs {
-    /// Scene pack.
-    #[arg(long)]
-    pub scene: PathBuf,
-    /// Levels.
-    #[arg(long)]
-    pub levels: usize,
-    /// Resampler.
-    #[arg(long, value_enum)]
-    pub resample: ResampleArg,
-    /// First frame.
-    #[arg(long)]
-    pub start: u64,
-    /// Frames to render.
-    #[arg(long)]
-    pub frames: u64,
-}
-
-/// Render frames of the replay and nothing else: the unit callgrind counts.
-pub fn run_frames(args: BenchRunArgs) -> Result<(), CliError> {
-    let bytes = std::fs::read(&args.scene).map_err(|e| CliError::bad_input(&args.scene, e))?;
-    let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(&args.scene, e))?;
-    let inst: Vec<Instance> = (0..pack.vehicle_count() as u16)
-        .map(|v| Instance::replay(v, 0, 0))
-        .collect();
-    let mut buf = vec![0u8; pack.layout().frame_bytes(pack.width(), pack.height())];
-    let mut scratch = vec![0i32; scratch_words(&pack)];
-    let opts = RenderOptions {
-        levels: args.levels,
-        resample: args.resample.into(),
-        fill_background: true,
-    };
-    for f in args.start..args.start + args.frames {
-        render_frame(&pack, &inst, f, &opts, &mut buf, &mut scratch).map_err(CliError::failure)?;
-    }
-    Ok(())
-}
-
 struct Row {
     precision: Precision,
     levels: usize,
@@ -110,7 +70,9 @@ fn kernel_name(r: Resample) -> &'static str {
     }
 }
 
-/// Instructions of `lanesprite bench-run` under callgrind.
+/// Instructions of `lanesprite render` of the replay from `start` for
+/// `frames` frames (Y4M to a discarded stdout, no still cache) under
+/// callgrind: the whole command, so the caller subtracts a 0-frame run.
 fn callgrind(
     scene: &std::path::Path,
     levels: usize,
@@ -122,7 +84,8 @@ fn callgrind(
     let out = std::process::Command::new("valgrind")
         .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
         .arg(exe)
-        .args(["bench-run", "--scene"])
+        .args(["render", "--quiet", "--scenario", "replay", "-o", "-"])
+        .args(["--still-cache-mib", "0", "--scene"])
         .arg(scene)
         .args([
             "--levels",
@@ -136,6 +99,7 @@ fn callgrind(
             "--frames",
             &frames.to_string(),
         ])
+        .stdout(std::process::Stdio::null())
         .output()
         .ok()?;
     let err = String::from_utf8_lossy(&out.stderr);
@@ -171,7 +135,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         message: e.to_string(),
     })?;
     let ann = annotation::load(&args.annotations).map_err(|e| CliError::usage(e.to_string()))?;
-    let frames = crate::eval::between_keys(&ann, &a);
+    let frames = crate::measure::eval::between_keys(&ann, &a);
     let mut all: Vec<i64> = frames.iter().flatten().copied().collect();
     all.sort_unstable();
     all.dedup();
@@ -179,7 +143,12 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     let sample: Vec<i64> = all.iter().copied().step_by(8).collect();
     let levels = [0usize, 1, 2, 5, 10, 20];
     let kernels = [Resample::Nearest, Resample::Bilinear, Resample::Bicubic];
-    let tmp = tempfile_path();
+    // A private temporary (O_EXCL, removed on drop), never a predictable path.
+    let tmp = tempfile::Builder::new()
+        .prefix("lanesprite-bench-")
+        .suffix(".lspk")
+        .tempfile()
+        .map_err(|e| CliError::failure(format!("temporary pack: {e}")))?;
     let mut rows = Vec::new();
     for precision in [Precision::I16, Precision::I8] {
         let bytes = pack_bytes(&a.model, precision).map_err(CliError::failure)?;
@@ -196,8 +165,8 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             .collect();
         let scores = evaluate(&bytes, &args.input, fps, &frames, &settings)?;
         if args.callgrind {
-            std::fs::write(&tmp, &bytes)
-                .map_err(|e| CliError::failure(format!("{}: {e}", tmp.display())))?;
+            std::fs::write(tmp.path(), &bytes)
+                .map_err(|e| CliError::failure(format!("{}: {e}", tmp.path().display())))?;
         }
         let inst: Vec<Instance> = (0..pack.vehicle_count() as u16)
             .map(|v| Instance::replay(v, 0, 0))
@@ -228,10 +197,16 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             for &f in sample.iter().step_by(4) {
                 render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch)
                     .map_err(CliError::failure)?;
-                let r =
-                    crate::reference::render(&a.model, &inst, f as u64, set.levels, set.resample);
+                let r = crate::measure::reference::render(
+                    &a.model,
+                    &inst,
+                    f as u64,
+                    set.levels,
+                    set.resample,
+                );
                 for i in &inst {
-                    if let Some((win, _)) = crate::reference::place(&a.model, i, f as u64) {
+                    if let Some((win, _)) = crate::measure::reference::place(&a.model, i, f as u64)
+                    {
                         let x0 = win[0].floor().max(0.0) as usize;
                         let y0 = win[1].floor().max(0.0) as usize;
                         let x1 = (win[2].ceil().max(0.0) as usize).min(w);
@@ -255,8 +230,8 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                 let n = 4u64;
                 let start = sample.get(sample.len() / 2).copied().unwrap_or(0) as u64;
                 match (
-                    callgrind(&tmp, set.levels, set.resample, start, n),
-                    callgrind(&tmp, set.levels, set.resample, start, 0),
+                    callgrind(tmp.path(), set.levels, set.resample, start, n),
+                    callgrind(tmp.path(), set.levels, set.resample, start, 0),
                 ) {
                     (Some(with), Some(without)) => Some((with - without) / n as f64),
                     _ => None,
@@ -281,7 +256,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         }
     }
     eprintln!();
-    let _ = std::fs::remove_file(&tmp);
+    drop(tmp);
     let front = pareto(&rows);
     let mut csv = String::from(
         "precision,levels,resample,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
@@ -312,10 +287,6 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         atomic_write(p, |w| w.write_all(svg.as_bytes()))?;
     }
     Ok(())
-}
-
-fn tempfile_path() -> PathBuf {
-    std::env::temp_dir().join(format!("lanesprite-bench-{}.lspk", std::process::id()))
 }
 
 /// Indices of the settings no other setting beats in both speed and

@@ -2,10 +2,10 @@
 //! built into the binary, each as `<name>.y4m`, `<name>-labels.csv` and
 //! `<name>-contact.png` (eight frames tiled, RGB).
 
+use crate::cli::error::CliError;
 use crate::cli::render::{progress, run_job, Job, LabelFile, Pace};
-use crate::error::CliError;
+use crate::io::{self as video, yuv420_to_rgb, Frame, Layout, VideoInfo};
 use crate::scenario;
-use crate::video::{self, yuv420_to_rgb, Frame, Layout, VideoInfo};
 use clap::Args;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;

@@ -4,11 +4,11 @@
 use super::analyze::{parse_fps, ExtrapolationArg, ResampleArg};
 use super::progress::Bars;
 use crate::analysis::ar::ArMethod;
+use crate::analysis::{analyze, Analysis, AnalyzeOptions, FitKind};
 use crate::annotation;
-use crate::error::CliError;
-use crate::eval::{evaluate, Evaluation, Score, Setting};
-use crate::pack_writer::{pack_bytes, Precision};
-use crate::pipeline::{analyze, Analysis, AnalyzeOptions, FitKind};
+use crate::cli::error::CliError;
+use crate::measure::eval::{evaluate, Evaluation, Score, Setting};
+use crate::scene::writer::{pack_bytes, Precision};
 use clap::{Args, ValueEnum};
 use lanesprite_core::resample::Resample;
 use std::fmt::Write as _;
@@ -86,7 +86,7 @@ fn score(
 /// Usable frames between the first and last key of each vehicle.
 fn key_ranges(args: &EvalArgs, a: &Analysis) -> Result<Vec<Vec<i64>>, CliError> {
     let ann = annotation::load(&args.annotations).map_err(|e| CliError::usage(e.to_string()))?;
-    Ok(crate::eval::between_keys(&ann, a))
+    Ok(crate::measure::eval::between_keys(&ann, a))
 }
 
 /// Analyse with `opts`, score the replay at `settings` (i16) between the
@@ -331,7 +331,7 @@ fn print_table(args: &EvalArgs, names: &[String], rows: &[Row]) -> Result<(), Cl
     }
     crate::say!("{}", out.trim_end());
     if let Some(p) = &args.csv {
-        crate::video::atomic_write(p, |w| w.write_all(csv.as_bytes()))?;
+        crate::io::atomic_write(p, |w| w.write_all(csv.as_bytes()))?;
     }
     Ok(())
 }

@@ -3,8 +3,8 @@
 //! sprite, mask, shadow map and the reconstruction at increasing levels
 //! (the paper's Figures 3, 8 and 9).
 
-use crate::error::CliError;
-use crate::video::{convert, write_png, Frame, Layout};
+use crate::cli::error::CliError;
+use crate::io::{convert, write_png, Frame, Layout};
 use clap::Args;
 use lanesprite_core::appearance::{reconstruct, Weights};
 use lanesprite_core::fixed::{FRAME, SAMPLE_BITS, UNIT};

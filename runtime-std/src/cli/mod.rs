@@ -1,6 +1,6 @@
 //! Command-line interface: the subcommands of DESIGN.md.
 
-use crate::error::CliError;
+use crate::cli::error::CliError;
 use clap::{Parser, Subcommand};
 use std::io::Write;
 
@@ -21,6 +21,7 @@ macro_rules! say {
 pub mod analyze;
 pub mod bench;
 pub mod demo;
+pub mod error;
 pub mod eval;
 pub mod inspect;
 pub mod progress;
@@ -50,9 +51,6 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// The speed/accuracy trade on a real clip: one CSV row per setting, an SVG plot.
     Bench(bench::BenchArgs),
-    /// Render frames of a replay, nothing else (what `bench --callgrind` counts).
-    #[command(hide = true)]
-    BenchRun(bench::BenchRunArgs),
 }
 
 /// Run one parsed command line.
@@ -64,6 +62,5 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Render(a) => render::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Bench(a) => bench::run(a),
-        Command::BenchRun(a) => bench::run_frames(a),
     }
 }

@@ -1,7 +1,7 @@
 //! Progress bars on stderr (indicatif) and a line per finished step, both
 //! only when stderr is a terminal (so a failing run prints one error line).
 
-use crate::pipeline::Progress;
+use crate::analysis::Progress;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::time::Instant;

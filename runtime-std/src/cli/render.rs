@@ -7,12 +7,12 @@
 //! When the reader of a stream output goes away (EPIPE), the run stops
 //! cleanly: one line on stderr, exit status 0, labels of the frames sent kept.
 
-use crate::error::CliError;
-use crate::labels::{Label, Labeller, HEADER};
-use crate::pacing::{Clock, MonotonicClock, Realtime, Timing, Trigger};
+use crate::cli::error::CliError;
+use crate::io::v4l2;
+use crate::io::{self as video, Frame, FrameSink, FrameSource, TempFile, VideoError, VideoInfo};
+use crate::runtime::labels::{Label, Labeller, HEADER};
+use crate::runtime::pacing::{Clock, MonotonicClock, Realtime, Timing, Trigger};
 use crate::scenario::{self, Scenario};
-use crate::v4l2;
-use crate::video::{self, Frame, FrameSink, FrameSource, TempFile, VideoError, VideoInfo};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lanesprite_core::pack::ScenePack;

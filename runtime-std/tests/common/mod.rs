@@ -50,7 +50,7 @@ pub fn have(prog: &str) -> bool {
 
 /// Frames in a Y4M file, read with the library's reader.
 pub fn y4m_frames(p: &Path) -> usize {
-    let mut src = lanesprite::video::open(p).expect("open y4m");
+    let mut src = lanesprite::io::open(p).expect("open y4m");
     let mut n = 0;
     while src.next_frame().expect("frame").is_some() {
         n += 1;

@@ -1,0 +1,246 @@
+//! Owned video frames on the std side, shared by input, analysis and output,
+//! and the streaming video input/output layer.
+//!
+//! Input ([`open`]): a `.y4m` file or `-` (Y4M on stdin), a folder of
+//! numbered PNG/PGM frames, or anything else through an `ffmpeg` child
+//! process. Output ([`open_sink`]): `-` (Y4M on stdout), a `.y4m` file
+//! (written atomically), or a folder of numbered PNGs. Sources hold one
+//! frame at a time. Every failure is a [`VideoError`] whose message is one
+//! line naming the file.
+
+use std::fs::File;
+use std::io::{self, BufReader};
+use std::os::fd::AsFd;
+use std::path::{Path, PathBuf};
+
+pub use lanesprite_core::frame::Layout;
+
+mod atomic;
+mod color;
+mod error;
+mod ffmpeg;
+mod folder;
+mod pgm;
+mod pngio;
+pub mod v4l2;
+mod yuv4mpeg;
+
+pub use atomic::atomic_write;
+pub(crate) use atomic::TempFile;
+pub use color::{convert, rgb_to_yuv420, yuv420_to_rgb};
+pub use error::{VideoError, MAX_DIMENSION};
+pub use ffmpeg::FfmpegSource;
+pub use folder::{FolderSource, PngFolderSink};
+pub use pgm::read_pgm;
+pub use pngio::{read_png, write_gray_png, write_png};
+pub use yuv4mpeg::{Y4mFileSink, Y4mSource, Y4mStreamSink};
+
+/// One decoded frame: `layout.planes()` planes of 8-bit samples, each packed
+/// row after row without padding, at the sizes `Layout::plane_size` gives.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Frame {
+    /// Plane layout.
+    pub layout: Layout,
+    /// Luma (or full-resolution) width in pixels.
+    pub width: usize,
+    /// Luma (or full-resolution) height in pixels.
+    pub height: usize,
+    /// The planes, `planes[p].len() == w_p * h_p`.
+    pub planes: Vec<Vec<u8>>,
+}
+
+impl Frame {
+    /// A frame of `info`'s layout and size with no samples yet: the target
+    /// of a first [`FrameSource::read_into`].
+    pub fn empty(info: &VideoInfo) -> Frame {
+        Frame {
+            layout: info.layout,
+            width: info.width,
+            height: info.height,
+            planes: Vec::new(),
+        }
+    }
+
+    /// A frame with every sample of plane `p` set to `fill[p]`.
+    pub fn filled(layout: Layout, width: usize, height: usize, fill: [u8; 3]) -> Frame {
+        let planes = (0..layout.planes())
+            .map(|p| {
+                let (w, h) = layout.plane_size(p, width, height);
+                vec![fill[p]; w * h]
+            })
+            .collect();
+        Frame {
+            layout,
+            width,
+            height,
+            planes,
+        }
+    }
+
+    /// Size `(width, height)` of plane `p`.
+    pub fn plane_size(&self, p: usize) -> (usize, usize) {
+        self.layout.plane_size(p, self.width, self.height)
+    }
+}
+
+/// What a source delivers: layout, size, frame rate and (when known) length.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VideoInfo {
+    /// Plane layout of every frame.
+    pub layout: Layout,
+    /// Frame width in pixels.
+    pub width: usize,
+    /// Frame height in pixels.
+    pub height: usize,
+    /// Frame rate as `(numerator, denominator)` frames per second.
+    pub fps: (u32, u32),
+    /// Number of frames, when known without reading them all.
+    pub frames: Option<usize>,
+}
+
+/// A stream of frames read one at a time (never a whole video in memory).
+pub trait FrameSource: Send {
+    /// Layout, size, rate and length of the stream.
+    fn info(&self) -> VideoInfo;
+    /// The next frame, `Ok(None)` at the clean end of the stream.
+    fn next_frame(&mut self) -> Result<Option<Frame>, VideoError>;
+
+    /// The next frame into `dst`, reusing its planes (sources that can do so
+    /// allocate nothing once `dst` has the stream's size); `Ok(false)` at the
+    /// clean end of the stream.
+    fn read_into(&mut self, dst: &mut Frame) -> Result<bool, VideoError> {
+        match self.next_frame()? {
+            Some(f) => {
+                *dst = f;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
+}
+
+/// A destination for frames; the output is complete only after `finish`.
+pub trait FrameSink: Send {
+    /// Appends one frame (converted to the output's layout if needed).
+    fn write_frame(&mut self, frame: &Frame) -> Result<(), VideoError>;
+    /// Completes the output (renames a temporary file into place, flushes).
+    fn finish(self: Box<Self>) -> Result<(), VideoError>;
+}
+
+/// Options of [`open_with`].
+#[derive(Clone, Debug)]
+pub struct OpenOptions {
+    /// Replace the frame rate the input declares (e.g. `cdnet-highway.avi`,
+    /// whose header says about 60 fps for 30 fps footage).
+    pub fps_override: Option<(u32, u32)>,
+    /// Ask ffmpeg for grey (`-pix_fmt gray`, Mono frames) instead of 4:2:0;
+    /// only affects ffmpeg inputs.
+    pub gray: bool,
+    /// The ffmpeg program to run (looked up on PATH).
+    pub ffmpeg: PathBuf,
+}
+
+impl Default for OpenOptions {
+    fn default() -> OpenOptions {
+        OpenOptions {
+            fps_override: None,
+            gray: false,
+            ffmpeg: PathBuf::from("ffmpeg"),
+        }
+    }
+}
+
+/// The name stdin and stdout go by in error messages.
+const STDIN: &str = "stdin";
+const STDOUT: &str = "stdout";
+
+fn is_y4m_name(s: &Path) -> bool {
+    s.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("y4m"))
+}
+
+/// Opens `path` as a frame source with default options (see [`open_with`]).
+pub fn open(path: &Path) -> Result<Box<dyn FrameSource>, VideoError> {
+    open_with(path, &OpenOptions::default())
+}
+
+/// Opens `path` as a frame source: `-` is Y4M on stdin, a folder is a
+/// numbered PNG/PGM sequence, `*.y4m` is a Y4M file, anything else is
+/// decoded by ffmpeg.
+pub fn open_with(path: &Path, options: &OpenOptions) -> Result<Box<dyn FrameSource>, VideoError> {
+    let fps = options.fps_override;
+    if path.as_os_str() == "-" {
+        let reader = BufReader::with_capacity(1 << 16, io::stdin());
+        return Ok(Box::new(Y4mSource::new(
+            reader,
+            Path::new(STDIN),
+            fps,
+            None,
+        )?));
+    }
+    let meta = std::fs::metadata(path).map_err(|e| VideoError::io(path, e))?;
+    if meta.is_dir() {
+        return Ok(Box::new(FolderSource::open(path, fps)?));
+    }
+    if is_y4m_name(path) {
+        let file = File::open(path).map_err(|e| VideoError::io(path, e))?;
+        let len = meta.is_file().then_some(meta.len());
+        let reader = BufReader::with_capacity(1 << 16, file);
+        return Ok(Box::new(Y4mSource::new(reader, path, fps, len)?));
+    }
+    Ok(Box::new(FfmpegSource::open(path, options)?))
+}
+
+/// Opens an output for frames described by `info`: `-` streams Y4M to
+/// stdout, `*.y4m` writes a Y4M file atomically, anything else is a folder
+/// (created if missing) of numbered PNGs.
+pub fn open_sink(spec: &str, info: &VideoInfo) -> Result<Box<dyn FrameSink>, VideoError> {
+    if spec == "-" {
+        // Std's stdout is line-buffered: it scans every frame for newlines
+        // (about a byte an instruction). A duplicate of its descriptor as a
+        // plain file, buffered only for the small headers, writes the planes
+        // straight through; the same file description, so the same stream.
+        let name = Path::new(STDOUT);
+        return Ok(match io::stdout().as_fd().try_clone_to_owned() {
+            Ok(fd) => Box::new(Y4mStreamSink::new(
+                io::BufWriter::with_capacity(1 << 16, std::fs::File::from(fd)),
+                name,
+                info,
+            )?),
+            Err(_) => Box::new(Y4mStreamSink::new(io::stdout(), name, info)?),
+        });
+    }
+    let path = Path::new(spec);
+    if spec.starts_with("v4l2:") {
+        return Err(VideoError::unsupported(
+            path,
+            "V4L2 output is not handled by open_sink",
+        ));
+    }
+    if is_y4m_name(path) {
+        return Ok(Box::new(Y4mFileSink::create(path, info)?));
+    }
+    Ok(Box::new(PngFolderSink::create(path, info)?))
+}
+
+/// Checks that `frame`'s planes have the sizes its layout and size imply,
+/// so conversions and encoders never index out of bounds.
+pub(crate) fn check_frame(path: &Path, frame: &Frame) -> Result<(), VideoError> {
+    let ok = frame.planes.len() == frame.layout.planes()
+        && frame.planes.iter().enumerate().all(|(p, plane)| {
+            let (w, h) = frame.plane_size(p);
+            plane.len() == w * h
+        });
+    if ok {
+        Ok(())
+    } else {
+        Err(VideoError::malformed(
+            path,
+            format!(
+                "a {}x{} {:?} frame has planes of the wrong size",
+                frame.width, frame.height, frame.layout
+            ),
+        ))
+    }
+}

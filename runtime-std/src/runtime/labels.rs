@@ -1,0 +1,255 @@
+//! Ground-truth labels: MOTChallenge-style CSV rows
+//! `frame,id,x,y,w,h,visibility,model,event`, one per visible instance per
+//! output frame.
+//!
+//! - `frame` is 1-based (MOT), `id` is the instance index + 1.
+//! - The box is the instance's window clipped to the frame, in pixels with
+//!   two decimals.
+//! - `visibility` is the fraction of the vehicle's polygon area (rasterised
+//!   with the core's soft-edged [`coverage_row`]) that is neither outside the
+//!   frame, nor under a static pixel of the occlusion map, nor under a nearer
+//!   instance (one drawn later in the renderer's back-to-front order).
+//! - `event` is `stopped` (speed 0), `reversing` (speed < 0), `queued` (held
+//!   up by the jam's car-following model), else `moving`.
+
+use crate::scenario::InstanceInfo;
+use lanesprite_core::fixed::ALPHA_ONE;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::raster::coverage_row;
+use lanesprite_core::render::{place, polygon};
+use lanesprite_core::scenario::Instance;
+use std::fmt;
+use std::io::{self, Write};
+use std::sync::Arc;
+
+/// The CSV header line (without newline).
+pub const HEADER: &str = "frame,id,x,y,w,h,visibility,model,event";
+
+/// What a labelled vehicle is doing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Event {
+    /// Driving forwards.
+    Moving,
+    /// Speed 0.
+    Stopped,
+    /// Negative speed: driving against its lane.
+    Reversing,
+    /// Held up in a queue by the car-following model.
+    Queued,
+}
+
+impl fmt::Display for Event {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Event::Moving => "moving",
+            Event::Stopped => "stopped",
+            Event::Reversing => "reversing",
+            Event::Queued => "queued",
+        })
+    }
+}
+
+/// One label row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Label {
+    /// Output frame, 1-based.
+    pub frame: u64,
+    /// Instance index + 1.
+    pub id: usize,
+    /// Box left, pixels.
+    pub x: f64,
+    /// Box top, pixels.
+    pub y: f64,
+    /// Box width, pixels.
+    pub w: f64,
+    /// Box height, pixels.
+    pub h: f64,
+    /// Visible fraction of the polygon, 0..=1.
+    pub visibility: f64,
+    /// Model (appearance) name (shared: a label costs no allocation).
+    pub model: Arc<str>,
+    /// What it is doing.
+    pub event: Event,
+}
+
+impl Label {
+    /// Writes the row (with newline).
+    pub fn write(&self, w: &mut dyn Write) -> io::Result<()> {
+        writeln!(
+            w,
+            "{},{},{:.2},{:.2},{:.2},{:.2},{:.3},{},{}",
+            self.frame,
+            self.id,
+            self.x,
+            self.y,
+            self.w,
+            self.h,
+            self.visibility,
+            self.model,
+            self.event
+        )
+    }
+
+    /// Parses a row written by [`Label::write`] (for tests and tools).
+    pub fn parse(line: &str) -> Option<Label> {
+        let f: Vec<&str> = line.trim().split(',').collect();
+        if f.len() != 9 {
+            return None;
+        }
+        let event = match f[8] {
+            "moving" => Event::Moving,
+            "stopped" => Event::Stopped,
+            "reversing" => Event::Reversing,
+            "queued" => Event::Queued,
+            _ => return None,
+        };
+        Some(Label {
+            frame: f[0].parse().ok()?,
+            id: f[1].parse().ok()?,
+            x: f[2].parse().ok()?,
+            y: f[3].parse().ok()?,
+            w: f[4].parse().ok()?,
+            h: f[5].parse().ok()?,
+            visibility: f[6].parse().ok()?,
+            model: f[7].into(),
+            event,
+        })
+    }
+}
+
+/// Computes labels frame by frame, reusing its buffers.
+pub struct Labeller {
+    levels: usize,
+    /// Coverage (0..=1) of nearer instances per frame pixel.
+    nearer: Vec<f32>,
+    row: Vec<i32>,
+    order: Vec<(i32, usize)>,
+    names: Vec<Arc<str>>,
+}
+
+impl Labeller {
+    /// A labeller for `pack`, measuring polygons reconstructed with `levels`.
+    pub fn new(pack: &ScenePack<'_>, levels: usize) -> Labeller {
+        Labeller {
+            levels,
+            nearer: vec![0.0; pack.width() * pack.height()],
+            row: Vec::new(),
+            order: Vec::new(),
+            names: (0..pack.vehicle_count())
+                .map(|v| {
+                    pack.vehicle(v)
+                        .map_or(Arc::from(""), |m| Arc::from(m.name()))
+                })
+                .collect(),
+        }
+    }
+
+    /// Appends the labels of output frame `frame` (0-based; written 1-based
+    /// as `label_frame`) to `out`, in id order.
+    pub fn frame(
+        &mut self,
+        pack: &ScenePack<'_>,
+        instances: &[Instance],
+        info: &[InstanceInfo],
+        frame: u64,
+        label_frame: u64,
+        out: &mut Vec<Label>,
+    ) {
+        let (fw, fh) = (pack.width(), pack.height());
+        self.order.clear();
+        for (i, inst) in instances.iter().enumerate() {
+            if let Some(pl) = place(pack, inst, frame) {
+                self.order.push((pl.window.y1, i));
+            }
+        }
+        // The renderer's order: farther (smaller bottom) first, ties by index.
+        self.order.sort_unstable();
+        self.nearer.iter_mut().for_each(|v| *v = 0.0);
+        let first = out.len();
+        // Nearest first, so `nearer` holds what covers each one.
+        for k in (0..self.order.len()).rev() {
+            let i = self.order[k].1;
+            let inst = &instances[i];
+            let Some(pl) = place(pack, inst, frame) else {
+                continue;
+            };
+            let win = pl.window;
+            let px = |q: i32| q as f64 / 65536.0;
+            let (x0, y0) = (px(win.x0).max(0.0), px(win.y0).max(0.0));
+            let (x1, y1) = (px(win.x1).min(fw as f64), px(win.y1).min(fh as f64));
+            if x1 <= x0 || y1 <= y0 {
+                continue;
+            }
+            let mut total = 0f64;
+            let mut visible = 0f64;
+            if let Some(poly) = polygon(pack, inst, frame, self.levels) {
+                let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
+                for &(x, y) in poly.iter() {
+                    bx0 = bx0.min(x >> 16);
+                    by0 = by0.min(y >> 16);
+                    bx1 = bx1.max((x >> 16) + 1);
+                    by1 = by1.max((y >> 16) + 1);
+                }
+                let wide = (bx1 - bx0).max(0) as usize;
+                // Polygons far outside the frame are clipped to a margin.
+                let (by0, by1) = (by0.max(-(fh as i32)), by1.min(2 * fh as i32));
+                if wide > 0 && wide <= 4 * fw + 64 {
+                    self.row.resize(wide, 0);
+                    for y in by0..by1 {
+                        coverage_row(&poly, y as i64, bx0 as i64, &mut self.row);
+                        let inside_y = y >= 0 && (y as usize) < fh;
+                        for (j, &a) in self.row.iter().enumerate() {
+                            if a <= 0 {
+                                continue;
+                            }
+                            let a = a as f32 / ALPHA_ONE as f32;
+                            total += a as f64;
+                            let x = bx0 as i64 + j as i64;
+                            if !inside_y || x < 0 || x as usize >= fw {
+                                continue;
+                            }
+                            let (xu, yu) = (x as usize, y as usize);
+                            let n = &mut self.nearer[yu * fw + xu];
+                            if !pack.is_static(xu, yu) {
+                                visible += (a * (1.0 - *n)) as f64;
+                            }
+                            *n = 1.0 - (1.0 - *n) * (1.0 - a);
+                        }
+                    }
+                }
+            }
+            let visibility = if total > 0.0 {
+                (visible / total).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let speed = inst.time.speed(frame);
+            let queued = info.get(i).is_some_and(|inf| inf.is_queued(frame));
+            let event = if queued {
+                Event::Queued
+            } else if speed == 0 {
+                Event::Stopped
+            } else if speed < 0 {
+                Event::Reversing
+            } else {
+                Event::Moving
+            };
+            out.push(Label {
+                frame: label_frame,
+                id: i + 1,
+                x: x0,
+                y: y0,
+                w: x1 - x0,
+                h: y1 - y0,
+                visibility,
+                model: self
+                    .names
+                    .get(inst.model as usize)
+                    .cloned()
+                    .unwrap_or_else(|| Arc::from("")),
+                event,
+            });
+        }
+        out[first..].sort_by_key(|l| l.id);
+    }
+}

@@ -1,0 +1,285 @@
+//! Render `--frames N` frames of one benchmark setting and report the cost:
+//! wall time per frame, an FNV-1a hash of the last frame (to check that an
+//! optimisation kept the bytes), scratch and band memory. Run under
+//! `valgrind --tool=callgrind --toggle-collect=*render_frames*` (see
+//! `scripts/callgrind.sh`) for instructions per frame.
+//!
+//! ```text
+//! cargo run --release -p lanesprite --example frame_cost -- \
+//!     --scene pal --vehicles 50 --levels 20 --precision i16 \
+//!     --resample bilinear --band 0 --frames 10
+//! ```
+//!
+//! `--pack FILE` caches the benchmark pack, `--scenario FILE` writes the same
+//! instances as a scenario file, `--windows FILE` writes the windows drawn at
+//! output frame 0 as `x y w h` lines of luma pixels (used by
+//! `scripts/peer-ffmpeg.sh` to size and place its sprites).
+#![allow(clippy::needless_range_loop)]
+
+use lanesprite::scene::writer::{pack_bytes, Precision};
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::render::{band_bytes, place, render_band, scratch_words, Band, RenderOptions};
+use lanesprite_core::resample::Resample;
+use lanesprite_core::scenario::Instance;
+use lanesprite_testkit::benchscene::{bench_instances, bench_model, BenchSize, BENCH_RUN};
+use std::time::Instant;
+
+struct Args {
+    scene: BenchSize,
+    vehicles: usize,
+    levels: usize,
+    precision: Precision,
+    resample: Resample,
+    band: usize,
+    frames: u64,
+    pack: Option<String>,
+    dump: Option<String>,
+    scenario: Option<String>,
+    windows: Option<String>,
+}
+
+fn parse() -> Result<Args, String> {
+    let mut a = Args {
+        scene: BenchSize::Pal,
+        vehicles: 10,
+        levels: 20,
+        precision: Precision::I16,
+        resample: Resample::Bilinear,
+        band: 0,
+        frames: 10,
+        pack: None,
+        dump: None,
+        scenario: None,
+        windows: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(k) = it.next() {
+        let v = it.next().ok_or(format!("{k} needs a value"))?;
+        let num = |v: &str| v.parse::<usize>().map_err(|e| format!("{k} {v}: {e}"));
+        match k.as_str() {
+            "--scene" => a.scene = BenchSize::parse(&v).ok_or("--scene pal|qvga")?,
+            "--vehicles" => a.vehicles = num(&v)?,
+            "--levels" => a.levels = num(&v)?,
+            "--precision" => {
+                a.precision = match v.as_str() {
+                    "i16" => Precision::I16,
+                    "i8" => Precision::I8,
+                    _ => return Err("--precision i16|i8".into()),
+                }
+            }
+            "--resample" => {
+                a.resample = match v.as_str() {
+                    "nearest" => Resample::Nearest,
+                    "bilinear" => Resample::Bilinear,
+                    "bicubic" => Resample::Bicubic,
+                    _ => return Err("--resample nearest|bilinear|bicubic".into()),
+                }
+            }
+            "--band" => a.band = num(&v)?,
+            "--frames" => a.frames = num(&v)? as u64,
+            "--pack" => a.pack = Some(v),
+            "--dump" => a.dump = Some(v),
+            "--scenario" => a.scenario = Some(v),
+            "--windows" => a.windows = Some(v),
+            _ => return Err(format!("unknown option {k}")),
+        }
+    }
+    Ok(a)
+}
+
+/// The measured region (callgrind collects inside this function only).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn render_frames(
+    pack: &ScenePack<'_>,
+    inst: &[Instance],
+    opts: &RenderOptions,
+    band_rows: usize,
+    frames: u64,
+    frame: &mut [u8],
+    band: &mut [u8],
+    scratch: &mut [i32],
+) -> usize {
+    let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
+    let mut drawn = 0;
+    for f in 0..frames {
+        let f = f % BENCH_RUN as u64;
+        if band_rows == 0 {
+            let bb = band_bytes(layout, w, h, 0, h);
+            drawn = render_band(
+                pack,
+                inst,
+                f,
+                opts,
+                Band {
+                    y0: 0,
+                    y1: h,
+                    data: &mut frame[..bb],
+                },
+                scratch,
+            )
+            .expect("render");
+        } else {
+            // Bands rendered one after another; each is copied into the frame
+            // (as a device would send it out) so the hash covers all of them.
+            let mut planes_off = [0usize; 3];
+            let mut acc = 0;
+            for p in 0..layout.planes() {
+                planes_off[p] = acc;
+                let (pw, ph) = layout.plane_size(p, w, h);
+                acc += pw * ph;
+            }
+            let mut y0 = 0;
+            while y0 < h {
+                let y1 = (y0 + band_rows).min(h);
+                let n = band_bytes(layout, w, h, y0, y1);
+                drawn = render_band(
+                    pack,
+                    inst,
+                    f,
+                    opts,
+                    Band {
+                        y0,
+                        y1,
+                        data: &mut band[..n],
+                    },
+                    scratch,
+                )
+                .expect("render");
+                let mut off = 0;
+                for p in 0..layout.planes() {
+                    let (r0, r1) = lanesprite_core::render::plane_rows(layout, p, h, y0, y1);
+                    let pw = layout.plane_size(p, w, h).0;
+                    let len = pw * (r1 - r0);
+                    let dst = planes_off[p] + r0 * pw;
+                    frame[dst..dst + len].copy_from_slice(&band[off..off + len]);
+                    off += len;
+                }
+                y0 = y1;
+            }
+        }
+    }
+    drawn
+}
+
+fn fnv64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+fn main() {
+    let a = match parse() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("frame_cost: {e}");
+            std::process::exit(2);
+        }
+    };
+    let bytes = match &a.pack {
+        Some(path) if std::path::Path::new(path).exists() => {
+            std::fs::read(path).expect("read pack")
+        }
+        other => {
+            let b = pack_bytes(&bench_model(a.scene), a.precision).expect("bench pack");
+            if let Some(path) = other {
+                std::fs::write(path, &b).expect("write pack cache");
+            }
+            b
+        }
+    };
+    let pack = ScenePack::parse(&bytes).expect("parse");
+    let inst = bench_instances(a.vehicles);
+    if let Some(path) = &a.scenario {
+        // The same instances as a scenario file, so `lanesprite render` can
+        // be timed on exactly this load (scripts/peer-ffmpeg.sh). Times and
+        // speeds are dyadic, printed exactly, and compile back to the same
+        // Q16 values.
+        let mut toml = format!(
+            "frames = {}\nseed = 1\n",
+            lanesprite_testkit::benchscene::BENCH_RUN
+        );
+        for i in &inst {
+            let name = pack.vehicle(i.model as usize).expect("model").name();
+            let lane = pack.vehicle(i.lane as usize).expect("lane").name();
+            let t0 = i.time.source_time(0).expect("starts at 0") as f64 / 65536.0;
+            let speed = i.time.speed(0) as f64 / 65536.0;
+            toml.push_str(&format!(
+                "[[instance]]\nmodel = \"{name}\"\nlane = \"{lane}\"\nstart = 0\nt0 = {t0:.17}\nspeed = {speed:.17}\n"
+            ));
+        }
+        std::fs::write(path, toml).expect("write scenario");
+    }
+    if let Some(path) = &a.windows {
+        // The window of every instance drawn at output frame 0, one
+        // `x y w h` line each in luma pixels: left/top rounded down,
+        // width/height rounded to nearest, then clipped to the frame;
+        // windows that clip to nothing are left out.
+        let (fw, fh) = (pack.width() as i64, pack.height() as i64);
+        let mut out = String::new();
+        for i in &inst {
+            let Some(p) = place(&pack, i, 0) else {
+                continue;
+            };
+            let win = p.window;
+            let x0 = (win.x0 as i64) >> 16;
+            let y0 = (win.y0 as i64) >> 16;
+            let x1 = x0 + ((win.width() as i64 + 0x8000) >> 16);
+            let y1 = y0 + ((win.height() as i64 + 0x8000) >> 16);
+            let (x0, y0, x1, y1) = (x0.max(0), y0.max(0), x1.min(fw), y1.min(fh));
+            if x1 > x0 && y1 > y0 {
+                out.push_str(&format!("{x0} {y0} {} {}\n", x1 - x0, y1 - y0));
+            }
+        }
+        std::fs::write(path, out).expect("write windows");
+    }
+    let opts = RenderOptions {
+        levels: a.levels,
+        resample: a.resample,
+        fill_background: true,
+    };
+    let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
+    let mut frame = vec![0u8; layout.frame_bytes(w, h)];
+    let band_rows = a.band.min(h);
+    let mut band = vec![
+        0u8;
+        if band_rows > 0 {
+            band_bytes(layout, w, h, 0, band_rows)
+        } else {
+            0
+        }
+    ];
+    let mut scratch = vec![0i32; scratch_words(&pack)];
+    let t = Instant::now();
+    let drawn = render_frames(
+        &pack,
+        &inst,
+        &opts,
+        band_rows,
+        a.frames,
+        &mut frame,
+        &mut band,
+        &mut scratch,
+    );
+    let dt = t.elapsed().as_secs_f64();
+    if let Some(path) = &a.dump {
+        // Luma of the last frame as a binary PGM, for a look.
+        let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+        pgm.extend_from_slice(&frame[..w * h]);
+        std::fs::write(path, pgm).expect("write dump");
+    }
+    println!(
+        "frames {} drawn {} ms/frame {:.3} fps {:.1} hash {:016x} scratch_bytes {} band_bytes {} pack_bytes {}",
+        a.frames,
+        drawn,
+        1e3 * dt / a.frames.max(1) as f64,
+        a.frames as f64 / dt,
+        fnv64(&frame),
+        4 * scratch.len(),
+        band.len(),
+        bytes.len()
+    );
+}
