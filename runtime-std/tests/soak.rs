@@ -3,9 +3,8 @@
 //! not wrap or drift — output frame 10^6 (the loop has 100 frames) equals
 //! output frame 0 byte for byte — and memory stays flat.
 
-use indicatif::ProgressBar;
-use lanesprite::cli::render::{run_job, Job, Pace};
 use lanesprite::io::{Frame, FrameSink, VideoError};
+use lanesprite::runtime::{run_job, Job, Pace, DEFAULT_STILL_MIB};
 use lanesprite::scenario;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
@@ -88,7 +87,7 @@ fn a_million_frames_do_not_drift_or_grow() {
         trigger: None,
         base: None,
         report_timing: false,
-        still_bytes: lanesprite::cli::render::DEFAULT_STILL_MIB << 20,
+        still_bytes: DEFAULT_STILL_MIB << 20,
     };
     let t = std::time::Instant::now();
     let rss0 = rss();
@@ -98,7 +97,6 @@ fn a_million_frames_do_not_drift_or_grow() {
         Box::new(Counting(seen.clone(), Vec::new())),
         None,
         |_, _| {},
-        &ProgressBar::hidden(),
     )
     .unwrap();
     let s = seen.lock().unwrap();

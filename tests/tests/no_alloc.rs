@@ -96,8 +96,8 @@ fn rendering_allocates_nothing() {
 /// onto base frames read from `base`, to a Y4M file, with labels and the
 /// default still cache (half the vehicles standing still).
 fn run_loop(dir: &std::path::Path, base: &std::path::Path, frames: u64) -> usize {
-    use lanesprite::cli::render::{run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
     use lanesprite::io as video;
+    use lanesprite::runtime::{run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
     use lanesprite::scenario;
     use lanesprite_core::scenario::TimeMap;
     let model = toy_scene(Layout::Yuv420, 64, 48, 4, 3, 5);
@@ -129,9 +129,7 @@ fn run_loop(dir: &std::path::Path, base: &std::path::Path, frames: u64) -> usize
         report_timing: false,
         still_bytes: DEFAULT_STILL_MIB << 20,
     };
-    let bar = indicatif::ProgressBar::hidden();
-    let (summary, allocs) =
-        count(|| run_job(&pack, job, sink, Some(labels), |_, _| {}, &bar).unwrap());
+    let (summary, allocs) = count(|| run_job(&pack, job, sink, Some(labels), |_, _| {}).unwrap());
     assert_eq!(summary.frames, frames);
     allocs
 }

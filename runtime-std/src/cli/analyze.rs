@@ -2,7 +2,7 @@
 
 use super::progress::Bars;
 use crate::analysis::ar::ArMethod;
-use crate::analysis::{analyze, AnalyzeError, AnalyzeOptions, FitKind};
+use crate::analysis::{analyze, AnalyzeOptions, FitKind};
 use crate::cli::error::CliError;
 use crate::io::{atomic_write, write_gray_png};
 use crate::scene::writer::{pack_bytes, Precision};
@@ -203,24 +203,12 @@ impl AnalyzeArgs {
     }
 }
 
-fn analyze_error(e: AnalyzeError) -> CliError {
-    let code = if e.is_bad_input() { 2 } else { 1 };
-    CliError {
-        code,
-        message: e
-            .to_string()
-            .split_whitespace()
-            .collect::<Vec<_>>()
-            .join(" "),
-    }
-}
-
 /// Run `analyze`.
 pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     let opts = args.options()?;
     let started = Instant::now();
     let mut bars = Bars::default();
-    let a = analyze(&args.input, &args.annotations, &opts, &mut bars).map_err(analyze_error)?;
+    let a = analyze(&args.input, &args.annotations, &opts, &mut bars)?;
     let precision = match args.precision {
         PrecisionArg::I16 => Precision::I16,
         PrecisionArg::I8 => Precision::I8,

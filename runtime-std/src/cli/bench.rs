@@ -8,7 +8,6 @@
 use super::analyze::parse_fps;
 use super::progress::Bars;
 use crate::analysis::{analyze, AnalyzeOptions};
-use crate::annotation;
 use crate::cli::error::CliError;
 use crate::io::atomic_write;
 use crate::measure::eval::{evaluate, Score, Setting};
@@ -129,13 +128,8 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             ..AnalyzeOptions::default()
         },
         &mut bars,
-    )
-    .map_err(|e| CliError {
-        code: if e.is_bad_input() { 2 } else { 1 },
-        message: e.to_string(),
-    })?;
-    let ann = annotation::load(&args.annotations).map_err(|e| CliError::usage(e.to_string()))?;
-    let frames = crate::measure::eval::between_keys(&ann, &a);
+    )?;
+    let frames = crate::measure::eval::between_keys(&a.keys, &a);
     let mut all: Vec<i64> = frames.iter().flatten().copied().collect();
     all.sort_unstable();
     all.dedup();

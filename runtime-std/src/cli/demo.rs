@@ -3,8 +3,9 @@
 //! `<name>-contact.png` (eight frames tiled, RGB).
 
 use crate::cli::error::CliError;
-use crate::cli::render::{progress, run_job, Job, LabelFile, Pace};
+use crate::cli::render::progress;
 use crate::io::{self as video, yuv420_to_rgb, Frame, Layout, VideoInfo};
+use crate::runtime::{run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
 use crate::scenario;
 use clap::Args;
 use lanesprite_core::pack::ScenePack;
@@ -128,20 +129,15 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
             trigger: None,
             base: None,
             report_timing: false,
-            still_bytes: super::render::DEFAULT_STILL_MIB << 20,
+            still_bytes: DEFAULT_STILL_MIB << 20,
         };
-        let s = run_job(
-            &pack,
-            job,
-            sink,
-            Some(labels),
-            |i, f| {
-                if picks.contains(&i) {
-                    shots.push(f.clone());
-                }
-            },
-            &bar,
-        )?;
+        let s = run_job(&pack, job, sink, Some(labels), |i, f| {
+            bar.inc(1);
+            if picks.contains(&i) {
+                shots.push(f.clone());
+            }
+        })?;
+        bar.finish_and_clear();
         if let Some(sheet) = contact_sheet(&shots, zoom) {
             video::write_png(&png, &sheet)?;
         }

@@ -55,6 +55,37 @@ impl From<crate::io::VideoError> for CliError {
     }
 }
 
+impl From<crate::analysis::AnalyzeError> for CliError {
+    fn from(e: crate::analysis::AnalyzeError) -> CliError {
+        let code = if e.is_bad_input() { 2 } else { 1 };
+        CliError {
+            code,
+            message: one_line(&e.to_string()),
+        }
+    }
+}
+
+impl From<crate::runtime::RuntimeError> for CliError {
+    fn from(e: crate::runtime::RuntimeError) -> CliError {
+        let code = if e.is_bad_input() { 2 } else { 1 };
+        CliError {
+            code,
+            message: one_line(&e.to_string()),
+        }
+    }
+}
+
+impl From<crate::io::PackFileError> for CliError {
+    fn from(e: crate::io::PackFileError) -> CliError {
+        // A pack that is missing, unreadable, too large or corrupt is the
+        // input's fault.
+        CliError {
+            code: 2,
+            message: one_line(&e.to_string()),
+        }
+    }
+}
+
 /// Collapse a message to one line.
 fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")

@@ -5,7 +5,6 @@ use super::analyze::{parse_fps, ExtrapolationArg, ResampleArg};
 use super::progress::Bars;
 use crate::analysis::ar::ArMethod;
 use crate::analysis::{analyze, Analysis, AnalyzeOptions, FitKind};
-use crate::annotation;
 use crate::cli::error::CliError;
 use crate::measure::eval::{evaluate, Evaluation, Score, Setting};
 use crate::scene::writer::{pack_bytes, Precision};
@@ -62,13 +61,7 @@ struct Row {
 
 fn run_analysis(args: &EvalArgs, opts: &AnalyzeOptions) -> Result<Analysis, CliError> {
     let mut bars = Bars::default();
-    analyze(&args.input, &args.annotations, opts, &mut bars).map_err(|e| {
-        let code = if e.is_bad_input() { 2 } else { 1 };
-        CliError {
-            code,
-            message: e.to_string(),
-        }
-    })
+    Ok(analyze(&args.input, &args.annotations, opts, &mut bars)?)
 }
 
 fn score(
@@ -84,9 +77,8 @@ fn score(
 }
 
 /// Usable frames between the first and last key of each vehicle.
-fn key_ranges(args: &EvalArgs, a: &Analysis) -> Result<Vec<Vec<i64>>, CliError> {
-    let ann = annotation::load(&args.annotations).map_err(|e| CliError::usage(e.to_string()))?;
-    Ok(crate::measure::eval::between_keys(&ann, a))
+fn key_ranges(a: &Analysis) -> Vec<Vec<i64>> {
+    crate::measure::eval::between_keys(&a.keys, a)
 }
 
 /// Analyse with `opts`, score the replay at `settings` (i16) between the
@@ -98,7 +90,7 @@ fn variant(
     settings: &[Setting],
 ) -> Result<(Vec<String>, Vec<Vec<Score>>), CliError> {
     let a = run_analysis(args, opts)?;
-    let frames = key_ranges(args, &a)?;
+    let frames = key_ranges(&a);
     let e = score(args, fps, &a, Precision::I16, &frames, settings)?;
     Ok((
         a.vehicles.iter().map(|r| r.name.clone()).collect(),
@@ -135,7 +127,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
                 },
             )?;
             names = a.vehicles.iter().map(|r| r.name.clone()).collect();
-            let frames = key_ranges(&args, &a)?;
+            let frames = key_ranges(&a);
             let ks = [0usize, 1, 2, 5, 10, 20, usize::MAX];
             let settings: Vec<Setting> = ks
                 .iter()
@@ -282,7 +274,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         Study::Precision => {
             let a = run_analysis(&args, &base)?;
             names = a.vehicles.iter().map(|r| r.name.clone()).collect();
-            let frames = key_ranges(&args, &a)?;
+            let frames = key_ranges(&a);
             for p in [Precision::I16, Precision::I8] {
                 let e = score(&args, fps, &a, p, &frames, &[full(Resample::Bicubic)])?;
                 rows.push(Row {

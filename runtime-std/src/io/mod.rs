@@ -20,6 +20,7 @@ mod color;
 mod error;
 mod ffmpeg;
 mod folder;
+mod pack;
 mod pgm;
 mod pngio;
 pub mod v4l2;
@@ -31,6 +32,7 @@ pub use color::{convert, rgb_to_yuv420, yuv420_to_rgb};
 pub use error::{VideoError, MAX_DIMENSION};
 pub use ffmpeg::FfmpegSource;
 pub use folder::{FolderSource, PngFolderSink};
+pub use pack::{read_pack, PackFault, PackFileError};
 pub use pgm::read_pgm;
 pub use pngio::{read_png, write_gray_png, write_png};
 pub use yuv4mpeg::{Y4mFileSink, Y4mSource, Y4mStreamSink};
@@ -192,9 +194,23 @@ pub fn open_with(path: &Path, options: &OpenOptions) -> Result<Box<dyn FrameSour
     Ok(Box::new(FfmpegSource::open(path, options)?))
 }
 
+/// Opens a frame source named on the command line: `v4l2:/dev/videoN` (a
+/// capture device asked for `expect`'s width, height and rate), else as
+/// [`open`] does.
+pub fn open_spec(
+    spec: &str,
+    expect: (usize, usize, (u32, u32)),
+) -> Result<Box<dyn FrameSource>, VideoError> {
+    match v4l2::device_of(spec) {
+        Some(dev) => v4l2::open_source(dev, expect.0, expect.1, expect.2),
+        None => open(Path::new(spec)),
+    }
+}
+
 /// Opens an output for frames described by `info`: `-` streams Y4M to
-/// stdout, `*.y4m` writes a Y4M file atomically, anything else is a folder
-/// (created if missing) of numbered PNGs.
+/// stdout, `v4l2:/dev/videoN` a V4L2 output device, `*.y4m` writes a Y4M
+/// file atomically, anything else is a folder (created if missing) of
+/// numbered PNGs.
 pub fn open_sink(spec: &str, info: &VideoInfo) -> Result<Box<dyn FrameSink>, VideoError> {
     if spec == "-" {
         // Std's stdout is line-buffered: it scans every frame for newlines
@@ -211,13 +227,10 @@ pub fn open_sink(spec: &str, info: &VideoInfo) -> Result<Box<dyn FrameSink>, Vid
             Err(_) => Box::new(Y4mStreamSink::new(io::stdout(), name, info)?),
         });
     }
-    let path = Path::new(spec);
-    if spec.starts_with("v4l2:") {
-        return Err(VideoError::unsupported(
-            path,
-            "V4L2 output is not handled by open_sink",
-        ));
+    if let Some(dev) = v4l2::device_of(spec) {
+        return v4l2::open_sink(dev, info);
     }
+    let path = Path::new(spec);
     if is_y4m_name(path) {
         return Ok(Box::new(Y4mFileSink::create(path, info)?));
     }

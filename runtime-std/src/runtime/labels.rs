@@ -12,6 +12,7 @@
 //! - `event` is `stopped` (speed 0), `reversing` (speed < 0), `queued` (held
 //!   up by the jam's car-following model), else `moving`.
 
+use crate::io::{TempFile, VideoError};
 use crate::scenario::InstanceInfo;
 use lanesprite_core::fixed::ALPHA_ONE;
 use lanesprite_core::pack::ScenePack;
@@ -19,7 +20,8 @@ use lanesprite_core::raster::coverage_row;
 use lanesprite_core::render::{place, polygon};
 use lanesprite_core::scenario::Instance;
 use std::fmt;
-use std::io::{self, Write};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// The CSV header line (without newline).
@@ -251,5 +253,49 @@ impl Labeller {
             });
         }
         out[first..].sort_by_key(|l| l.id);
+    }
+}
+
+/// Labels streamed to a temporary file beside the target, renamed into place
+/// at the end (complete or absent).
+pub struct LabelFile {
+    temp: TempFile,
+    out: BufWriter<std::fs::File>,
+    path: PathBuf,
+}
+
+impl LabelFile {
+    /// Starts `path` with the CSV header.
+    pub fn create(path: &Path) -> Result<LabelFile, VideoError> {
+        let temp = TempFile::create(path)?;
+        let file = temp.try_clone().map_err(|e| VideoError::io(path, e))?;
+        let mut out = BufWriter::new(file);
+        writeln!(out, "{HEADER}").map_err(|e| VideoError::io(path, e))?;
+        Ok(LabelFile {
+            temp,
+            out,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Appends rows.
+    pub fn write(&mut self, rows: &[Label]) -> Result<(), VideoError> {
+        for r in rows {
+            r.write(&mut self.out)
+                .map_err(|e| VideoError::io(&self.path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Flushes and renames into place.
+    pub fn commit(self) -> Result<(), VideoError> {
+        let LabelFile {
+            temp,
+            mut out,
+            path,
+        } = self;
+        out.flush().map_err(|e| VideoError::io(&path, e))?;
+        drop(out);
+        temp.commit()
     }
 }

@@ -1,0 +1,88 @@
+//! What `analyze` can be told: the trajectory fit, the resampler, the PCA
+//! budget and weights, the occlusion rule, shadows and the hold-out used to
+//! measure extrapolation.
+
+use crate::analysis::ar::ArMethod;
+use crate::analysis::occlusion::OcclusionParams;
+use lanesprite_core::resample::Resample;
+use std::path::PathBuf;
+
+/// Which trajectory fit to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FitKind {
+    /// One denominator for the four coordinates (a point moving uniformly
+    /// in 3-D seen by a pinhole camera): the physically right model.
+    #[default]
+    Joint,
+    /// The paper's independent fit per coordinate.
+    Independent,
+}
+
+/// Everything `analyze` can be told.
+#[derive(Clone, Debug)]
+pub struct AnalyzeOptions {
+    /// Most PCA levels kept per vehicle.
+    pub levels: usize,
+    /// Retained-energy fraction that chooses K (then capped by `levels`).
+    pub energy: f64,
+    /// Trajectory fit.
+    pub fit: FitKind,
+    /// Resampler from window to common grid.
+    pub resample: Resample,
+    /// Coefficient extrapolation for cut-off frames.
+    pub extrapolation: ArMethod,
+    /// Occlusion-map rule.
+    pub occlusion: OcclusionParams,
+    /// A hand-edited occlusion map (PNG, ≥ 128 = static) instead of the computed one.
+    pub occlusion_map: Option<PathBuf>,
+    /// Frame-rate override for inputs whose header is wrong.
+    pub fps: Option<(u32, u32)>,
+    /// Largest common sprite width or height.
+    pub max_common: usize,
+    /// Model shadows (shadow maps) where a vehicle casts one.
+    pub shadows: bool,
+    /// Blend the shadow map to 1 over this fraction of the window at its
+    /// border (0 = off): hides the seam where the road outside the window
+    /// differs from the median.
+    pub feather: f64,
+    /// PCA weight of one polygon coordinate, in common-grid pixels (a 1 px
+    /// vertex error weighs as much as this many grey levels).
+    pub polygon_weight: f64,
+    /// PCA weight of a shadow ratio (1.0 = no change) in grey levels.
+    pub shadow_weight: f64,
+    /// How far beyond the first and last key (as a fraction of their span)
+    /// frames are used for the PCA; further out the extrapolated trajectory
+    /// is not trusted to find the vehicle, and coefficients are extrapolated.
+    pub key_margin: f64,
+    /// Hold back the last fraction of each vehicle's usable frames from the
+    /// PCA and extrapolate them instead (for measuring extrapolation).
+    pub holdout: f64,
+}
+
+impl Default for AnalyzeOptions {
+    fn default() -> Self {
+        AnalyzeOptions {
+            levels: 20,
+            energy: 0.9999,
+            fit: FitKind::Joint,
+            resample: Resample::Bicubic,
+            extrapolation: ArMethod::BurgDiff {
+                order: 3,
+                damping: 0.9,
+            },
+            occlusion: OcclusionParams {
+                frac: 0.002,
+                ..OcclusionParams::default()
+            },
+            occlusion_map: None,
+            fps: None,
+            max_common: 192,
+            shadows: true,
+            feather: 0.0,
+            polygon_weight: 4.0,
+            shadow_weight: 64.0,
+            key_margin: 0.1,
+            holdout: 0.0,
+        }
+    }
+}
