@@ -22,6 +22,8 @@
 //! - [`measure`]: accuracy against real frames, and the f64 reference
 //!   renderer.
 //! - [`cli`]: arguments, printing and exit statuses only.
+//! - [`fixed`]: the Q formats that cross into the core, typed.
+//! - [`text`]: one-line messages and line numbers of spans.
 //!
 //! Test scenes (the synthetic scene, the toy pack, the bench scenes) live in
 //! the `lanesprite-testkit` crate, not here.
@@ -31,9 +33,11 @@
 pub mod analysis;
 pub mod annotation;
 pub mod cli;
+pub mod fixed;
 pub mod io;
 pub mod limits;
 pub mod measure;
 pub mod runtime;
 pub mod scenario;
 pub mod scene;
+pub mod text;

@@ -16,6 +16,7 @@
 //! `scripts/peer-ffmpeg.sh` to size and place its sprites).
 #![allow(clippy::needless_range_loop)]
 
+use lanesprite::fixed::{SourceTime, Q16};
 use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{band_bytes, place, render_band, scratch_words, Band, RenderOptions};
@@ -205,8 +206,8 @@ fn main() {
         for i in &inst {
             let name = pack.vehicle(i.model as usize).expect("model").name();
             let lane = pack.vehicle(i.lane as usize).expect("lane").name();
-            let t0 = i.time.source_time(0).expect("starts at 0") as f64 / 65536.0;
-            let speed = i.time.speed(0) as f64 / 65536.0;
+            let t0 = SourceTime(i.time.source_time(0).expect("starts at 0")).frames();
+            let speed = Q16(i.time.speed(0)).to_f64();
             toml.push_str(&format!(
                 "[[instance]]\nmodel = \"{name}\"\nlane = \"{lane}\"\nstart = 0\nt0 = {t0:.17}\nspeed = {speed:.17}\n"
             ));

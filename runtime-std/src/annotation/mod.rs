@@ -51,6 +51,7 @@
 //! when known, the vehicle and the fault, e.g.
 //! `cars.toml:14: vehicle "car-3": only 2 keys (need at least 3)`.
 
+use crate::text::{line_of, one_line};
 use std::collections::HashMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -412,20 +413,6 @@ fn read_text(path: &Path) -> Result<String, AnnotationError> {
             "stream did not contain valid UTF-8",
         ))
     })
-}
-
-/// 1-based line of byte offset `pos` in `text`.
-fn line_of(text: &str, pos: usize) -> usize {
-    let pos = pos.min(text.len());
-    text.as_bytes()[..pos]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 // ---------------------------------------------------------------- TOML

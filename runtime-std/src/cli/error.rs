@@ -1,6 +1,7 @@
 //! The CLI's error: one line for the user and the exit status that goes with
 //! it (DESIGN.md: 0 success, 2 bad input or usage, 1 anything else).
 
+use crate::text::one_line;
 use std::fmt;
 use std::path::Path;
 
@@ -86,7 +87,12 @@ impl From<crate::io::PackFileError> for CliError {
     }
 }
 
-/// Collapse a message to one line.
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
+impl From<crate::scenario::LoadError> for CliError {
+    fn from(e: crate::scenario::LoadError) -> CliError {
+        // A missing, unreadable or broken scenario is the input's fault.
+        CliError {
+            code: 2,
+            message: one_line(&e.to_string()),
+        }
+    }
 }

@@ -3,6 +3,7 @@
 //! continuous resampling fractions. Tests and the accuracy benchmarks measure
 //! the fixed-point core against it.
 
+use crate::fixed::{SourceTime, Q16};
 use crate::io::Frame;
 use crate::scene::model::SceneModel;
 use lanesprite_core::resample::Resample;
@@ -33,12 +34,9 @@ pub fn place(model: &SceneModel, inst: &Instance, frame: u64) -> Option<([f64; 4
     if t < p0 || t > p1 {
         return None;
     }
-    let tf = t as f64 / 65536.0;
+    let tf = SourceTime(t).frames();
     let mut w = lane.window(tf)?;
-    let (dx, dy) = (
-        inst.offset.0 as f64 / 65536.0,
-        inst.offset.1 as f64 / 65536.0,
-    );
+    let (dx, dy) = (Q16(inst.offset.0).to_f64(), Q16(inst.offset.1).to_f64());
     w[0] += dx;
     w[2] += dx;
     w[1] += dy;

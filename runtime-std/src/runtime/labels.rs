@@ -12,6 +12,7 @@
 //! - `event` is `stopped` (speed 0), `reversing` (speed < 0), `queued` (held
 //!   up by the jam's car-following model), else `moving`.
 
+use crate::fixed::Q16;
 use crate::io::{TempFile, VideoError};
 use crate::scenario::InstanceInfo;
 use lanesprite_core::fixed::ALPHA_ONE;
@@ -176,7 +177,7 @@ impl Labeller {
                 continue;
             };
             let win = pl.window;
-            let px = |q: i32| q as f64 / 65536.0;
+            let px = |q: i32| Q16(q).to_f64();
             let (x0, y0) = (px(win.x0).max(0.0), px(win.y0).max(0.0));
             let (x1, y1) = (px(win.x1).min(fw as f64), px(win.y1).min(fh as f64));
             if x1 <= x0 || y1 <= y0 {
