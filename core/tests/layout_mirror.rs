@@ -44,7 +44,10 @@ fn the_bad_input_generator_names_its_offsets() {
     // make.py patches packs through the mirror's names, not raw numbers.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/bad-input/make.py");
     let text = std::fs::read_to_string(&path).expect("make.py");
-    assert!(text.contains("import pack_layout as L"), "make.py imports the mirror");
+    assert!(
+        text.contains("import pack_layout as L"),
+        "make.py imports the mirror"
+    );
     for line in text.lines().filter(|l| l.contains("patched(")) {
         if line.trim_start().starts_with("def ") {
             continue;

@@ -1,0 +1,235 @@
+//! The offline analysis: a video plus keys → a [`SceneModel`] (then a pack),
+//! METHOD.md step by step.
+//!
+//! 1. Pass 1 over the video ([`passes::median_pass`]): per-pixel temporal
+//!    median of every plane.
+//! 2. The keys, from a [`KeySource`] (an annotation file today), checked
+//!    against the video.
+//! 3. Trajectories ([`Track::fit`]): the rational fit of each vehicle's key
+//!    windows (joint fit with a shared denominator by default), its drawable
+//!    path.
+//! 4. Pass 2 ([`passes::window_pass`]): the occlusion map, and a crop of
+//!    every vehicle's window in every frame of its path (a few MB per
+//!    vehicle: the video is streamed, never held whole).
+//! 5. Per vehicle ([`vehicle::model_vehicle`]): masks, sprites, shadow maps,
+//!    PCA, the coefficient track.
+//! 6. The occlusion map kept only where a vehicle body passes.
+
+use crate::analysis::coverage::sweep;
+use crate::analysis::keys::{AnnotationFile, KeySource, VideoFacts};
+use crate::analysis::passes::{self, Background};
+use crate::analysis::track::Track;
+use crate::analysis::vehicle::model_vehicle;
+use crate::analysis::{AnalyzeError, AnalyzeOptions};
+use crate::annotation::Annotations;
+use crate::io::{self as video, OpenOptions};
+use crate::scene::model::SceneModel;
+use std::path::Path;
+
+/// Per-vehicle facts for the summary and the accuracy reports.
+#[derive(Clone, Debug)]
+pub struct VehicleReport {
+    /// Name.
+    pub name: String,
+    /// Frames used in the PCA.
+    pub used: usize,
+    /// Frames of the track extrapolated or interpolated instead.
+    pub extrapolated: usize,
+    /// Frames held back (see [`AnalyzeOptions::holdout`]).
+    pub held_back: Vec<i64>,
+    /// Usable frames (window inside, clear of occluders), in order.
+    pub usable: Vec<i64>,
+    /// Components kept.
+    pub k: usize,
+    /// Fraction of the energy they retain.
+    pub energy: f64,
+    /// RMS residual of the trajectory fit at the keys, pixels.
+    pub fit_rms: f64,
+    /// Whether a shadow map was modelled.
+    pub shadow: bool,
+}
+
+/// The result of an analysis.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    /// The scene model (quantise it with `scene::writer`).
+    pub model: SceneModel,
+    /// Per vehicle.
+    pub vehicles: Vec<VehicleReport>,
+    /// The computed (or given) occlusion map over the whole frame, whether or
+    /// not it is stored.
+    pub occlusion: Vec<bool>,
+    /// Pixels some vehicle body covers (over half) in some frame: the
+    /// region where the occlusion map has an effect.
+    pub swept: Vec<bool>,
+    /// Noise sigma and threshold the occlusion rule used (grey levels).
+    pub occlusion_threshold: Option<f64>,
+    /// Frames in the input.
+    pub frames: usize,
+    /// Bytes the median held.
+    pub median_bytes: usize,
+    /// The keys the models were built from, as the key source gave them.
+    pub keys: Annotations,
+}
+
+/// Progress reporting hooks (the CLI shows bars; tests pass `()`).
+pub trait Progress {
+    /// A step with `len` units begins.
+    fn start(&mut self, _step: &str, _len: Option<u64>) {}
+    /// `n` units done.
+    fn advance(&mut self, _n: u64) {}
+    /// The step is done.
+    fn finish(&mut self) {}
+}
+
+impl Progress for () {}
+
+/// Read a hand-edited occlusion map: a grey (or RGB) PNG of the frame size,
+/// ≥ 128 = static.
+pub fn read_occlusion_png(file: &Path, w: usize, h: usize) -> Result<Vec<bool>, AnalyzeError> {
+    let err = |fault: String| AnalyzeError::OcclusionMap {
+        file: file.to_path_buf(),
+        fault,
+    };
+    let f = video::read_png(file).map_err(|e| err(e.to_string()))?;
+    if f.width != w || f.height != h {
+        return Err(err(format!(
+            "occlusion map is {}x{}, the video is {w}x{h}",
+            f.width, f.height
+        )));
+    }
+    Ok(f.planes[0].iter().map(|&v| v >= 128).collect())
+}
+
+/// Run the analysis of `input` with the keys of the annotation file
+/// `annotations` (read and validated before the first pass).
+pub fn analyze(
+    input: &Path,
+    annotations: &Path,
+    opts: &AnalyzeOptions,
+    progress: &mut dyn Progress,
+) -> Result<Analysis, AnalyzeError> {
+    let mut keys = AnnotationFile::open(annotations)?;
+    analyze_with(input, &mut keys, opts, progress)
+}
+
+/// Run the analysis of `input` with keys from `keys`.
+pub fn analyze_with(
+    input: &Path,
+    keys: &mut dyn KeySource,
+    opts: &AnalyzeOptions,
+    progress: &mut dyn Progress,
+) -> Result<Analysis, AnalyzeError> {
+    let open = OpenOptions {
+        fps_override: opts.fps,
+        ..OpenOptions::default()
+    };
+    let bg = passes::median_pass(input, &open, progress)?;
+    let (w, h) = (bg.info.width, bg.info.height);
+    let ann = keys.keys(&VideoFacts {
+        input,
+        open: &open,
+        info: &bg.info,
+        frames: bg.frames,
+        background: &bg.frame,
+    })?;
+    let mut tracks = ann
+        .vehicles
+        .iter()
+        .map(|v| Track::fit(v, keys.origin(), opts, w, h))
+        .collect::<Result<Vec<_>, _>>()?;
+    let pass = passes::window_pass(input, &open, &bg, &mut tracks, opts, progress)?;
+    let occlusion = match &opts.occlusion_map {
+        Some(file) => read_occlusion_png(file, w, h)?,
+        None => pass.occlusion,
+    };
+    let (vehicles, reports, swept) =
+        model_vehicles(&tracks, &bg, &occlusion, opts, keys.origin(), progress)?;
+    let stored = stored_occlusion(&occlusion, &swept, opts, w, h);
+    let model = SceneModel {
+        layout: bg.info.layout,
+        width: w,
+        height: h,
+        fps: bg.info.fps,
+        source_frames: bg.frames as u32,
+        background: bg.frame,
+        occlusion: stored,
+        vehicles,
+    };
+    Ok(Analysis {
+        model,
+        vehicles: reports,
+        occlusion,
+        swept,
+        occlusion_threshold: pass.threshold,
+        frames: bg.frames,
+        median_bytes: bg.median_bytes,
+        keys: ann,
+    })
+}
+
+/// Every track's model and report, and the pixels their bodies sweep.
+#[allow(clippy::type_complexity)]
+fn model_vehicles(
+    tracks: &[Track],
+    bg: &Background,
+    occlusion: &[bool],
+    opts: &AnalyzeOptions,
+    origin: &Path,
+    progress: &mut dyn Progress,
+) -> Result<
+    (
+        Vec<crate::scene::model::VehicleModel>,
+        Vec<VehicleReport>,
+        Vec<bool>,
+    ),
+    AnalyzeError,
+> {
+    let (w, h, frames) = (bg.info.width, bg.info.height, bg.frames);
+    progress.start(
+        "vehicle models (masks, shadows, PCA)",
+        Some(tracks.len() as u64),
+    );
+    let mut vehicles = Vec::new();
+    let mut reports = Vec::new();
+    let mut swept = vec![false; w * h];
+    for t in tracks {
+        let (vm, rep) = model_vehicle(t, &bg.frame, occlusion, frames, opts, origin)?;
+        for f in vm.path.0.max(0)..=vm.path.1.min(frames as i64 - 1) {
+            if let Some(win) = vm.window(f as f64) {
+                let c = vm.coeffs_at(f as f64, 0);
+                let rec = vm.reconstruct(&c);
+                let poly: Vec<[f64; 2]> = (0..vm.vertices)
+                    .map(|j| [rec[2 * j], rec[2 * j + 1]])
+                    .collect();
+                sweep(&mut swept, w, h, win, &poly);
+            }
+        }
+        vehicles.push(vm);
+        reports.push(rep);
+        progress.advance(1);
+    }
+    progress.finish();
+    Ok((vehicles, reports, swept))
+}
+
+/// The occlusion map as stored: only static pixels where a vehicle body
+/// passes matter (elsewhere drawing the background on top changes nothing);
+/// a computed map is opened to drop the thin static slivers along path
+/// edges where a dark body part over dark road never departed from the
+/// background (a hand-edited map is kept as given). No map at all when
+/// nothing is left.
+fn stored_occlusion(
+    occlusion: &[bool],
+    swept: &[bool],
+    opts: &AnalyzeOptions,
+    w: usize,
+    h: usize,
+) -> Option<Vec<bool>> {
+    let stored: Vec<bool> = occlusion.iter().zip(swept).map(|(&s, &u)| s && u).collect();
+    let stored = match opts.occlusion_map {
+        Some(_) => stored,
+        None => crate::analysis::morph::open(&stored, w, h, 1),
+    };
+    stored.iter().any(|&s| s).then_some(stored)
+}

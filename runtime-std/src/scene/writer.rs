@@ -1,0 +1,322 @@
+//! The scene pack writer: quantises a [`SceneModel`] into the byte layout the
+//! core reads (`lanesprite_core::pack` documents it), atomically.
+//!
+//! Quantisation. Every element is expressed in its unit (Q2.13 polygon and
+//! shadow, Q8.7 sprite). Component `k`'s basis is scaled so its largest
+//! element uses the full stored range (`β_k = max |b_k| / 32767`, or `/ 127`
+//! for `i8`); the per-frame weight is `w_k = round(c_k · β_k · 2^S)`
+//! (`S` = 15 or 7), saturated to `i16`, so the core's `round(w_k · b / 2^S)`
+//! gives back `c_k · b_k`. Trajectory `p`, `q` round to Q15.16, `r` to Q1.30.
+
+use crate::scene::model::{PartKind, SceneModel};
+use lanesprite_core::checksum::Crc32;
+use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
+use lanesprite_core::pack::{
+    FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
+    VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
+};
+use std::fmt;
+
+/// How the basis is stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Precision {
+    /// 16-bit basis: within a few 1/1000 grey level of the f32 model.
+    #[default]
+    I16,
+    /// 8-bit basis: half the bytes, visibly coarser at high K.
+    I8,
+}
+
+/// Why a model cannot be written as a pack.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PackWriteError {
+    /// A value does not fit the format.
+    OutOfRange {
+        /// Vehicle name (empty for the scene).
+        vehicle: String,
+        /// What.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// Array sizes disagree with the declared geometry.
+    Shape {
+        /// Vehicle name (empty for the scene).
+        vehicle: String,
+        /// What.
+        what: &'static str,
+    },
+}
+
+impl fmt::Display for PackWriteError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PackWriteError::OutOfRange {
+                vehicle,
+                what,
+                value,
+            } => {
+                write!(
+                    f,
+                    "vehicle \"{vehicle}\": {what} {value} does not fit the pack format"
+                )
+            }
+            PackWriteError::Shape { vehicle, what } => write!(f, "vehicle \"{vehicle}\": {what}"),
+        }
+    }
+}
+
+impl std::error::Error for PackWriteError {}
+
+fn unit(kind: PartKind) -> f64 {
+    match kind {
+        PartKind::Polygon | PartKind::Shadow => 8192.0,
+        PartKind::Sprite => 128.0,
+    }
+}
+
+fn q(v: f64, scale: f64, vehicle: &str, what: &'static str) -> Result<i32, PackWriteError> {
+    let x = (v * scale).round();
+    if !x.is_finite() || x > i32::MAX as f64 || x < i32::MIN as f64 {
+        return Err(PackWriteError::OutOfRange {
+            vehicle: vehicle.into(),
+            what,
+            value: v,
+        });
+    }
+    Ok(x as i32)
+}
+
+fn sat16(x: f64) -> i16 {
+    x.round().clamp(i16::MIN as f64, i16::MAX as f64) as i16
+}
+
+/// Serialise `model` into pack bytes.
+pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, PackWriteError> {
+    let layout = model.layout;
+    let scene_err = |what| PackWriteError::Shape {
+        vehicle: String::new(),
+        what,
+    };
+    if model.background.layout != layout
+        || model.background.width != model.width
+        || model.background.height != model.height
+    {
+        return Err(scene_err("background does not match the scene geometry"));
+    }
+    if let Some(o) = &model.occlusion {
+        if o.len() != model.width * model.height {
+            return Err(scene_err("occlusion map size"));
+        }
+    }
+    let mut out = vec![0u8; HEADER_BYTES];
+    let background = out.len();
+    for p in &model.background.planes {
+        out.extend_from_slice(p);
+    }
+    let occlusion = if let Some(map) = &model.occlusion {
+        let off = out.len();
+        let stride = model.width.div_ceil(8);
+        let mut bits = vec![0u8; stride * model.height];
+        for y in 0..model.height {
+            for x in 0..model.width {
+                if map[y * model.width + x] {
+                    bits[y * stride + x / 8] |= 1 << (x % 8);
+                }
+            }
+        }
+        out.extend_from_slice(&bits);
+        off
+    } else {
+        0
+    };
+    let table = out.len();
+    out.resize(table + tb::BYTES * model.vehicles.len(), 0);
+    for i in 0..model.vehicles.len() {
+        let rec = vehicle_record(model, i, precision)?;
+        let off = out.len() as u32;
+        let entry = table + tb::BYTES * i;
+        put(&mut out, entry + tb::RECORD, &off.to_le_bytes());
+        put(
+            &mut out,
+            entry + tb::RECORD_BYTES,
+            &(rec.len() as u32).to_le_bytes(),
+        );
+        out.extend_from_slice(&rec);
+    }
+    let total = out.len();
+    if total > u32::MAX as usize {
+        return Err(PackWriteError::OutOfRange {
+            vehicle: String::new(),
+            what: "pack bytes",
+            value: total as f64,
+        });
+    }
+    let h = &mut out[..HEADER_BYTES];
+    put(h, hd::MAGIC, &MAGIC);
+    put(h, hd::VERSION, &VERSION.to_le_bytes());
+    put(h, hd::HEADER_BYTES, &(HEADER_BYTES as u16).to_le_bytes());
+    put(h, hd::TOTAL_BYTES, &(total as u32).to_le_bytes());
+    put(h, hd::WIDTH, &(model.width as u16).to_le_bytes());
+    put(h, hd::HEIGHT, &(model.height as u16).to_le_bytes());
+    h[hd::LAYOUT] = layout.code();
+    h[hd::FLAGS] = if model.occlusion.is_some() {
+        FLAG_OCCLUSION
+    } else {
+        0
+    };
+    put(
+        h,
+        hd::VEHICLES,
+        &(model.vehicles.len() as u16).to_le_bytes(),
+    );
+    put(h, hd::FPS_NUM, &model.fps.0.to_le_bytes());
+    put(h, hd::FPS_DEN, &model.fps.1.to_le_bytes());
+    put(h, hd::SOURCE_FRAMES, &model.source_frames.to_le_bytes());
+    put(h, hd::BACKGROUND, &(background as u32).to_le_bytes());
+    put(h, hd::OCCLUSION, &(occlusion as u32).to_le_bytes());
+    put(h, hd::TABLE, &(table as u32).to_le_bytes());
+    // The CRC field is still zero: the checksum of the pack with it as 0.
+    let mut crc = Crc32::new();
+    crc.update(&out);
+    let sum = crc.finish();
+    put(&mut out, hd::CRC, &sum.to_le_bytes());
+    Ok(out)
+}
+
+/// `bytes` into `buf` at `at` (a field of `lanesprite_core::pack::layout`).
+fn put(buf: &mut [u8], at: usize, bytes: &[u8]) {
+    buf[at..at + bytes.len()].copy_from_slice(bytes);
+}
+
+fn vehicle_record(
+    model: &SceneModel,
+    i: usize,
+    precision: Precision,
+) -> Result<Vec<u8>, PackWriteError> {
+    let layout = model.layout;
+    let v = &model.vehicles[i];
+    let name = v.name.as_str();
+    let shape = |what| PackWriteError::Shape {
+        vehicle: name.into(),
+        what,
+    };
+    let n = v.elements(layout);
+    let k = v.components();
+    if v.name.is_empty() || v.name.len() > NAME_BYTES || v.name.contains('\0') {
+        return Err(shape("name must be 1 to 24 bytes without NUL"));
+    }
+    if v.vertices < 3 || v.vertices > MAX_VERTICES {
+        return Err(shape("polygon vertex count must be 3..=64"));
+    }
+    if k > MAX_COMPONENTS {
+        return Err(shape("more than 64 components"));
+    }
+    if v.mean.len() != n || v.basis.iter().any(|b| b.len() != n) {
+        return Err(shape(
+            "mean or basis length differs from the appearance vector",
+        ));
+    }
+    if v.coeffs.is_empty() || v.coeffs.iter().any(|c| c.len() != k) {
+        return Err(shape("coefficient track empty or of the wrong width"));
+    }
+    if v.eigenvalues.len() != k {
+        return Err(shape("eigenvalue count differs from the component count"));
+    }
+    let units: Vec<f64> = (0..n).map(|e| unit(v.kind(layout, e))).collect();
+    let (qmax, shift) = match precision {
+        Precision::I16 => (32767.0, 15),
+        Precision::I8 => (127.0, 7),
+    };
+
+    let mut r = vec![0u8; VEHICLE_HEADER_BYTES];
+    put(&mut r, vh::NAME, name.as_bytes());
+    put(&mut r, vh::COMMON_WIDTH, &(v.common.0 as u16).to_le_bytes());
+    put(
+        &mut r,
+        vh::COMMON_HEIGHT,
+        &(v.common.1 as u16).to_le_bytes(),
+    );
+    put(&mut r, vh::VERTICES, &(v.vertices as u16).to_le_bytes());
+    put(&mut r, vh::COMPONENTS, &(k as u16).to_le_bytes());
+    let mut flags = 0u16;
+    if v.has_shadow {
+        flags |= VFLAG_SHADOW;
+    }
+    if precision == Precision::I8 {
+        flags |= VFLAG_BASIS_I8;
+    }
+    put(&mut r, vh::FLAGS, &flags.to_le_bytes());
+    put(&mut r, vh::T_REF, &(v.t_ref as i32).to_le_bytes());
+    for c in 0..4 {
+        let [p, qq, rr] = v.traj[c];
+        let o = vh::TRAJECTORY + rt::BYTES * c;
+        let pq = q(p, 65536.0, name, "trajectory p")?;
+        put(&mut r, o + rt::P, &pq.to_le_bytes());
+        let qq = q(qq, 65536.0, name, "trajectory q")?;
+        put(&mut r, o + rt::Q, &qq.to_le_bytes());
+        if rr.abs() >= 2.0 {
+            return Err(PackWriteError::OutOfRange {
+                vehicle: name.into(),
+                what: "trajectory r",
+                value: rr,
+            });
+        }
+        let rq = q(rr, (1u64 << 30) as f64, name, "trajectory r")?;
+        put(&mut r, o + rt::R, &rq.to_le_bytes());
+    }
+    let frames = [
+        (vh::PATH_START, v.path.0),
+        (vh::PATH_END, v.path.1),
+        (vh::OBSERVED_START, v.observed.0),
+        (vh::OBSERVED_END, v.observed.1),
+        (vh::TRACK_START, v.track_first),
+    ];
+    for (at, f) in frames {
+        let f32_ = i32::try_from(f).map_err(|_| PackWriteError::OutOfRange {
+            vehicle: name.into(),
+            what: "frame number",
+            value: f as f64,
+        })?;
+        put(&mut r, at, &f32_.to_le_bytes());
+    }
+    put(
+        &mut r,
+        vh::TRACK_LEN,
+        &(v.coeffs.len() as u32).to_le_bytes(),
+    );
+
+    for (e, &m) in v.mean.iter().enumerate() {
+        r.extend_from_slice(&sat16(m as f64 * units[e]).to_le_bytes());
+    }
+    let mut scales = Vec::with_capacity(k);
+    for b in &v.basis {
+        let peak = b
+            .iter()
+            .zip(&units)
+            .map(|(&x, &u)| (x as f64 * u).abs())
+            .fold(0.0, f64::max);
+        let beta = if peak > 0.0 { peak / qmax } else { 1.0 };
+        scales.push(beta);
+        for (&x, &u) in b.iter().zip(&units) {
+            let s = (x as f64 * u / beta).round().clamp(-qmax, qmax);
+            match precision {
+                Precision::I16 => r.extend_from_slice(&(s as i16).to_le_bytes()),
+                Precision::I8 => r.push(s as i8 as u8),
+            }
+        }
+    }
+    for &s in &scales {
+        r.extend_from_slice(&(s as f32).to_bits().to_le_bytes());
+    }
+    for &e in &v.eigenvalues {
+        r.extend_from_slice(&(e as f32).to_bits().to_le_bytes());
+    }
+    let gain = (1u32 << shift) as f64;
+    for c in &v.coeffs {
+        for (kk, &ck) in c.iter().enumerate() {
+            r.extend_from_slice(&sat16(ck as f64 * scales[kk] * gain).to_le_bytes());
+        }
+    }
+    Ok(r)
+}
