@@ -16,7 +16,6 @@
 
 use crate::appearance::{reconstruct, Weights};
 use crate::fixed::{Time, UNIT_BITS};
-use crate::frame::Layout;
 use crate::pack::{ScenePack, VehicleModel, MAX_VERTICES};
 use crate::render::RenderError;
 use crate::scenario::Instance;
@@ -257,15 +256,6 @@ impl InstancePlan {
         self.clips[0]
     }
 
-    /// Whether some plane's clip has rows in the luma band `[y0, y1)`.
-    pub fn meets_band(&self, layout: Layout, height: usize, y0: usize, y1: usize) -> bool {
-        (0..layout.planes()).any(|p| {
-            let (r0, r1) = crate::band::plane_rows(layout, p, height, y0, y1);
-            let (lo, hi) = self.clips[p].rows_in(r0, r1);
-            lo < hi
-        })
-    }
-
     /// Its polygon in luma frame pixels (Q15.16) with `levels` PCA levels,
     /// from the planned weights (nothing is placed again); `None` when
     /// `pack` is not the pack planned with.
@@ -441,6 +431,7 @@ impl<const N: usize> FramePlan<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frame::Layout;
     use crate::scenario::TimeMap;
     use crate::testpack::{build, replay, scene};
 

@@ -225,7 +225,8 @@ pub fn render_plan<const N: usize>(
 /// says where). For a one-plane layout that is the frame row by row; for a
 /// frame packed plane by plane, reorder with the same geometry or hash one
 /// plane per pass. With `fill_background` off, each band is composited onto
-/// what `buf` holds (the previous band, unless the sink refills it).
+/// what `buf` holds — the previous band's bytes — so a stream is meant to
+/// fill the background.
 ///
 /// A sink error, or a write that takes no byte, is
 /// [`RenderError::Sink`]; the bands before it were written.
