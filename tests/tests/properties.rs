@@ -17,7 +17,7 @@
 
 #![allow(clippy::needless_range_loop)] // the four window coordinates, side by side
 
-use lanesprite::analysis::trajectory_fit::{fit_independent, fit_joint, Key};
+use lanesprite::analysis::trajectory_fit::{fit_independent, fit_joint, TimedWindow};
 use lanesprite::io::Layout;
 use lanesprite::scene::model::SceneModel;
 use lanesprite::scene::writer::{pack_bytes, Precision};
@@ -248,7 +248,7 @@ proptest! {
         let (t0, t1) = (frames[0], frames[frames.len() - 1]);
         // Keep the pole well away and the windows non-degenerate on the keys.
         prop_assume!((1.0 + r * t0).min(1.0 + r * t1) > 0.2);
-        let keys: Vec<Key> = frames.iter().map(|&t| Key { t, window: windows(&num, r, t) }).collect();
+        let keys: Vec<TimedWindow> = frames.iter().map(|&t| TimedWindow { t, window: windows(&num, r, t) }).collect();
         prop_assume!(keys.iter().all(|k| k.window[2] > k.window[0] + 1.0 && k.window[3] > k.window[1] + 1.0));
         let joint = fit_joint(&keys, (t0, t1), 5).expect("joint fit");
         for t in (t0 as i64..=t1 as i64).map(|f| f as f64) {

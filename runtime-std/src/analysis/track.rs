@@ -3,7 +3,7 @@
 //! that path (filled by the second pass over the video).
 
 use crate::analysis::crop::Crop;
-use crate::analysis::trajectory_fit::{fit_independent, fit_joint, Key, TrajectoryFit};
+use crate::analysis::trajectory_fit::{fit_independent, fit_joint, TimedWindow, TrajectoryFit};
 use crate::analysis::{AnalyzeError, AnalyzeOptions, FitKind};
 use crate::annotation::{self, VehicleAnnotation};
 use std::path::Path;
@@ -43,10 +43,10 @@ impl Track {
         w: usize,
         h: usize,
     ) -> Result<Track, AnalyzeError> {
-        let keys: Vec<Key> = v
+        let keys: Vec<TimedWindow> = v
             .keys
             .iter()
-            .map(|k| Key {
+            .map(|k| TimedWindow {
                 t: k.frame as f64,
                 window: k.window,
             })

@@ -32,7 +32,7 @@ const RCOND: f64 = 1e-10;
 
 /// One key: time (frame number) and window `[x0, y0, x1, y1]` in pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Key {
+pub struct TimedWindow {
     /// Time in frames.
     pub t: f64,
     /// Window `[x0, y0, x1, y1]`, x1/y1 exclusive.
@@ -41,7 +41,7 @@ pub struct Key {
 
 /// `x(t) = (p t + q) / (1 + r t)` with `t` relative to the fit's `t_ref`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rational {
+pub struct CoordinateFit {
     /// Numerator slope.
     pub p: f64,
     /// Value at `t = 0`.
@@ -50,7 +50,7 @@ pub struct Rational {
     pub r: f64,
 }
 
-impl Rational {
+impl CoordinateFit {
     /// Value at relative time `t`; `None` when `1 + r t <= 1e-6` (at or past the pole).
     pub fn eval(&self, t: f64) -> Option<f64> {
         let d = 1.0 + self.r * t;
@@ -79,7 +79,7 @@ impl Rational {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrajectoryFit {
     /// Per coordinate, in relative time `t - t_ref`.
-    pub coords: [Rational; 4],
+    pub coords: [CoordinateFit; 4],
     /// RMS of the true (non-linearised) residual over keys and coordinates, pixels.
     pub rms_residual: f64,
     /// Reference time (absolute frames) the rationals are relative to.
@@ -184,7 +184,7 @@ struct Prep {
     path_rel: (f64, f64),
 }
 
-fn prepare(keys: &[Key], path: (f64, f64)) -> Result<Prep, FitError> {
+fn prepare(keys: &[TimedWindow], path: (f64, f64)) -> Result<Prep, FitError> {
     if keys.len() < 3 {
         return Err(FitError::TooFewKeys { got: keys.len() });
     }
@@ -254,15 +254,15 @@ fn fit_linear(s: &[f64], x: &[f64]) -> Option<(f64, f64)> {
 }
 
 /// Converts scaled-time parameters to relative-time ones.
-fn unscale(p_s: f64, q: f64, r_s: f64, span: f64) -> Rational {
-    Rational {
+fn unscale(p_s: f64, q: f64, r_s: f64, span: f64) -> CoordinateFit {
+    CoordinateFit {
         p: p_s / span,
         q,
         r: r_s / span,
     }
 }
 
-fn rms(fit: &[Rational; 4], prep: &Prep) -> f64 {
+fn rms(fit: &[CoordinateFit; 4], prep: &Prep) -> f64 {
     let mut sum = 0.0;
     let mut n = 0usize;
     for (c, rat) in fit.iter().enumerate() {
@@ -282,10 +282,10 @@ fn rms(fit: &[Rational; 4], prep: &Prep) -> f64 {
 /// absolute time range the vehicle will be drawn over (united with the keys'
 /// span); a coordinate whose pole falls inside it, or whose system is
 /// singular, is refitted with `r = 0` and flagged in `refitted`.
-pub fn fit_independent(keys: &[Key], path: (f64, f64)) -> Result<TrajectoryFit, FitError> {
+pub fn fit_independent(keys: &[TimedWindow], path: (f64, f64)) -> Result<TrajectoryFit, FitError> {
     let prep = prepare(keys, path)?;
     let n = prep.s.len();
-    let mut coords = [Rational {
+    let mut coords = [CoordinateFit {
         p: 0.0,
         q: 0.0,
         r: 0.0,
@@ -325,7 +325,7 @@ pub fn fit_independent(keys: &[Key], path: (f64, f64)) -> Result<TrajectoryFit, 
 /// the path (or `r` is unidentifiable), all four coordinates fall back to
 /// `r = 0`; an error only if even that fails.
 pub fn fit_joint(
-    keys: &[Key],
+    keys: &[TimedWindow],
     path: (f64, f64),
     refine_iters: usize,
 ) -> Result<TrajectoryFit, FitError> {
@@ -397,7 +397,7 @@ pub fn fit_joint(
             [false; 4],
         ),
         None => {
-            let mut coords = [Rational {
+            let mut coords = [CoordinateFit {
                 p: 0.0,
                 q: 0.0,
                 r: 0.0,
@@ -449,8 +449,11 @@ mod tests {
         ]
     }
 
-    fn keys_at(times: &[f64], win: impl Fn(f64) -> [f64; 4]) -> Vec<Key> {
-        times.iter().map(|&t| Key { t, window: win(t) }).collect()
+    fn keys_at(times: &[f64], win: impl Fn(f64) -> [f64; 4]) -> Vec<TimedWindow> {
+        times
+            .iter()
+            .map(|&t| TimedWindow { t, window: win(t) })
+            .collect()
     }
 
     fn max_err(fit: &TrajectoryFit, truth: impl Fn(f64) -> [f64; 4], t0: i32, t1: i32) -> f64 {
@@ -507,15 +510,15 @@ mod tests {
     fn rising_and_falling_coordinate_pole_refitted() {
         // METHOD.md: x0 = 281, 289, 288 over three keys.
         let keys = vec![
-            Key {
+            TimedWindow {
                 t: 12.0,
                 window: [281.0, 40.0, 330.0, 62.0],
             },
-            Key {
+            TimedWindow {
                 t: 40.0,
                 window: [289.0, 90.0, 330.0, 130.0],
             },
-            Key {
+            TimedWindow {
                 t: 70.0,
                 window: [288.0, 190.0, 320.0, 260.0],
             },
@@ -560,11 +563,11 @@ mod tests {
         let (mut si_keys, mut sj_keys) = (0.0, 0.0);
         let trials = 200;
         for _ in 0..trials {
-            let keys: Vec<Key> = times
+            let keys: Vec<TimedWindow> = times
                 .iter()
                 .map(|&t| {
                     let w = projective_window(t);
-                    Key {
+                    TimedWindow {
                         t,
                         window: std::array::from_fn(|c| w[c] + rnd()),
                     }
@@ -604,7 +607,7 @@ mod tests {
 
     #[test]
     fn errors_and_degenerate() {
-        let k = |t: f64| Key {
+        let k = |t: f64| TimedWindow {
             t,
             window: [0.0, 0.0, 10.0, 10.0],
         };
@@ -639,7 +642,7 @@ mod tests {
 
     #[test]
     fn rational_eval_and_pole() {
-        let r = Rational {
+        let r = CoordinateFit {
             p: 1.0,
             q: 0.0,
             r: -0.1,
