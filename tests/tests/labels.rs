@@ -5,6 +5,7 @@ use lanesprite::io::Layout;
 use lanesprite::runtime::labels::{Event, Label, Labeller};
 use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
 use lanesprite_testkit::toy::toy_scene;
 
 #[test]
@@ -15,8 +16,10 @@ fn replay_labels_have_boxes_inside_and_sane_visibility() {
     let sc = lanesprite::scenario::replay(&pack);
     let mut lab = Labeller::new(&pack, usize::MAX);
     let mut out = Vec::new();
+    let mut plan = FramePlan::<256>::new();
     for f in 0..sc.frames {
-        lab.frame(&pack, &sc.instances, &sc.info, f, f + 1, &mut out);
+        plan.update(&pack, &sc.instances, f).expect("plan");
+        lab.frame(&pack, &plan, &sc.instances, &sc.info, f + 1, &mut out);
     }
     assert!(!out.is_empty());
     for l in &out {

@@ -5,9 +5,9 @@
 use crate::io::Frame;
 use crate::runtime::RuntimeError;
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
 use lanesprite_core::render::{
-    band_bytes, place, plane_rows, render_band_with, scratch_words, Band, RenderOptions,
-    MAX_INSTANCES,
+    band_bytes, plane_rows, render_plan, scratch_words, Band, RenderOptions, MAX_INSTANCES,
 };
 use lanesprite_core::scenario::Instance;
 use lanesprite_core::still::StillCache;
@@ -27,9 +27,10 @@ pub struct Renderer<'p> {
     /// in use take memory).
     still: Option<(Box<StillCache>, Vec<i16>)>,
     frame: Frame,
-    /// The instances on screen this frame (the core draws at most
-    /// `MAX_INSTANCES`; a long scenario has more in all).
-    active: Vec<Instance>,
+    /// This frame's plan: placement, weights and draw order of every
+    /// instance on screen, computed once and read by every band and by the
+    /// labels.
+    plan: Box<FramePlan>,
 }
 
 impl<'p> Renderer<'p> {
@@ -56,7 +57,7 @@ impl<'p> Renderer<'p> {
             scratch: vec![0; scratch_words(&pack)],
             still: still_cache(&pack, still_bytes),
             frame: Frame::filled(l, w, h, [0; 3]),
-            active: Vec::new(),
+            plan: Box::default(),
         }
     }
 
@@ -66,18 +67,11 @@ impl<'p> Renderer<'p> {
         &mut self.frame
     }
 
-    /// Renders scenario frame `f` of `instances` into the frame buffer.
-    pub fn render(&mut self, instances: &[Instance], f: u64) -> Result<&Frame, RuntimeError> {
+    /// Renders scenario frame `f` of `instances` into the frame buffer:
+    /// plans the frame once, then renders it band by band from the plan.
+    pub fn render(&mut self, instances: &[Instance], f: u64) -> Result<(), RuntimeError> {
         let (l, w, h) = (self.pack.layout(), self.pack.width(), self.pack.height());
-        // Only those on screen, in order (the draw order's ties stay the
-        // same); `Instance` is heapless, so once `active` has grown to its
-        // largest this allocates nothing.
-        self.active.clear();
-        for inst in instances {
-            if place(&self.pack, inst, f).is_some() {
-                self.active.push(inst.clone());
-            }
-        }
+        self.plan.update(&self.pack, instances, f)?;
         let mut y0 = 0;
         while y0 < h {
             let y1 = (y0 + self.band_rows).min(h);
@@ -86,10 +80,9 @@ impl<'p> Renderer<'p> {
             if !self.opts.fill_background {
                 rows_to_band(&self.frame, y0, y1, band);
             }
-            render_band_with(
+            render_plan(
                 &self.pack,
-                &self.active,
-                f,
+                &self.plan,
                 &self.opts,
                 Band {
                     y0,
@@ -102,7 +95,17 @@ impl<'p> Renderer<'p> {
             band_to_rows(&mut self.frame, y0, y1, band);
             y0 = y1;
         }
-        Ok(&self.frame)
+        Ok(())
+    }
+
+    /// The last rendered frame.
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// The last rendered frame's plan (what the labels describe).
+    pub fn plan(&self) -> &FramePlan {
+        &self.plan
     }
 }
 

@@ -149,7 +149,8 @@ pub fn run_job(
                 dst.copy_from_slice(s);
             }
         }
-        let frame = r.render(&sc.instances, f)?;
+        r.render(&sc.instances, f)?;
+        let frame = r.frame();
         match job.pace {
             Pace::Free => {}
             Pace::Realtime => {
@@ -182,7 +183,7 @@ pub fn run_job(
         each(sent, frame);
         if let (Some(lf), Some(lab)) = (labels.as_mut(), labeller.as_mut()) {
             rows.clear();
-            lab.frame(pack, &sc.instances, &sc.info, f, sent + 1, &mut rows);
+            lab.frame(pack, r.plan(), &sc.instances, &sc.info, sent + 1, &mut rows);
             lf.write(&rows)?;
         }
         sent += 1;

@@ -17,8 +17,8 @@ use crate::io::{TempFile, VideoError};
 use crate::scenario::InstanceInfo;
 use lanesprite_core::fixed::ALPHA_ONE;
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
 use lanesprite_core::raster::coverage_row;
-use lanesprite_core::render::{place, polygon};
 use lanesprite_core::scenario::Instance;
 use std::fmt;
 use std::io::{self, BufWriter, Write};
@@ -126,7 +126,6 @@ pub struct Labeller {
     /// Coverage (0..=1) of nearer instances per frame pixel.
     nearer: Vec<f32>,
     row: Vec<i32>,
-    order: Vec<(i32, usize)>,
     names: Vec<Arc<str>>,
 }
 
@@ -137,7 +136,6 @@ impl Labeller {
             levels,
             nearer: vec![0.0; pack.width() * pack.height()],
             row: Vec::new(),
-            order: Vec::new(),
             names: (0..pack.vehicle_count())
                 .map(|v| {
                     pack.vehicle(v)
@@ -147,36 +145,29 @@ impl Labeller {
         }
     }
 
-    /// Appends the labels of output frame `frame` (0-based; written 1-based
-    /// as `label_frame`) to `out`, in id order.
+    /// Appends the labels of the frame `plan` was made for (written 1-based
+    /// as `label_frame`) to `out`, in id order: exactly the instances the
+    /// plan draws, with the windows and polygons it draws them at.
     pub fn frame(
         &mut self,
         pack: &ScenePack<'_>,
+        plan: &FramePlan,
         instances: &[Instance],
         info: &[InstanceInfo],
-        frame: u64,
         label_frame: u64,
         out: &mut Vec<Label>,
     ) {
         let (fw, fh) = (pack.width(), pack.height());
-        self.order.clear();
-        for (i, inst) in instances.iter().enumerate() {
-            if let Some(pl) = place(pack, inst, frame) {
-                self.order.push((pl.window.y1, i));
-            }
-        }
-        // The renderer's order: farther (smaller bottom) first, ties by index.
-        self.order.sort_unstable();
+        let frame = plan.frame();
         self.nearer.iter_mut().for_each(|v| *v = 0.0);
         let first = out.len();
         // Nearest first, so `nearer` holds what covers each one.
-        for k in (0..self.order.len()).rev() {
-            let i = self.order[k].1;
-            let inst = &instances[i];
-            let Some(pl) = place(pack, inst, frame) else {
+        for ip in plan.in_draw_order().rev() {
+            let i = ip.index();
+            let Some(inst) = instances.get(i) else {
                 continue;
             };
-            let win = pl.window;
+            let win = ip.window();
             let px = |q: i32| Q16(q).to_f64();
             let (x0, y0) = (px(win.x0).max(0.0), px(win.y0).max(0.0));
             let (x1, y1) = (px(win.x1).min(fw as f64), px(win.y1).min(fh as f64));
@@ -185,7 +176,7 @@ impl Labeller {
             }
             let mut total = 0f64;
             let mut visible = 0f64;
-            if let Some(poly) = polygon(pack, inst, frame, self.levels) {
+            if let Some(poly) = ip.polygon(pack, self.levels) {
                 let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
                 for &(x, y) in poly.iter() {
                     bx0 = bx0.min(x >> 16);
