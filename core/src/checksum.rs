@@ -1,7 +1,9 @@
-//! CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320) of pack bytes.
+//! Checksums: CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320) of pack
+//! bytes, and FNV-1a 64 of rendered frames (the golden hashes a device and a
+//! host compare).
 //!
-//! The table is built at compile time (1 KiB of flash); the check runs once
-//! per pack parse, never per frame.
+//! The CRC table is built at compile time (1 KiB of flash); the check runs
+//! once per pack parse, never per frame.
 
 const TABLE: [u32; 256] = build_table();
 
@@ -64,8 +66,61 @@ pub fn crc32(bytes: &[u8]) -> u32 {
     c.finish()
 }
 
+/// Running FNV-1a 64 state: a frame's golden hash, fed row by row or band by
+/// band (the same bytes in the same order give the same hash however they
+/// are split).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Fnv64(u64);
+
+impl Default for Fnv64 {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Fnv64 {
+    /// The offset basis.
+    pub const fn new() -> Fnv64 {
+        Fnv64(0xcbf2_9ce4_8422_2325)
+    }
+
+    /// Feed bytes.
+    pub fn update(&mut self, bytes: &[u8]) {
+        let mut h = self.0;
+        for &b in bytes {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        self.0 = h;
+    }
+
+    /// The hash of everything fed so far.
+    pub const fn finish(self) -> u64 {
+        self.0
+    }
+}
+
+/// FNV-1a 64 of `bytes`.
+pub fn fnv64(bytes: &[u8]) -> u64 {
+    let mut h = Fnv64::new();
+    h.update(bytes);
+    h.finish()
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn fnv_known_vectors_and_splits() {
+        assert_eq!(super::fnv64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(super::fnv64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(super::fnv64(b"foobar"), 0x8594_4171_f739_67e8);
+        let mut h = super::Fnv64::new();
+        h.update(b"foo");
+        h.update(b"bar");
+        assert_eq!(h.finish(), super::fnv64(b"foobar"));
+    }
+
     #[test]
     fn known_vector() {
         // The standard check value of CRC-32/ISO-HDLC.

@@ -1,7 +1,9 @@
-//! Frame geometry: pixel layouts and borrowed, strided planes.
+//! Frame geometry: pixel layouts and the sizes of their planes.
 //!
-//! A frame is one to three 8-bit planes. The core never owns pixel memory: the
-//! caller lends planes (a whole frame, or a band of rows of one).
+//! A frame is one to three 8-bit planes, each packed row after row with no
+//! padding (the stride is the plane's width). The core never owns pixel
+//! memory: the caller lends a buffer holding a whole frame, or a band of
+//! rows of one, with the planes one after another (see [`crate::band`]).
 
 /// How a frame's pixels are split into planes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

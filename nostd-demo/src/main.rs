@@ -12,6 +12,7 @@
 use core::arch::asm;
 use core::convert::Infallible;
 use lanesprite_core::band::{band_bytes, band_planes};
+use lanesprite_core::checksum::Fnv64;
 use lanesprite_core::frame::Layout;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
@@ -64,11 +65,11 @@ struct PlaneHash {
     /// The band being received and how many of its bytes came.
     y0: usize,
     at: usize,
-    hash: u64,
+    hash: Fnv64,
 }
 
 impl PlaneHash {
-    fn new(pack: &ScenePack<'_>, rows: usize, plane: usize, hash: u64) -> PlaneHash {
+    fn new(pack: &ScenePack<'_>, rows: usize, plane: usize, hash: Fnv64) -> PlaneHash {
         PlaneHash {
             layout: pack.layout(),
             width: pack.width(),
@@ -95,12 +96,12 @@ impl embedded_io::Write for PlaneHash {
             let n = band_bytes(l, w, h, self.y0, y1);
             let take = (n - self.at).min(rest.len());
             if let Some(bp) = band_planes(l, w, h, self.y0, y1).nth(self.plane) {
+                // The part of this write that falls in the plane's span.
                 let span = bp.span();
-                for (i, &b) in rest[..take].iter().enumerate() {
-                    if span.contains(&(self.at + i)) {
-                        self.hash ^= b as u64;
-                        self.hash = self.hash.wrapping_mul(0x100000001b3);
-                    }
+                let lo = span.start.max(self.at) - self.at;
+                let hi = span.end.min(self.at + take).saturating_sub(self.at);
+                if lo < hi {
+                    self.hash.update(&rest[lo..hi]);
                 }
             }
             self.at += take;
@@ -137,7 +138,7 @@ fn run() -> usize {
         }
         // Hash the frame in the same order as a packed frame: plane by
         // plane, streaming the frame once per plane.
-        let mut hash: u64 = 0xcbf29ce484222325;
+        let mut hash = Fnv64::new();
         for p in 0..layout.planes() {
             let mut sink = PlaneHash::new(&pack, BAND, p, hash);
             let opts = RenderOptions::default();
@@ -177,7 +178,7 @@ fn run() -> usize {
         }
         n += 1;
         let mut hx = [0u8; 16];
-        hex(hash, &mut hx);
+        hex(hash.finish(), &mut hx);
         line[n..n + 16].copy_from_slice(&hx);
         n += 16;
         line[n] = b'\n';

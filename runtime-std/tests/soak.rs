@@ -6,6 +6,7 @@
 use lanesprite::io::{Frame, FrameSink, VideoError};
 use lanesprite::runtime::{run_job, Job, Pace, DEFAULT_STILL_MIB};
 use lanesprite::scenario;
+use lanesprite_core::checksum::Fnv64;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use std::sync::{Arc, Mutex};
@@ -22,14 +23,11 @@ struct Seen {
 struct Counting(Arc<Mutex<Seen>>, Vec<u8>);
 
 fn fnv(planes: &[Vec<u8>]) -> u64 {
-    let mut h: u64 = 0xcbf29ce484222325;
+    let mut h = Fnv64::new();
     for p in planes {
-        for &b in p {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x100000001b3);
-        }
+        h.update(p);
     }
-    h
+    h.finish()
 }
 
 /// Resident set size in bytes, from /proc/self/statm.

@@ -109,15 +109,8 @@ pub fn psnr(a: &[u8], b: &[u8]) -> f64 {
     }
 }
 
-/// FNV-1a 64 of bytes: golden checksums of rendered frames.
-pub fn fnv64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    h
-}
+/// FNV-1a 64 of bytes: golden checksums of rendered frames (the core's).
+pub use lanesprite_core::checksum::fnv64;
 
 /// Where test pictures go: `target/test-pictures/`.
 pub fn picture_dir() -> PathBuf {

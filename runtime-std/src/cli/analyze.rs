@@ -277,16 +277,15 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Bytes of each vehicle record of a pack.
+/// Bytes of each vehicle record of a pack (its vehicle table).
 fn vehicle_bytes(pack: &[u8]) -> Vec<usize> {
+    use lanesprite_core::pack::layout::{header, table};
     let Ok(p) = lanesprite_core::pack::ScenePack::parse(pack) else {
         return Vec::new();
     };
-    let table = u32::from_le_bytes([pack[44], pack[45], pack[46], pack[47]]) as usize;
+    let u32_at = |o: usize| u32::from_le_bytes([pack[o], pack[o + 1], pack[o + 2], pack[o + 3]]);
+    let start = u32_at(header::TABLE) as usize;
     (0..p.vehicle_count())
-        .map(|v| {
-            let o = table + 8 * v + 4;
-            u32::from_le_bytes([pack[o], pack[o + 1], pack[o + 2], pack[o + 3]]) as usize
-        })
+        .map(|v| u32_at(start + table::BYTES * v + table::RECORD_BYTES) as usize)
         .collect()
 }

@@ -10,6 +10,7 @@
 
 use crate::scene::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
+use lanesprite_core::fixed::PIXEL;
 use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
 use lanesprite_core::pack::{
     FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
@@ -251,9 +252,9 @@ fn vehicle_record(
     for c in 0..4 {
         let [p, qq, rr] = v.traj[c];
         let o = vh::TRAJECTORY + rt::BYTES * c;
-        let pq = q(p, 65536.0, name, "trajectory p")?;
+        let pq = q(p, PIXEL as f64, name, "trajectory p")?;
         put(&mut r, o + rt::P, &pq.to_le_bytes());
-        let qq = q(qq, 65536.0, name, "trajectory q")?;
+        let qq = q(qq, PIXEL as f64, name, "trajectory q")?;
         put(&mut r, o + rt::Q, &qq.to_le_bytes());
         if rr.abs() >= 2.0 {
             return Err(PackWriteError::OutOfRange {
