@@ -1,0 +1,826 @@
+//! The traffic engine: one [`Traffic::step`] per output frame, bounded
+//! memory (`N` vehicles, fixed queues), seeded and deterministic.
+//!
+//! Per frame, in this order:
+//! 1. events due now fire; events waiting for a vehicle retry;
+//! 2. requested lane changes whose gaps are safe happen;
+//! 3. every vehicle, front to back within its lane, takes one IDM step
+//!    against the nearest of: its leader, a lane closure it can stop for,
+//!    its own stop line; a hard floor keeps every gap ≥ `min_gap_m`;
+//! 4. vehicles whose rear has passed the lane's end leave;
+//! 5. each lane with traffic draws one Bernoulli arrival (the only random
+//!    draw per lane and frame, integer: the same arrivals with either maths
+//!    backend), which waits at the entry until there is room.
+//!
+//! Time is the integer frame counter; positions are relative to the lane
+//! (see [`crate::units`]); nothing grows with the run's length.
+
+use crate::config::{Config, ConfigError, ModelSpec, MAX_EVENTS, MAX_MODELS};
+use crate::event::{Event, EventKind, MAX_ARMED};
+use crate::math::{Libm, Math};
+use crate::rng::Rng;
+use crate::road::{Road, MAX_LANES};
+use crate::units::{q32_from_f32, q32_to_f32, Metres, Speed, MAX_VEHICLE_M};
+use crate::vehicle::{Hold, Shift, Travel, Vehicle};
+use core::marker::PhantomData;
+use heapless::{Deque, Vec};
+
+/// Arrivals that may wait at one lane's entry; more are dropped (counted).
+pub const MAX_PENDING: usize = 8;
+
+/// Lane closures in force at once.
+pub const MAX_CLOSURES: usize = 8;
+
+/// Hardest braking the model may ask for, m/s² (the hard gap floor still
+/// holds beyond it).
+pub const MAX_BRAKE: f32 = 9.0;
+
+/// Counters of a run (saturating).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Stats {
+    /// Arrivals drawn.
+    pub arrivals: u64,
+    /// Vehicles that entered a lane.
+    pub entered: u64,
+    /// Vehicles that left.
+    pub exited: u64,
+    /// Arrivals dropped because the entry queue or the vehicle store was full.
+    pub dropped: u64,
+    /// Events that could not act (closure table full, wrong way already
+    /// under way, or the armed list full).
+    pub missed: u64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+struct Arrival {
+    model: u8,
+    desired: Speed,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+enum LaneMode {
+    Open,
+    /// A wrong-way driver waits for the lane to empty; entry closed.
+    Clearing {
+        model: u8,
+    },
+    /// A wrong-way driver is on it; entry closed.
+    WrongWay,
+}
+
+#[derive(Clone, Debug)]
+struct LaneState {
+    length: Metres,
+    direction: u8,
+    /// Arrival when `next_u32 < threshold`; `1 << 32` = every frame.
+    threshold: u64,
+    desired: Speed,
+    models: Vec<u8, MAX_MODELS>,
+    pending: Deque<Arrival, MAX_PENDING>,
+    mode: LaneMode,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Closure {
+    lane: u8,
+    at: Metres,
+    until: u64,
+}
+
+/// IDM constants in per-frame units.
+#[derive(Clone, Copy, Debug)]
+struct Params {
+    a: f32,
+    b: f32,
+    t: f32,
+    s0: f32,
+    delta: f32,
+    two_sqrt_ab: f32,
+    max_brake: f32,
+    min_gap: Metres,
+    jam_gap: Metres,
+    spread: f32,
+    shift_frames: u16,
+}
+
+/// The engine over road `'a`, maths backend `M`, at most `N` vehicles.
+#[derive(Clone, Debug)]
+pub struct Traffic<'a, M: Math = Libm, const N: usize = 128> {
+    road: &'a Road,
+    models: &'a [ModelSpec],
+    events: &'a [Event],
+    fps: f32,
+    p: Params,
+    lanes: Vec<LaneState, MAX_LANES>,
+    /// Sorted by lane, then front first (largest `u`), then id.
+    vehicles: Vec<Vehicle, N>,
+    next_fire: Vec<u64, MAX_EVENTS>,
+    armed: Vec<u8, MAX_ARMED>,
+    closures: Vec<Closure, MAX_CLOSURES>,
+    rng: Rng,
+    frame: u64,
+    next_id: u64,
+    stats: Stats,
+    _math: PhantomData<M>,
+}
+
+fn finite_pos(v: f32) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
+    /// Validates `cfg` against `road` and starts an empty road at frame 0.
+    pub fn new(road: &'a Road, cfg: &Config<'a>) -> Result<Self, ConfigError> {
+        if !finite_pos(cfg.fps) {
+            return Err(ConfigError::Fps);
+        }
+        let fps = cfg.fps;
+        let lanes_n = road.lanes().len();
+        if cfg.flows.len() != lanes_n {
+            return Err(ConfigError::Flows {
+                lanes: lanes_n,
+                flows: cfg.flows.len(),
+            });
+        }
+        if cfg.models.is_empty() || cfg.models.len() > MAX_MODELS {
+            return Err(ConfigError::Models(cfg.models.len()));
+        }
+        for (i, m) in cfg.models.iter().enumerate() {
+            if !(finite_pos(m.length_m) && m.length_m <= MAX_VEHICLE_M && finite_pos(m.width_m)) {
+                return Err(ConfigError::Model { model: i });
+            }
+        }
+        let idm = &cfg.idm;
+        let checks: [(&'static str, bool); 8] = [
+            ("accel", finite_pos(idm.accel)),
+            ("decel", finite_pos(idm.decel)),
+            (
+                "headway_s",
+                idm.headway_s.is_finite() && idm.headway_s >= 0.0,
+            ),
+            ("jam_gap_m", finite_pos(idm.jam_gap_m)),
+            ("delta", finite_pos(idm.delta)),
+            (
+                "min_gap_m",
+                idm.min_gap_m.is_finite() && idm.min_gap_m >= 0.0 && idm.min_gap_m <= idm.jam_gap_m,
+            ),
+            ("speed_spread", (0.0..1.0).contains(&idm.speed_spread)),
+            (
+                "lane_change_s",
+                idm.lane_change_s.is_finite() && (0.0..=600.0).contains(&idm.lane_change_s),
+            ),
+        ];
+        if let Some((name, _)) = checks.iter().find(|c| !c.1) {
+            return Err(ConfigError::Idm(name));
+        }
+        let fps2 = fps * fps;
+        let (a, b) = (idm.accel / fps2, idm.decel / fps2);
+        let p = Params {
+            a,
+            b,
+            t: idm.headway_s * fps,
+            s0: idm.jam_gap_m,
+            delta: idm.delta,
+            two_sqrt_ab: 2.0 * M::sqrt(a * b),
+            max_brake: MAX_BRAKE.max(idm.decel) / fps2,
+            min_gap: Metres::from_m(idm.min_gap_m),
+            jam_gap: Metres::from_m(idm.jam_gap_m),
+            spread: idm.speed_spread,
+            shift_frames: (idm.lane_change_s * fps + 0.5).clamp(1.0, u16::MAX as f32) as u16,
+        };
+        let mut lanes = Vec::new();
+        for (i, (lane, flow)) in road.lanes().iter().zip(cfg.flows).enumerate() {
+            let speed_ok = finite_pos(flow.speed_kmh) && flow.speed_kmh < 1000.0;
+            if !(flow.rate_per_s.is_finite() && flow.rate_per_s >= 0.0 && speed_ok) {
+                return Err(ConfigError::Flow { lane: i });
+            }
+            let mut models = Vec::new();
+            for (k, m) in cfg.models.iter().enumerate() {
+                if m.direction == lane.direction() {
+                    let _ = models.push(k as u8); // at most MAX_MODELS
+                }
+            }
+            if flow.rate_per_s > 0.0 && models.is_empty() {
+                return Err(ConfigError::NoModel { lane: i });
+            }
+            let prob = flow.rate_per_s / fps;
+            let threshold = if prob >= 1.0 {
+                1u64 << 32
+            } else {
+                // prob·2^32 < 2^32: exact in u64 after rounding.
+                (prob as f64 * 4_294_967_296.0 + 0.5) as u64
+            };
+            let _ = lanes.push(LaneState {
+                length: lane.length(),
+                direction: lane.direction(),
+                threshold,
+                desired: Speed::from_kmh(flow.speed_kmh, fps),
+                models,
+                pending: Deque::new(),
+                mode: LaneMode::Open,
+            });
+        }
+        if cfg.events.len() > MAX_EVENTS {
+            return Err(ConfigError::TooManyEvents(cfg.events.len()));
+        }
+        for (i, e) in cfg.events.iter().enumerate() {
+            if !event_ok(e, road, cfg.models.len()) {
+                return Err(ConfigError::Event { event: i });
+            }
+        }
+        let mut t = Traffic {
+            road,
+            models: cfg.models,
+            events: cfg.events,
+            fps,
+            p,
+            lanes,
+            vehicles: Vec::new(),
+            next_fire: Vec::new(),
+            armed: Vec::new(),
+            closures: Vec::new(),
+            rng: Rng::new(cfg.seed),
+            frame: 0,
+            next_id: 1,
+            stats: Stats::default(),
+            _math: PhantomData,
+        };
+        t.set_frame(0);
+        Ok(t)
+    }
+
+    /// Steps `frames` frames with no events (the road fills as if traffic had
+    /// been flowing), then sets the frame counter back to 0.
+    pub fn warm_up(&mut self, frames: u64) {
+        for _ in 0..frames {
+            self.step_inner(false);
+        }
+        self.set_frame(0);
+    }
+
+    /// Sets the frame counter (events are rescheduled to their next firing
+    /// at or after `frame`). The dynamics do not depend on it: a road run
+    /// from frame 10⁹ evolves exactly as one run from 0.
+    pub fn set_frame(&mut self, frame: u64) {
+        self.frame = frame;
+        self.next_fire.clear();
+        for e in self.events {
+            let next = if e.at >= frame {
+                e.at
+            } else if e.every > 0 {
+                let k = (frame - e.at).div_ceil(e.every);
+                e.at.saturating_add(k.saturating_mul(e.every))
+            } else {
+                u64::MAX
+            };
+            let _ = self.next_fire.push(next); // at most MAX_EVENTS
+        }
+    }
+
+    /// The frame the next [`Traffic::step`] computes.
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    /// Frames per second.
+    pub fn fps(&self) -> f32 {
+        self.fps
+    }
+
+    /// The road.
+    pub fn road(&self) -> &'a Road {
+        self.road
+    }
+
+    /// The models.
+    pub fn models(&self) -> &'a [ModelSpec] {
+        self.models
+    }
+
+    /// The vehicles now, by lane then front first.
+    pub fn vehicles(&self) -> &[Vehicle] {
+        &self.vehicles
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    /// Arrivals waiting at `lane`'s entry.
+    pub fn pending(&self, lane: usize) -> usize {
+        self.lanes.get(lane).map_or(0, |l| l.pending.len())
+    }
+
+    /// A vehicle's front bumper in its lane's own coordinate (from the entry).
+    pub fn lane_position(&self, v: &Vehicle) -> Metres {
+        match v.travel {
+            Travel::With => v.u,
+            Travel::Against => self.lanes[v.lane as usize].length.saturating_sub(v.u),
+        }
+    }
+
+    /// Advances one frame.
+    pub fn step(&mut self) {
+        self.step_inner(true);
+    }
+
+    fn step_inner(&mut self, events: bool) {
+        let f = self.frame;
+        if events {
+            self.fire_events(f);
+        }
+        self.closures.retain(|c| c.until > f);
+        if self.change_lanes() {
+            self.sort();
+        }
+        self.follow();
+        self.leave();
+        self.arrive();
+        self.enter();
+        self.sort();
+        self.frame = f.wrapping_add(1);
+    }
+
+    fn fire_events(&mut self, f: u64) {
+        // Armed events first (in arming order), then the ones due now.
+        let mut k = 0;
+        while k < self.armed.len() {
+            if self.bind(self.armed[k] as usize) {
+                self.armed.remove(k);
+            } else {
+                k += 1;
+            }
+        }
+        for e in 0..self.events.len() {
+            if self.next_fire[e] != f {
+                continue;
+            }
+            let ev = self.events[e];
+            self.next_fire[e] = if ev.every > 0 {
+                f.saturating_add(ev.every)
+            } else {
+                u64::MAX
+            };
+            self.fire(e);
+        }
+    }
+
+    fn fire(&mut self, e: usize) {
+        let ev = self.events[e];
+        match ev.kind {
+            EventKind::Resume { lane } => {
+                for v in self.vehicles.iter_mut().filter(|v| v.lane == lane) {
+                    v.hold = Hold::Free;
+                }
+            }
+            EventKind::Close {
+                lane,
+                at_m,
+                duration,
+            } => {
+                let c = Closure {
+                    lane,
+                    at: Metres::from_m(at_m),
+                    until: self.frame.saturating_add(duration as u64),
+                };
+                if self.closures.push(c).is_err() {
+                    self.stats.missed = self.stats.missed.saturating_add(1);
+                }
+            }
+            EventKind::WrongWay { lane, model } => {
+                let l = lane as usize;
+                let model = model.unwrap_or_else(|| self.wrong_way_model(l));
+                if self.lanes[l].mode == LaneMode::Open {
+                    self.lanes[l].mode = LaneMode::Clearing { model };
+                } else {
+                    self.stats.missed = self.stats.missed.saturating_add(1);
+                }
+            }
+            EventKind::Stop { .. } | EventKind::Slow { .. } | EventKind::LaneChange { .. } => {
+                if !self.bind(e) && self.armed.push(e as u8).is_err() {
+                    self.stats.missed = self.stats.missed.saturating_add(1);
+                }
+            }
+        }
+    }
+
+    /// A model for a wrong-way driver on `lane`: one seen driving another
+    /// direction if any, else one of the lane's own.
+    fn wrong_way_model(&mut self, lane: usize) -> u8 {
+        let dir = self.lanes[lane].direction;
+        let other = self.models.iter().filter(|m| m.direction != dir).count() as u32;
+        let (want_other, n) = if other > 0 {
+            (true, other)
+        } else {
+            (false, self.models.len() as u32)
+        };
+        let pick = self.rng.below(n) as usize;
+        self.models
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| !want_other || m.direction != dir)
+            .nth(pick)
+            .map_or(0, |(i, _)| i as u8)
+    }
+
+    /// Gives event `e` to its vehicle; false when none can take it now.
+    fn bind(&mut self, e: usize) -> bool {
+        let ev = self.events[e];
+        let (lane, at_m) = match ev.kind {
+            EventKind::Stop { lane, at_m, .. }
+            | EventKind::Slow { lane, at_m, .. }
+            | EventKind::LaneChange { lane, at_m, .. } => (lane, at_m),
+            _ => return true,
+        };
+        let at = Metres::from_m(at_m);
+        let p = self.p;
+        let jam = p.jam_gap;
+        let candidate = self
+            .vehicles
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.lane == lane && v.travel == Travel::With && v.u < at)
+            .filter(|(_, v)| match ev.kind {
+                EventKind::Stop { .. } => {
+                    let room = q32_to_f32(at.saturating_sub(v.u).saturating_sub(jam).0);
+                    let vf = v.v.m_per_frame();
+                    !matches!(v.hold, Hold::StopAt { .. } | Hold::Stopped { .. })
+                        && room >= vf * vf / (2.0 * p.b)
+                }
+                EventKind::Slow { .. } => matches!(v.hold, Hold::Free),
+                _ => v.wants.is_none() && v.shift.is_none(),
+            })
+            .max_by_key(|(_, v)| v.u)
+            .map(|(i, _)| i);
+        let Some(i) = candidate else {
+            return false;
+        };
+        let v = &mut self.vehicles[i];
+        match ev.kind {
+            EventKind::Stop { duration, .. } => v.hold = Hold::StopAt { at, duration },
+            EventKind::Slow {
+                speed_kmh,
+                duration,
+                ..
+            } => {
+                v.hold = Hold::Slow {
+                    speed: Speed::from_kmh(speed_kmh, self.fps),
+                    left: (duration > 0).then_some(duration),
+                }
+            }
+            EventKind::LaneChange { to, .. } => v.wants = Some(to),
+            _ => {}
+        }
+        true
+    }
+
+    /// Commits requested lane changes whose gaps are safe; true if any did.
+    fn change_lanes(&mut self) -> bool {
+        let mut any = false;
+        for i in 0..self.vehicles.len() {
+            let v = self.vehicles[i];
+            let Some(to) = v.wants else { continue };
+            if v.shift.is_some() || v.travel != Travel::With {
+                continue;
+            }
+            let tl = to as usize;
+            if self.lanes[tl].mode != LaneMode::Open {
+                continue;
+            }
+            let here = self.road.lanes()[v.lane as usize].point(v.u.m()).0;
+            let u_to = Metres::from_m(self.road.lanes()[tl].project(here));
+            if self.safe_in(tl, u_to, &v) {
+                let w = &mut self.vehicles[i];
+                w.shift = Some(Shift {
+                    from: v.lane,
+                    offset: v.u.saturating_sub(u_to),
+                    left: self.p.shift_frames,
+                    total: self.p.shift_frames,
+                });
+                w.lane = to;
+                w.u = u_to;
+                w.wants = None;
+                any = true;
+            }
+        }
+        any
+    }
+
+    /// Whether `v` fits into lane `lane` at `u`: jam gaps to the new leader
+    /// and follower, and the follower need not brake harder than `b`.
+    fn safe_in(&self, lane: usize, u: Metres, v: &Vehicle) -> bool {
+        let p = self.p;
+        let mut lead: Option<&Vehicle> = None;
+        let mut follow: Option<&Vehicle> = None;
+        for w in self.vehicles.iter().filter(|w| w.lane as usize == lane) {
+            if w.u >= u {
+                if lead.is_none_or(|l| w.u < l.u) {
+                    lead = Some(w);
+                }
+            } else if follow.is_none_or(|f| w.u > f.u) {
+                follow = Some(w);
+            }
+        }
+        if let Some(l) = lead {
+            if l.u.saturating_sub(l.length).saturating_sub(u) < p.jam_gap {
+                return false;
+            }
+        }
+        if let Some(f) = follow {
+            let gap = u.saturating_sub(v.length).saturating_sub(f.u);
+            if gap < p.jam_gap {
+                return false;
+            }
+            let acc = self.idm(f.v, f.desired(), Some((gap, v.v)));
+            if acc < -p.b {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// IDM acceleration, m/frame², for speed `v` wanting `v0`, with an
+    /// obstacle `(gap, its speed)` ahead or none.
+    #[inline]
+    fn idm(&self, v: Speed, v0: Speed, obstacle: Option<(Metres, Speed)>) -> f32 {
+        let p = &self.p;
+        let (vf, v0f) = (v.m_per_frame(), v0.m_per_frame().max(1e-6));
+        // Free road: IDM below v0; above it, IIDM's braking towards v0.
+        let free = if vf <= v0f {
+            p.a * (1.0 - M::powf(vf / v0f, p.delta))
+        } else {
+            -p.b * (1.0 - M::powf(v0f / vf, p.delta))
+        };
+        let inter = match obstacle {
+            Some((gap, vl)) => {
+                let dv = vf - vl.m_per_frame();
+                let star = p.s0 + (vf * p.t + vf * dv / p.two_sqrt_ab).max(0.0);
+                let s = q32_to_f32(gap.0).max(1e-3);
+                p.a * (star / s) * (star / s)
+            }
+            None => 0.0,
+        };
+        (free - inter).max(-p.max_brake)
+    }
+
+    /// One car-following step for every vehicle, front to back per lane.
+    fn follow(&mut self) {
+        let p = self.p;
+        for i in 0..self.vehicles.len() {
+            let v = self.vehicles[i];
+            let lead = (i > 0 && self.vehicles[i - 1].lane == v.lane).then(|| self.vehicles[i - 1]);
+            // The obstacles: leader (new position), a closure it can stop
+            // for, its own stop line.
+            let vf = v.v.m_per_frame();
+            let stop_dist = vf * vf / (2.0 * p.b);
+            let mut limit: Option<Metres> = None;
+            let mut obstacles: [Option<(Metres, Speed)>; 3] = [None; 3];
+            if let Some(l) = lead {
+                let rear = l.u.saturating_sub(l.length);
+                obstacles[0] = Some((rear.saturating_sub(v.u), l.v));
+                limit = Some(rear.saturating_sub(p.min_gap));
+            }
+            if v.travel == Travel::With {
+                let mut near: Option<Metres> = None;
+                for c in self
+                    .closures
+                    .iter()
+                    .filter(|c| c.lane == v.lane && c.at > v.u)
+                {
+                    let gap = c.at.saturating_sub(v.u);
+                    if q32_to_f32(gap.0) >= stop_dist && near.is_none_or(|n| c.at < n) {
+                        near = Some(c.at);
+                    }
+                }
+                if let Some(at) = near {
+                    obstacles[1] = Some((at.saturating_sub(v.u), Speed::ZERO));
+                    limit = Some(limit.map_or(at, |l| l.min(at)));
+                }
+            }
+            if let Hold::StopAt { at, .. } = v.hold {
+                obstacles[2] = Some((at.saturating_sub(v.u), Speed::ZERO));
+                limit = Some(limit.map_or(at, |l| l.min(at)));
+            }
+            let mut w = v;
+            match v.hold {
+                Hold::Stopped { left } => {
+                    w.v = Speed::ZERO;
+                    w.hold = match left {
+                        Some(0) | Some(1) => Hold::Free,
+                        Some(n) => Hold::Stopped { left: Some(n - 1) },
+                        None => Hold::Stopped { left: None },
+                    };
+                    w.queued = false;
+                }
+                _ => {
+                    let v0 = v.desired();
+                    let mut acc = self.idm(v.v, v0, None);
+                    let mut bound = false;
+                    for o in obstacles.iter().flatten() {
+                        let a = self.idm(v.v, v0, Some(*o));
+                        if a < acc {
+                            acc = a;
+                            bound = true;
+                        }
+                    }
+                    let mut nv = Speed(v.v.0.saturating_add(q32_from_f32(acc)).max(0));
+                    let mut nu = v.u.saturating_add(nv.per_frame());
+                    if let Some(l) = limit {
+                        if nu > l {
+                            nu = l.max(v.u);
+                            nv = Speed(nu.saturating_sub(v.u).0);
+                        }
+                    }
+                    w.u = nu;
+                    w.v = nv;
+                    // Held up: slow, and the binding obstacle within 2 s*.
+                    let nvf = nv.m_per_frame();
+                    let star = p.s0 + nvf * p.t;
+                    let near = obstacles[..2]
+                        .iter()
+                        .flatten()
+                        .any(|o| q32_to_f32(o.0 .0) < 2.0 * star);
+                    w.queued = bound && near && nv.0 < v0.0 / 2;
+                    w.hold = match v.hold {
+                        Hold::StopAt { at, duration } => {
+                            let close = at.saturating_sub(nu)
+                                <= p.jam_gap.saturating_add(Metres::from_m(0.5));
+                            if nv == Speed::ZERO || (close && nvf < 0.02) {
+                                w.v = Speed::ZERO;
+                                Hold::Stopped {
+                                    left: (duration > 0).then_some(duration),
+                                }
+                            } else {
+                                v.hold
+                            }
+                        }
+                        Hold::Slow {
+                            speed,
+                            left: Some(n),
+                        } => {
+                            if n <= 1 {
+                                Hold::Free
+                            } else {
+                                Hold::Slow {
+                                    speed,
+                                    left: Some(n - 1),
+                                }
+                            }
+                        }
+                        h => h,
+                    };
+                }
+            }
+            if let Some(s) = w.shift {
+                w.shift = (s.left > 1).then_some(Shift {
+                    left: s.left - 1,
+                    ..s
+                });
+            }
+            self.vehicles[i] = w;
+        }
+    }
+
+    /// Removes vehicles whose rear has passed their lane's end.
+    fn leave(&mut self) {
+        let lanes = &self.lanes;
+        let before = self.vehicles.len();
+        self.vehicles
+            .retain(|v| v.u.saturating_sub(v.length) <= lanes[v.lane as usize].length);
+        let gone = (before - self.vehicles.len()) as u64;
+        self.stats.exited = self.stats.exited.saturating_add(gone);
+        for (l, lane) in self.lanes.iter_mut().enumerate() {
+            if lane.mode == LaneMode::WrongWay
+                && !self
+                    .vehicles
+                    .iter()
+                    .any(|v| v.lane as usize == l && v.travel == Travel::Against)
+            {
+                lane.mode = LaneMode::Open;
+            }
+        }
+    }
+
+    /// One Bernoulli arrival draw per lane with traffic.
+    fn arrive(&mut self) {
+        for lane in self.lanes.iter_mut() {
+            if lane.threshold == 0 {
+                continue;
+            }
+            if (self.rng.next_u32() as u64) >= lane.threshold {
+                continue;
+            }
+            self.stats.arrivals = self.stats.arrivals.saturating_add(1);
+            let model = lane.models[self.rng.below(lane.models.len() as u32) as usize];
+            // Factor uniform in 1 ± spread, from 24 random bits (exact in f32).
+            let r = (self.rng.next_u32() >> 8) as f32 / 16_777_216.0;
+            let factor = 1.0 + self.p.spread * (2.0 * r - 1.0);
+            let desired = Speed(q32_from_f32(lane.desired.m_per_frame() * factor));
+            if lane.pending.push_back(Arrival { model, desired }).is_err() {
+                self.stats.dropped = self.stats.dropped.saturating_add(1);
+            }
+        }
+    }
+
+    /// Lets waiting arrivals (and wrong-way drivers) in where there is room.
+    fn enter(&mut self) {
+        let p = self.p;
+        for l in 0..self.lanes.len() {
+            let last = self
+                .vehicles
+                .iter()
+                .rev()
+                .find(|v| v.lane as usize == l)
+                .copied();
+            match self.lanes[l].mode {
+                LaneMode::Open => {
+                    let Some(a) = self.lanes[l].pending.front().copied() else {
+                        continue;
+                    };
+                    let speed = last.map_or(a.desired, |w| a.desired.min(w.v));
+                    if let Some(w) = last {
+                        let gap = q32_to_f32(w.u.saturating_sub(w.length).0);
+                        if gap < p.s0 + speed.m_per_frame() * p.t {
+                            continue;
+                        }
+                    }
+                    if self.vehicles.is_full() {
+                        continue;
+                    }
+                    self.lanes[l].pending.pop_front();
+                    self.admit(l, a.model, speed, a.desired, Travel::With);
+                }
+                LaneMode::Clearing { model } if last.is_none() && !self.vehicles.is_full() => {
+                    let d = self.lanes[l].desired;
+                    self.admit(l, model, d, d, Travel::Against);
+                    self.lanes[l].mode = LaneMode::WrongWay;
+                }
+                _ => {}
+            }
+        }
+    }
+
+    fn admit(&mut self, lane: usize, model: u8, v: Speed, base: Speed, travel: Travel) {
+        let length = Metres::from_m(self.models[model as usize].length_m);
+        let id = self.next_id;
+        self.next_id = self.next_id.saturating_add(1);
+        // Capacity checked by the callers.
+        let _ = self.vehicles.push(Vehicle {
+            id,
+            model,
+            lane: lane as u8,
+            u: Metres::ZERO,
+            v,
+            travel,
+            shift: None,
+            base,
+            hold: Hold::Free,
+            wants: None,
+            queued: false,
+            length,
+        });
+        self.stats.entered = self.stats.entered.saturating_add(1);
+    }
+
+    /// Insertion sort by (lane, front first, id): the order barely changes
+    /// from frame to frame, so this is linear in practice.
+    fn sort(&mut self) {
+        let key = |v: &Vehicle| (v.lane, core::cmp::Reverse(v.u), v.id);
+        let vs = &mut self.vehicles;
+        for i in 1..vs.len() {
+            let mut j = i;
+            while j > 0 && key(&vs[j - 1]) > key(&vs[j]) {
+                vs.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+    }
+}
+
+fn event_ok(e: &Event, road: &Road, models: usize) -> bool {
+    let lanes = road.lanes();
+    let lane = e.kind.lane() as usize;
+    if lane >= lanes.len() {
+        return false;
+    }
+    let pos_ok = |m: f32| m.is_finite() && (-MAX_VEHICLE_M..=crate::units::MAX_LANE_M).contains(&m);
+    match e.kind {
+        EventKind::Stop { at_m, .. } => pos_ok(at_m),
+        EventKind::Slow {
+            at_m, speed_kmh, ..
+        } => pos_ok(at_m) && finite_pos(speed_kmh) && speed_kmh < 1000.0,
+        EventKind::Resume { .. } => true,
+        EventKind::Close { at_m, duration, .. } => pos_ok(at_m) && duration > 0,
+        EventKind::WrongWay { model, .. } => model.is_none_or(|m| (m as usize) < models),
+        EventKind::LaneChange { to, at_m, .. } => {
+            (to as usize) < lanes.len()
+                && to as usize != lane
+                && lanes[to as usize].direction() == lanes[lane].direction()
+                && pos_ok(at_m)
+        }
+    }
+}
