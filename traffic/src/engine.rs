@@ -55,6 +55,7 @@ pub struct Stats {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 struct Arrival {
+    id: u64,
     model: u8,
     desired: Speed,
 }
@@ -65,6 +66,7 @@ enum LaneMode {
     Open,
     /// A wrong-way driver waits for the lane to empty; entry closed.
     Clearing {
+        id: u64,
         model: u8,
     },
     /// A wrong-way driver is on it; entry closed.
@@ -395,7 +397,8 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                 let l = lane as usize;
                 let model = model.unwrap_or_else(|| self.wrong_way_model(l));
                 if self.lanes[l].mode == LaneMode::Open {
-                    self.lanes[l].mode = LaneMode::Clearing { model };
+                    let id = self.take_id();
+                    self.lanes[l].mode = LaneMode::Clearing { id, model };
                 } else {
                     self.stats.missed = self.stats.missed.saturating_add(1);
                 }
@@ -545,26 +548,34 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
 
     /// IDM acceleration, m/frame², for speed `v` wanting `v0`, with an
     /// obstacle `(gap, its speed)` ahead or none.
-    #[inline]
     fn idm(&self, v: Speed, v0: Speed, obstacle: Option<(Metres, Speed)>) -> f32 {
+        let inter = obstacle.map_or(0.0, |o| self.interaction(v, o));
+        (self.free_road(v, v0) - inter).max(-self.p.max_brake)
+    }
+
+    /// The IDM's free-road term `a(1 − (v/v0)^δ)`; above `v0`, IIDM's
+    /// braking `−b(1 − (v0/v)^δ)` towards it. The one power per step.
+    #[inline]
+    fn free_road(&self, v: Speed, v0: Speed) -> f32 {
         let p = &self.p;
         let (vf, v0f) = (v.m_per_frame(), v0.m_per_frame().max(1e-6));
-        // Free road: IDM below v0; above it, IIDM's braking towards v0.
-        let free = if vf <= v0f {
+        if vf <= v0f {
             p.a * (1.0 - M::powf(vf / v0f, p.delta))
         } else {
             -p.b * (1.0 - M::powf(v0f / vf, p.delta))
-        };
-        let inter = match obstacle {
-            Some((gap, vl)) => {
-                let dv = vf - vl.m_per_frame();
-                let star = p.s0 + (vf * p.t + vf * dv / p.two_sqrt_ab).max(0.0);
-                let s = q32_to_f32(gap.0).max(1e-3);
-                p.a * (star / s) * (star / s)
-            }
-            None => 0.0,
-        };
-        (free - inter).max(-p.max_brake)
+        }
+    }
+
+    /// The IDM's interaction term `a (s*/s)²` for an obstacle `gap` ahead
+    /// moving at `vl`, `s* = s0 + max(0, vT + vΔv / 2√(ab))`.
+    #[inline]
+    fn interaction(&self, v: Speed, (gap, vl): (Metres, Speed)) -> f32 {
+        let p = &self.p;
+        let vf = v.m_per_frame();
+        let dv = vf - vl.m_per_frame();
+        let star = p.s0 + (vf * p.t + vf * dv / p.two_sqrt_ab).max(0.0);
+        let s = q32_to_f32(gap.0).max(1e-3);
+        p.a * (star / s) * (star / s)
     }
 
     /// One car-following step for every vehicle, front to back per lane.
@@ -618,15 +629,15 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                 }
                 _ => {
                     let v0 = v.desired();
-                    let mut acc = self.idm(v.v, v0, None);
-                    let mut bound = false;
-                    for o in obstacles.iter().flatten() {
-                        let a = self.idm(v.v, v0, Some(*o));
-                        if a < acc {
-                            acc = a;
-                            bound = true;
-                        }
-                    }
+                    // The nearest-acting obstacle is the one with the
+                    // largest interaction term.
+                    let inter = obstacles
+                        .iter()
+                        .flatten()
+                        .map(|&o| self.interaction(v.v, o))
+                        .fold(0.0f32, f32::max);
+                    let bound = inter > 0.0;
+                    let acc = (self.free_road(v.v, v0) - inter).max(-p.max_brake);
                     let mut nv = Speed(v.v.0.saturating_add(q32_from_f32(acc)).max(0));
                     let mut nu = v.u.saturating_add(nv.per_frame());
                     if let Some(l) = limit {
@@ -720,7 +731,13 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
             let r = (self.rng.next_u32() >> 8) as f32 / 16_777_216.0;
             let factor = 1.0 + self.p.spread * (2.0 * r - 1.0);
             let desired = Speed(q32_from_f32(lane.desired.m_per_frame() * factor));
-            if lane.pending.push_back(Arrival { model, desired }).is_err() {
+            let id = self.next_id;
+            self.next_id = self.next_id.saturating_add(1);
+            if lane
+                .pending
+                .push_back(Arrival { id, model, desired })
+                .is_err()
+            {
                 self.stats.dropped = self.stats.dropped.saturating_add(1);
             }
         }
@@ -752,11 +769,11 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                         continue;
                     }
                     self.lanes[l].pending.pop_front();
-                    self.admit(l, a.model, speed, a.desired, Travel::With);
+                    self.admit(a.id, l, a.model, speed, a.desired, Travel::With);
                 }
-                LaneMode::Clearing { model } if last.is_none() && !self.vehicles.is_full() => {
+                LaneMode::Clearing { id, model } if last.is_none() && !self.vehicles.is_full() => {
                     let d = self.lanes[l].desired;
-                    self.admit(l, model, d, d, Travel::Against);
+                    self.admit(id, l, model, d, d, Travel::Against);
                     self.lanes[l].mode = LaneMode::WrongWay;
                 }
                 _ => {}
@@ -764,10 +781,17 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
         }
     }
 
-    fn admit(&mut self, lane: usize, model: u8, v: Speed, base: Speed, travel: Travel) {
-        let length = Metres::from_m(self.models[model as usize].length_m);
+    /// The next serial number: arrivals and wrong-way drivers take one when
+    /// they are drawn or fire (not when they enter), so both maths backends
+    /// number the same vehicles alike.
+    fn take_id(&mut self) -> u64 {
         let id = self.next_id;
         self.next_id = self.next_id.saturating_add(1);
+        id
+    }
+
+    fn admit(&mut self, id: u64, lane: usize, model: u8, v: Speed, base: Speed, travel: Travel) {
+        let length = Metres::from_m(self.models[model as usize].length_m);
         // Capacity checked by the callers.
         let _ = self.vehicles.push(Vehicle {
             id,

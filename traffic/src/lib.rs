@@ -31,6 +31,7 @@ pub mod homography;
 pub mod math;
 pub mod rng;
 pub mod road;
+pub mod sample;
 pub mod units;
 pub mod vehicle;
 pub mod view;

@@ -9,7 +9,7 @@
 //! is exact and the same on every platform.
 
 /// A set of f32 functions for the engine.
-pub trait Math {
+pub trait Math: Copy + core::fmt::Debug + 'static {
     /// Name for reports (`libm`, `micromath`).
     const NAME: &'static str;
     /// Square root of `x ≥ 0`.

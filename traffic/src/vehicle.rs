@@ -66,7 +66,7 @@ impl Shift {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Vehicle {
-    /// Arrival serial number, from 1 (never reused).
+    /// Serial number from 1, taken when it arrives (never reused).
     pub id: u64,
     /// Model index.
     pub model: u8,
