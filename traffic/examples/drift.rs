@@ -81,7 +81,7 @@ fn main() {
         a.step();
         b.step();
         f += 1;
-        if f % 1024 == 0 {
+        if f.is_multiple_of(1024) {
             for v in a.vehicles() {
                 max_u = max_u.max(v.u.m());
             }

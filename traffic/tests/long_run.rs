@@ -69,7 +69,7 @@ fn two_million_frames_stay_bounded_and_steady() {
                 v.v
             );
         }
-        if f % 64 == 0 {
+        if f.is_multiple_of(64) {
             for (_, _, g) in gaps(t.vehicles()) {
                 assert!(g >= 1.0, "frame {f}: gap {g}");
             }
@@ -81,7 +81,7 @@ fn two_million_frames_stay_bounded_and_steady() {
         for l in 0..4 {
             assert!(t.pending(l) <= MAX_PENDING);
         }
-        if f % WINDOW == 0 {
+        if f.is_multiple_of(WINDOW) {
             let s = t.stats();
             windows.push((s.exited - exited, speed_sum / samples as f64));
             exited = s.exited;
