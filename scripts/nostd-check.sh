@@ -11,14 +11,16 @@ RUSTFLAGS="-C link-arg=-nostartfiles -C link-arg=-nostdlib -C link-arg=-static -
   --target-dir target/nostd
 bin=target/nostd/$target/release/lanesprite-nostd-demo
 got=$("$bin")
-want=$(grep -v '^#' fixtures/toy/toy-yuv420.hashes)
+want=$(grep -v '^#' fixtures/toy/toy-yuv420.hashes; grep -v '^#' fixtures/traffic/sample.hash)
 if [ "$got" != "$want" ]; then
   echo "no_std demo hashes differ from the std renderer's:"; diff <(echo "$want") <(echo "$got") || true
   exit 1
 fi
-echo "no_std demo: $(wc -c < "$bin") bytes, $(echo "$got" | wc -l) frames match the std renderer"
-deps=$(cargo tree -p lanesprite-core -e normal --prefix none --format '{p}' | sort -u)
-for bad in std alloc; do
-  if echo "$deps" | grep -qE "^$bad "; then echo "lanesprite-core depends on $bad"; exit 1; fi
+echo "no_std demo: $(wc -c < "$bin") bytes, $(echo "$got" | grep -vc traffic) frames match the std renderer, traffic state hash matches the std engine"
+for crate in lanesprite-core lanesprite-traffic; do
+  deps=$(cargo tree -p "$crate" -e normal --prefix none --format '{p}' | sort -u)
+  for bad in std alloc; do
+    if echo "$deps" | grep -qE "^$bad "; then echo "$crate depends on $bad"; exit 1; fi
+  done
+  echo "$crate normal deps: $(echo "$deps" | awk '{print $1}' | tr '\n' ' ')"
 done
-echo "lanesprite-core normal deps: $(echo "$deps" | awk '{print $1}' | tr '\n' ' ')"

@@ -2,8 +2,9 @@
 //! alloc, no C runtime. `_start` renders frames 0, 20, 40 and 59 of the
 //! replay of the embedded toy pack band by band (16 rows, so the frame is
 //! only ever built from band buffers), hashes each frame (FNV-1a 64), writes
-//! `frame hash` lines to stdout and exits — through raw Linux syscalls, the
-//! only `unsafe` here.
+//! `frame hash` lines to stdout, then steps the traffic engine's sample
+//! road 10⁵ frames and writes `traffic hash` (its state hash) and exits —
+//! through raw Linux syscalls, the only `unsafe` here.
 #![no_std]
 #![no_main]
 
@@ -106,6 +107,23 @@ fn run() -> usize {
         line[n] = b'\n';
         sys_write(1, &line[..n + 1]);
     }
+    traffic()
+}
+
+/// Endless traffic with no host: the engine on its sample road, 10⁵ frames.
+fn traffic() -> usize {
+    use lanesprite_traffic::{sample, Traffic};
+    let Ok(road) = sample::road() else { return 5 };
+    let made: Result<Traffic<'_>, _> = Traffic::new(&road, &sample::config(1));
+    let Ok(mut t) = made else { return 6 };
+    for _ in 0..100_000 {
+        t.step();
+    }
+    let mut line = *b"traffic 0000000000000000\n";
+    let mut hx = [0u8; 16];
+    hex(t.state_hash(), &mut hx);
+    line[8..24].copy_from_slice(&hx);
+    sys_write(1, &line);
     0
 }
 

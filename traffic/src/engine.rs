@@ -312,6 +312,27 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
         self.stats
     }
 
+    /// FNV-1a 64 over the frame counter and every vehicle's id, lane,
+    /// position and speed: one number to compare runs on different builds
+    /// and platforms (the no_std demo prints it).
+    pub fn state_hash(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |x: u64| {
+            for b in x.to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        eat(self.frame);
+        for v in &self.vehicles {
+            eat(v.id);
+            eat(v.lane as u64);
+            eat(v.u.0 as u64);
+            eat(v.v.0 as u64);
+        }
+        h
+    }
+
     /// Arrivals waiting at `lane`'s entry.
     pub fn pending(&self, lane: usize) -> usize {
         self.lanes.get(lane).map_or(0, |l| l.pending.len())
