@@ -75,11 +75,12 @@ pub const FLOWS: [LaneFlow; 4] = [
     },
 ];
 
-/// Incidents that repeat every minute or so at 25 fps.
+/// Incidents that repeat every 2 to 4 minutes at 25 fps: a 20 s stop, a
+/// 12 s closure, a lane change every 28 s, a wrong-way driver.
 pub const EVENTS: [Event; 4] = [
     Event {
         at: 200,
-        every: 3000,
+        every: 6000,
         kind: EventKind::Stop {
             lane: 0,
             at_m: 300.0,
@@ -88,11 +89,11 @@ pub const EVENTS: [Event; 4] = [
     },
     Event {
         at: 900,
-        every: 1500,
+        every: 3000,
         kind: EventKind::Close {
             lane: 3,
             at_m: 250.0,
-            duration: 400,
+            duration: 300,
         },
     },
     Event {

@@ -17,7 +17,7 @@ use lanesprite_traffic::{sample, Traffic, Travel};
 fn the_dynamics_do_not_depend_on_the_frame_number() {
     let road = sample::road().unwrap();
     let cfg = sample::config(7);
-    // The sample's event periods (3000, 1500, 700, 6000 frames) repeat
+    // The sample's event periods (6000, 3000, 700, 6000 frames) repeat
     // every 42000 frames; start the second road at a multiple near 10⁹.
     let late = 23_809 * 42_000;
     let mut a: Traffic<'_> = Traffic::new(&road, &cfg).unwrap();
