@@ -6,7 +6,9 @@
 //! that, every accessor is infallible and in bounds, so rendering a parsed
 //! pack has no data-dependent failure.
 //!
-//! # Layout, version 1
+//! # Layout, version 2
+//!
+//! Version 1 packs are read too (version 2 adds an optional section).
 //!
 //! All integers little-endian. Offsets are from the start of the pack.
 //!
@@ -68,7 +70,7 @@ use core::fmt;
 /// Magic bytes at the start of every pack.
 pub const MAGIC: [u8; 4] = *b"LSPK";
 /// The pack version this reader understands.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// Bytes of the pack header.
 pub const HEADER_BYTES: usize = 64;
 /// Bytes of a vehicle record's fixed header.
@@ -263,7 +265,7 @@ impl<'a> ScenePack<'a> {
             return Err(PackError::BadMagic);
         }
         let version = u16_at(data, 4);
-        if version != VERSION {
+        if version != VERSION && version != 1 {
             return Err(PackError::Version(version));
         }
         section(data, "header", 0, HEADER_BYTES as u64)?;

@@ -12,7 +12,7 @@ use crate::scene::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
 use lanesprite_core::pack::{
     FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
-    VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
+    VEHICLE_HEADER_BYTES, VFLAG_BASIS_I8, VFLAG_SHADOW,
 };
 use std::fmt;
 
@@ -150,7 +150,9 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     }
     let h = &mut out[..HEADER_BYTES];
     h[0..4].copy_from_slice(&MAGIC);
-    h[4..6].copy_from_slice(&VERSION.to_le_bytes());
+    // Version 1 describes a pack without the optional sections of version 2
+    // byte for byte, so such packs keep version 1 (and their bytes).
+    h[4..6].copy_from_slice(&1u16.to_le_bytes());
     h[6..8].copy_from_slice(&(HEADER_BYTES as u16).to_le_bytes());
     h[8..12].copy_from_slice(&(total as u32).to_le_bytes());
     h[16..18].copy_from_slice(&(model.width as u16).to_le_bytes());
