@@ -34,6 +34,7 @@ pub mod pack;
 pub mod raster;
 pub mod render;
 pub mod resample;
+pub mod road;
 pub mod scenario;
 pub mod still;
 pub mod trajectory;

@@ -8,8 +8,6 @@
 //!
 //! # Layout, version 2
 //!
-//! Version 1 packs are read too (version 2 adds an optional section).
-//!
 //! All integers little-endian. Offsets are from the start of the pack.
 //!
 //! Header, [`HEADER_BYTES`] = 64 bytes:
@@ -30,7 +28,11 @@
 //! | 36 | `u32` | background offset (`Layout::frame_bytes(w, h)` bytes, planes packed) |
 //! | 40 | `u32` | occlusion map offset (0 when absent): `ceil(w/8) · h` bytes, one bit a luma pixel, LSB first, 1 = static (drawn on top) |
 //! | 44 | `u32` | vehicle table offset: count × (`u32` record offset, `u32` record bytes) |
-//! | 48 | 16 bytes | reserved, zero |
+//! | 48 | `u32` | road section offset (version 2, flag bit 1; else 0): see [`crate::road`] |
+//! | 52 | `u32` | road section bytes (0 when absent) |
+//! | 56 | 8 bytes | reserved, zero |
+//!
+//! Version 1 packs (no road section: offset and bytes zero) are read too.
 //!
 //! Vehicle record, [`VEHICLE_HEADER_BYTES`] = 128 bytes, then its arrays:
 //!
@@ -98,6 +100,8 @@ pub const MIN_DENOMINATOR: i64 = 1 << 20;
 
 /// Header flag: an occlusion map is present.
 pub const FLAG_OCCLUSION: u8 = 1;
+/// Header flag: a road section (lanes, ground plane) is present (version 2).
+pub const FLAG_ROAD: u8 = 2;
 /// Vehicle flag: the appearance has a shadow part.
 pub const VFLAG_SHADOW: u16 = 1;
 /// Vehicle flag: the basis is stored as `i8` (else `i16`).
@@ -215,6 +219,7 @@ pub struct ScenePack<'a> {
     background: usize,
     occlusion: Option<usize>,
     table: usize,
+    road: Option<(usize, usize)>,
     max_common_width: usize,
 }
 
@@ -311,7 +316,7 @@ impl<'a> ScenePack<'a> {
             value: data[20] as i64,
         })?;
         let flags = data[21];
-        if flags & !FLAG_OCCLUSION != 0 {
+        if flags & !(FLAG_OCCLUSION | FLAG_ROAD) != 0 || (version == 1 && flags & FLAG_ROAD != 0) {
             return Err(PackError::Invalid {
                 field: "pack flags",
                 value: flags as i64,
@@ -354,6 +359,19 @@ impl<'a> ScenePack<'a> {
         };
         let table = u32_at(data, 44) as usize;
         section(data, "vehicle table", table as u64, vehicles as u64 * 8)?;
+        let (road_off, road_len) = (u32_at(data, 48) as usize, u32_at(data, 52) as usize);
+        let road = if flags & FLAG_ROAD != 0 {
+            section(data, "road", road_off as u64, road_len as u64)?;
+            crate::road::validate(&data[road_off..road_off + road_len], vehicles)?;
+            Some((road_off, road_len))
+        } else if road_off != 0 || road_len != 0 {
+            return Err(PackError::Invalid {
+                field: "road offset",
+                value: road_off as i64,
+            });
+        } else {
+            None
+        };
 
         let mut pack = ScenePack {
             data,
@@ -366,6 +384,7 @@ impl<'a> ScenePack<'a> {
             background,
             occlusion,
             table,
+            road,
             max_common_width: 0,
         };
         for v in 0..vehicles {
@@ -567,6 +586,11 @@ impl<'a> ScenePack<'a> {
     /// Number of frames of the analysed input.
     pub fn source_frames(&self) -> u32 {
         self.source_frames
+    }
+    /// The road section (lanes and ground plane), when analysis found one.
+    pub fn road(&self) -> Option<crate::road::RoadSection<'a>> {
+        self.road
+            .map(|(o, n)| crate::road::RoadSection::new(&self.data[o..o + n]))
     }
     /// Number of vehicle models.
     pub fn vehicle_count(&self) -> usize {

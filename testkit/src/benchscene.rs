@@ -244,6 +244,7 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
         background,
         occlusion: Some(occlusion),
         vehicles,
+        road: None,
     }
 }
 

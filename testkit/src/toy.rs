@@ -144,5 +144,6 @@ pub fn toy_scene(
         background,
         occlusion: Some(occlusion),
         vehicles,
+        road: None,
     }
 }

@@ -59,6 +59,7 @@ fn scene(vehicles: Vec<VehicleModel>, bg: u8, occluder: Option<&[(usize, usize)]
             m
         }),
         vehicles,
+        road: None,
     }
 }
 

@@ -455,6 +455,7 @@ pub fn analyze(
         background,
         occlusion: needed.then_some(stored),
         vehicles,
+        road: None,
     };
     Ok(Analysis {
         model,

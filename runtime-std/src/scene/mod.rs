@@ -3,4 +3,5 @@
 //! pack layout.
 
 pub mod model;
+pub mod road;
 pub mod writer;

@@ -29,6 +29,8 @@ pub struct SceneModel {
     pub occlusion: Option<Vec<bool>>,
     /// Vehicle models.
     pub vehicles: Vec<VehicleModel>,
+    /// Lanes and ground plane, when the analysis found them.
+    pub road: Option<crate::scene::road::RoadModel>,
 }
 
 /// One vehicle's model in real units.

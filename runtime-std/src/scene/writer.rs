@@ -11,8 +11,8 @@
 use crate::scene::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
 use lanesprite_core::pack::{
-    FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
-    VEHICLE_HEADER_BYTES, VFLAG_BASIS_I8, VFLAG_SHADOW,
+    FLAG_OCCLUSION, FLAG_ROAD, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
+    VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
 };
 use std::fmt;
 
@@ -140,6 +140,28 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         out.extend_from_slice(&rec);
         let _ = v;
     }
+    let (road_off, road_len) = match &model.road {
+        Some(r) => {
+            if r.lanes.is_empty()
+                || r.lanes.len() > lanesprite_core::road::MAX_ROAD_LANES
+                || r.lanes.iter().any(|l| {
+                    !(2..=lanesprite_core::road::MAX_ROAD_POINTS).contains(&l.points.len())
+                        || l.members
+                            .iter()
+                            .any(|&m| m as usize >= model.vehicles.len())
+                })
+            {
+                return Err(scene_err(
+                    "road: lane count, points or members out of range",
+                ));
+            }
+            let bytes = crate::scene::road::road_bytes(r);
+            let off = out.len();
+            out.extend_from_slice(&bytes);
+            (off, bytes.len())
+        }
+        None => (0, 0),
+    };
     let total = out.len();
     if total > u32::MAX as usize {
         return Err(PackWriteError::OutOfRange {
@@ -150,9 +172,10 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     }
     let h = &mut out[..HEADER_BYTES];
     h[0..4].copy_from_slice(&MAGIC);
-    // Version 1 describes a pack without the optional sections of version 2
-    // byte for byte, so such packs keep version 1 (and their bytes).
-    h[4..6].copy_from_slice(&1u16.to_le_bytes());
+    // Version 1 describes a pack without a road section byte for byte, so
+    // such packs keep version 1 (and their bytes); a road needs version 2.
+    let version: u16 = if model.road.is_some() { VERSION } else { 1 };
+    h[4..6].copy_from_slice(&version.to_le_bytes());
     h[6..8].copy_from_slice(&(HEADER_BYTES as u16).to_le_bytes());
     h[8..12].copy_from_slice(&(total as u32).to_le_bytes());
     h[16..18].copy_from_slice(&(model.width as u16).to_le_bytes());
@@ -162,7 +185,7 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         FLAG_OCCLUSION
     } else {
         0
-    };
+    } | if model.road.is_some() { FLAG_ROAD } else { 0 };
     h[22..24].copy_from_slice(&(model.vehicles.len() as u16).to_le_bytes());
     h[24..28].copy_from_slice(&model.fps.0.to_le_bytes());
     h[28..32].copy_from_slice(&model.fps.1.to_le_bytes());
@@ -170,6 +193,8 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     h[36..40].copy_from_slice(&(background as u32).to_le_bytes());
     h[40..44].copy_from_slice(&(occlusion as u32).to_le_bytes());
     h[44..48].copy_from_slice(&(table as u32).to_le_bytes());
+    h[48..52].copy_from_slice(&(road_off as u32).to_le_bytes());
+    h[52..56].copy_from_slice(&(road_len as u32).to_le_bytes());
     let mut crc = Crc32::new();
     crc.update(&out);
     let sum = crc.finish();

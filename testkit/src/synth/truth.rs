@@ -112,5 +112,6 @@ pub fn truth_model(scene: &SynthScene, opts: &TruthOptions) -> SceneModel {
         background: scene.background.clone(),
         occlusion: Some(scene.occluder.clone()),
         vehicles,
+        road: None,
     }
 }
