@@ -14,6 +14,7 @@ pub mod morph;
 pub mod occlusion;
 pub mod pca;
 pub mod polygon;
+pub mod road;
 pub mod trajectory_fit;
 
 pub use driver::*;

@@ -327,6 +327,19 @@ fn to_u8(x: f64) -> u8 {
 }
 
 impl SynthScene {
+    /// The camera: focal length, principal point `(cx, cy)` in pixels and
+    /// height above the road in metres (the truth the road analysis is
+    /// checked against).
+    pub fn camera(&self) -> (f64, [f64; 2], f64) {
+        (self.cam.f, [self.cam.cx, self.cam.cy], self.cam.hc)
+    }
+
+    /// Lane width and centre of lane `i` (0, 1 approaching; 2, 3 receding),
+    /// metres lateral from the centre line (positive right).
+    pub fn lane_geometry(i: usize) -> (f64, f64) {
+        (paint::road::LANE, paint::road::lane_centre(i))
+    }
+
     /// Generate the scene for `p` (deterministic in `p`).
     pub fn generate(p: &SynthParams) -> SynthScene {
         let cam = Camera::new(p.width, p.height);
