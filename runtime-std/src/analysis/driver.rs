@@ -209,6 +209,9 @@ pub struct VehicleReport {
 pub struct Analysis {
     /// The scene model (quantise it with `pack_writer`).
     pub model: SceneModel,
+    /// How the lanes and ground plane were found (`None`: the paths gave
+    /// no vanishing point, and the pack has no road).
+    pub road: Option<crate::analysis::road::RoadReport>,
     /// Per vehicle.
     pub vehicles: Vec<VehicleReport>,
     /// The computed (or given) occlusion map over the whole frame, whether or
@@ -446,6 +449,11 @@ pub fn analyze(
         None => crate::analysis::morph::open(&stored, w, h, 1),
     };
     let needed = stored.iter().any(|&s| s);
+    let found = crate::analysis::road::find_road(&vehicles, w, h, ann.road);
+    let (road, road_report) = match found {
+        Some((r, rep)) => (Some(r), Some(rep)),
+        None => (None, None),
+    };
     let model = SceneModel {
         layout,
         width: w,
@@ -455,10 +463,11 @@ pub fn analyze(
         background,
         occlusion: needed.then_some(stored),
         vehicles,
-        road: None,
+        road,
     };
     Ok(Analysis {
         model,
+        road: road_report,
         vehicles: reports,
         occlusion,
         swept,

@@ -30,16 +30,7 @@ pub const ASSUMED_LANE_WIDTH_M: f64 = 3.5;
 /// Body width a single lane's scale is taken from, metres.
 pub const ASSUMED_BODY_WIDTH_M: f64 = 1.8;
 
-/// What the annotations may declare about the camera and road.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RoadHints {
-    /// Lane width, metres.
-    pub lane_width_m: Option<f64>,
-    /// Focal length, pixels.
-    pub focal_px: Option<f64>,
-    /// Principal point row, pixels (above the frame for a shift lens).
-    pub principal_y: Option<f64>,
-}
+pub use crate::annotation::RoadHints;
 
 /// How the road was found, for the analysis report.
 #[derive(Clone, Debug, PartialEq)]

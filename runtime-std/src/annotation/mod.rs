@@ -74,6 +74,21 @@ pub const MASK_TOLERANCE: f64 = 2.0;
 pub struct Annotations {
     /// The vehicles in file order.
     pub vehicles: Vec<VehicleAnnotation>,
+    /// What the optional `[road]` table declares about lanes and camera.
+    pub road: RoadHints,
+}
+
+/// The optional `[road]` table: what the road analysis may be told instead
+/// of assuming it (`lane_width_m = 3.5`, `focal_px = 1280.0`,
+/// `principal_y = 360.0`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RoadHints {
+    /// Lane width, metres.
+    pub lane_width_m: Option<f64>,
+    /// Focal length, pixels.
+    pub focal_px: Option<f64>,
+    /// Principal point row, pixels (above the frame for a shift lens).
+    pub principal_y: Option<f64>,
 }
 
 /// One vehicle: its name and its key windows.
@@ -435,6 +450,15 @@ fn one_line(s: &str) -> String {
 struct RawFile {
     #[serde(default)]
     vehicle: Vec<RawVehicle>,
+    road: Option<Spanned<RawRoad>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRoad {
+    lane_width_m: Option<f64>,
+    focal_px: Option<f64>,
+    principal_y: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -466,6 +490,22 @@ fn parse_toml(text: &str, file: &Path) -> Result<(Annotations, SourceMap), Annot
         return Err(AnnotationError::NoVehicles { at: at(None) });
     }
     let mut annotations = Annotations::default();
+    if let Some(r) = &raw.road {
+        let (span, r) = (r.span(), r.get_ref());
+        let ok = |v: Option<f64>| v.is_none_or(|v| v.is_finite() && v > 0.0);
+        if !(ok(r.lane_width_m) && ok(r.focal_px) && r.principal_y.is_none_or(f64::is_finite)) {
+            return Err(AnnotationError::Parse {
+                at: at(Some(span.start)),
+                message: "[road]: lane_width_m and focal_px must be positive, principal_y finite"
+                    .into(),
+            });
+        }
+        annotations.road = RoadHints {
+            lane_width_m: r.lane_width_m,
+            focal_px: r.focal_px,
+            principal_y: r.principal_y,
+        };
+    }
     let mut map = SourceMap::default();
     let mut mask_lines = Vec::new();
     for v in raw.vehicle {
@@ -1360,6 +1400,7 @@ keys = [
 
         let a = load(d).expect("labelme dir");
         let expected = Annotations {
+            road: RoadHints::default(),
             vehicles: vec![
                 VehicleAnnotation {
                     name: "car-1".into(),

@@ -281,6 +281,45 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
             b
         );
     }
+    match (&m.road, &a.road) {
+        (Some(road), Some(rep)) => {
+            crate::say!(
+                "road: {} lanes, vanishing point ({:.1}, {:.1}), scale from {}, focal length {:.0} px{}",
+                road.lanes.len(),
+                rep.vanishing_point[0],
+                rep.vanishing_point[1],
+                rep.scale_from,
+                road.focal_px,
+                if rep.unassigned.is_empty() {
+                    String::new()
+                } else {
+                    format!(", {} vehicles in no lane", rep.unassigned.len())
+                }
+            );
+            for (i, l) in road.lanes.iter().enumerate() {
+                let names: Vec<&str> = l
+                    .members
+                    .iter()
+                    .map(|&v| m.vehicles[v as usize].name.as_str())
+                    .collect();
+                crate::say!(
+                    "  lane {i}: {}, {:.0} m long, observed {:.0}..{:.0} m: {}",
+                    if l.direction == 1 {
+                        "towards the camera"
+                    } else {
+                        "away from the camera"
+                    },
+                    (l.points[l.points.len() - 1][1] - l.points[0][1]).abs(),
+                    l.observed.0,
+                    l.observed.1,
+                    names.join(", ")
+                );
+            }
+        }
+        _ => crate::say!(
+            "road: no lanes (the paths meet in no vanishing point); scenarios use the paths"
+        ),
+    }
     crate::say!(
         "pack {} bytes, {:.1} s",
         bytes.len(),
