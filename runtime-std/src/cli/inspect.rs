@@ -14,7 +14,7 @@ use std::path::PathBuf;
 /// Arguments of `inspect`.
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Example:\n  lanesprite inspect --scene scene.lspk --output inspect/\n\nWrites background.png, occlusion.png (when stored), paths.png, and per vehicle\nNAME-sprite.png (mean | mask | shadow map) and NAME-levels.png (K = 0, 1, 2, 5, 10, 20, all)."
+    after_help = "Example:\n  lanesprite inspect --scene scene.lspk --output inspect/\n\nWrites background.png, occlusion.png (when stored), paths.png, lanes.png (when the\npack has a road), and per vehicle NAME-sprite.png (mean | mask | shadow map) and NAME-levels.png (K = 0, 1, 2, 5, 10, 20, all)."
 )]
 pub struct InspectArgs {
     /// Scene pack to inspect.
@@ -87,6 +87,13 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
     }
     write_png(&out("paths.png"), &paths)?;
     written.push("paths.png".into());
+    if let Some(road) = pack.road() {
+        write_png(&out("lanes.png"), &lanes_picture(&pack, &road, &bg_rgb))?;
+        written.push(format!(
+            "lanes.png ({} lanes: centre lines, observed part bright, 10 m ticks)",
+            road.lane_count()
+        ));
+    }
 
     for v in 0..pack.vehicle_count() {
         let Some(m) = pack.vehicle(v) else { continue };
@@ -175,6 +182,84 @@ fn palette(i: usize) -> [u8; 3] {
         [255, 255, 255],
     ];
     P[i % P.len()]
+}
+
+/// The road section on the background: each lane's centre line (dim where
+/// no vehicle was observed, bright where one was), a tick every 10 m, and
+/// an arrow head at the exit end (direction of travel).
+fn lanes_picture(
+    pack: &ScenePack<'_>,
+    road: &lanesprite_core::road::RoadSection<'_>,
+    bg: &Frame,
+) -> Frame {
+    let mut img = bg.clone();
+    let Ok(h) = lanesprite_traffic::Homography::from_road_to_image(road.homography()) else {
+        return img;
+    };
+    let (w, hh) = (pack.width() as i32, pack.height() as i32);
+    let put = |img: &mut Frame, p: [f32; 2], c: [u8; 3]| {
+        let (x, y) = (p[0].round() as i32, p[1].round() as i32);
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1)] {
+            let (x, y) = (x + dx, y + dy);
+            if x >= 0 && y >= 0 && x < w && y < hh {
+                let i = (y * w + x) as usize;
+                for q in 0..3 {
+                    img.planes[q][i] = c[q];
+                }
+            }
+        }
+    };
+    for i in 0..road.lane_count() {
+        let Some(lane) = road.lane(i) else { continue };
+        let c = palette(i);
+        let dim = c.map(|v| v / 3 + 40);
+        let (o0, o1) = lane.observed();
+        let mut s0 = 0.0f32;
+        for k in 0..lane.point_count() - 1 {
+            let (a, b) = (lane.point(k), lane.point(k + 1));
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let n = (len * 20.0).ceil() as usize;
+            for j in 0..=n {
+                let t = j as f32 / n.max(1) as f32;
+                let s = s0 + t * len;
+                let p = [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t];
+                let Some(q) = h.to_image(p) else { continue };
+                let tick = (s % 10.0) < 0.25;
+                let col = if (o0..=o1).contains(&s) { c } else { dim };
+                put(&mut img, q, if tick { [255, 255, 255] } else { col });
+                if tick {
+                    // A short cross tick, half a metre each side.
+                    let d = [(b[1] - a[1]) / len * 0.5, -(b[0] - a[0]) / len * 0.5];
+                    for u in [-1.0f32, -0.5, 0.5, 1.0] {
+                        if let Some(r) = h.to_image([p[0] + d[0] * u, p[1] + d[1] * u]) {
+                            put(&mut img, r, [255, 255, 255]);
+                        }
+                    }
+                }
+            }
+            s0 += len;
+        }
+        // Arrow head at the exit.
+        let (a, b) = (
+            lane.point(lane.point_count() - 2),
+            lane.point(lane.point_count() - 1),
+        );
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let (dx, dy) = ((b[0] - a[0]) / len, (b[1] - a[1]) / len);
+        for k in 0..40 {
+            let back = k as f32 * 0.1;
+            for side in [-1.0f32, 1.0] {
+                let p = [
+                    b[0] - dx * back * 1.5 + side * dy * back * 0.4,
+                    b[1] - dy * back * 1.5 - side * dx * back * 0.4,
+                ];
+                if let Some(q) = h.to_image(p) {
+                    put(&mut img, q, c);
+                }
+            }
+        }
+    }
+    img
 }
 
 fn rect(img: &mut Frame, x0: i32, y0: i32, x1: i32, y1: i32, c: [u8; 3]) {
