@@ -161,6 +161,17 @@ pub struct Placement {
 /// outside its lane's drawable path, near a pole, or its window misses the
 /// frame.
 pub fn place(pack: &ScenePack<'_>, inst: &Instance, frame: u64) -> Option<Placement> {
+    if let Some(p) = inst.placed {
+        pack.vehicle(inst.model as usize)?;
+        if !p.window.meets_frame(pack.width(), pack.height()) {
+            return None;
+        }
+        return Some(Placement {
+            window: p.window,
+            lane_time: p.model_time,
+            model_time: p.model_time,
+        });
+    }
     let lane = pack.vehicle(inst.lane as usize)?;
     let model = pack.vehicle(inst.model as usize)?;
     let t = inst.time.source_time(frame)?;

@@ -150,6 +150,20 @@ pub struct Instance {
     pub time: TimeMap,
     /// Pixel offset `(dx, dy)`, Q15.16 px.
     pub offset: (i32, i32),
+    /// Placed by the caller this frame (a traffic engine's vehicle): its
+    /// window and the model's source time, instead of the lane's path.
+    pub placed: Option<Placed>,
+}
+
+/// A window and appearance time given directly, for vehicles whose position
+/// comes from elsewhere (the traffic engine) rather than a path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Placed {
+    /// Window, Q15.16 frame pixels.
+    pub window: crate::trajectory::Window,
+    /// Source time on the model's own track (its appearance there).
+    pub model_time: Time,
 }
 
 impl Instance {
@@ -161,6 +175,7 @@ impl Instance {
             lane: vehicle,
             time: TimeMap::constant(start, t0),
             offset: (0, 0),
+            placed: None,
         }
     }
 }

@@ -272,6 +272,7 @@ pub fn bench_instances(n: usize) -> Vec<Instance> {
                 lane: (i % BENCH_MODELS) as u16,
                 time,
                 offset: (0, 0),
+                placed: None,
             }
         })
         .collect()

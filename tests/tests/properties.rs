@@ -441,6 +441,7 @@ proptest! {
                     lane: lane % n as u16,
                     time: TimeMap::new(*start, *t0, *speed, &ev).ok()?,
                     offset: *offset,
+                    placed: None,
                 })
             })
             .collect();

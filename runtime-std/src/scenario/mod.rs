@@ -529,6 +529,7 @@ fn compile_instance(
         lane,
         time,
         offset,
+        placed: None,
     })
 }
 
@@ -828,6 +829,7 @@ fn gen_instance(
             lane,
             time,
             offset: (0, 0),
+            placed: None,
         },
         InstanceInfo::default(),
     )
@@ -1062,6 +1064,7 @@ fn compile_track(
             lane,
             time,
             offset: (0, 0),
+            placed: None,
         },
         InstanceInfo { queued },
     ))
