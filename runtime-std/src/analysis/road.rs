@@ -60,6 +60,24 @@ pub fn body_anchor(v: &VehicleModel) -> [f64; 2] {
     [0.5 * (x0 + x1), y1]
 }
 
+/// [`body_anchor`] of a pack vehicle, plus the body's width as a fraction
+/// of the window: `[x, y, width]`.
+pub fn body_anchor_core(m: &lanesprite_core::pack::VehicleModel<'_>) -> [f64; 3] {
+    let n = m.vertices();
+    let (mut x0, mut x1, mut y1) = (f64::MAX, f64::MIN, f64::MIN);
+    for k in 0..n {
+        let u = m.mean(2 * k) as f64 / 8192.0;
+        let w = m.mean(2 * k + 1) as f64 / 8192.0;
+        x0 = x0.min(u);
+        x1 = x1.max(u);
+        y1 = y1.max(w);
+    }
+    if n == 0 {
+        return [0.5, 1.0, 1.0];
+    }
+    [0.5 * (x0 + x1), y1, x1 - x0]
+}
+
 /// The body anchor of `v` in pixels at frame `t`.
 pub fn anchor_px(v: &VehicleModel, a: [f64; 2], t: f64) -> Option<[f64; 2]> {
     let w = v.window(t)?;

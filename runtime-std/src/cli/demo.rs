@@ -110,7 +110,7 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
         let csv = args.output.join(format!("{name}-labels.csv"));
         let png = args.output.join(format!("{name}-contact.png"));
         let sink = video::open_sink(&y4m.to_string_lossy(), &info)?;
-        let labels = LabelFile::create(&csv)?;
+        let labels = LabelFile::create_for(&csv, pack.road().is_some())?;
         let bar = progress(Some(sc.frames), args.quiet, name);
         let picks: Vec<u64> = (0..SHEET_FRAMES)
             .map(|k| (2 * k + 1) * sc.frames / (2 * SHEET_FRAMES))

@@ -10,7 +10,7 @@
 use crate::cli::error::CliError;
 use crate::io::v4l2;
 use crate::io::{self as video, Frame, FrameSink, FrameSource, TempFile, VideoError, VideoInfo};
-use crate::runtime::labels::{Label, Labeller, HEADER};
+use crate::runtime::labels::{Label, Labeller, HEADER, HEADER_ROAD};
 use crate::runtime::pacing::{Clock, MonotonicClock, Realtime, Timing, Trigger};
 use crate::scenario::{self, Scenario};
 use clap::{Args, ValueEnum};
@@ -273,10 +273,17 @@ pub struct LabelFile {
 impl LabelFile {
     /// Starts `path` with the CSV header.
     pub fn create(path: &Path) -> Result<LabelFile, CliError> {
+        LabelFile::create_for(path, false)
+    }
+
+    /// Starts `path` with the CSV header, with the road columns
+    /// (`lane,distance_m,speed_kmh`) when the pack has a road.
+    pub fn create_for(path: &Path, road: bool) -> Result<LabelFile, CliError> {
         let temp = TempFile::create(path)?;
         let file = temp.try_clone().map_err(|e| VideoError::io(path, e))?;
         let mut out = BufWriter::new(file);
-        writeln!(out, "{HEADER}").map_err(|e| VideoError::io(path, e))?;
+        let header = if road { HEADER_ROAD } else { HEADER };
+        writeln!(out, "{header}").map_err(|e| VideoError::io(path, e))?;
         Ok(LabelFile {
             temp,
             out,
@@ -396,6 +403,11 @@ pub fn run_job(
         .as_ref()
         .map(|_| Labeller::new(pack, job.opts.levels));
     let mut rows: Vec<Label> = Vec::new();
+    // Engine traffic: stepped once per output frame, placed with the
+    // scenario's own instances in front of the list.
+    let mut traffic = sc.traffic.as_ref().map(|t| t.run());
+    let engine = traffic.is_some();
+    let mut all: Vec<Instance> = Vec::new();
     let clock = MonotonicClock::default();
     let mut realtime = Realtime::new(MonotonicClock::default(), job.fps);
     let mut timing = Timing::default();
@@ -438,7 +450,18 @@ pub fn run_job(
                 dst.copy_from_slice(s);
             }
         }
-        let frame = r.render(&sc.instances, f)?;
+        let road_labels = match traffic.as_mut() {
+            Some(run) => {
+                let (inst, labels) = run.frame(f);
+                all.clear();
+                all.extend_from_slice(&sc.instances);
+                all.extend_from_slice(inst);
+                Some(labels)
+            }
+            None => pack.road().map(|_| &[][..]),
+        };
+        let instances: &[Instance] = if engine { &all } else { &sc.instances };
+        let frame = r.render(instances, f)?;
         match job.pace {
             Pace::Free => {}
             Pace::Realtime => {
@@ -470,7 +493,15 @@ pub fn run_job(
         each(sent, frame);
         if let (Some(lf), Some(lab)) = (labels.as_mut(), labeller.as_mut()) {
             rows.clear();
-            lab.frame(pack, &sc.instances, &sc.info, f, sent + 1, &mut rows);
+            lab.frame(
+                pack,
+                instances,
+                &sc.info,
+                road_labels,
+                f,
+                sent + 1,
+                &mut rows,
+            );
             lf.write(&rows)?;
         }
         sent += 1;
@@ -586,7 +617,7 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         Err(e) => return Err(e.into()),
     };
     let labels = match &args.labels {
-        Some(p) => Some(LabelFile::create(p)?),
+        Some(p) => Some(LabelFile::create_for(p, pack.road().is_some())?),
         None => None,
     };
     let bar = progress(count, args.quiet, "render");

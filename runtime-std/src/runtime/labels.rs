@@ -25,6 +25,39 @@ use std::sync::Arc;
 /// The CSV header line (without newline).
 pub const HEADER: &str = "frame,id,x,y,w,h,visibility,model,event";
 
+/// The header of labels on a pack with a road: three more columns.
+pub const HEADER_ROAD: &str = "frame,id,x,y,w,h,visibility,model,event,lane,distance_m,speed_kmh";
+
+/// A CSV field, quoted by RFC 4180 when it holds a comma, quote or line break.
+pub fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\"")).into()
+    } else {
+        s.into()
+    }
+}
+
+/// Splits a CSV line by RFC 4180 (quoted fields, doubled quotes).
+pub fn csv_split(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.trim_end_matches(['\n', '\r']).chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => out.push(std::mem::take(&mut cur)),
+            (c, _) => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
 /// What a labelled vehicle is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Event {
@@ -70,12 +103,15 @@ pub struct Label {
     pub model: Arc<str>,
     /// What it is doing.
     pub event: Event,
+    /// On a pack with a road: `(lane, distance_m, speed_kmh)`; the columns
+    /// are empty for vehicles that follow a path rather than the engine.
+    pub road: Option<Option<(u8, f64, f64)>>,
 }
 
 impl Label {
     /// Writes the row (with newline).
     pub fn write(&self, w: &mut dyn Write) -> io::Result<()> {
-        writeln!(
+        write!(
             w,
             "{},{},{:.2},{:.2},{:.2},{:.2},{:.3},{},{}",
             self.frame,
@@ -85,18 +121,32 @@ impl Label {
             self.w,
             self.h,
             self.visibility,
-            self.model,
+            csv_field(&self.model),
             self.event
-        )
+        )?;
+        match self.road {
+            None => writeln!(w),
+            Some(None) => writeln!(w, ",,,"),
+            Some(Some((lane, d, v))) => writeln!(w, ",{lane},{d:.2},{v:.2}"),
+        }
     }
 
     /// Parses a row written by [`Label::write`] (for tests and tools).
     pub fn parse(line: &str) -> Option<Label> {
-        let f: Vec<&str> = line.trim().split(',').collect();
-        if f.len() != 9 {
+        let f = csv_split(line.trim());
+        if f.len() != 9 && f.len() != 12 {
             return None;
         }
-        let event = match f[8] {
+        let road = if f.len() == 12 {
+            Some(if f[9].is_empty() {
+                None
+            } else {
+                Some((f[9].parse().ok()?, f[10].parse().ok()?, f[11].parse().ok()?))
+            })
+        } else {
+            None
+        };
+        let event = match f[8].as_str() {
             "moving" => Event::Moving,
             "stopped" => Event::Stopped,
             "reversing" => Event::Reversing,
@@ -111,8 +161,9 @@ impl Label {
             w: f[4].parse().ok()?,
             h: f[5].parse().ok()?,
             visibility: f[6].parse().ok()?,
-            model: f[7].into(),
+            model: f[7].as_str().into(),
             event,
+            road,
         })
     }
 }
@@ -151,6 +202,7 @@ impl Labeller {
         pack: &ScenePack<'_>,
         instances: &[Instance],
         info: &[InstanceInfo],
+        road: Option<&[crate::scenario::traffic::RoadLabel]>,
         frame: u64,
         label_frame: u64,
         out: &mut Vec<Label>,
@@ -225,7 +277,17 @@ impl Labeller {
             };
             let speed = inst.time.speed(frame);
             let queued = info.get(i).is_some_and(|inf| inf.is_queued(frame));
-            let event = if queued {
+            // Instances past `info` are the engine's, `road` parallel to them.
+            let engine = road.and_then(|r| i.checked_sub(info.len()).and_then(|k| r.get(k)));
+            let event = if let Some(e) = engine {
+                use lanesprite_traffic::Status;
+                match e.status {
+                    Status::Moving => Event::Moving,
+                    Status::Queued => Event::Queued,
+                    Status::Stopped => Event::Stopped,
+                    Status::WrongWay => Event::Reversing,
+                }
+            } else if queued {
                 Event::Queued
             } else if speed == 0 {
                 Event::Stopped
@@ -236,7 +298,8 @@ impl Labeller {
             };
             out.push(Label {
                 frame: label_frame,
-                id: i + 1,
+                id: engine.map_or(i + 1, |e| info.len() + e.id as usize),
+                road: road.map(|_| engine.map(|e| (e.lane, e.distance_m, e.speed_kmh))),
                 x: x0,
                 y: y0,
                 w: x1 - x0,

@@ -34,6 +34,7 @@
 
 use rng::Lcg;
 pub mod rng;
+pub mod traffic;
 
 use lanesprite_core::fixed::Time;
 use lanesprite_core::pack::ScenePack;
@@ -56,6 +57,10 @@ pub struct Scenario {
     pub instances: Vec<Instance>,
     /// What the labels need to know per instance, parallel to `instances`.
     pub info: Vec<InstanceInfo>,
+    /// Generated traffic on the pack's road, stepped per frame by the
+    /// traffic engine (packs with a road section; else `None` and the
+    /// generators compile into `instances`).
+    pub traffic: Option<traffic::TrafficScene>,
 }
 
 /// Per-instance facts the core's time map does not carry.
@@ -234,6 +239,26 @@ struct RawGenerate {
     from: Option<Spanned<i64>>,
     cycle: Option<Spanned<i64>>,
     red: Option<Spanned<i64>>,
+    speed_kmh: Option<Spanned<f64>>,
+    #[serde(default)]
+    events: Vec<Spanned<RawTrafficEvent>>,
+}
+
+/// An engine event in `[generate] events = [...]` (packs with a road).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTrafficEvent {
+    kind: String,
+    at: u64,
+    #[serde(default)]
+    every: u64,
+    lane: u8,
+    to: Option<u8>,
+    at_m: Option<f32>,
+    #[serde(default)]
+    duration: u32,
+    speed_kmh: Option<f32>,
+    model: Option<String>,
 }
 
 /// The generators a `[generate]` table can ask for.
@@ -347,6 +372,7 @@ pub fn replay(pack: &ScenePack<'_>) -> Scenario {
         seed: 0,
         instances: (0..n).map(|v| Instance::replay(v, 0, 0)).collect(),
         info: vec![InstanceInfo::default(); n as usize],
+        traffic: None,
     }
 }
 
@@ -401,6 +427,7 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
         seed,
         instances: Vec::new(),
         info: Vec::new(),
+        traffic: None,
     };
     for ri in &raw.instance {
         let inst = compile_instance(&cx, ri, lanes.as_deref())?;
@@ -408,7 +435,10 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
         sc.info.push(InstanceInfo::default());
     }
     if let Some(g) = &raw.generate {
-        generate(&cx, g, lanes.as_deref(), &mut sc)?;
+        match traffic::RoadBasis::of(pack) {
+            Some(basis) => sc.traffic = Some(generate_traffic(&cx, g, basis, &sc)?),
+            None => generate(&cx, g, lanes.as_deref(), &mut sc)?,
+        }
     }
     Ok(sc)
 }
@@ -669,6 +699,203 @@ struct Gen {
     rate: f64,
     lanes: Vec<u16>,
     models: Vec<u16>,
+}
+
+/// `[generate]` on a pack with a road: the traffic engine's configuration.
+/// `rate` (arrivals per second per lane), `speed_kmh` (default: each lane's
+/// median observed speed); `normal` adds no event; `jam` closes every lane
+/// at `queue_at` of its observed extent for `red` of every `cycle` frames
+/// from `from`; `stopped` stops the vehicle reaching `position` of `lane`'s
+/// observed extent at frame `at` for `duration` frames; `wrong-way` sends a
+/// wrong-way driver down `lane` at frame `at`. `lanes`/`lane` name vehicles:
+/// their lanes. `events = [...]` adds engine events (docs/scenarios.md).
+fn generate_traffic(
+    cx: &Ctx<'_, '_>,
+    g: &Spanned<RawGenerate>,
+    basis: traffic::RoadBasis,
+    sc: &Scenario,
+) -> Result<traffic::TrafficScene, ScenarioError> {
+    use lanesprite_traffic::{Event as TEvent, EventKind, LaneFlow};
+    let r = g.get_ref();
+    let Some(kind) = GeneratorKind::parse(r.kind.get_ref()) else {
+        return cx.err(
+            r.kind.span(),
+            ScenarioFault::UnknownKind(format!(
+                "{}\" (generators are \"normal\", \"jam\", \"stopped\", \"wrong-way",
+                r.kind.get_ref()
+            )),
+        );
+    };
+    let nl = basis.observed.len();
+    let lane_of_name = |n: &Spanned<String>| -> Result<u8, ScenarioError> {
+        let v = cx.lane(n, None)?;
+        basis.lane_of[v as usize].map_or_else(
+            || {
+                cx.err(
+                    n.span(),
+                    value(
+                        "lane",
+                        format!("\"{}\" is in no lane of the pack's road", n.get_ref()),
+                    ),
+                )
+            },
+            Ok,
+        )
+    };
+    let mut on = vec![r.lanes.is_none(); nl];
+    if let Some(ls) = &r.lanes {
+        for n in ls {
+            on[lane_of_name(n)? as usize] = true;
+        }
+    }
+    let rate = match &r.rate {
+        Some(v) if !(v.get_ref().is_finite() && *v.get_ref() >= 0.0) => {
+            return cx.err(
+                v.span(),
+                value("rate", "must be a number of vehicles per second >= 0"),
+            )
+        }
+        Some(v) => *v.get_ref(),
+        None => 0.5,
+    };
+    let speed = match &r.speed_kmh {
+        Some(v) if !(v.get_ref().is_finite() && *v.get_ref() > 0.0 && *v.get_ref() < 1000.0) => {
+            return cx.err(v.span(), value("speed_kmh", "must be in (0, 1000) km/h"))
+        }
+        Some(v) => Some(*v.get_ref()),
+        None => None,
+    };
+    let flows: Vec<LaneFlow> = (0..nl)
+        .map(|l| LaneFlow {
+            rate_per_s: if on[l] { rate as f32 } else { 0.0 },
+            speed_kmh: speed.unwrap_or(basis.lane_speed_kmh[l]) as f32,
+        })
+        .collect();
+    let int = |f: &Option<Spanned<i64>>, name: &'static str, default: i64, min: i64| match f {
+        Some(v) if *v.get_ref() < min => cx.err(
+            v.span(),
+            value(name, format!("{} is below {min}", v.get_ref())),
+        ),
+        Some(v) => Ok(*v.get_ref()),
+        None => Ok(default),
+    };
+    let frac = |f: &Option<Spanned<f64>>, name: &'static str, default: f64| match f {
+        Some(v) if !(0.0..=1.0).contains(v.get_ref()) => cx.err(
+            v.span(),
+            value(name, format!("{} is not a fraction in [0, 1]", v.get_ref())),
+        ),
+        Some(v) => Ok(*v.get_ref()),
+        None => Ok(default),
+    };
+    let along = |l: usize, x: f64| {
+        let (a, b) = basis.observed[l];
+        (a as f64 + x * (b - a) as f64) as f32
+    };
+    let lane = match &r.lane {
+        Some(n) => lane_of_name(n)?,
+        None => (0..nl).find(|&l| on[l]).unwrap_or(0) as u8,
+    };
+    let frames = sc.frames;
+    let mut events = Vec::new();
+    match kind {
+        GeneratorKind::Normal => {}
+        GeneratorKind::Jam => {
+            let q = frac(&r.queue_at, "queue_at", 0.75)?;
+            let from = int(&r.from, "from", (frames / 6) as i64, 0)? as u64;
+            let cycle = int(&r.cycle, "cycle", 120, 1)? as u64;
+            let red = int(&r.red, "red", 70, 1)? as u32;
+            for l in (0..nl).filter(|&l| on[l]) {
+                events.push(TEvent {
+                    at: from,
+                    every: cycle,
+                    kind: EventKind::Close {
+                        lane: l as u8,
+                        at_m: along(l, q),
+                        duration: red,
+                    },
+                });
+            }
+        }
+        GeneratorKind::Stopped => {
+            let at = int(&r.at, "at", (frames / 4) as i64, 0)? as u64;
+            let duration = int(&r.duration, "duration", frames as i64, 1)? as u32;
+            let pos = frac(&r.position, "position", 0.5)?;
+            events.push(TEvent {
+                at,
+                every: 0,
+                kind: EventKind::Stop {
+                    lane,
+                    at_m: along(lane as usize, pos),
+                    duration,
+                },
+            });
+        }
+        GeneratorKind::WrongWay => {
+            let at = int(&r.at, "at", (frames / 5) as i64, 0)? as u64;
+            let model = match &r.model {
+                Some(m) => {
+                    let v = cx.model(m)?;
+                    basis.model_index(v)
+                }
+                None => None,
+            };
+            events.push(TEvent {
+                at,
+                every: 0,
+                kind: EventKind::WrongWay { lane, model },
+            });
+        }
+    }
+    for e in &r.events {
+        let (span, e) = (e.span(), e.get_ref());
+        let bad = |what: &str| cx.err::<TEvent>(span.clone(), value("events", what.to_string()));
+        let at_m = e
+            .at_m
+            .unwrap_or_else(|| along(e.lane as usize % nl.max(1), 0.5));
+        let kind = match e.kind.as_str() {
+            "stop" => EventKind::Stop { lane: e.lane, at_m, duration: e.duration },
+            "slow" => EventKind::Slow {
+                lane: e.lane,
+                at_m,
+                speed_kmh: e.speed_kmh.unwrap_or(30.0),
+                duration: e.duration,
+            },
+            "resume" => EventKind::Resume { lane: e.lane },
+            "close" => EventKind::Close { lane: e.lane, at_m, duration: e.duration.max(1) },
+            "wrong-way" | "wrong_way" => EventKind::WrongWay {
+                lane: e.lane,
+                model: match &e.model {
+                    Some(name) => match cx.pack.find(name) {
+                        Some(v) => basis.model_index(v as u16),
+                        None => return bad(&format!("unknown model \"{name}\"")).map(|_| unreachable!()),
+                    },
+                    None => None,
+                },
+            },
+            "lane-change" | "lane_change" => match e.to {
+                Some(to) => EventKind::LaneChange { lane: e.lane, to, at_m },
+                None => return bad("a lane-change needs `to`").map(|_| unreachable!()),
+            },
+            k => {
+                return cx.err(
+                    span,
+                    ScenarioFault::UnknownKind(format!(
+                        "{k}\" (events are \"stop\", \"slow\", \"resume\", \"close\", \"wrong-way\", \"lane-change"
+                    )),
+                )
+            }
+        };
+        events.push(TEvent {
+            at: e.at,
+            every: e.every,
+            kind,
+        });
+    }
+    let fps = fps_f64(sc.fps.unwrap_or(cx.pack.fps())) as f32;
+    traffic::TrafficScene::new(basis, flows, events, sc.seed, fps).map_err(|e| ScenarioError {
+        line: Some(line_of(cx.text, g.span().start)),
+        fault: value("generate", e.to_string()),
+    })
 }
 
 fn generate(

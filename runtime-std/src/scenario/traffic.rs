@@ -1,0 +1,368 @@
+//! Scenarios on a pack with a road: the TOML becomes the traffic engine's
+//! configuration ([`TrafficScene`]), and [`TrafficRun::frame`] steps the
+//! engine once per output frame and places its vehicles (bounded work per
+//! frame, however long the scenario).
+//!
+//! Placing a vehicle of model `m` at the engine's road position:
+//! - its anchor is the body's bottom centre (the mean polygon's, not the
+//!   window's, which holds the shadow too), put on the footprint's image
+//!   point nearest the camera (front bumper when approaching, rear when
+//!   receding);
+//! - its scale is the road's across-scale there (pixels per metre through
+//!   the homography) over the scale where `m` was observed closest to it;
+//!   the window is `m`'s window at that observed frame, scaled, and the
+//!   appearance is `m`'s at that frame;
+//! - it is drawn only where that ratio lies within [`SCALE_EXTENSION`] of
+//!   the scales `m` was observed at and its lane position within the lane's
+//!   observed extent widened by [`EXTENT_EXTENSION`] of the lane's length;
+//!   elsewhere it is neither drawn nor labelled.
+
+use crate::analysis::road::body_anchor_core;
+use lanesprite_core::fixed::FRAME;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::scenario::{Instance, Placed, TimeMap};
+use lanesprite_core::trajectory::Window;
+use lanesprite_traffic::view::place;
+use lanesprite_traffic::{
+    Config, Event, Homography, Idm, LaneFlow, LaneSpec, ModelSpec, Road, Status, Traffic,
+};
+
+/// How far beyond the observed scales a model may be drawn: a factor.
+pub const SCALE_EXTENSION: f64 = 1.25;
+
+/// How far beyond a lane's observed extent vehicles are drawn, as a
+/// fraction of the lane's length at each end.
+pub const EXTENT_EXTENSION: f64 = 0.1;
+
+/// A body's length over its width, for the engine's model lengths (the
+/// camera shows widths reliably, lengths not).
+pub const LENGTH_PER_WIDTH: f64 = 2.5;
+
+/// Where model `m` was seen: per observed frame its across-scale (px/m),
+/// the frame, and its window size.
+#[derive(Clone, Debug)]
+struct ModelRef {
+    pack_index: u16,
+    anchor: [f64; 2],
+    /// `(scale px/m, frame, width px, height px)`, sorted by scale.
+    seen: Vec<(f64, i64, f64, f64)>,
+}
+
+/// What a traffic vehicle's label adds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoadLabel {
+    /// Engine serial number.
+    pub id: u64,
+    /// Lane index (the pack's road section).
+    pub lane: u8,
+    /// Front bumper, metres along the lane from its entry.
+    pub distance_m: f64,
+    /// Speed, km/h.
+    pub speed_kmh: f64,
+    /// What it is doing.
+    pub status: Status,
+}
+
+/// A scenario's traffic on the pack's road, ready to run.
+#[derive(Clone, Debug)]
+pub struct TrafficScene {
+    road: Road,
+    flows: Vec<LaneFlow>,
+    models: Vec<ModelSpec>,
+    refs: Vec<ModelRef>,
+    events: Vec<Event>,
+    observed: Vec<(f32, f32)>,
+    lane_lengths: Vec<f32>,
+    /// Seed of the engine.
+    pub seed: u64,
+    /// Frames per second.
+    pub fps: f32,
+    /// Car following.
+    pub idm: Idm,
+    /// Frames stepped before output frame 0 so the road is busy.
+    pub warm_up: u64,
+}
+
+/// Across-scale (px per metre) of the road at road point `p`.
+fn scale_at(h: &Homography, p: [f32; 2]) -> Option<f64> {
+    let a = h.to_image([p[0] - 0.5, p[1]])?;
+    let b = h.to_image([p[0] + 0.5, p[1]])?;
+    Some((((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)) as f64).sqrt())
+}
+
+/// The road, lanes and models of `pack`, or `None` when it has no road.
+pub struct RoadBasis {
+    /// The engine's road.
+    pub road: Road,
+    /// Per engine model, the pack vehicle and where it was seen.
+    models: Vec<ModelSpec>,
+    refs: Vec<ModelRef>,
+    /// Lanes' observed extents, lane metres.
+    pub observed: Vec<(f32, f32)>,
+    /// Median observed speed per lane, km/h (90 when unknown).
+    pub lane_speed_kmh: Vec<f64>,
+    /// Lane of each pack vehicle, if any.
+    pub lane_of: Vec<Option<u8>>,
+}
+
+impl RoadBasis {
+    /// The engine model index of pack vehicle `v` (`None`: in no lane).
+    pub fn model_index(&self, v: u16) -> Option<u8> {
+        self.refs
+            .iter()
+            .position(|r| r.pack_index == v)
+            .map(|i| i as u8)
+    }
+
+    /// Builds the engine's view of `pack`'s road section.
+    pub fn of(pack: &ScenePack<'_>) -> Option<RoadBasis> {
+        let rs = pack.road()?;
+        let fps = pack.fps().0 as f64 / pack.fps().1.max(1) as f64;
+        let h = Homography::from_road_to_image(rs.homography()).ok()?;
+        let mut points: Vec<Vec<[f32; 2]>> = Vec::new();
+        let mut dirs = Vec::new();
+        let mut observed = Vec::new();
+        let mut lane_of = vec![None; pack.vehicle_count()];
+        for i in 0..rs.lane_count() {
+            let lane = rs.lane(i)?;
+            points.push((0..lane.point_count()).map(|k| lane.point(k)).collect());
+            dirs.push(lane.direction());
+            observed.push(lane.observed());
+            for m in 0..lane.member_count() {
+                lane_of[lane.member(m) as usize] = Some(i as u8);
+            }
+        }
+        let specs: Vec<LaneSpec<'_>> = points
+            .iter()
+            .zip(&dirs)
+            .map(|(p, &d)| LaneSpec {
+                points: p,
+                direction: d,
+            })
+            .collect();
+        let road = Road::new(&specs, h).ok()?;
+        let mut models = Vec::new();
+        let mut refs = Vec::new();
+        let mut speeds: Vec<Vec<f64>> = vec![Vec::new(); dirs.len()];
+        for v in 0..pack.vehicle_count() {
+            let Some(lane) = lane_of[v] else { continue };
+            let Some(m) = pack.vehicle(v) else { continue };
+            if models.len() >= lanesprite_traffic::config::MAX_MODELS {
+                break;
+            }
+            let anchor = body_anchor_core(&m);
+            let (o0, o1) = m.observed();
+            let mut seen = Vec::new();
+            let mut widths = Vec::new();
+            let mut first_last: Option<([f32; 2], [f32; 2])> = None;
+            for t in o0..=o1 {
+                let Some(w) = m.trajectory().window(t * FRAME) else {
+                    continue;
+                };
+                let px = |q: i32| q as f64 / 65536.0;
+                let (ww, wh) = (px(w.x1) - px(w.x0), px(w.y1) - px(w.y0));
+                let a = [px(w.x0) + anchor[0] * ww, px(w.y0) + anchor[1] * wh];
+                let Some(p) = h.to_road([a[0] as f32, a[1] as f32]) else {
+                    continue;
+                };
+                let Some(k) = scale_at(&h, p) else { continue };
+                seen.push((k, t, ww, wh));
+                widths.push(anchor[2] * ww / k);
+                first_last = Some(match first_last {
+                    None => (p, p),
+                    Some((f, _)) => (f, p),
+                });
+            }
+            if seen.len() < 2 {
+                continue;
+            }
+            if let Some((f, l)) = first_last {
+                let d = (((l[0] - f[0]).powi(2) + (l[1] - f[1]).powi(2)) as f64).sqrt();
+                speeds[lane as usize].push(d / (o1 - o0).max(1) as f64 * fps * 3.6);
+            }
+            seen.sort_by(|a, b| a.0.total_cmp(&b.0));
+            widths.sort_by(f64::total_cmp);
+            let width = widths[widths.len() / 2].clamp(1.0, 3.0);
+            models.push(ModelSpec {
+                length_m: (width * LENGTH_PER_WIDTH) as f32,
+                width_m: width as f32,
+                direction: dirs[lane as usize],
+            });
+            refs.push(ModelRef {
+                pack_index: v as u16,
+                anchor: [anchor[0], anchor[1]],
+                seen,
+            });
+        }
+        if models.is_empty() {
+            return None;
+        }
+        let lane_speed_kmh = speeds
+            .iter_mut()
+            .map(|s| {
+                s.sort_by(f64::total_cmp);
+                s.get(s.len() / 2).copied().unwrap_or(90.0)
+            })
+            .collect();
+        Some(RoadBasis {
+            road,
+            models,
+            refs,
+            observed,
+            lane_speed_kmh,
+            lane_of,
+        })
+    }
+}
+
+impl TrafficScene {
+    /// The scene from `basis` with per-lane flows, events, seed and fps.
+    pub fn new(
+        basis: RoadBasis,
+        flows: Vec<LaneFlow>,
+        events: Vec<Event>,
+        seed: u64,
+        fps: f32,
+    ) -> Result<TrafficScene, lanesprite_traffic::ConfigError> {
+        let idm = Idm::default();
+        let lane_lengths: Vec<f32> = basis.road.lanes().iter().map(|l| l.length().m()).collect();
+        let slowest = flows
+            .iter()
+            .map(|f| f.speed_kmh)
+            .fold(f32::MAX, f32::min)
+            .max(1.0);
+        let longest = lane_lengths.iter().copied().fold(0.0, f32::max);
+        let scene = TrafficScene {
+            road: basis.road,
+            flows,
+            models: basis.models,
+            refs: basis.refs,
+            events,
+            observed: basis.observed,
+            lane_lengths,
+            seed,
+            fps,
+            idm,
+            warm_up: (1.5 * longest / (slowest / 3.6) * fps) as u64,
+        };
+        // Validate now: the run cannot fail later.
+        let t: Result<Traffic<'_>, _> = Traffic::new(&scene.road, &scene.config());
+        t.map(|_| ())?;
+        Ok(scene)
+    }
+
+    fn config(&self) -> Config<'_> {
+        Config {
+            fps: self.fps,
+            seed: self.seed,
+            idm: self.idm,
+            flows: &self.flows,
+            models: &self.models,
+            events: &self.events,
+        }
+    }
+
+    /// A run from output frame 0 (after the warm-up).
+    pub fn run(&self) -> TrafficRun<'_> {
+        let mut engine: Traffic<'_> = match Traffic::new(&self.road, &self.config()) {
+            Ok(t) => t,
+            Err(_) => unreachable!("validated in TrafficScene::new"),
+        };
+        engine.warm_up(self.warm_up);
+        TrafficRun {
+            scene: self,
+            engine,
+            instances: Vec::new(),
+            labels: Vec::new(),
+        }
+    }
+}
+
+/// A running engine and this frame's instances.
+pub struct TrafficRun<'a> {
+    scene: &'a TrafficScene,
+    engine: Traffic<'a>,
+    instances: Vec<Instance>,
+    labels: Vec<RoadLabel>,
+}
+
+impl TrafficRun<'_> {
+    /// Steps to output frame `f` (forwards one step a frame; a jump back
+    /// restarts, a jump ahead steps through) and places the vehicles; the
+    /// instances and their labels, parallel.
+    pub fn frame(&mut self, f: u64) -> (&[Instance], &[RoadLabel]) {
+        if f + 1 < self.engine.frame() {
+            *self = self.scene.run();
+        }
+        while self.engine.frame() <= f {
+            self.engine.step();
+        }
+        self.instances.clear();
+        self.labels.clear();
+        let sc = self.scene;
+        let h = *self.engine.road().homography();
+        for v in self.engine.vehicles() {
+            let r = &sc.refs[v.model as usize];
+            let pl = place(&self.engine, v);
+            let lane = v.lane as usize;
+            let (o0, o1) = sc.observed[lane];
+            let ext = EXTENT_EXTENSION as f32 * sc.lane_lengths[lane];
+            if pl.s_m < o0 - ext || pl.s_m > o1 + ext {
+                continue;
+            }
+            let (Some(fi), Some(ri)) = (h.to_image(pl.front), h.to_image(pl.rear)) else {
+                continue;
+            };
+            let (a_img, a_road) = if fi[1] >= ri[1] {
+                (fi, pl.front)
+            } else {
+                (ri, pl.rear)
+            };
+            let Some(k) = scale_at(&h, a_road) else {
+                continue;
+            };
+            let (kmin, kmax) = (r.seen[0].0, r.seen[r.seen.len() - 1].0);
+            if k < kmin / SCALE_EXTENSION || k > kmax * SCALE_EXTENSION {
+                continue;
+            }
+            let j = r.seen.partition_point(|s| s.0 < k).min(r.seen.len() - 1);
+            let j = if j > 0 && (r.seen[j - 1].0 - k).abs() < (r.seen[j].0 - k).abs() {
+                j - 1
+            } else {
+                j
+            };
+            let (km, t, ww, wh) = r.seen[j];
+            let ratio = k / km;
+            let (w, hh) = (ww * ratio, wh * ratio);
+            let x0 = a_img[0] as f64 - r.anchor[0] * w;
+            let y0 = a_img[1] as f64 - r.anchor[1] * hh;
+            let q = |v: f64| {
+                (v * 65536.0)
+                    .round()
+                    .clamp(-(1 << 30) as f64, (1 << 30) as f64) as i32
+            };
+            let window = Window {
+                x0: q(x0),
+                y0: q(y0),
+                x1: q(x0 + w),
+                y1: q(y0 + hh),
+            };
+            let model_time = t * FRAME;
+            self.instances.push(Instance {
+                model: r.pack_index,
+                lane: r.pack_index,
+                time: TimeMap::constant(f, model_time),
+                offset: (0, 0),
+                placed: Some(Placed { window, model_time }),
+            });
+            self.labels.push(RoadLabel {
+                id: v.id,
+                lane: v.lane,
+                distance_m: pl.s_m as f64,
+                speed_kmh: v.v.kmh(sc.fps) as f64,
+                status: v.status(),
+            });
+        }
+        (&self.instances, &self.labels)
+    }
+}
