@@ -54,7 +54,10 @@ OUT is a .y4m file (written atomically: complete or absent), `-` (Y4M on
 stdout, flushed per frame), a folder (numbered PNGs) or v4l2:/dev/videoN
 (needs the `v4l2` feature). If the reader of stdout goes away, the run stops
 with one line on stderr and exit status 0. Exit status 2: bad input or usage
-(one line naming the file), 1: anything else.")]
+(one line naming the file), 1: anything else.
+
+Scenario files (instances, generators, traffic-engine events, km/h and
+metres, label columns): docs/scenarios.md in the lanesprite repository.")]
 pub struct RenderArgs {
     /// Scene pack to render from.
     #[arg(long, short)]
