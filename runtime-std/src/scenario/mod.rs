@@ -240,6 +240,7 @@ struct RawGenerate {
     cycle: Option<Spanned<i64>>,
     red: Option<Spanned<i64>>,
     speed_kmh: Option<Spanned<f64>>,
+    speed_spread: Option<Spanned<f64>>,
     #[serde(default)]
     events: Vec<Spanned<RawTrafficEvent>>,
 }
@@ -892,7 +893,14 @@ fn generate_traffic(
         });
     }
     let fps = fps_f64(sc.fps.unwrap_or(cx.pack.fps())) as f32;
-    traffic::TrafficScene::new(basis, flows, events, sc.seed, fps).map_err(|e| ScenarioError {
+    let spread = match &r.speed_spread {
+        Some(v) if !(0.0..1.0).contains(v.get_ref()) => {
+            return cx.err(v.span(), value("speed_spread", "must be in [0, 1)"))
+        }
+        Some(v) => Some(*v.get_ref() as f32),
+        None => None,
+    };
+    traffic::TrafficScene::new(basis, flows, events, sc.seed, fps, spread).map_err(|e| ScenarioError {
         line: Some(line_of(cx.text, g.span().start)),
         fault: value("generate", e.to_string()),
     })

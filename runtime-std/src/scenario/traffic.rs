@@ -223,8 +223,12 @@ impl TrafficScene {
         events: Vec<Event>,
         seed: u64,
         fps: f32,
+        speed_spread: Option<f32>,
     ) -> Result<TrafficScene, lanesprite_traffic::ConfigError> {
-        let idm = Idm::default();
+        let mut idm = Idm::default();
+        if let Some(s) = speed_spread {
+            idm.speed_spread = s;
+        }
         let lane_lengths: Vec<f32> = basis.road.lanes().iter().map(|l| l.length().m()).collect();
         let slowest = flows
             .iter()

@@ -1,0 +1,161 @@
+//! Engine traffic checked from its labels, on the synthetic scene (road
+//! found by the analysis with the camera declared; truth known) in normal,
+//! jam and stopped, and with a wrong-way driver.
+
+use lanesprite::analysis::road::{find_road, RoadHints};
+use lanesprite::runtime::labels::{Event, Label, Labeller};
+use lanesprite::scenario;
+use lanesprite::scene::writer::Precision;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_testkit::pack_of;
+use lanesprite_testkit::synth::truth::{truth_model, TruthOptions};
+use lanesprite_testkit::synth::{SynthParams, SynthScene};
+use std::collections::HashMap;
+
+fn synth_pack() -> Vec<u8> {
+    let scene = SynthScene::generate(&SynthParams::default());
+    let mut model = truth_model(&scene, &TruthOptions::default());
+    let (f, pp, _) = scene.camera();
+    let hints = RoadHints {
+        lane_width_m: Some(SynthScene::lane_geometry(0).0),
+        focal_px: Some(f),
+        principal_y: Some(pp[1]),
+    };
+    model.road = find_road(&model.vehicles, model.width, model.height, hints).map(|r| r.0);
+    assert!(model.road.is_some());
+    pack_of(&model, Precision::I16)
+}
+
+/// Labels of every frame of `toml` on `pack`.
+fn labels(pack: &ScenePack<'_>, toml: &str) -> Vec<Label> {
+    let sc = scenario::parse(toml, pack).unwrap();
+    let t = sc.traffic.as_ref().expect("a road pack runs the engine");
+    let mut run = t.run();
+    let mut lab = Labeller::new(pack, 20);
+    let mut out = Vec::new();
+    for f in 0..sc.frames {
+        let (inst, road) = run.frame(f);
+        let inst = inst.to_vec();
+        let road = road.to_vec();
+        lab.frame(pack, &inst, &[], Some(&road), f, f + 1, &mut out);
+    }
+    out
+}
+
+fn road_of(l: &Label) -> (u8, f64, f64) {
+    l.road.flatten().expect("engine labels carry lane, distance, speed")
+}
+
+fn iou(a: &Label, b: &Label) -> f64 {
+    let ix = (a.x + a.w).min(b.x + b.w) - a.x.max(b.x);
+    let iy = (a.y + a.h).min(b.y + b.h) - a.y.max(b.y);
+    if ix <= 0.0 || iy <= 0.0 {
+        return 0.0;
+    }
+    let i = ix * iy;
+    i / (a.w * a.h + b.w * b.h - i)
+}
+
+#[test]
+fn normal_traffic_keeps_its_gaps_speeds_and_boxes_apart() {
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let rows = labels(
+        &pack,
+        "frames = 400\nseed = 3\n[generate]\nkind = \"normal\"\nrate = 0.4\nspeed_kmh = 80\nspeed_spread = 0.0\n",
+    );
+    assert!(rows.len() > 500, "{} rows", rows.len());
+    let mut by_frame: HashMap<u64, Vec<&Label>> = HashMap::new();
+    for r in &rows {
+        by_frame.entry(r.frame).or_default().push(r);
+    }
+    let mut worst_iou = 0.0f64;
+    for frame in by_frame.values() {
+        for (i, a) in frame.iter().enumerate() {
+            for b in &frame[i + 1..] {
+                let (la, da, _) = road_of(a);
+                let (lb, db, _) = road_of(b);
+                if la == lb {
+                    // Front to front at least one body (4.5 m cars) + 1 m.
+                    assert!((da - db).abs() > 1.0, "frame {}: {da} {db}", a.frame);
+                }
+                worst_iou = worst_iou.max(iou(a, b));
+            }
+        }
+    }
+    eprintln!("free flow: largest IoU of two boxes {worst_iou:.3}");
+    assert!(worst_iou <= 0.5, "IoU {worst_iou}");
+    // Speeds from the labels' distances: 80 km/h (no spread), within 5 %.
+    let mut tracks: HashMap<usize, Vec<(u64, f64)>> = HashMap::new();
+    for r in &rows {
+        tracks.entry(r.id).or_default().push((r.frame, road_of(r).1));
+    }
+    let mut measured = 0;
+    for t in tracks.values().filter(|t| t.len() > 30) {
+        let ((f0, d0), (f1, d1)) = (t[0], t[t.len() - 1]);
+        let kmh = (d1 - d0) / (f1 - f0) as f64 * 30.0 * 3.6;
+        assert!((kmh / 80.0 - 1.0).abs() < 0.05, "{kmh} km/h");
+        measured += 1;
+    }
+    assert!(measured >= 4);
+}
+
+#[test]
+fn a_queue_forms_behind_a_stopped_vehicle() {
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let rows = labels(
+        &pack,
+        "frames = 600\nseed = 5\n[generate]\nkind = \"stopped\"\nrate = 0.5\nat = 30\nduration = 600\nposition = 0.8\n",
+    );
+    let stopped: Vec<_> = rows.iter().filter(|r| r.event == Event::Stopped).collect();
+    assert!(!stopped.is_empty(), "a vehicle stops");
+    let lane = road_of(stopped[0]).0;
+    let queued = rows
+        .iter()
+        .filter(|r| r.event == Event::Queued && road_of(r).0 == lane)
+        .map(|r| r.id)
+        .collect::<std::collections::HashSet<_>>();
+    assert!(queued.len() >= 2, "{} vehicles queued behind it", queued.len());
+}
+
+#[test]
+fn a_jam_stops_and_goes() {
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let rows = labels(
+        &pack,
+        "frames = 600\nseed = 2\n[generate]\nkind = \"jam\"\nrate = 0.6\nqueue_at = 0.8\nfrom = 30\ncycle = 300\nred = 200\n",
+    );
+    let queued = rows.iter().filter(|r| r.event == Event::Queued).count();
+    assert!(queued > 50, "{queued} queued rows");
+    for r in &rows {
+        assert!(r.w > 0.0 && r.h > 0.0);
+    }
+}
+
+#[test]
+fn a_wrong_way_driver_takes_a_lane_of_the_other_direction() {
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let road = pack.road().unwrap();
+    let rows = labels(
+        &pack,
+        "frames = 900\nseed = 4\n[generate]\nkind = \"wrong-way\"\nrate = 0.3\nat = 10\n",
+    );
+    let ww: Vec<_> = rows.iter().filter(|r| r.event == Event::Reversing).collect();
+    assert!(ww.len() > 20, "{} wrong-way rows", ww.len());
+    let (lane, d0, _) = road_of(ww[0]);
+    let (_, d1, _) = road_of(ww[ww.len() - 1]);
+    assert!(d1 < d0, "drives from the lane's exit towards its entry");
+    // Its model was seen on a lane of the other direction.
+    let dir = road.lane(lane as usize).unwrap().direction();
+    let model = pack.find(&ww[0].model).unwrap() as u16;
+    let own = (0..road.lane_count())
+        .find(|&l| {
+            let ln = road.lane(l).unwrap();
+            (0..ln.member_count()).any(|m| ln.member(m) == model)
+        })
+        .unwrap();
+    assert_ne!(road.lane(own).unwrap().direction(), dir);
+}
