@@ -16,7 +16,7 @@ fn replay_labels_have_boxes_inside_and_sane_visibility() {
     let mut lab = Labeller::new(&pack, usize::MAX);
     let mut out = Vec::new();
     for f in 0..sc.frames {
-        lab.frame(&pack, &sc.instances, &sc.info, f, f + 1, &mut out);
+        lab.frame(&pack, &sc.instances, &sc.info, None, f, f + 1, &mut out);
     }
     assert!(!out.is_empty());
     for l in &out {

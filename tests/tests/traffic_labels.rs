@@ -43,7 +43,9 @@ fn labels(pack: &ScenePack<'_>, toml: &str) -> Vec<Label> {
 }
 
 fn road_of(l: &Label) -> (u8, f64, f64) {
-    l.road.flatten().expect("engine labels carry lane, distance, speed")
+    l.road
+        .flatten()
+        .expect("engine labels carry lane, distance, speed")
 }
 
 fn iou(a: &Label, b: &Label) -> f64 {
@@ -62,7 +64,7 @@ fn normal_traffic_keeps_its_gaps_speeds_and_boxes_apart() {
     let pack = ScenePack::parse(&bytes).unwrap();
     let rows = labels(
         &pack,
-        "frames = 400\nseed = 3\n[generate]\nkind = \"normal\"\nrate = 0.4\nspeed_kmh = 80\nspeed_spread = 0.0\n",
+        "frames = 1200\nseed = 3\n[generate]\nkind = \"normal\"\nrate = 0.1\nspeed_kmh = 80\nspeed_spread = 0.0\n",
     );
     assert!(rows.len() > 500, "{} rows", rows.len());
     let mut by_frame: HashMap<u64, Vec<&Label>> = HashMap::new();
@@ -85,18 +87,33 @@ fn normal_traffic_keeps_its_gaps_speeds_and_boxes_apart() {
     }
     eprintln!("free flow: largest IoU of two boxes {worst_iou:.3}");
     assert!(worst_iou <= 0.5, "IoU {worst_iou}");
-    // Speeds from the labels' distances: 80 km/h (no spread), within 5 %.
-    let mut tracks: HashMap<usize, Vec<(u64, f64)>> = HashMap::new();
+    // What is drawn moves at the labelled speed: per vehicle, distance
+    // over frames against the mean of its speed column, within 5 %; no
+    // vehicle faster than the scenario's 80 km/h (no spread), and the
+    // median within 10 % of it (the IDM drives followers below their
+    // desired speed at finite gaps).
+    let mut tracks: HashMap<usize, Vec<(u64, f64, f64)>> = HashMap::new();
     for r in &rows {
-        tracks.entry(r.id).or_default().push((r.frame, road_of(r).1));
+        let (_, d, v) = road_of(r);
+        tracks.entry(r.id).or_default().push((r.frame, d, v));
     }
     let mut measured = 0;
+    let mut speeds = Vec::new();
     for t in tracks.values().filter(|t| t.len() > 30) {
-        let ((f0, d0), (f1, d1)) = (t[0], t[t.len() - 1]);
+        let ((f0, d0, _), (f1, d1, _)) = (t[0], t[t.len() - 1]);
         let kmh = (d1 - d0) / (f1 - f0) as f64 * 30.0 * 3.6;
-        assert!((kmh / 80.0 - 1.0).abs() < 0.05, "{kmh} km/h");
+        let col = t.iter().map(|x| x.2).sum::<f64>() / t.len() as f64;
+        assert!(
+            (kmh / col - 1.0).abs() < 0.05,
+            "{kmh} km/h drawn, {col} labelled"
+        );
+        assert!(kmh < 80.0 * 1.001, "{kmh} km/h");
+        speeds.push(kmh);
         measured += 1;
     }
+    speeds.sort_by(f64::total_cmp);
+    let median = speeds[speeds.len() / 2];
+    assert!(median > 72.0, "median {median} km/h");
     assert!(measured >= 4);
 }
 
@@ -116,7 +133,11 @@ fn a_queue_forms_behind_a_stopped_vehicle() {
         .filter(|r| r.event == Event::Queued && road_of(r).0 == lane)
         .map(|r| r.id)
         .collect::<std::collections::HashSet<_>>();
-    assert!(queued.len() >= 2, "{} vehicles queued behind it", queued.len());
+    assert!(
+        queued.len() >= 2,
+        "{} vehicles queued behind it",
+        queued.len()
+    );
 }
 
 #[test]
@@ -143,7 +164,10 @@ fn a_wrong_way_driver_takes_a_lane_of_the_other_direction() {
         &pack,
         "frames = 900\nseed = 4\n[generate]\nkind = \"wrong-way\"\nrate = 0.3\nat = 10\n",
     );
-    let ww: Vec<_> = rows.iter().filter(|r| r.event == Event::Reversing).collect();
+    let ww: Vec<_> = rows
+        .iter()
+        .filter(|r| r.event == Event::Reversing)
+        .collect();
     assert!(ww.len() > 20, "{} wrong-way rows", ww.len());
     let (lane, d0, _) = road_of(ww[0]);
     let (_, d1, _) = road_of(ww[ww.len() - 1]);

@@ -473,7 +473,7 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                     let room = q32_to_f32(at.saturating_sub(v.u).saturating_sub(jam).0);
                     let vf = v.v.m_per_frame();
                     !matches!(v.hold, Hold::StopAt { .. } | Hold::Stopped { .. })
-                        && room >= vf * vf / (2.0 * p.b)
+                        && room >= vf * vf / (2.0 * p.max_brake)
                 }
                 EventKind::Slow { .. } => matches!(v.hold, Hold::Free),
                 _ => v.wants.is_none() && v.shift.is_none(),
@@ -608,7 +608,10 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
             // The obstacles: leader (new position), a closure it can stop
             // for, its own stop line.
             let vf = v.v.m_per_frame();
-            let stop_dist = vf * vf / (2.0 * p.b);
+            // A closure binds vehicles that can still stop before it with the
+            // hardest braking (a camera's view is often shorter than a
+            // comfortable stop).
+            let stop_dist = vf * vf / (2.0 * p.max_brake);
             let mut limit: Option<Metres> = None;
             let mut obstacles: [Option<(Metres, Speed)>; 3] = [None; 3];
             if let Some(l) = lead {

@@ -26,8 +26,8 @@ pub struct Event {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum EventKind {
-    /// The nearest vehicle upstream of `at_m` that can stop there with the
-    /// comfortable deceleration brakes, stands `duration` frames (0: until
+    /// The nearest vehicle upstream of `at_m` that can stop there (braking
+    /// at most [`crate::engine::MAX_BRAKE`]) brakes, stands `duration` frames (0: until
     /// a [`EventKind::Resume`] of its lane), then drives on. Vehicles behind
     /// it queue.
     Stop {
@@ -57,7 +57,8 @@ pub enum EventKind {
         lane: u8,
     },
     /// The lane is closed at `at_m` for `duration` frames (a red light, a
-    /// bottleneck): vehicles that can stop comfortably before it do.
+    /// bottleneck): vehicles that can still stop before it (braking at most
+    /// [`crate::engine::MAX_BRAKE`]) do.
     /// Periodic closures make stop-and-go waves.
     Close {
         /// Lane index.

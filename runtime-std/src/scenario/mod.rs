@@ -900,9 +900,11 @@ fn generate_traffic(
         Some(v) => Some(*v.get_ref() as f32),
         None => None,
     };
-    traffic::TrafficScene::new(basis, flows, events, sc.seed, fps, spread).map_err(|e| ScenarioError {
-        line: Some(line_of(cx.text, g.span().start)),
-        fault: value("generate", e.to_string()),
+    traffic::TrafficScene::new(basis, flows, events, sc.seed, fps, spread).map_err(|e| {
+        ScenarioError {
+            line: Some(line_of(cx.text, g.span().start)),
+            fault: value("generate", e.to_string()),
+        }
     })
 }
 

@@ -34,6 +34,14 @@ pub const SCALE_EXTENSION: f64 = 1.25;
 /// fraction of the lane's length at each end.
 pub const EXTENT_EXTENSION: f64 = 0.1;
 
+/// Metres the engine's lanes reach back before the pack's lane (where
+/// arrivals settle to their speeds and gaps before they come into view) and
+/// on past its end.
+pub const LEAD_IN_M: f32 = 250.0;
+
+/// Metres the engine's lanes reach past the pack's lane's exit.
+pub const LEAD_OUT_M: f32 = 50.0;
+
 /// A body's length over its width, for the engine's model lengths (the
 /// camera shows widths reliably, lengths not).
 pub const LENGTH_PER_WIDTH: f64 = 2.5;
@@ -125,9 +133,24 @@ impl RoadBasis {
         let mut lane_of = vec![None; pack.vehicle_count()];
         for i in 0..rs.lane_count() {
             let lane = rs.lane(i)?;
-            points.push((0..lane.point_count()).map(|k| lane.point(k)).collect());
+            let mut pts: Vec<[f32; 2]> = (0..lane.point_count()).map(|k| lane.point(k)).collect();
+            let unit = |a: [f32; 2], b: [f32; 2]| {
+                let n = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2))
+                    .sqrt()
+                    .max(1e-6);
+                [(b[0] - a[0]) / n, (b[1] - a[1]) / n]
+            };
+            let n = pts.len();
+            let (d0, d1) = (unit(pts[0], pts[1]), unit(pts[n - 2], pts[n - 1]));
+            pts[0] = [pts[0][0] - d0[0] * LEAD_IN_M, pts[0][1] - d0[1] * LEAD_IN_M];
+            pts[n - 1] = [
+                pts[n - 1][0] + d1[0] * LEAD_OUT_M,
+                pts[n - 1][1] + d1[1] * LEAD_OUT_M,
+            ];
+            points.push(pts);
             dirs.push(lane.direction());
-            observed.push(lane.observed());
+            let (o0, o1) = lane.observed();
+            observed.push((o0 + LEAD_IN_M, o1 + LEAD_IN_M));
             for m in 0..lane.member_count() {
                 lane_of[lane.member(m) as usize] = Some(i as u8);
             }
@@ -310,7 +333,7 @@ impl TrafficRun<'_> {
             let pl = place(&self.engine, v);
             let lane = v.lane as usize;
             let (o0, o1) = sc.observed[lane];
-            let ext = EXTENT_EXTENSION as f32 * sc.lane_lengths[lane];
+            let ext = EXTENT_EXTENSION as f32 * (sc.lane_lengths[lane] - LEAD_IN_M - LEAD_OUT_M);
             if pl.s_m < o0 - ext || pl.s_m > o1 + ext {
                 continue;
             }
