@@ -63,6 +63,7 @@ pub mod plan;
 pub mod raster;
 pub mod render;
 pub mod resample;
+pub mod road;
 pub mod scenario;
 pub mod still;
 #[cfg(test)]

@@ -54,6 +54,17 @@ fn place_models(
     inst: &Instance,
     frame: u64,
 ) -> Option<Placement> {
+    if let Some(p) = inst.placed {
+        // Placed by the caller (a traffic engine): its window and model time.
+        if !p.window.meets_frame(pack.width(), pack.height()) {
+            return None;
+        }
+        return Some(Placement {
+            window: p.window,
+            lane_time: p.model_time,
+            model_time: p.model_time,
+        });
+    }
     let t = inst.time.source_time(frame)?;
     let (p0, p1) = lane.path_times();
     if t < p0 || t > p1 {

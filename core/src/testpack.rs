@@ -351,5 +351,6 @@ pub(crate) fn standing(v: u16, t: i64) -> Instance {
         lane: v,
         time: TimeMap::new(0, t * FRAME, 0, &[]).expect("no events"),
         offset: (0, 0),
+        placed: None,
     }
 }

@@ -244,6 +244,7 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
         background,
         occlusion: Some(occlusion),
         vehicles,
+        road: None,
     }
 }
 
@@ -271,6 +272,7 @@ pub fn bench_instances(n: usize) -> Vec<Instance> {
                 lane: (i % BENCH_MODELS) as u16,
                 time,
                 offset: (0, 0),
+                placed: None,
             }
         })
         .collect()

@@ -2,7 +2,7 @@
 //! [0, 1] and partly hidden behind the gantry, rows that read back.
 
 use lanesprite::io::Layout;
-use lanesprite::runtime::labels::{Event, Label, Labeller};
+use lanesprite::runtime::labels::{Described, Event, Label, Labeller};
 use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
@@ -19,7 +19,12 @@ fn replay_labels_have_boxes_inside_and_sane_visibility() {
     let mut plan = FramePlan::<256>::new();
     for f in 0..sc.frames {
         plan.update(&pack, &sc.instances, f).expect("plan");
-        lab.frame(&pack, &plan, &sc.instances, &sc.info, f + 1, &mut out);
+        let what = Described {
+            instances: &sc.instances,
+            info: &sc.info,
+            road: None,
+        };
+        lab.frame(&pack, &plan, what, f + 1, &mut out);
     }
     assert!(!out.is_empty());
     for l in &out {

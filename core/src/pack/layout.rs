@@ -72,10 +72,14 @@ groups! {
         OCCLUSION = 40;
         /// `u32` offset of the vehicle table.
         TABLE = 44;
+        /// `u32` offset of the road section (version 2 with flag bit 1; else 0).
+        ROAD = 48;
+        /// `u32` bytes of the road section (0 when absent).
+        ROAD_BYTES = 52;
         /// Reserved bytes, zero.
-        RESERVED = 48;
+        RESERVED = 56;
         /// Bytes of the reserved field.
-        RESERVED_BYTES = 16;
+        RESERVED_BYTES = 8;
         /// Bytes of the header.
         BYTES = 64;
     }

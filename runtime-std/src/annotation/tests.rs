@@ -313,6 +313,7 @@ fn labelme_import() {
 
     let a = load(d).expect("labelme dir");
     let expected = Annotations {
+        road: RoadHints::default(),
         vehicles: vec![
             VehicleAnnotation {
                 name: "car-1".into(),

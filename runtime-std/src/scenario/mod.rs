@@ -36,6 +36,7 @@ mod file;
 pub mod generate;
 pub mod lanes;
 pub mod rng;
+pub mod traffic;
 
 pub use file::parse;
 pub use generate::GeneratorKind;
@@ -59,6 +60,10 @@ pub struct Scenario {
     pub instances: Vec<Instance>,
     /// What the labels need to know per instance, parallel to `instances`.
     pub info: Vec<InstanceInfo>,
+    /// Generated traffic on the pack's road, stepped per frame by the
+    /// traffic engine (packs with a road section; else `None` and the
+    /// generators compile into `instances`).
+    pub traffic: Option<traffic::TrafficScene>,
 }
 
 /// Per-instance facts the core's time map does not carry.
@@ -199,6 +204,7 @@ pub fn replay(pack: &ScenePack<'_>) -> Scenario {
         seed: 0,
         instances: (0..n).map(|v| Instance::replay(v, 0, 0)).collect(),
         info: vec![InstanceInfo::default(); n as usize],
+        traffic: None,
     }
 }
 

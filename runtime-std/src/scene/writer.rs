@@ -13,7 +13,7 @@ use lanesprite_core::checksum::Crc32;
 use lanesprite_core::fixed::PIXEL;
 use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
 use lanesprite_core::pack::{
-    FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
+    FLAG_OCCLUSION, FLAG_ROAD, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
     VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
 };
 use std::fmt;
@@ -145,6 +145,28 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         );
         out.extend_from_slice(&rec);
     }
+    let (road_off, road_len) = match &model.road {
+        Some(r) => {
+            if r.lanes.is_empty()
+                || r.lanes.len() > lanesprite_core::road::MAX_ROAD_LANES
+                || r.lanes.iter().any(|l| {
+                    !(2..=lanesprite_core::road::MAX_ROAD_POINTS).contains(&l.points.len())
+                        || l.members
+                            .iter()
+                            .any(|&m| m as usize >= model.vehicles.len())
+                })
+            {
+                return Err(scene_err(
+                    "road: lane count, points or members out of range",
+                ));
+            }
+            let bytes = crate::scene::road::road_bytes(r);
+            let off = out.len();
+            out.extend_from_slice(&bytes);
+            (off, bytes.len())
+        }
+        None => (0, 0),
+    };
     let total = out.len();
     if total > u32::MAX as usize {
         return Err(PackWriteError::OutOfRange {
@@ -155,7 +177,10 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     }
     let h = &mut out[..HEADER_BYTES];
     put(h, hd::MAGIC, &MAGIC);
-    put(h, hd::VERSION, &VERSION.to_le_bytes());
+    // Version 1 describes a pack without a road section byte for byte, so
+    // such packs keep version 1 (and their bytes); a road needs version 2.
+    let version: u16 = if model.road.is_some() { VERSION } else { 1 };
+    put(h, hd::VERSION, &version.to_le_bytes());
     put(h, hd::HEADER_BYTES, &(HEADER_BYTES as u16).to_le_bytes());
     put(h, hd::TOTAL_BYTES, &(total as u32).to_le_bytes());
     put(h, hd::WIDTH, &(model.width as u16).to_le_bytes());
@@ -165,7 +190,7 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         FLAG_OCCLUSION
     } else {
         0
-    };
+    } | if model.road.is_some() { FLAG_ROAD } else { 0 };
     put(
         h,
         hd::VEHICLES,
@@ -177,6 +202,8 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     put(h, hd::BACKGROUND, &(background as u32).to_le_bytes());
     put(h, hd::OCCLUSION, &(occlusion as u32).to_le_bytes());
     put(h, hd::TABLE, &(table as u32).to_le_bytes());
+    put(h, hd::ROAD, &(road_off as u32).to_le_bytes());
+    put(h, hd::ROAD_BYTES, &(road_len as u32).to_le_bytes());
     // The CRC field is still zero: the checksum of the pack with it as 0.
     let mut crc = Crc32::new();
     crc.update(&out);
