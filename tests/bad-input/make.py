@@ -44,7 +44,7 @@ put("packs/header-only.lspk", toy[:40])  # a cut inside the header
 flip = bytearray(toy)
 flip[len(toy) // 2] ^= 0x10
 put("packs/bit-flipped.lspk", bytes(flip))
-put("packs/wrong-version.lspk", patched("<H", L.HEADER_VERSION, 2))
+put("packs/wrong-version.lspk", patched("<H", L.HEADER_VERSION, 99))  # a version from the future
 put("packs/bad-magic.lspk", b"LSPX" + toy[L.HEADER_MAGIC + 4:])
 put("packs/oversized-frame.lspk", patched("<H", L.HEADER_WIDTH, 9000))
 put("packs/too-many-vehicles.lspk", patched("<H", L.HEADER_VEHICLES, 2000))
