@@ -1035,8 +1035,8 @@ mod tests {
         let b = yuv();
         let magic = b.patched(|d| d[hd::MAGIC] = b'X');
         assert_eq!(err(&magic), PackError::BadMagic);
-        let version = b.patched(|d| d[hd::VERSION] = 2);
-        assert_eq!(err(&version), PackError::Version(2));
+        let version = b.patched(|d| d[hd::VERSION] = 99);
+        assert_eq!(err(&version), PackError::Version(99));
         type Patch = fn(&mut [u8]);
         let cases: [(&str, Patch, &str); 6] = [
             (
