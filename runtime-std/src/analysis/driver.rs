@@ -19,7 +19,7 @@ use crate::analysis::coverage::sweep;
 use crate::analysis::keys::{AnnotationFile, KeySource, VideoFacts};
 use crate::analysis::passes::{self, Background};
 use crate::analysis::track::Track;
-use crate::analysis::vehicle::model_vehicle;
+use crate::analysis::vehicle::{model_vehicle, FrameSample};
 use crate::analysis::{AnalyzeError, AnalyzeOptions};
 use crate::annotation::Annotations;
 use crate::io::{self as video, OpenOptions};
@@ -70,6 +70,9 @@ pub struct Analysis {
     pub median_bytes: usize,
     /// The keys the models were built from, as the key source gave them.
     pub keys: Annotations,
+    /// Per vehicle, its PCA frames' appearance vectors (empty unless
+    /// [`AnalyzeOptions::keep_samples`]).
+    pub samples: Vec<Vec<FrameSample>>,
 }
 
 /// Progress reporting hooks (the CLI shows bars; tests pass `()`).
@@ -143,7 +146,7 @@ pub fn analyze_with(
         Some(file) => read_occlusion_png(file, w, h)?,
         None => pass.occlusion,
     };
-    let (vehicles, reports, swept) =
+    let (vehicles, reports, swept, samples) =
         model_vehicles(&tracks, &bg, &occlusion, opts, keys.origin(), progress)?;
     let stored = stored_occlusion(&occlusion, &swept, opts, w, h);
     let model = SceneModel {
@@ -165,10 +168,12 @@ pub fn analyze_with(
         frames: bg.frames,
         median_bytes: bg.median_bytes,
         keys: ann,
+        samples,
     })
 }
 
-/// Every track's model and report, and the pixels their bodies sweep.
+/// Every track's model and report, the pixels their bodies sweep, and the
+/// samples kept for measurement.
 #[allow(clippy::type_complexity)]
 fn model_vehicles(
     tracks: &[Track],
@@ -182,6 +187,7 @@ fn model_vehicles(
         Vec<crate::scene::model::VehicleModel>,
         Vec<VehicleReport>,
         Vec<bool>,
+        Vec<Vec<FrameSample>>,
     ),
     AnalyzeError,
 > {
@@ -193,8 +199,10 @@ fn model_vehicles(
     let mut vehicles = Vec::new();
     let mut reports = Vec::new();
     let mut swept = vec![false; w * h];
+    let mut kept = Vec::new();
     for t in tracks {
-        let (vm, rep) = model_vehicle(t, &bg.frame, occlusion, frames, opts, origin)?;
+        let (vm, rep, samples) = model_vehicle(t, &bg.frame, occlusion, frames, opts, origin)?;
+        kept.push(samples);
         for f in vm.path.0.max(0)..=vm.path.1.min(frames as i64 - 1) {
             if let Some(win) = vm.window(f as f64) {
                 let c = vm.coeffs_at(f as f64, 0);
@@ -210,7 +218,7 @@ fn model_vehicles(
         progress.advance(1);
     }
     progress.finish();
-    Ok((vehicles, reports, swept))
+    Ok((vehicles, reports, swept, kept))
 }
 
 /// The occlusion map as stored: only static pixels where a vehicle body

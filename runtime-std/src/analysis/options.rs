@@ -57,6 +57,10 @@ pub struct AnalyzeOptions {
     /// Hold back the last fraction of each vehicle's usable frames from the
     /// PCA and extrapolate them instead (for measuring extrapolation).
     pub holdout: f64,
+    /// Keep every PCA frame's appearance vector in
+    /// [`Analysis::samples`](crate::analysis::Analysis::samples), for
+    /// measuring the analysis stage by stage (costs their memory).
+    pub keep_samples: bool,
 }
 
 impl Default for AnalyzeOptions {
@@ -83,6 +87,7 @@ impl Default for AnalyzeOptions {
             shadow_weight: 64.0,
             key_margin: 0.1,
             holdout: 0.0,
+            keep_samples: false,
         }
     }
 }

@@ -29,6 +29,21 @@ use std::path::Path;
 /// Key polygons, window-normalised, in correspondence, at their frames.
 pub type TimedPolygons = Vec<(f64, Vec<[f64; 2]>)>;
 
+/// One frame's appearance as it went into the PCA, kept for measurement
+/// ([`AnalyzeOptions::keep_samples`]).
+#[derive(Clone, Debug)]
+pub struct FrameSample {
+    /// Input frame.
+    pub frame: i64,
+    /// The window it was taken from.
+    pub window: [f64; 4],
+    /// The appearance vector (the model's layout: polygon, sprite planes,
+    /// shadow map when modelled), real units.
+    pub vector: Vec<f32>,
+    /// The luma of the window on the common grid, before the mask's fill.
+    pub luma: Vec<f32>,
+}
+
 /// The model of the vehicle of track `t` and its report.
 pub fn model_vehicle(
     t: &Track,
@@ -37,7 +52,7 @@ pub fn model_vehicle(
     frames: usize,
     opts: &AnalyzeOptions,
     origin: &Path,
-) -> Result<(VehicleModel, VehicleReport), AnalyzeError> {
+) -> Result<(VehicleModel, VehicleReport, Vec<FrameSample>), AnalyzeError> {
     let fault = |fault: String| AnalyzeError::Fit {
         file: origin.to_path_buf(),
         vehicle: t.name.clone(),
@@ -60,6 +75,23 @@ pub fn model_vehicle(
 
     let (samples, has_shadow) =
         appearance_samples(t, fit_frames, background, &timed, (cw, ch), opts);
+    let kept_samples = if opts.keep_samples {
+        fit_frames
+            .iter()
+            .zip(&samples)
+            .map(|(&i, v)| {
+                let c = &t.crops[i];
+                FrameSample {
+                    frame: c.frame,
+                    window: c.window,
+                    vector: v.clone(),
+                    luma: to_grid(&c.planes[0], c.window, cw, ch, opts.resample),
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let weights = pca_weights(samples[0].len(), nv, (cw, ch), has_shadow, opts);
     let p =
         pca(&samples, &weights, opts.levels.max(1) * 4).map_err(|e| fault(format!("PCA: {e}")))?;
@@ -106,7 +138,7 @@ pub fn model_vehicle(
         fit_rms: t.fit.rms_residual,
         shadow: has_shadow,
     };
-    Ok((vm, rep))
+    Ok((vm, rep, kept_samples))
 }
 
 /// The common sprite size: the largest key window, capped at `max_common`,

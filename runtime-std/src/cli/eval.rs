@@ -7,6 +7,7 @@ use crate::analysis::ar::ArMethod;
 use crate::analysis::{analyze, Analysis, AnalyzeOptions, FitKind};
 use crate::cli::error::CliError;
 use crate::measure::eval::{evaluate, Evaluation, Score, Setting};
+use crate::measure::stages::{stage_scores, Stage};
 use crate::scene::writer::{pack_bytes, Precision};
 use clap::{Args, ValueEnum};
 use lanesprite_core::resample::Resample;
@@ -52,6 +53,11 @@ pub enum Study {
     Fit,
     /// i16 against i8 basis.
     Precision,
+    /// The loss stage by stage: background, resampling round trip, each
+    /// frame's own appearance vector, the f64 model and the pack at all
+    /// components and at K = 20; each vehicle alone, in the windows of its
+    /// keys' exact fit (the shared scorer's).
+    Stages,
 }
 
 struct Row {
@@ -271,6 +277,34 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
                 });
             }
         }
+        Study::Stages => {
+            let a = run_analysis(
+                &args,
+                &AnalyzeOptions {
+                    levels: lanesprite_core::pack::MAX_COMPONENTS,
+                    energy: 1.0,
+                    keep_samples: true,
+                    ..base.clone()
+                },
+            )?;
+            names = a.vehicles.iter().map(|r| r.name.clone()).collect();
+            let bytes = pack_bytes(&a.model, Precision::I16).map_err(CliError::failure)?;
+            let k = AnalyzeOptions::default().levels;
+            let stages = [
+                (Stage::Background, "background".to_string()),
+                (Stage::RoundTrip, "round trip (no mask, no shadow)".into()),
+                (Stage::Sample, "own sample (no PCA)".into()),
+                (Stage::Model(usize::MAX), "model f64, K=all".into()),
+                (Stage::Pack(usize::MAX), "pack, K=all".into()),
+                (Stage::Model(k), format!("model f64, K={k}")),
+                (Stage::Pack(k), format!("pack, K={k}")),
+            ];
+            let list: Vec<Stage> = stages.iter().map(|s| s.0).collect();
+            let scores = stage_scores(&a, &bytes, &args.input, fps, &list)?;
+            for ((_, label), per_vehicle) in stages.into_iter().zip(scores) {
+                rows.push(Row { label, per_vehicle });
+            }
+        }
         Study::Precision => {
             let a = run_analysis(&args, &base)?;
             names = a.vehicles.iter().map(|r| r.name.clone()).collect();
@@ -294,12 +328,15 @@ fn print_table(args: &EvalArgs, names: &[String], rows: &[Row]) -> Result<(), Cl
     for n in names {
         let _ = write!(out, " {:>14}", n);
     }
-    let _ = writeln!(out, " {:>14}", "all");
+    let _ = writeln!(out, " {:>14} {:>7}", "all", "mean dB");
     for r in rows {
         let _ = write!(out, "{:<46}", r.label);
         let mut all = Score::default();
+        // The mean of the vehicles' dB: the shared scorer's clip figure.
+        let mut db = 0.0;
         for (n, s) in names.iter().zip(&r.per_vehicle) {
             all.add(s);
+            db += s.psnr() / names.len().max(1) as f64;
             let _ = write!(out, " {:>8.2}/{:.3}", s.psnr(), s.ssim());
             let _ = writeln!(
                 csv,
@@ -311,7 +348,7 @@ fn print_table(args: &EvalArgs, names: &[String], rows: &[Row]) -> Result<(), Cl
                 s.ssim()
             );
         }
-        let _ = writeln!(out, " {:>8.2}/{:.3}", all.psnr(), all.ssim());
+        let _ = writeln!(out, " {:>8.2}/{:.3} {db:>7.2}", all.psnr(), all.ssim());
         let _ = writeln!(
             csv,
             "{},all,{},{:.3},{:.4}",

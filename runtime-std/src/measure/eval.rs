@@ -105,7 +105,7 @@ pub fn evaluate(
             let real = &frame.planes[0];
             for &v in &wanted {
                 if let Some(b) = window_box(&pack, &inst[v], f as u64) {
-                    background[v].add(&score(bg, real, w, b));
+                    background[v].add(&score_box(bg, real, w, b));
                 }
             }
             for (s, set) in settings.iter().enumerate() {
@@ -119,7 +119,7 @@ pub fn evaluate(
                 }
                 for &v in &wanted {
                     if let Some(b) = window_box(&pack, &inst[v], f as u64) {
-                        scores[s][v].add(&score(&buf[..w * h], real, w, b));
+                        scores[s][v].add(&score_box(&buf[..w * h], real, w, b));
                     }
                 }
             }
@@ -140,8 +140,9 @@ fn window_box(pack: &ScenePack<'_>, inst: &Instance, f: u64) -> Option<[usize; 4
     (x1 > x0 && y1 > y0).then_some([x0 as usize, y0 as usize, x1 as usize, y1 as usize])
 }
 
-/// SSE and SSIM of `a` against `b` (planes `w` wide) inside box `b0`.
-fn score(a: &[u8], b: &[u8], w: usize, bx: [usize; 4]) -> Score {
+/// SSE and SSIM of `a` against `b` (planes `w` wide) inside box `bx`
+/// (`[x0, y0, x1, y1)` pixels).
+pub fn score_box(a: &[u8], b: &[u8], w: usize, bx: [usize; 4]) -> Score {
     let (bw, bh) = (bx[2] - bx[0], bx[3] - bx[1]);
     let mut sse = 0.0;
     let mut ca = Vec::with_capacity(bw * bh);

@@ -5,7 +5,7 @@
 
 use crate::fixed::{SourceTime, Q16};
 use crate::io::Frame;
-use crate::scene::model::SceneModel;
+use crate::scene::model::{SceneModel, VehicleModel};
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::Instance;
 
@@ -161,10 +161,25 @@ fn draw(
     resample: Resample,
     out: &mut Frame,
 ) {
-    let layout = model.layout;
     let vm = &model.vehicles[v];
     let c = vm.coeffs_at(t, levels);
     let rec = vm.reconstruct(&c);
+    draw_vector(model, vm, &rec, win, resample, out);
+}
+
+/// Draw one appearance vector `rec` of `vm` (polygon, sprite planes, shadow
+/// map, real units) at window `win` onto `out`, as the core composites it:
+/// the last step of [`render`], for measuring a vector that did not come
+/// from the PCA (a frame's own sample, say).
+pub fn draw_vector(
+    model: &SceneModel,
+    vm: &VehicleModel,
+    rec: &[f64],
+    win: [f64; 4],
+    resample: Resample,
+    out: &mut Frame,
+) {
+    let layout = model.layout;
     let (cw, ch) = vm.common;
     for p in 0..layout.planes() {
         let scale = (1u32 << layout.shift(p)) as f64;
