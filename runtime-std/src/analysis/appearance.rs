@@ -1,12 +1,43 @@
 //! One frame's appearance vector on the vehicle's common grid (METHOD.md
 //! "PCA"): the window-normalised polygon, the sprite planes with the old
 //! background blurred out, and the multiplicative shadow map.
+//!
+//! The renderer draws `α · sprite + (1 − α) · background · shadow`, `α` the
+//! polygon's coverage of the output pixel, each of sprite and shadow
+//! resampled from the grid. Where `0 < α < 1` (the mask's soft edge) both are
+//! seen, so each holds the real picture there: the sprite the frame itself
+//! wherever `α > 0` and as far around as the renderer's taps reach from such
+//! a pixel ([`reach`]); the shadow map the ratio frame / background wherever
+//! `α < 1`, equally far. Only beyond that reach is either replaced by a
+//! smooth fill (the sprite's old background is not carried along; under the
+//! body the shadow map has no meaning). With both exact across the edge, the
+//! composite gives back the frame whatever `α` is there: no outline.
 
 use crate::analysis::crop::{blur_out, to_grid, Crop};
 use crate::analysis::mask::rasterize_soft;
+use crate::analysis::morph::dilate;
 use crate::analysis::polygon::interpolate;
 use crate::analysis::AnalyzeOptions;
 use crate::io::{Frame, Layout};
+
+/// Largest shadow ratio a pack holds (Q2.13 `i16`), as the core clamps it.
+pub const SHADOW_MAX: f64 = 32767.0 / 8192.0;
+
+/// Grid samples around a pixel the renderer reads, for a window `len`
+/// pixels long over `n` grid samples: the kernel's two samples each side,
+/// plus how far a pixel whose square touches the polygon can lie beyond it
+/// on the grid (one pixel, `n / len` samples).
+pub fn reach(n: usize, len: f64) -> usize {
+    (2.0 + (n as f64 / len.max(1e-9)).max(1.0)).ceil() as usize
+}
+
+/// `keep` as 0/1 weights: the set pixels of `mask` grown by `r`.
+fn grown(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<f32> {
+    dilate(mask, w, h, r)
+        .iter()
+        .map(|&k| if k { 1.0 } else { 0.0 })
+        .collect()
+}
 
 /// The appearance vector of one frame (with the shadow part always
 /// present; the caller drops it when the vehicle casts none), and whether
@@ -37,6 +68,7 @@ pub fn appearance_vector(
         let (sw, sh) = layout.plane_size(p, cw, ch);
         let pwin = [win[0] / s, win[1] / s, win[2] / s, win[3] / s];
         let mut img = to_grid(&crops[p], pwin, sw, sh, opts.resample);
+        let r = reach(sw, pwin[2] - pwin[0]).max(reach(sh, pwin[3] - pwin[1]));
         let grid: Vec<[f64; 2]> = poly
             .iter()
             .map(|q| [q[0] * sw as f64, q[1] * sh as f64])
@@ -53,7 +85,8 @@ pub fn appearance_vector(
             }
         }
         if blur {
-            blur_out(&mut img, &alpha, sw, sh);
+            let seen: Vec<bool> = alpha.iter().map(|&a| a > 0.0).collect();
+            blur_out(&mut img, &grown(&seen, sw, sh, r), sw, sh);
         }
         v.extend(img);
     }
@@ -70,17 +103,28 @@ pub fn appearance_vector(
         bg.iter_mut().for_each(|b| *b /= 3.0);
         luma.iter_mut().for_each(|l| *l /= 3.0);
     }
+    // The ratio wherever the frame shows through and as far as the
+    // renderer reads from there; a black background pixel has none (1).
+    let mut ratio: Vec<f32> = (0..cw * ch)
+        .map(|i| {
+            let b = bg[i] as f64;
+            if b >= 1.0 {
+                (luma[i] as f64 / b).clamp(0.0, SHADOW_MAX) as f32
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    if blur {
+        let through: Vec<bool> = luma_alpha.iter().map(|&a| a < 1.0).collect();
+        let r = reach(cw, win[2] - win[0]).max(reach(ch, win[3] - win[1]));
+        blur_out(&mut ratio, &grown(&through, cw, ch, r), cw, ch);
+    }
     let mut dark = 0usize;
     let mut outside = 0usize;
     for i in 0..cw * ch {
-        let b = bg[i] as f64;
-        let ratio = if (8.0..=250.0).contains(&b) {
-            (luma[i] as f64 / b).clamp(0.2, 1.5)
-        } else {
-            1.0
-        };
         let a = luma_alpha[i] as f64;
-        let mut r = a + (1.0 - a) * ratio;
+        let mut r = ratio[i] as f64;
         if opts.feather > 0.0 {
             let (x, y) = ((i % cw) as f64 + 0.5, (i / cw) as f64 + 0.5);
             let d = (x.min(cw as f64 - x) / cw as f64).min(y.min(ch as f64 - y) / ch as f64);
@@ -102,8 +146,9 @@ mod tests {
     use lanesprite_core::resample::Resample;
 
     /// A flat 8×8 window whose background is black on the left half and
-    /// saturated on the right: the shadow ratio is meaningless there and
-    /// must come out as exactly 1, never a division by zero or a wild ratio.
+    /// saturated on the right: over black the ratio is meaningless and must
+    /// come out as exactly 1, never a division by zero or a wild ratio; over
+    /// white it is what the frame shows (a shadow darkens white road too).
     #[test]
     fn shadow_guard_on_black_and_saturated_background() {
         let (w, h) = (8, 8);
@@ -130,15 +175,20 @@ mod tests {
         };
         let (v, _) = appearance_vector(0.0, win, &crops, &background, &timed, (w, h), &opts, false);
         let shadow = &v[v.len() - w * h..];
-        assert!(shadow.iter().all(|&r| r == 1.0), "{shadow:?}");
-        // A mid-grey background darkened to 10 clamps at 0.2, brightened to 250 at 1.5.
+        for (i, &r) in shadow.iter().enumerate() {
+            let want = if i % w < 4 { 1.0 } else { 120.0 / 255.0 };
+            assert!((r - want).abs() < 1e-6, "{i}: {r}");
+        }
+        // A mid-grey background darkened to 10 gives 0.1, brightened to 250
+        // 2.5 (the frame as it is); over 50, 255 would be 5.1: clamped to
+        // the largest ratio a pack holds.
         let bg = Frame {
             layout: Layout::Mono,
             width: w,
             height: h,
             planes: vec![vec![100; w * h]],
         };
-        for (value, want) in [(10u8, 0.2f32), (250, 1.5)] {
+        for (value, want) in [(10u8, 0.1f32), (250, 2.5), (255, 2.55)] {
             let img = vec![value; w * h];
             let crops = vec![Crop::take(&img, w, h, win, 3.0)];
             let (v, _) = appearance_vector(0.0, win, &crops, &bg, &timed, (w, h), &opts, false);
@@ -149,5 +199,68 @@ mod tests {
                 "{value}"
             );
         }
+        let dim = Frame {
+            planes: vec![vec![50; w * h]],
+            ..bg
+        };
+        let crops = vec![Crop::take(&[255; 64], w, h, win, 3.0)];
+        let (v, _) = appearance_vector(0.0, win, &crops, &dim, &timed, (w, h), &opts, false);
+        assert!(v[v.len() - 20..]
+            .iter()
+            .all(|&r| (r as f64 - SHADOW_MAX).abs() < 1e-6));
+    }
+
+    /// A bright square polygon over a dark frame whose pixels are all
+    /// different: wherever the polygon's edge is seen (0 < α < 1) the sprite
+    /// and the shadow map both hold the frame itself, so the composite
+    /// there is the frame whatever α is; the fill starts only beyond the
+    /// renderer's reach.
+    #[test]
+    fn sprite_and_shadow_are_exact_across_the_mask_edge() {
+        let (w, h) = (24, 24);
+        let img: Vec<u8> = (0..w * h).map(|i| (60 + (i * 37) % 150) as u8).collect();
+        let background = Frame {
+            layout: Layout::Mono,
+            width: w,
+            height: h,
+            planes: vec![vec![90; w * h]],
+        };
+        let win = [0.0, 0.0, w as f64, h as f64];
+        let crops = vec![Crop::take(&img, w, h, win, 3.0)];
+        let poly = vec![[0.3, 0.3], [0.7, 0.3], [0.7, 0.7], [0.3, 0.7]];
+        let timed = vec![(
+            0.0,
+            poly.iter().map(|&[x, y]| [x + 0.01, y + 0.02]).collect(),
+        )];
+        let opts = AnalyzeOptions {
+            resample: Resample::Nearest,
+            ..AnalyzeOptions::default()
+        };
+        let (v, _) = appearance_vector(0.0, win, &crops, &background, &timed, (w, h), &opts, true);
+        let sprite = &v[8..8 + w * h];
+        let shadow = &v[8 + w * h..];
+        let grid: Vec<[f64; 2]> = timed[0]
+            .1
+            .iter()
+            .map(|q| [q[0] * w as f64, q[1] * h as f64])
+            .collect();
+        let alpha = rasterize_soft(&grid, w, h);
+        let mut edge = 0;
+        for i in 0..w * h {
+            if alpha[i] > 0.0 && alpha[i] < 1.0 {
+                edge += 1;
+                assert_eq!(sprite[i], img[i] as f32, "sprite at {i}");
+                assert!(
+                    (shadow[i] * 90.0 - img[i] as f32).abs() < 1e-3,
+                    "shadow at {i}"
+                );
+            }
+        }
+        assert!(edge > 20, "{edge} edge pixels");
+        // Far outside the polygon the sprite is the smooth fill, not the
+        // frame; far inside the shadow map is the fill.
+        assert_ne!(sprite[0], img[0] as f32);
+        let mid = (h / 2) * w + w / 2;
+        assert_ne!(shadow[mid] * 90.0, img[mid] as f32);
     }
 }

@@ -130,9 +130,10 @@ pub fn to_grid(crop: &Crop, win: [f64; 4], n: usize, m: usize, kernel: Resample)
     out
 }
 
-/// Replace what lies outside the soft mask `alpha` by a smooth fill spread
-/// from inside (normalised box blur of `alpha · img`), so the old background
-/// does not travel with the sprite: `img' = α·img + (1 − α)·fill`.
+/// Replace what the weights `alpha` (0..1) do not keep by a smooth fill
+/// spread from what they keep (normalised box blur of `alpha · img`), so the
+/// old background does not travel with the sprite:
+/// `img' = α·img + (1 − α)·fill`.
 pub fn blur_out(img: &mut [f32], alpha: &[f32], w: usize, h: usize) {
     let inside: f64 = alpha.iter().map(|&a| a as f64).sum();
     if inside <= 0.0 {
