@@ -13,7 +13,7 @@
 //! body the shadow map has no meaning). With both exact across the edge, the
 //! composite gives back the frame whatever `α` is there: no outline.
 
-use crate::analysis::crop::{blur_out, to_grid, Crop};
+use crate::analysis::crop::{blur_out, fit_to_window, to_grid, Crop};
 use crate::analysis::mask::rasterize_soft;
 use crate::analysis::morph::dilate;
 use crate::analysis::polygon::interpolate;
@@ -68,6 +68,19 @@ pub fn appearance_vector(
         let (sw, sh) = layout.plane_size(p, cw, ch);
         let pwin = [win[0] / s, win[1] / s, win[2] / s, win[3] / s];
         let mut img = to_grid(&crops[p], pwin, sw, sh, opts.resample);
+        if let Some(eps) = opts.grid_fit {
+            let c = &crops[p];
+            fit_to_window(
+                &mut img,
+                sw,
+                sh,
+                pwin,
+                (c.pw, c.ph),
+                opts.resample,
+                eps,
+                |x, y| c.at(x as i64, y as i64),
+            );
+        }
         let r = reach(sw, pwin[2] - pwin[0]).max(reach(sh, pwin[3] - pwin[1]));
         let grid: Vec<[f64; 2]> = poly
             .iter()
@@ -115,6 +128,32 @@ pub fn appearance_vector(
             }
         })
         .collect();
+    if let Some(eps) = opts.grid_fit {
+        // Against the ratio of the pixels themselves, as the renderer
+        // multiplies the background's pixels.
+        let planes = if layout == Layout::Rgb { 3 } else { 1 };
+        fit_to_window(
+            &mut ratio,
+            cw,
+            ch,
+            win,
+            (w, h),
+            opts.resample,
+            eps,
+            |x, y| {
+                let (mut a, mut b) = (0.0, 0.0);
+                for p in 0..planes {
+                    a += crops[p].at(x as i64, y as i64);
+                    b += background.planes[p][y * w + x] as f64;
+                }
+                if b >= planes as f64 {
+                    (a / b).clamp(0.0, SHADOW_MAX)
+                } else {
+                    1.0
+                }
+            },
+        );
+    }
     if blur {
         let through: Vec<bool> = luma_alpha.iter().map(|&a| a < 1.0).collect();
         let r = reach(cw, win[2] - win[0]).max(reach(ch, win[3] - win[1]));

@@ -3,9 +3,11 @@
 //!
 //! The geometry is the renderer's, inverted: common sample `i` of `n` has its
 //! centre at window position `x0 + (i + ½)·ww/n`, so render(analyse(x)) is a
-//! resampling round trip with no half-pixel drift.
+//! resampling round trip with no half-pixel drift. [`fit_to_window`] then
+//! corrects a grid so that the round trip gives the window's pixels back.
 
 use lanesprite_core::resample::Resample;
+use nalgebra::DMatrix;
 
 /// A rectangle of one plane, copied out of a frame: `data` holds
 /// `w × h` samples whose top-left is plane pixel `(x0, y0)`; the plane is
@@ -55,7 +57,7 @@ impl Crop {
     /// The sample at plane pixel `(x, y)`, clamped to the plane edge, then to
     /// the crop (which covers everything the window's taps reach).
     #[inline]
-    fn at(&self, x: i64, y: i64) -> f64 {
+    pub fn at(&self, x: i64, y: i64) -> f64 {
         let x = x
             .clamp(0, self.pw as i64 - 1)
             .clamp(self.x0 as i64, (self.x0 + self.w - 1) as i64) as usize;
@@ -130,6 +132,107 @@ pub fn to_grid(crop: &Crop, win: [f64; 4], n: usize, m: usize, kernel: Resample)
     out
 }
 
+/// Weights of `kernel` at grid coordinate `s` over `n` samples, as the
+/// renderer's (taps past an end repeat the end sample): `(index, weight)`.
+fn kernel_taps(kernel: Resample, s: f64, n: usize) -> Vec<(usize, f64)> {
+    let last = n as i64 - 1;
+    let clamp = |i: i64| i.clamp(0, last) as usize;
+    match kernel {
+        Resample::Nearest => vec![(clamp((s + 0.5).floor() as i64), 1.0)],
+        Resample::Bilinear => {
+            let i = s.floor();
+            let f = s - i;
+            vec![(clamp(i as i64), 1.0 - f), (clamp(i as i64 + 1), f)]
+        }
+        Resample::Bicubic => {
+            let i = s.floor();
+            let f = s - i;
+            let w = [
+                (-f * f * f + 2.0 * f * f - f) / 2.0,
+                (3.0 * f * f * f - 5.0 * f * f + 2.0) / 2.0,
+                (-3.0 * f * f * f + 4.0 * f * f + f) / 2.0,
+                (f * f * f - f * f) / 2.0,
+            ];
+            (0..4)
+                .map(|k| (clamp(i as i64 - 1 + k as i64), w[k]))
+                .collect()
+        }
+    }
+}
+
+/// The renderer's resampling along one axis as a matrix: row `i` holds the
+/// weights pixel `p0 + i` of a window starting at `x0`, `len` long, gives
+/// its `n` grid samples (pixel centre `p + ½` ↦ grid coordinate
+/// `(p + ½ − x0)·n/len − ½`, the core's `resample::mapping`).
+fn render_matrix(p0: i64, p1: i64, x0: f64, len: f64, n: usize, kernel: Resample) -> DMatrix<f64> {
+    let rows = (p1 - p0).max(0) as usize;
+    let mut m = DMatrix::<f64>::zeros(rows, n);
+    for i in 0..rows {
+        let s = ((p0 + i as i64) as f64 + 0.5 - x0) * n as f64 / len - 0.5;
+        for (j, wt) in kernel_taps(kernel, s, n) {
+            m[(i, j)] += wt;
+        }
+    }
+    m
+}
+
+/// `Rᵀ (R Rᵀ + ε I)⁻¹`, the ridge inverse of a render matrix; `None` when
+/// it cannot be formed.
+fn ridge_inverse(r: &DMatrix<f64>, eps: f64) -> Option<DMatrix<f64>> {
+    let mut g = r * r.transpose();
+    for i in 0..g.nrows() {
+        g[(i, i)] += eps;
+    }
+    let chol = g.cholesky()?;
+    Some(r.transpose() * chol.inverse())
+}
+
+/// Correct `grid` (`n × m`, row-major) so that drawing it into `win` with
+/// `kernel`, as the renderer does, gives back `target(x, y)` on the pixels
+/// the renderer draws there (the window's whole-pixel cover, clipped to the
+/// `plane`): `G += A_y (T − R_y G R_xᵀ) A_xᵀ`, `R` the renderer's resampling
+/// per axis ([`render_matrix`]) and `A = Rᵀ (R Rᵀ + ε I)⁻¹` its ridge
+/// inverse. A grid resampled forward has lost what the two interpolations
+/// (into the grid, back out of it) both smear, the finest detail; this puts
+/// back what the pixels pin down, the ridge `ε` keeping the correction
+/// small where they do not. Nothing happens when the window covers no pixel.
+#[allow(clippy::too_many_arguments)]
+pub fn fit_to_window(
+    grid: &mut [f32],
+    n: usize,
+    m: usize,
+    win: [f64; 4],
+    plane: (usize, usize),
+    kernel: Resample,
+    eps: f64,
+    target: impl Fn(usize, usize) -> f64,
+) {
+    let x0 = (win[0].floor().max(0.0) as i64).min(plane.0 as i64);
+    let x1 = (win[2].ceil() as i64).clamp(x0, plane.0 as i64);
+    let y0 = (win[1].floor().max(0.0) as i64).min(plane.1 as i64);
+    let y1 = (win[3].ceil() as i64).clamp(y0, plane.1 as i64);
+    let (ww, wh) = (win[2] - win[0], win[3] - win[1]);
+    if x1 <= x0 || y1 <= y0 || !(ww > 0.0 && wh > 0.0) || n == 0 || m == 0 || grid.len() != n * m {
+        return;
+    }
+    let rx = render_matrix(x0, x1, win[0], ww, n, kernel);
+    let ry = render_matrix(y0, y1, win[1], wh, m, kernel);
+    let (Some(ax), Some(ay)) = (ridge_inverse(&rx, eps), ridge_inverse(&ry, eps)) else {
+        return;
+    };
+    let g = DMatrix::from_fn(m, n, |j, i| grid[j * n + i] as f64);
+    let drawn = &ry * &g * rx.transpose();
+    let res = DMatrix::from_fn(drawn.nrows(), drawn.ncols(), |j, i| {
+        target(x0 as usize + i, y0 as usize + j) - drawn[(j, i)]
+    });
+    let corr = ay * res * ax.transpose();
+    for j in 0..m {
+        for i in 0..n {
+            grid[j * n + i] += corr[(j, i)] as f32;
+        }
+    }
+}
+
 /// Replace what the weights `alpha` (0..1) do not keep by a smooth fill
 /// spread from what they keep (normalised box blur of `alpha · img`), so the
 /// old background does not travel with the sprite:
@@ -200,6 +303,74 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A detailed plane, a fractional window smaller than the grid: drawn
+    /// back by the renderer's resampling, the fitted grid gives the window's
+    /// pixels back more than 4 dB closer than the forward-resampled one.
+    #[test]
+    fn fitted_grid_draws_back_the_window() {
+        let (pw, ph) = (40, 30);
+        let mut seed = 7u64;
+        let noise: Vec<f64> = (0..pw * ph)
+            .map(|_| {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                (seed >> 56) as f64
+            })
+            .collect();
+        // Detail near the pixel scale, like a vehicle's edges: noise
+        // averaged with its right and lower neighbours.
+        let plane: Vec<u8> = (0..pw * ph)
+            .map(|i| {
+                let (x, y) = (i % pw, i / pw);
+                let r = noise[y * pw + (x + 1).min(pw - 1)];
+                let d = noise[(y + 1).min(ph - 1) * pw + x];
+                ((noise[i] + r + d) / 3.0).round() as u8
+            })
+            .collect();
+        let win = [5.3, 4.6, 27.9, 22.2];
+        let crop = Crop::take(&plane, pw, ph, win, 3.0);
+        let (n, m) = (31, 25);
+        let forward = to_grid(&crop, win, n, m, Resample::Bicubic);
+        let mut fitted = forward.clone();
+        fit_to_window(
+            &mut fitted,
+            n,
+            m,
+            win,
+            (pw, ph),
+            Resample::Bicubic,
+            0.3,
+            |x, y| plane[y * pw + x] as f64,
+        );
+        let rx = render_matrix(5, 28, win[0], win[2] - win[0], n, Resample::Bicubic);
+        let ry = render_matrix(4, 23, win[1], win[3] - win[1], m, Resample::Bicubic);
+        let err = |g: &[f32]| {
+            let gm = DMatrix::from_fn(m, n, |j, i| g[j * n + i] as f64);
+            let d = &ry * gm * rx.transpose();
+            let mut sse = 0.0;
+            for j in 0..d.nrows() {
+                for i in 0..d.ncols() {
+                    sse += (d[(j, i)] - plane[(4 + j) * pw + 5 + i] as f64).powi(2);
+                }
+            }
+            sse / (d.nrows() * d.ncols()) as f64
+        };
+        let (before, after) = (err(&forward), err(&fitted));
+        assert!(after < 0.4 * before, "mse {before} -> {after}");
+        // Nothing to fit: an empty window leaves the grid alone.
+        let mut same = forward.clone();
+        fit_to_window(
+            &mut same,
+            n,
+            m,
+            [50.0, 0.0, 60.0, 5.0],
+            (pw, ph),
+            Resample::Bicubic,
+            0.3,
+            |_, _| 0.0,
+        );
+        assert_eq!(same, forward);
     }
 
     #[test]

@@ -54,6 +54,10 @@ pub struct AnalyzeOptions {
     /// frames are used for the PCA; further out the extrapolated trajectory
     /// is not trusted to find the vehicle, and coefficients are extrapolated.
     pub key_margin: f64,
+    /// Ridge `ε` of the fit that makes each grid draw back into its own
+    /// window as the frame ([`crate::analysis::crop::fit_to_window`]); `None`
+    /// keeps the forward resampling alone.
+    pub grid_fit: Option<f64>,
     /// Hold back the last fraction of each vehicle's usable frames from the
     /// PCA and extrapolate them instead (for measuring extrapolation).
     pub holdout: f64,
@@ -86,6 +90,7 @@ impl Default for AnalyzeOptions {
             polygon_weight: 4.0,
             shadow_weight: 64.0,
             key_margin: 0.1,
+            grid_fit: Some(0.3),
             holdout: 0.0,
             keep_samples: false,
         }

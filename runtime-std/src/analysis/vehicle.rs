@@ -15,7 +15,7 @@
 use crate::analysis::appearance::appearance_vector;
 use crate::analysis::ar::{extrapolate_backward, extrapolate_with};
 use crate::analysis::coverage::usable;
-use crate::analysis::crop::{to_grid, Crop};
+use crate::analysis::crop::{fit_to_window, to_grid, Crop};
 use crate::analysis::mask::propose_mask;
 use crate::analysis::pca::{choose_k, pca, Pca};
 use crate::analysis::polygon::{correspond, interpolate, normalize};
@@ -40,7 +40,8 @@ pub struct FrameSample {
     /// The appearance vector (the model's layout: polygon, sprite planes,
     /// shadow map when modelled), real units.
     pub vector: Vec<f32>,
-    /// The luma of the window on the common grid, before the mask's fill.
+    /// The luma of the window on the common grid (fitted as the sprite is),
+    /// before the mask's fill.
     pub luma: Vec<f32>,
 }
 
@@ -81,11 +82,27 @@ pub fn model_vehicle(
             .zip(&samples)
             .map(|(&i, v)| {
                 let c = &t.crops[i];
+                let l = &c.planes[0];
+                let mut luma = to_grid(l, c.window, cw, ch, opts.resample);
+                if let Some(eps) = opts.grid_fit {
+                    let target = |x: usize, y: usize| l.at(x as i64, y as i64);
+                    let plane = (l.pw, l.ph);
+                    fit_to_window(
+                        &mut luma,
+                        cw,
+                        ch,
+                        c.window,
+                        plane,
+                        opts.resample,
+                        eps,
+                        target,
+                    );
+                }
                 FrameSample {
                     frame: c.frame,
                     window: c.window,
                     vector: v.clone(),
-                    luma: to_grid(&c.planes[0], c.window, cw, ch, opts.resample),
+                    luma,
                 }
             })
             .collect()
