@@ -266,7 +266,7 @@ mod tests {
         };
         let win = [0.0, 0.0, w as f64, h as f64];
         let crops = vec![Crop::take(&img, w, h, win, 3.0)];
-        let poly = vec![[0.3, 0.3], [0.7, 0.3], [0.7, 0.7], [0.3, 0.7]];
+        let poly = [[0.3, 0.3], [0.7, 0.3], [0.7, 0.7], [0.3, 0.7]];
         let timed = vec![(
             0.0,
             poly.iter().map(|&[x, y]| [x + 0.01, y + 0.02]).collect(),
