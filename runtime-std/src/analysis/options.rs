@@ -48,8 +48,6 @@ pub struct AnalyzeOptions {
     /// PCA weight of one polygon coordinate, in common-grid pixels (a 1 px
     /// vertex error weighs as much as this many grey levels).
     pub polygon_weight: f64,
-    /// PCA weight of a shadow ratio (1.0 = no change) in grey levels.
-    pub shadow_weight: f64,
     /// How far beyond the first and last key (as a fraction of their span)
     /// frames are used for the PCA; further out the extrapolated trajectory
     /// is not trusted to find the vehicle, and coefficients are extrapolated.
@@ -88,7 +86,6 @@ impl Default for AnalyzeOptions {
             shadows: true,
             feather: 0.0,
             polygon_weight: 4.0,
-            shadow_weight: 64.0,
             key_margin: 0.1,
             grid_fit: Some(0.3),
             holdout: 0.0,

@@ -16,6 +16,12 @@
 //! `Σ_v (w_v basis_kv)(w_v basis_lv) = δ_kl`. An element of weight 0 takes no
 //! part: its basis entries are 0 and it reconstructs to its mean.
 //!
+//! **Sample weights** ([`pca_weighted`]): sample `j` may count `a_j` times
+//! (a frame whose window is large shows its errors on more pixels): the
+//! mean is the `a`-weighted mean, column `j` of `Y0` is scaled by `√a_j`
+//! before the Gram matrix, and its coefficients are divided by `√a_j` again,
+//! so they stay those of the unscaled sample.
+//!
 //! Eigenvalues are those of `G` (sums of squares over the samples, not
 //! divided by `N`): `λ_k = Σ_j c_jk²`. Memory: `G` is `N² * 8` bytes, the
 //! data is streamed in blocks of 4096 elements (`N * 4096 * 8` bytes
@@ -91,6 +97,19 @@ pub enum PcaError {
 /// `k_max` components. See the module doc for the weighting. `N = 1` or
 /// identical samples give `K = 0` (mean only).
 pub fn pca(samples: &[Vec<f32>], weights: &[f32], k_max: usize) -> Result<Pca, PcaError> {
+    pca_weighted(samples, weights, None, k_max)
+}
+
+/// [`pca`] with a weight per sample (see the module doc): the basis
+/// minimises the weighted sum of squared residuals, the coefficients stay
+/// those of the unscaled samples (`x_j ≈ mean + Σ_k c_jk basis_k`). Weights
+/// of the wrong count, or not all finite and positive, are ignored (all 1).
+pub fn pca_weighted(
+    samples: &[Vec<f32>],
+    weights: &[f32],
+    frame_weights: Option<&[f64]>,
+    k_max: usize,
+) -> Result<Pca, PcaError> {
     let n = samples.len();
     if n == 0 {
         return Err(PcaError::NoSamples);
@@ -113,15 +132,29 @@ pub fn pca(samples: &[Vec<f32>], weights: &[f32], k_max: usize) -> Result<Pca, P
     }
     // Mean in f64, stored in f32; centring uses the stored value so that
     // reconstruction is consistent with what is kept.
+    let fw: Vec<f64> = match frame_weights {
+        Some(f) if f.len() == n && f.iter().all(|x| x.is_finite() && *x > 0.0) => f.to_vec(),
+        _ => vec![1.0; n],
+    };
+    let fw_sum: f64 = fw.iter().sum();
+    let root: Vec<f64> = fw.iter().map(|x| x.sqrt()).collect();
     let mean: Vec<f32> = (0..v)
-        .map(|e| (samples.iter().map(|s| f64::from(s[e])).sum::<f64>() / n as f64) as f32)
+        .map(|e| {
+            (samples
+                .iter()
+                .zip(&fw)
+                .map(|(s, &a)| a * f64::from(s[e]))
+                .sum::<f64>()
+                / fw_sum) as f32
+        })
         .collect();
     let fill_block = |start: usize, len: usize, yt: &mut DMatrix<f64>| {
         for j in 0..n {
             let s = &samples[j];
             for b in 0..len {
                 let e = start + b;
-                yt[(b, j)] = f64::from(weights[e]) * (f64::from(s[e]) - f64::from(mean[e]));
+                yt[(b, j)] =
+                    root[j] * f64::from(weights[e]) * (f64::from(s[e]) - f64::from(mean[e]));
             }
         }
     };
@@ -187,7 +220,7 @@ pub fn pca(samples: &[Vec<f32>], weights: &[f32], k_max: usize) -> Result<Pca, P
     let coeffs = (0..n)
         .map(|j| {
             (0..k)
-                .map(|c| (eigenvalues[c].sqrt() * eig.eigenvectors[(j, kept[c])]) as f32)
+                .map(|c| (eigenvalues[c].sqrt() * eig.eigenvectors[(j, kept[c])] / root[j]) as f32)
                 .collect()
         })
         .collect();
@@ -294,6 +327,42 @@ mod tests {
         }
         assert!(p.eigenvalues.windows(2).all(|w| w[0] >= w[1]));
         assert!((p.eigenvalues.iter().sum::<f64>() - p.total_energy).abs() < 1e-6 * p.total_energy);
+    }
+
+    /// A heavier sample pulls the mean towards it and is reconstructed at
+    /// least as well by the first component; full rank still rebuilds every
+    /// sample exactly, coefficients in the samples' own units.
+    #[test]
+    fn sample_weights() {
+        let (samples, weights) = data(6, 400, 3);
+        let w = [1.0, 1.0, 1.0, 1.0, 1.0, 50.0];
+        let p = pca_weighted(&samples, &weights, Some(&w), 100).unwrap();
+        let even = pca(&samples, &weights, 100).unwrap();
+        let dist = |m: &[f32]| -> f64 {
+            m.iter()
+                .zip(&samples[5])
+                .map(|(a, b)| f64::from(a - b).powi(2))
+                .sum()
+        };
+        assert!(dist(&p.mean) < 0.2 * dist(&even.mean));
+        for (s, c) in samples.iter().zip(&p.coeffs) {
+            let r = p.reconstruct(c);
+            for e in 0..s.len() {
+                if weights[e] > 0.0 {
+                    assert!((r[e] - s[e]).abs() < 1e-3);
+                }
+            }
+        }
+        let err1 = |q: &Pca| -> f64 {
+            let r = q.reconstruct(&q.coeffs[5][..1]);
+            (0..r.len())
+                .map(|e| f64::from(weights[e]) * f64::from(r[e] - samples[5][e]).powi(2))
+                .sum()
+        };
+        assert!(err1(&p) <= err1(&even));
+        // Bad weights are ignored (all 1).
+        let bad = pca_weighted(&samples, &weights, Some(&[1.0, 0.0]), 100).unwrap();
+        assert_eq!(bad, even);
     }
 
     #[test]

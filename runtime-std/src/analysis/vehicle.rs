@@ -17,7 +17,8 @@ use crate::analysis::ar::{extrapolate_backward, extrapolate_with};
 use crate::analysis::coverage::usable;
 use crate::analysis::crop::{fit_to_window, to_grid, Crop};
 use crate::analysis::mask::propose_mask;
-use crate::analysis::pca::{choose_k, pca, Pca};
+use crate::analysis::mask::rasterize_soft;
+use crate::analysis::pca::{choose_k, pca_weighted, Pca};
 use crate::analysis::polygon::{correspond, interpolate, normalize};
 use crate::analysis::track::Track;
 use crate::analysis::{AnalyzeError, AnalyzeOptions, VehicleReport};
@@ -109,9 +110,26 @@ pub fn model_vehicle(
     } else {
         Vec::new()
     };
-    let weights = pca_weights(samples[0].len(), nv, (cw, ch), has_shadow, opts);
-    let p =
-        pca(&samples, &weights, opts.levels.max(1) * 4).map_err(|e| fault(format!("PCA: {e}")))?;
+    let weights = pca_weights(
+        &samples,
+        t,
+        fit_frames,
+        background,
+        nv,
+        (cw, ch),
+        has_shadow,
+        opts,
+    );
+    // A frame counts by its window's area: its errors show on that many pixels.
+    let area: Vec<f64> = fit_frames
+        .iter()
+        .map(|&i| {
+            let w = t.crops[i].window;
+            ((w[2] - w[0]) * (w[3] - w[1]) / (cw * ch) as f64).max(1e-3)
+        })
+        .collect();
+    let p = pca_weighted(&samples, &weights, Some(&area), opts.levels.max(1) * 4)
+        .map_err(|e| fault(format!("PCA: {e}")))?;
     let k = choose_k(&p.eigenvalues, opts.energy, opts.levels).min(p.basis.len());
     let kept: f64 = p.eigenvalues[..k].iter().sum();
     let energy = if p.total_energy > 0.0 {
@@ -291,26 +309,95 @@ fn appearance_samples(
     (samples, has_shadow)
 }
 
-/// PCA weight per element of a `v_len` vector: polygon coordinates
-/// `polygon_weight · max(W, H)` (a normalised unit is the window), pixels 1,
-/// shadow ratios `shadow_weight`.
+/// PCA weight per element: how much an error in it shows in the drawn
+/// frame, in grey levels. Polygon coordinates `polygon_weight · max(W, H)`
+/// (a normalised unit is the window). A sprite sample is seen where the
+/// polygon covers a pixel it is read for, a shadow ratio where the frame
+/// shows through, scaled by the background it multiplies: per frame the
+/// coverage `α` (and `1 − α`, times the background) grown by one sample
+/// (what the renderer's taps read from an edge pixel), root mean square
+/// over the frames. Samples never seen (the sprite's fill far outside the
+/// body, the shadow map under it) weigh nothing, and so cost no component.
+#[allow(clippy::too_many_arguments)]
 fn pca_weights(
-    v_len: usize,
+    samples: &[Vec<f32>],
+    t: &Track,
+    fit: &[usize],
+    background: &Frame,
     nv: usize,
     (cw, ch): (usize, usize),
     has_shadow: bool,
     opts: &AnalyzeOptions,
 ) -> Vec<f32> {
-    let mut weights = vec![1.0f32; v_len];
+    let layout = background.layout;
+    let (w, h) = (background.width, background.height);
+    let v_len = samples[0].len();
+    let mut acc = vec![0f64; v_len];
+    for (s, &i) in samples.iter().zip(fit) {
+        let win = t.crops[i].window;
+        let poly: Vec<[f64; 2]> = s[..2 * nv]
+            .chunks_exact(2)
+            .map(|q| [q[0] as f64, q[1] as f64])
+            .collect();
+        let mut off = 2 * nv;
+        for p in 0..layout.planes() {
+            let (sw, sh) = layout.plane_size(p, cw, ch);
+            let grid: Vec<[f64; 2]> = poly
+                .iter()
+                .map(|q| [q[0] * sw as f64, q[1] * sh as f64])
+                .collect();
+            let alpha = rasterize_soft(&grid, sw, sh);
+            for (a, v) in acc[off..off + sw * sh]
+                .iter_mut()
+                .zip(max_filter(&alpha, sw, sh, 1))
+            {
+                *a += f64::from(v).powi(2);
+            }
+            off += sw * sh;
+            if p == 0 && has_shadow {
+                let through: Vec<f32> = alpha.iter().map(|a| 1.0 - a).collect();
+                let bgc = Crop::take(&background.planes[0], w, h, win, 3.0);
+                let bg = to_grid(&bgc, win, cw, ch, opts.resample);
+                let start = v_len - cw * ch;
+                for ((a, v), b) in acc[start..]
+                    .iter_mut()
+                    .zip(max_filter(&through, cw, ch, 1))
+                    .zip(bg)
+                {
+                    *a += (f64::from(v) * f64::from(b)).powi(2);
+                }
+            }
+        }
+    }
+    let mut weights: Vec<f32> = acc
+        .iter()
+        .map(|a| (a / samples.len() as f64).sqrt() as f32)
+        .collect();
     for x in weights.iter_mut().take(2 * nv) {
         *x = (opts.polygon_weight * cw.max(ch) as f64) as f32;
     }
-    if has_shadow {
-        for x in weights.iter_mut().skip(v_len - cw * ch) {
-            *x = opts.shadow_weight as f32;
+    weights
+}
+
+/// The largest value of `a` (`w × h`) in each `(2r+1)²` square (inside the map).
+fn max_filter(a: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
+    let mut tmp = vec![0f32; a.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
+            tmp[y * w + x] = a[y * w + x0..y * w + x1]
+                .iter()
+                .fold(0f32, |m, &v| m.max(v));
         }
     }
-    weights
+    let mut out = vec![0f32; a.len()];
+    for y in 0..h {
+        let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
+        for x in 0..w {
+            out[y * w + x] = (y0..y1).fold(0f32, |m, yy| m.max(tmp[yy * w + x]));
+        }
+    }
+    out
 }
 
 /// The first `k` coefficients over the whole path: the PCA's where fitted,
