@@ -11,8 +11,8 @@
 //! time; each already carries its component's scale, so the inner loop is an
 //! integer multiply-add. Overflow bound: `|w_k · b_ke| ≤ 2^15 · 2^15 = 2^30`
 //! fits `i32` before the shift; after it each term is at most `2^15` in
-//! magnitude, and with `K ≤ 64` components plus the mean the sum stays below
-//! `65 · 2^15 < 2^22`.
+//! magnitude, and with `K ≤ 512` components ([`MAX_COMPONENTS`]) plus the
+//! mean the sum stays below `513 · 2^15 < 2^25`.
 
 use crate::fixed::{Time, FRAME};
 use crate::pack::{Part, VehicleModel, MAX_COMPONENTS};

@@ -83,8 +83,10 @@ pub const MAX_COMMON_DIM: usize = 1024;
 pub const MAX_VEHICLES: usize = 1024;
 /// Most polygon vertices of one vehicle.
 pub const MAX_VERTICES: usize = 64;
-/// Most PCA components of one vehicle.
-pub const MAX_COMPONENTS: usize = 64;
+/// Most PCA components of one vehicle: a full-rank model of a track of up
+/// to 513 frames (the renderer keeps one weight per component on the stack,
+/// 1 KiB).
+pub const MAX_COMPONENTS: usize = 512;
 /// Longest coefficient track, in frames.
 pub const MAX_TRACK: usize = 1 << 20;
 /// Largest absolute input frame number (paths, `t_ref`), so times stay far

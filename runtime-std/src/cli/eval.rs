@@ -127,7 +127,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             let a = run_analysis(
                 &args,
                 &AnalyzeOptions {
-                    levels: 64,
+                    levels: lanesprite_core::pack::MAX_COMPONENTS,
                     energy: 1.0,
                     ..base.clone()
                 },

@@ -196,7 +196,7 @@ fn vehicle_record(
         return Err(shape("polygon vertex count must be 3..=64"));
     }
     if k > MAX_COMPONENTS {
-        return Err(shape("more than 64 components"));
+        return Err(shape("more components than a pack holds (MAX_COMPONENTS)"));
     }
     if v.mean.len() != n || v.basis.iter().any(|b| b.len() != n) {
         return Err(shape(
