@@ -143,6 +143,7 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
                 basis: vec![],
                 eigenvalues: vec![],
                 coeffs: vec![],
+                corrections: vec![],
             };
             // Near window (s = DEPTH): common size, bottom 3% above the frame edge.
             let near_cx = lanes[m % 4] * wf;

@@ -63,6 +63,7 @@ pub fn toy_scene(
                 basis: vec![],
                 eigenvalues: vec![],
                 coeffs: vec![],
+                corrections: vec![],
             };
             // Approaching traffic: each corner moves away from the vanishing
             // point `vp` as the depth shrinks, c(t) = vp + (c0 - vp)/(1 + r t),

@@ -40,6 +40,7 @@ fn flat(name: &str, win: [f64; 4], c: f32) -> VehicleModel {
         basis: vec![],
         eigenvalues: vec![],
         coeffs: vec![vec![]; 10],
+        corrections: vec![],
     }
 }
 

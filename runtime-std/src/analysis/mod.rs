@@ -22,6 +22,7 @@ pub mod options;
 pub mod passes;
 pub mod pca;
 pub mod polygon;
+pub mod register;
 pub mod track;
 pub mod trajectory_fit;
 pub mod vehicle;

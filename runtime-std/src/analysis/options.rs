@@ -56,6 +56,9 @@ pub struct AnalyzeOptions {
     /// window as the frame ([`crate::analysis::crop::fit_to_window`]); `None`
     /// keeps the forward resampling alone.
     pub grid_fit: Option<f64>,
+    /// Register each PCA frame's window against its neighbours'
+    /// ([`crate::analysis::register`]) and store the corrections.
+    pub registration: bool,
     /// Hold back the last fraction of each vehicle's usable frames from the
     /// PCA and extrapolate them instead (for measuring extrapolation).
     pub holdout: f64,
@@ -88,6 +91,7 @@ impl Default for AnalyzeOptions {
             polygon_weight: 4.0,
             key_margin: 0.1,
             grid_fit: Some(0.3),
+            registration: true,
             holdout: 0.0,
             keep_samples: false,
         }

@@ -11,6 +11,11 @@ use crate::io::{self as video, Frame, OpenOptions, VideoError, VideoInfo};
 use crate::limits::MAX_VIDEO_FRAMES;
 use std::path::Path;
 
+/// Pixels around a window its crop holds: the registration's largest
+/// correction ([`crate::analysis::register::RegParams::max_shift`]) plus the
+/// bicubic kernel's reach and one to spare.
+pub const CROP_MARGIN: f64 = 6.0;
+
 /// What the first pass learnt.
 pub struct Background {
     /// The median of every plane.
@@ -127,7 +132,7 @@ pub fn window_pass(
                         let s = (1u32 << layout.shift(p)) as f64;
                         let (pw, ph) = layout.plane_size(p, w, h);
                         let pwin = [win[0] / s, win[1] / s, win[2] / s, win[3] / s];
-                        Crop::take(&frame.planes[p], pw, ph, pwin, 3.0)
+                        Crop::take(&frame.planes[p], pw, ph, pwin, CROP_MARGIN)
                     })
                     .collect();
                 t.crops.push(WindowCrop {

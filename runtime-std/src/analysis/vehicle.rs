@@ -18,8 +18,10 @@ use crate::analysis::coverage::usable;
 use crate::analysis::crop::{fit_to_window, to_grid, Crop};
 use crate::analysis::mask::propose_mask;
 use crate::analysis::mask::rasterize_soft;
+use crate::analysis::morph::dilate;
 use crate::analysis::pca::{choose_k, pca_weighted, Pca};
 use crate::analysis::polygon::{correspond, interpolate, normalize};
+use crate::analysis::register::{register, RegFrame, RegParams};
 use crate::analysis::track::Track;
 use crate::analysis::{AnalyzeError, AnalyzeOptions, VehicleReport};
 use crate::io::{Frame, Layout};
@@ -75,33 +77,36 @@ pub fn model_vehicle(
     let n_hold = n_hold.min(usable_frames.len().saturating_sub(1));
     let (fit_frames, held) = usable_frames.split_at(usable_frames.len() - n_hold);
 
+    // Each PCA frame's window, registered against its neighbours'.
+    let reg = if opts.registration {
+        register_windows(t, fit_frames, &timed, (cw, ch))
+    } else {
+        vec![[0.0; 4]; fit_frames.len()]
+    };
+    let windows: Vec<[f64; 4]> = fit_frames
+        .iter()
+        .zip(&reg)
+        .map(|(&i, d)| std::array::from_fn(|c| t.crops[i].window[c] + d[c]))
+        .collect();
     let (samples, has_shadow) =
-        appearance_samples(t, fit_frames, background, &timed, (cw, ch), opts);
+        appearance_samples(t, fit_frames, &windows, background, &timed, (cw, ch), opts);
     let kept_samples = if opts.keep_samples {
         fit_frames
             .iter()
             .zip(&samples)
-            .map(|(&i, v)| {
+            .zip(&windows)
+            .map(|((&i, v), &win)| {
                 let c = &t.crops[i];
                 let l = &c.planes[0];
-                let mut luma = to_grid(l, c.window, cw, ch, opts.resample);
+                let mut luma = to_grid(l, win, cw, ch, opts.resample);
                 if let Some(eps) = opts.grid_fit {
                     let target = |x: usize, y: usize| l.at(x as i64, y as i64);
                     let plane = (l.pw, l.ph);
-                    fit_to_window(
-                        &mut luma,
-                        cw,
-                        ch,
-                        c.window,
-                        plane,
-                        opts.resample,
-                        eps,
-                        target,
-                    );
+                    fit_to_window(&mut luma, cw, ch, win, plane, opts.resample, eps, target);
                 }
                 FrameSample {
                     frame: c.frame,
-                    window: c.window,
+                    window: win,
                     vector: v.clone(),
                     luma,
                 }
@@ -112,8 +117,7 @@ pub fn model_vehicle(
     };
     let weights = pca_weights(
         &samples,
-        t,
-        fit_frames,
+        &windows,
         background,
         nv,
         (cw, ch),
@@ -121,12 +125,9 @@ pub fn model_vehicle(
         opts,
     );
     // A frame counts by its window's area: its errors show on that many pixels.
-    let area: Vec<f64> = fit_frames
+    let area: Vec<f64> = windows
         .iter()
-        .map(|&i| {
-            let w = t.crops[i].window;
-            ((w[2] - w[0]) * (w[3] - w[1]) / (cw * ch) as f64).max(1e-3)
-        })
+        .map(|w| ((w[2] - w[0]) * (w[3] - w[1]) / (cw * ch) as f64).max(1e-3))
         .collect();
     let p = pca_weighted(&samples, &weights, Some(&area), opts.levels.max(1) * 4)
         .map_err(|e| fault(format!("PCA: {e}")))?;
@@ -159,6 +160,15 @@ pub fn model_vehicle(
         basis: p.basis[..k].to_vec(),
         eigenvalues: p.eigenvalues[..k].to_vec(),
         coeffs,
+        corrections: correction_track(
+            &fit_frames
+                .iter()
+                .map(|&i| t.crops[i].frame)
+                .collect::<Vec<_>>(),
+            &reg,
+            t.path.0,
+            len,
+        ),
     };
     // The fit's t_ref may be fractional; re-express the rationals about an integer t_ref.
     let vm = rebase(vm, t.fit.t_ref);
@@ -271,12 +281,14 @@ fn usable_frames(
         .collect()
 }
 
-/// The appearance vectors of the frames `fit` (indices into `t.crops`), and
-/// whether the vehicle casts a shadow (most frames show one); without one
-/// the shadow part is dropped from every vector.
+/// The appearance vectors of the frames `fit` (indices into `t.crops`) at
+/// their (registered) `windows`, and whether the vehicle casts a shadow
+/// (most frames show one); without one the shadow part is dropped from
+/// every vector.
 fn appearance_samples(
     t: &Track,
     fit: &[usize],
+    windows: &[[f64; 4]],
     background: &Frame,
     timed: &TimedPolygons,
     (cw, ch): (usize, usize),
@@ -284,11 +296,11 @@ fn appearance_samples(
 ) -> (Vec<Vec<f32>>, bool) {
     let mut samples = Vec::new();
     let mut shadow_votes = 0usize;
-    for &i in fit {
+    for (&i, &win) in fit.iter().zip(windows) {
         let c = &t.crops[i];
         let (s, dark) = appearance_vector(
             c.frame as f64,
-            c.window,
+            win,
             &c.planes,
             background,
             timed,
@@ -321,8 +333,7 @@ fn appearance_samples(
 #[allow(clippy::too_many_arguments)]
 fn pca_weights(
     samples: &[Vec<f32>],
-    t: &Track,
-    fit: &[usize],
+    windows: &[[f64; 4]],
     background: &Frame,
     nv: usize,
     (cw, ch): (usize, usize),
@@ -333,8 +344,7 @@ fn pca_weights(
     let (w, h) = (background.width, background.height);
     let v_len = samples[0].len();
     let mut acc = vec![0f64; v_len];
-    for (s, &i) in samples.iter().zip(fit) {
-        let win = t.crops[i].window;
+    for (s, &win) in samples.iter().zip(windows) {
         let poly: Vec<[f64; 2]> = s[..2 * nv]
             .chunks_exact(2)
             .map(|q| [q[0] as f64, q[1] as f64])
@@ -377,6 +387,86 @@ fn pca_weights(
         *x = (opts.polygon_weight * cw.max(ch) as f64) as f32;
     }
     weights
+}
+
+/// The registration's corrections ([`register`]) of the frames `fit`
+/// (indices into `t.crops`): each frame's luma against its neighbours', over
+/// the body (the polygon grown by two grid samples, where the edges are).
+fn register_windows(
+    t: &Track,
+    fit: &[usize],
+    timed: &TimedPolygons,
+    (cw, ch): (usize, usize),
+) -> Vec<[f64; 4]> {
+    let lumas: Vec<Box<dyn Fn(f64, f64) -> f64 + '_>> = fit
+        .iter()
+        .map(|&i| {
+            let c = &t.crops[i].planes[0];
+            Box::new(move |x: f64, y: f64| c.sample(x - 0.5, y - 0.5, Resample::Bicubic))
+                as Box<dyn Fn(f64, f64) -> f64 + '_>
+        })
+        .collect();
+    let frames: Vec<RegFrame<'_>> = fit
+        .iter()
+        .zip(&lumas)
+        .map(|(&i, luma)| {
+            let c = &t.crops[i];
+            let grid: Vec<[f64; 2]> = interpolate(timed, c.frame as f64)
+                .iter()
+                .map(|q| [q[0] * cw as f64, q[1] * ch as f64])
+                .collect();
+            let body: Vec<bool> = rasterize_soft(&grid, cw, ch)
+                .iter()
+                .map(|&a| a > 0.0)
+                .collect();
+            RegFrame {
+                luma: luma.as_ref(),
+                window: c.window,
+                weight: dilate(&body, cw, ch, 2)
+                    .iter()
+                    .map(|&b| if b { 1.0 } else { 0.0 })
+                    .collect(),
+            }
+        })
+        .collect();
+    register(
+        &frames,
+        RegParams {
+            grid: (cw, ch),
+            ..RegParams::default()
+        },
+    )
+}
+
+/// The corrections over the whole track (`len` frames from `first`): as
+/// registered on the PCA frames `frames` (ascending), linear between them,
+/// fading to zero beyond the first and last (× 0.9 a frame: away from the
+/// frames it was measured on, a correction is a guess). Empty when every
+/// correction is zero.
+fn correction_track(frames: &[i64], reg: &[[f64; 4]], first: i64, len: usize) -> Vec<[f32; 4]> {
+    if frames.is_empty() || reg.iter().all(|d| d.iter().all(|&x| x == 0.0)) {
+        return Vec::new();
+    }
+    let at = |f: i64| -> [f64; 4] {
+        let i = frames.partition_point(|&g| g < f);
+        if i < frames.len() && frames[i] == f {
+            return reg[i];
+        }
+        if i == 0 {
+            let fade = 0.9f64.powi((frames[0] - f).min(1000) as i32);
+            return reg[0].map(|x| x * fade);
+        }
+        if i == frames.len() {
+            let fade = 0.9f64.powi((f - frames[i - 1]).min(1000) as i32);
+            return reg[i - 1].map(|x| x * fade);
+        }
+        let (a, b) = (frames[i - 1], frames[i]);
+        let u = (f - a) as f64 / (b - a) as f64;
+        std::array::from_fn(|c| reg[i - 1][c] * (1.0 - u) + reg[i][c] * u)
+    };
+    (0..len as i64)
+        .map(|j| at(first + j).map(|x| x as f32))
+        .collect()
 }
 
 /// The largest value of `a` (`w × h`) in each `(2r+1)²` square (inside the map).
@@ -464,4 +554,24 @@ fn rebase(mut vm: VehicleModel, fit_ref: f64) -> VehicleModel {
         *c = [p / den, (q + p * d) / den, r / den];
     }
     vm
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn correction_track_interpolates_and_fades() {
+        let reg = [[1.0, 0.0, 0.0, -2.0], [3.0, 0.0, 0.0, 2.0]];
+        let c = correction_track(&[12, 14], &reg, 10, 7);
+        assert_eq!(c.len(), 7);
+        // Frames 10..=16: faded before 12, exact at 12 and 14, linear between, faded after.
+        assert_eq!(c[2], [1.0, 0.0, 0.0, -2.0]);
+        assert_eq!(c[3], [2.0, 0.0, 0.0, 0.0]);
+        assert_eq!(c[4], [3.0, 0.0, 0.0, 2.0]);
+        assert!((c[1][0] - 0.9).abs() < 1e-6 && (c[0][0] - 0.81).abs() < 1e-6);
+        assert!((c[6][3] - 2.0 * 0.81).abs() < 1e-6);
+        assert!(correction_track(&[12, 14], &[[0.0; 4]; 2], 10, 7).is_empty());
+        assert!(correction_track(&[], &[], 10, 7).is_empty());
+    }
 }

@@ -36,23 +36,25 @@ pub fn place(model: &SceneModel, inst: &Instance, frame: u64) -> Option<([f64; 4
     }
     let tf = SourceTime(t).frames();
     let mut w = lane.window(tf)?;
-    let (dx, dy) = (Q16(inst.offset.0).to_f64(), Q16(inst.offset.1).to_f64());
-    w[0] += dx;
-    w[2] += dx;
-    w[1] += dy;
-    w[3] += dy;
-    if !(w[2] > w[0] && w[3] > w[1] && w[2] > 0.0 && w[3] > 0.0)
-        || w[0] >= model.width as f64
-        || w[1] >= model.height as f64
-    {
-        return None;
-    }
     let mt = if inst.model == inst.lane {
         tf
     } else {
         let span = (lane.path.1 - lane.path.0).max(1) as f64;
         vm.path.0 as f64 + (tf - lane.path.0 as f64) * (vm.path.1 - vm.path.0) as f64 / span
     };
+    // The model's registration: where its sprite sits against the window.
+    let c = vm.correction_at(mt);
+    let (dx, dy) = (Q16(inst.offset.0).to_f64(), Q16(inst.offset.1).to_f64());
+    w[0] += dx + c[0];
+    w[2] += dx + c[2];
+    w[1] += dy + c[1];
+    w[3] += dy + c[3];
+    if !(w[2] > w[0] && w[3] > w[1] && w[2] > 0.0 && w[3] > 0.0)
+        || w[0] >= model.width as f64
+        || w[1] >= model.height as f64
+    {
+        return None;
+    }
     Some((w, mt))
 }
 

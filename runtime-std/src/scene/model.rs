@@ -60,6 +60,10 @@ pub struct VehicleModel {
     pub eigenvalues: Vec<f64>,
     /// Coefficients per track frame (`K` each).
     pub coeffs: Vec<Vec<f32>>,
+    /// Per track frame (as `coeffs`), the registration's correction of the
+    /// window's edges `x0, y0, x1, y1` in pixels, added to the trajectory's
+    /// window where this model is drawn; empty when there is none.
+    pub corrections: Vec<[f32; 4]>,
 }
 
 /// Which part of the appearance vector an element is in.
@@ -129,6 +133,21 @@ impl VehicleModel {
             *out = (p * rel + q) / d;
         }
         Some(w)
+    }
+
+    /// The window correction at fractional frame `t` (absolute), linear
+    /// between track frames, held at the ends; zero without corrections.
+    pub fn correction_at(&self, t: f64) -> [f64; 4] {
+        if self.corrections.is_empty() {
+            return [0.0; 4];
+        }
+        let last = (self.corrections.len() - 1) as f64;
+        let rel = (t - self.track_first as f64).clamp(0.0, last);
+        let i = rel.floor() as usize;
+        let f = rel - i as f64;
+        let j = (i + 1).min(self.corrections.len() - 1);
+        let (a, b) = (self.corrections[i], self.corrections[j]);
+        std::array::from_fn(|c| a[c] as f64 * (1.0 - f) + b[c] as f64 * f)
     }
 
     /// Coefficients at fractional frame `t`, linear between track frames,

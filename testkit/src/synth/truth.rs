@@ -101,6 +101,7 @@ pub fn truth_model(scene: &SynthScene, opts: &TruthOptions) -> SceneModel {
             basis: p.basis[..k].to_vec(),
             eigenvalues: p.eigenvalues[..k].to_vec(),
             coeffs: p.coeffs.iter().map(|c| c[..k].to_vec()).collect(),
+            corrections: vec![],
         });
     }
     SceneModel {
