@@ -245,6 +245,7 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
         background,
         occlusion: Some(occlusion),
         vehicles,
+        exposure: vec![],
     }
 }
 

@@ -145,5 +145,6 @@ pub fn toy_scene(
         background,
         occlusion: Some(occlusion),
         vehicles,
+        exposure: vec![],
     }
 }

@@ -60,6 +60,7 @@ fn scene(vehicles: Vec<VehicleModel>, bg: u8, occluder: Option<&[(usize, usize)]
             m
         }),
         vehicles,
+        exposure: vec![],
     }
 }
 

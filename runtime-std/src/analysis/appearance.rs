@@ -41,12 +41,15 @@ fn grown(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<f32> {
 
 /// The appearance vector of one frame (with the shadow part always
 /// present; the caller drops it when the vehicle casts none), and whether
-/// the shadow map shows a cast shadow.
+/// the shadow map shows a cast shadow. `exposure` is the frame's gain
+/// ([`crate::analysis::exposure`]): the vehicle is modelled at exposure 1,
+/// its brightness planes (luma, or every RGB channel) divided by it.
 #[allow(clippy::too_many_arguments)]
 pub fn appearance_vector(
     f: f64,
     win: [f64; 4],
     crops: &[Crop],
+    exposure: f64,
     background: &Frame,
     timed: &[(f64, Vec<[f64; 2]>)],
     common: (usize, usize),
@@ -63,11 +66,22 @@ pub fn appearance_vector(
         .collect();
     let mut luma_alpha = Vec::new();
     let mut luma = Vec::new();
+    let gain = |p: usize| {
+        if p == 0 || layout == Layout::Rgb {
+            1.0 / exposure.max(1e-3)
+        } else {
+            1.0
+        }
+    };
     for p in 0..layout.planes() {
         let s = (1u32 << layout.shift(p)) as f64;
         let (sw, sh) = layout.plane_size(p, cw, ch);
         let pwin = [win[0] / s, win[1] / s, win[2] / s, win[3] / s];
-        let mut img = to_grid(&crops[p], pwin, sw, sh, opts.resample);
+        let g = gain(p);
+        let mut img: Vec<f32> = to_grid(&crops[p], pwin, sw, sh, opts.resample)
+            .iter()
+            .map(|&x| (x as f64 * g) as f32)
+            .collect();
         if let Some(eps) = opts.grid_fit {
             let c = &crops[p];
             fit_to_window(
@@ -78,7 +92,7 @@ pub fn appearance_vector(
                 (c.pw, c.ph),
                 opts.resample,
                 eps,
-                |x, y| c.at(x as i64, y as i64),
+                |x, y| g * c.at(x as i64, y as i64),
             );
         }
         let r = reach(sw, pwin[2] - pwin[0]).max(reach(sh, pwin[3] - pwin[1]));
@@ -143,7 +157,7 @@ pub fn appearance_vector(
             |x, y| {
                 let (mut a, mut b) = (0.0, 0.0);
                 for p in 0..planes {
-                    a += crops[p].at(x as i64, y as i64);
+                    a += gain(p) * crops[p].at(x as i64, y as i64);
                     b += background.planes[p][y * w + x] as f64;
                 }
                 if b >= planes as f64 {
@@ -212,7 +226,17 @@ mod tests {
             resample: Resample::Nearest,
             ..AnalyzeOptions::default()
         };
-        let (v, _) = appearance_vector(0.0, win, &crops, &background, &timed, (w, h), &opts, false);
+        let (v, _) = appearance_vector(
+            0.0,
+            win,
+            &crops,
+            1.0,
+            &background,
+            &timed,
+            (w, h),
+            &opts,
+            false,
+        );
         let shadow = &v[v.len() - w * h..];
         for (i, &r) in shadow.iter().enumerate() {
             let want = if i % w < 4 { 1.0 } else { 120.0 / 255.0 };
@@ -230,7 +254,8 @@ mod tests {
         for (value, want) in [(10u8, 0.1f32), (250, 2.5), (255, 2.55)] {
             let img = vec![value; w * h];
             let crops = vec![Crop::take(&img, w, h, win, 3.0)];
-            let (v, _) = appearance_vector(0.0, win, &crops, &bg, &timed, (w, h), &opts, false);
+            let (v, _) =
+                appearance_vector(0.0, win, &crops, 1.0, &bg, &timed, (w, h), &opts, false);
             assert!(
                 v[v.len() - w * h + 40..]
                     .iter()
@@ -243,7 +268,7 @@ mod tests {
             ..bg
         };
         let crops = vec![Crop::take(&[255; 64], w, h, win, 3.0)];
-        let (v, _) = appearance_vector(0.0, win, &crops, &dim, &timed, (w, h), &opts, false);
+        let (v, _) = appearance_vector(0.0, win, &crops, 1.0, &dim, &timed, (w, h), &opts, false);
         assert!(v[v.len() - 20..]
             .iter()
             .all(|&r| (r as f64 - SHADOW_MAX).abs() < 1e-6));
@@ -275,7 +300,17 @@ mod tests {
             resample: Resample::Nearest,
             ..AnalyzeOptions::default()
         };
-        let (v, _) = appearance_vector(0.0, win, &crops, &background, &timed, (w, h), &opts, true);
+        let (v, _) = appearance_vector(
+            0.0,
+            win,
+            &crops,
+            1.0,
+            &background,
+            &timed,
+            (w, h),
+            &opts,
+            true,
+        );
         let sprite = &v[8..8 + w * h];
         let shadow = &v[8 + w * h..];
         let grid: Vec<[f64; 2]> = timed[0]

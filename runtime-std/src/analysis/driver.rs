@@ -158,6 +158,7 @@ pub fn analyze_with(
         background: bg.frame,
         occlusion: stored,
         vehicles,
+        exposure: pass.exposure.iter().map(|&g| g as f32).collect(),
     };
     Ok(Analysis {
         model,

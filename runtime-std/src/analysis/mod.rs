@@ -13,6 +13,7 @@ pub mod coverage;
 pub mod crop;
 pub mod driver;
 pub mod error;
+pub mod exposure;
 pub mod keys;
 pub mod mask;
 pub mod median;

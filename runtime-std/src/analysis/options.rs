@@ -56,6 +56,9 @@ pub struct AnalyzeOptions {
     /// window as the frame ([`crate::analysis::crop::fit_to_window`]); `None`
     /// keeps the forward resampling alone.
     pub grid_fit: Option<f64>,
+    /// Measure each frame's exposure gain, model the vehicles at exposure 1
+    /// and store the gains for replays ([`crate::analysis::exposure`]).
+    pub exposure: bool,
     /// Register each PCA frame's window against its neighbours'
     /// ([`crate::analysis::register`]) and store the corrections.
     pub registration: bool,
@@ -91,6 +94,7 @@ impl Default for AnalyzeOptions {
             polygon_weight: 4.0,
             key_margin: 0.1,
             grid_fit: Some(0.3),
+            exposure: true,
             registration: true,
             holdout: 0.0,
             keep_samples: false,

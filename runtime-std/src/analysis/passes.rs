@@ -3,6 +3,7 @@
 //! window crops.
 
 use crate::analysis::crop::Crop;
+use crate::analysis::exposure::frame_gain;
 use crate::analysis::median::{MedianBuilder, MedianMode};
 use crate::analysis::occlusion::OcclusionBuilder;
 use crate::analysis::track::{Track, WindowCrop};
@@ -30,6 +31,9 @@ pub struct Background {
 
 /// What the second pass learnt besides the crops (stored in the tracks).
 pub struct WindowPass {
+    /// Each frame's exposure gain against the background (empty when not
+    /// measured, [`AnalyzeOptions::exposure`]).
+    pub exposure: Vec<f64>,
     /// Static pixels by the occlusion rule, over the whole frame.
     pub occlusion: Vec<bool>,
     /// Noise threshold the rule used (grey levels), when it estimated one.
@@ -114,6 +118,7 @@ pub fn window_pass(
     let mut occ = OcclusionBuilder::new(&bg.frame.planes[0], w, h, opts.occlusion)
         .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
     let mut f = 0i64;
+    let mut exposure = Vec::new();
     while let Some(frame) = src.next_frame()? {
         if frame.width != w || frame.height != h || frame.layout != layout {
             return Err(AnalyzeError::Video(VideoError::malformed(
@@ -122,6 +127,13 @@ pub fn window_pass(
             )));
         }
         occ.push(&frame.planes[0]).ok();
+        let gain = if opts.exposure {
+            let g = frame_gain(&frame.planes[0], &bg.frame.planes[0], w);
+            exposure.push(g);
+            g
+        } else {
+            1.0
+        };
         for t in tracks.iter_mut() {
             if f < t.path.0 || f > t.path.1 {
                 continue;
@@ -139,6 +151,7 @@ pub fn window_pass(
                     frame: f,
                     window: win,
                     planes,
+                    exposure: gain,
                 });
             }
         }
@@ -148,6 +161,7 @@ pub fn window_pass(
     progress.finish();
     let threshold = occ.threshold();
     Ok(WindowPass {
+        exposure,
         occlusion: occ.finish(),
         threshold,
     })

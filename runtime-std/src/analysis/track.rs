@@ -16,6 +16,8 @@ pub struct WindowCrop {
     pub window: [f64; 4],
     /// The crop of each plane around it.
     pub planes: Vec<Crop>,
+    /// The frame's exposure gain against the background (1 when not measured).
+    pub exposure: f64,
 }
 
 /// A vehicle between the keys and its model.

@@ -43,8 +43,8 @@ pub struct FrameSample {
     /// The appearance vector (the model's layout: polygon, sprite planes,
     /// shadow map when modelled), real units.
     pub vector: Vec<f32>,
-    /// The luma of the window on the common grid (fitted as the sprite is),
-    /// before the mask's fill.
+    /// The luma of the window on the common grid (at exposure 1, fitted as
+    /// the sprite is), before the mask's fill.
     pub luma: Vec<f32>,
 }
 
@@ -98,9 +98,13 @@ pub fn model_vehicle(
             .map(|((&i, v), &win)| {
                 let c = &t.crops[i];
                 let l = &c.planes[0];
-                let mut luma = to_grid(l, win, cw, ch, opts.resample);
+                let g = 1.0 / c.exposure.max(1e-3);
+                let mut luma: Vec<f32> = to_grid(l, win, cw, ch, opts.resample)
+                    .iter()
+                    .map(|&x| (x as f64 * g) as f32)
+                    .collect();
                 if let Some(eps) = opts.grid_fit {
-                    let target = |x: usize, y: usize| l.at(x as i64, y as i64);
+                    let target = |x: usize, y: usize| g * l.at(x as i64, y as i64);
                     let plane = (l.pw, l.ph);
                     fit_to_window(&mut luma, cw, ch, win, plane, opts.resample, eps, target);
                 }
@@ -302,6 +306,7 @@ fn appearance_samples(
             c.frame as f64,
             win,
             &c.planes,
+            c.exposure,
             background,
             timed,
             (cw, ch),

@@ -25,6 +25,22 @@ pub fn render(
     out
 }
 
+/// A frame's brightness planes (luma, or every RGB channel) multiplied by
+/// the exposure `gain`, rounded and clamped: a replay drawn at the
+/// camera's exposure of its source frame.
+pub fn expose(frame: &mut Frame, gain: f64) {
+    let planes = if frame.layout == crate::io::Layout::Rgb {
+        3
+    } else {
+        1
+    };
+    for p in frame.planes.iter_mut().take(planes) {
+        for v in p.iter_mut() {
+            *v = (*v as f64 * gain).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
 /// Where an instance is: window and model time, as `lanesprite_core::render::place`.
 pub fn place(model: &SceneModel, inst: &Instance, frame: u64) -> Option<([f64; 4], f64)> {
     let lane = model.vehicles.get(inst.lane as usize)?;

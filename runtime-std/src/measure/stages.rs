@@ -118,6 +118,8 @@ pub fn stage_scores(
                 .get(v)
                 .and_then(|s| s.iter().find(|s| s.frame == f));
             let inst = [Instance::replay(v as u16, 0, 0)];
+            // A replay is drawn at its source frame's exposure.
+            let gain = model.exposure.get(f as usize).map_or(1.0, |&g| g as f64);
             for (s, stage) in stages.iter().enumerate() {
                 let drawn: Vec<u8> = match *stage {
                     Stage::Background => bg.planes[0].clone(),
@@ -138,12 +140,14 @@ pub fn stage_scores(
                                 &mut out,
                             );
                         }
+                        reference::expose(&mut out, gain);
                         out.planes.swap_remove(0)
                     }
                     Stage::Model(k) => {
-                        reference::render(model, &inst, f as u64, k, Resample::Bicubic)
-                            .planes
-                            .swap_remove(0)
+                        let mut out =
+                            reference::render(model, &inst, f as u64, k, Resample::Bicubic);
+                        reference::expose(&mut out, gain);
+                        out.planes.swap_remove(0)
                     }
                     Stage::Pack(k) => {
                         let opts = RenderOptions {
@@ -156,7 +160,10 @@ pub fn stage_scores(
                         {
                             continue;
                         }
-                        buf[..w * h].to_vec()
+                        buf[..w * h]
+                            .iter()
+                            .map(|&v| (v as f64 * gain).round().clamp(0.0, 255.0) as u8)
+                            .collect()
                     }
                 };
                 scores[s][v].add(&score_box(&drawn, real, w, bx));

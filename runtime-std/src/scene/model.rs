@@ -29,6 +29,10 @@ pub struct SceneModel {
     pub occlusion: Option<Vec<bool>>,
     /// Vehicle models.
     pub vehicles: Vec<VehicleModel>,
+    /// Per input frame, the camera's exposure gain against the background
+    /// (a replay of frame `f` is drawn at exposure `exposure[f]`); empty
+    /// when not measured.
+    pub exposure: Vec<f32>,
 }
 
 /// One vehicle's model in real units.

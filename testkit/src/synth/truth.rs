@@ -113,5 +113,6 @@ pub fn truth_model(scene: &SynthScene, opts: &TruthOptions) -> SceneModel {
         background: scene.background.clone(),
         occlusion: Some(scene.occluder.clone()),
         vehicles,
+        exposure: vec![],
     }
 }
