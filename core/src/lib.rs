@@ -28,6 +28,7 @@
 pub mod appearance;
 pub mod checksum;
 pub mod composite;
+pub mod exposure;
 pub mod fixed;
 pub mod frame;
 pub mod pack;

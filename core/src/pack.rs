@@ -6,7 +6,13 @@
 //! that, every accessor is infallible and in bounds, so rendering a parsed
 //! pack has no data-dependent failure.
 //!
-//! # Layout, version 1
+//! # Layout, version 2
+//!
+//! Version 2 adds, each optional and flagged: the camera's exposure per
+//! input frame (header offset 48, a replay is drawn at its source frame's
+//! exposure) and each vehicle's registration corrections (an array after
+//! its coefficient track, added to the trajectory's window where the model
+//! is drawn). Version 1 packs are refused: re-run `analyze`.
 //!
 //! All integers little-endian. Offsets are from the start of the pack.
 //!
@@ -21,14 +27,15 @@
 //! | 12 | `u32` | CRC-32 of the whole pack with this field read as 0 |
 //! | 16 | `u16`,`u16` | frame width, height |
 //! | 20 | `u8` | layout ([`Layout::code`]) |
-//! | 21 | `u8` | flags: bit 0 occlusion map present |
+//! | 21 | `u8` | flags: bit 0 occlusion map present, bit 1 exposure track present |
 //! | 22 | `u16` | vehicle count |
 //! | 24 | `u32`,`u32` | frame rate numerator, denominator |
 //! | 32 | `u32` | frames in the analysed input |
 //! | 36 | `u32` | background offset (`Layout::frame_bytes(w, h)` bytes, planes packed) |
 //! | 40 | `u32` | occlusion map offset (0 when absent): `ceil(w/8) · h` bytes, one bit a luma pixel, LSB first, 1 = static (drawn on top) |
 //! | 44 | `u32` | vehicle table offset: count × (`u32` record offset, `u32` record bytes) |
-//! | 48 | 16 bytes | reserved, zero |
+//! | 48 | `u32` | exposure track offset (0 when absent): `source_frames × i16`, per input frame the camera's gain against the background, Q2.13 (1.0 = 8192), not negative |
+//! | 52 | 12 bytes | reserved, zero |
 //!
 //! Vehicle record, [`VEHICLE_HEADER_BYTES`] = 128 bytes, then its arrays:
 //!
@@ -38,7 +45,7 @@
 //! | 24 | `u16`,`u16` | common sprite width `W`, height `H` |
 //! | 28 | `u16` | polygon vertex count `nv` |
 //! | 30 | `u16` | stored components `K` |
-//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`) |
+//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`), bit 2 corrections present |
 //! | 34 | `u16` | reserved |
 //! | 36 | `i32` | `t_ref`: the input frame at trajectory time 0 |
 //! | 40 | 4 × (`i32` p Q15.16, `i32` q Q15.16, `i32` r Q1.30) | trajectory of x0, y0, x1, y1 |
@@ -52,6 +59,7 @@
 //! | … | `K × f32` | basis scale (real value = stored × scale), for tools |
 //! | … | `K × f32` | eigenvalues, descending, for tools |
 //! | … | `len × K × i16` | coefficient track: per frame the weights `w_k` |
+//! | … | `len × 4 × i16` | when flagged, corrections: per track frame the registration's shift of the window's edges `x0, y0, x1, y1`, luma pixels Q7.8 ([`CORRECTION_BITS`]), linear between frames like the weights |
 //!
 //! The appearance vector of `V` elements is, in order: the polygon (`2·nv`
 //! values `u0, v0, u1, v1, …`, window-normalised, Q2.13), the sprite planes of
@@ -68,7 +76,7 @@ use core::fmt;
 /// Magic bytes at the start of every pack.
 pub const MAGIC: [u8; 4] = *b"LSPK";
 /// The pack version this reader understands.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// Bytes of the pack header.
 pub const HEADER_BYTES: usize = 64;
 /// Bytes of a vehicle record's fixed header.
@@ -98,10 +106,16 @@ pub const MIN_DENOMINATOR: i64 = 1 << 20;
 
 /// Header flag: an occlusion map is present.
 pub const FLAG_OCCLUSION: u8 = 1;
+/// Header flag: an exposure track is present.
+pub const FLAG_EXPOSURE: u8 = 2;
+/// Fraction bits of a stored window correction (Q7.8 luma pixels).
+pub const CORRECTION_BITS: u32 = 8;
 /// Vehicle flag: the appearance has a shadow part.
 pub const VFLAG_SHADOW: u16 = 1;
 /// Vehicle flag: the basis is stored as `i8` (else `i16`).
 pub const VFLAG_BASIS_I8: u16 = 2;
+/// Vehicle flag: window corrections follow the coefficient track.
+pub const VFLAG_CORRECTIONS: u16 = 4;
 
 /// What is wrong with a pack. The CLI prints it after the file name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -214,6 +228,7 @@ pub struct ScenePack<'a> {
     source_frames: u32,
     background: usize,
     occlusion: Option<usize>,
+    exposure: Option<usize>,
     table: usize,
     max_common_width: usize,
 }
@@ -311,7 +326,7 @@ impl<'a> ScenePack<'a> {
             value: data[20] as i64,
         })?;
         let flags = data[21];
-        if flags & !FLAG_OCCLUSION != 0 {
+        if flags & !(FLAG_OCCLUSION | FLAG_EXPOSURE) != 0 {
             return Err(PackError::Invalid {
                 field: "pack flags",
                 value: flags as i64,
@@ -354,6 +369,39 @@ impl<'a> ScenePack<'a> {
         };
         let table = u32_at(data, 44) as usize;
         section(data, "vehicle table", table as u64, vehicles as u64 * 8)?;
+        let exp_off = u32_at(data, 48) as usize;
+        let exposure = if flags & FLAG_EXPOSURE != 0 {
+            if exp_off < HEADER_BYTES {
+                return Err(PackError::Invalid {
+                    field: "exposure offset",
+                    value: exp_off as i64,
+                });
+            }
+            section(
+                data,
+                "exposure track",
+                exp_off as u64,
+                2 * source_frames as u64,
+            )?;
+            let track = &data[exp_off..exp_off + 2 * source_frames as usize];
+            for (f, g) in track.chunks_exact(2).enumerate() {
+                let g = i16::from_le_bytes([g[0], g[1]]);
+                if g < 0 {
+                    return Err(PackError::Invalid {
+                        field: "exposure gain",
+                        value: f as i64,
+                    });
+                }
+            }
+            Some(exp_off)
+        } else if exp_off != 0 {
+            return Err(PackError::Invalid {
+                field: "exposure offset",
+                value: exp_off as i64,
+            });
+        } else {
+            None
+        };
 
         let mut pack = ScenePack {
             data,
@@ -365,6 +413,7 @@ impl<'a> ScenePack<'a> {
             source_frames,
             background,
             occlusion,
+            exposure,
             table,
             max_common_width: 0,
         };
@@ -425,7 +474,7 @@ impl<'a> ScenePack<'a> {
         let components = u16_at(r, 30) as usize;
         limit("component count", components, MAX_COMPONENTS)?;
         let vflags = u16_at(r, 32);
-        if vflags & !(VFLAG_SHADOW | VFLAG_BASIS_I8) != 0 {
+        if vflags & !(VFLAG_SHADOW | VFLAG_BASIS_I8 | VFLAG_CORRECTIONS) != 0 {
             return Err(PackError::Invalid {
                 field: "vehicle flags",
                 value: vflags as i64,
@@ -470,6 +519,7 @@ impl<'a> ScenePack<'a> {
 
         let shadow = vflags & VFLAG_SHADOW != 0;
         let basis_i8 = vflags & VFLAG_BASIS_I8 != 0;
+        let corrected = vflags & VFLAG_CORRECTIONS != 0;
         let mut plane_len = [0usize; 3];
         let mut elements = 2 * vertices;
         for (p, pl) in plane_len.iter_mut().enumerate().take(self.layout.planes()) {
@@ -485,7 +535,8 @@ impl<'a> ScenePack<'a> {
             + 2 * elements as u64
             + basis_bytes as u64
             + 8 * components as u64
-            + 2 * (track_len as u64) * components as u64;
+            + 2 * (track_len as u64) * components as u64
+            + if corrected { 8 * track_len as u64 } else { 0 };
         if need != len as u64 {
             return Err(PackError::Truncated {
                 section: "vehicle arrays",
@@ -498,6 +549,7 @@ impl<'a> ScenePack<'a> {
         let scale = basis + basis_bytes;
         let eigen = scale + 4 * components;
         let track = eigen + 4 * components;
+        let corrections = corrected.then_some(track + 2 * track_len * components);
 
         let mut coords = [Rational { p: 0, q: 0, r: 0 }; 4];
         for (c, rat) in coords.iter_mut().enumerate() {
@@ -545,6 +597,7 @@ impl<'a> ScenePack<'a> {
             scale,
             eigen,
             track,
+            corrections,
         })
     }
 
@@ -597,6 +650,18 @@ impl<'a> ScenePack<'a> {
             return &[];
         }
         &self.data[off..off + w * h]
+    }
+
+    /// The camera's exposure gain at input frame `f` (Q2.13, 1.0 = 8192,
+    /// not negative), or `None` when no exposure track is stored or `f` is
+    /// past the analysed input.
+    pub fn exposure(&self, f: u64) -> Option<i16> {
+        let off = self.exposure?;
+        if f >= u64::from(self.source_frames) {
+            return None;
+        }
+        let o = off + 2 * f as usize;
+        Some(i16::from_le_bytes([self.data[o], self.data[o + 1]]))
     }
 
     /// Whether an occlusion map is stored.
@@ -668,6 +733,7 @@ pub struct VehicleModel<'a> {
     scale: usize,
     eigen: usize,
     track: usize,
+    corrections: Option<usize>,
 }
 
 /// A contiguous part of the appearance vector.
@@ -817,5 +883,52 @@ impl<'a> VehicleModel<'a> {
     pub fn weight(&self, i: usize, k: usize) -> i16 {
         let o = self.track + 2 * (i * self.components + k);
         i16::from_le_bytes([self.record[o], self.record[o + 1]])
+    }
+
+    /// Whether window corrections are stored.
+    pub fn has_corrections(&self) -> bool {
+        self.corrections.is_some()
+    }
+
+    /// Stored correction of window edge `c` (0 x0, 1 y0, 2 x1, 3 y1) at
+    /// track frame index `i` (`0..len`), Q7.8 luma pixels; 0 without
+    /// corrections.
+    #[inline]
+    pub fn correction(&self, i: usize, c: usize) -> i16 {
+        match self.corrections {
+            Some(off) if i < self.track_len && c < 4 => {
+                let o = off + 2 * (4 * i + c);
+                i16::from_le_bytes([self.record[o], self.record[o + 1]])
+            }
+            _ => 0,
+        }
+    }
+
+    /// The window correction at source time `t` (Q47.16 on the model's own
+    /// track), Q15.16 luma pixels per edge: linear between stored frames,
+    /// held at the ends, as [`crate::appearance::Weights::at`] interpolates
+    /// the weights; all zero without corrections. Bound: a stored value is
+    /// below `2^15` in Q7.8, `2^23` in Q15.16, and a difference of two times
+    /// a Q0.16 fraction stays below `2^40` in `i64`.
+    pub fn correction_at(&self, t: Time) -> [i32; 4] {
+        if self.corrections.is_none() {
+            return [0; 4];
+        }
+        let len = self.track_len;
+        let last = (len as i64 - 1) * FRAME;
+        let rel = t
+            .saturating_sub(self.track_first.saturating_mul(FRAME))
+            .clamp(0, last);
+        let i = (rel >> 16) as usize;
+        let frac = rel & 0xFFFF;
+        let up = 16 - CORRECTION_BITS;
+        core::array::from_fn(|c| {
+            let a = (self.correction(i, c) as i64) << up;
+            if frac == 0 || i + 1 >= len {
+                return a as i32;
+            }
+            let b = (self.correction(i + 1, c) as i64) << up;
+            (a + (((b - a) * frac + (1 << 15)) >> 16)) as i32
+        })
     }
 }

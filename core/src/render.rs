@@ -168,13 +168,6 @@ pub fn place(pack: &ScenePack<'_>, inst: &Instance, frame: u64) -> Option<Placem
     if t < p0 || t > p1 {
         return None;
     }
-    let window = lane
-        .trajectory()
-        .window(t)?
-        .offset(inst.offset.0, inst.offset.1);
-    if !window.meets_frame(pack.width(), pack.height()) {
-        return None;
-    }
     let model_time = if inst.model == inst.lane {
         t
     } else {
@@ -183,6 +176,19 @@ pub fn place(pack: &ScenePack<'_>, inst: &Instance, frame: u64) -> Option<Placem
         let span = (p1 - p0).max(1) as i128;
         m0 + ((t - p0) as i128 * (m1 - m0) as i128 / span) as i64
     };
+    // The model's registration: where its sprite sits against the window.
+    let c = model.correction_at(model_time);
+    let w = lane.trajectory().window(t)?;
+    let window = Window {
+        x0: w.x0.saturating_add(c[0]),
+        y0: w.y0.saturating_add(c[1]),
+        x1: w.x1.saturating_add(c[2]),
+        y1: w.y1.saturating_add(c[3]),
+    }
+    .offset(inst.offset.0, inst.offset.1);
+    if !window.meets_frame(pack.width(), pack.height()) {
+        return None;
+    }
     Some(Placement {
         window,
         lane_time: t,

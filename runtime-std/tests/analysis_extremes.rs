@@ -258,10 +258,12 @@ fn colour_in_colour_out() {
         "an RGB PNG folder gives an RGB pack"
     );
     let v = &a.model.vehicles[0];
-    // The red channel of the sprite's mean is red, green and blue are not.
+    // The red channel of the sprite's mean is red, green and blue are not,
+    // at the sprite's centre (inside the body).
     let r = v.plane_range(Layout::Rgb, 0);
     let b = v.plane_range(Layout::Rgb, 2);
-    let mid = |range: std::ops::Range<usize>| v.mean[range.start + (range.len() / 2)];
+    let (cw, ch) = v.common;
+    let mid = |range: std::ops::Range<usize>| v.mean[range.start + (ch / 2) * cw + cw / 2];
     assert!(
         mid(r) > 180.0 && mid(b) < 60.0,
         "red {} blue {}",

@@ -316,3 +316,88 @@ fn shadows_over_black_and_saturated_background() {
     assert_eq!(shadowed(3.9, 100), 255);
     assert_eq!(shadowed(-1.0, 100), 0, "a negative ratio clamps to 0");
 }
+
+/// A model registered 2 px to the right (its window corrections) is drawn
+/// where a model whose trajectory is 2 px to the right is: the same bytes.
+/// A correction that varies along the track moves the window with it.
+#[test]
+fn window_corrections_move_the_drawn_window() {
+    let mut shifted = flat("a", [2.0, 1.0, 6.0, 5.0], 200.0);
+    shifted.corrections = vec![[2.0, 0.0, 2.0, 0.0]; 10];
+    let moved = flat("a", [4.0, 1.0, 8.0, 5.0], 200.0);
+    let a = render(&scene(vec![shifted], 100, None), &all(1), opts()).0;
+    let b = render(&scene(vec![moved], 100, None), &all(1), opts()).0;
+    assert_eq!(ascii(&a), ascii(&b));
+    assert_eq!(a, b);
+    assert_eq!(ascii(&a)[2], "....####....");
+    // Frame 3 (what `render` draws) takes the track's fourth correction:
+    // the window grows 1 px down there.
+    let mut grown = flat("a", [2.0, 1.0, 6.0, 5.0], 200.0);
+    grown.corrections = (0..10)
+        .map(|f| {
+            if f == 3 {
+                [0.0, 0.0, 0.0, 1.0]
+            } else {
+                [0.0; 4]
+            }
+        })
+        .collect();
+    let g = ascii(&render(&scene(vec![grown], 100, None), &all(1), opts()).0);
+    assert_eq!(
+        &g[1..7],
+        [
+            "..####......",
+            "..####......",
+            "..####......",
+            "..####......",
+            "..####......",
+            "............"
+        ]
+    );
+}
+
+/// The exposure track: a replay frame is the rendered frame with its
+/// brightness multiplied by the source frame's gain (luma only in 4:2:0),
+/// and a gain of 1 changes nothing.
+#[test]
+fn exposure_scales_the_brightness_of_a_replay_frame() {
+    use lanesprite_core::exposure::expose_band;
+    use lanesprite_core::render::Band;
+    let mut m = scene(vec![flat("a", [2.0, 1.0, 6.0, 5.0], 200.0)], 100, None);
+    m.layout = Layout::Yuv420;
+    m.background = Frame::filled(Layout::Yuv420, W, H, [100, 90, 160]);
+    m.vehicles[0].mean = {
+        let mut v = vec![0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0];
+        v.extend(std::iter::repeat_n(200.0, 16));
+        v.extend(std::iter::repeat_n(128.0, 8));
+        v
+    };
+    m.exposure = (0..10).map(|f| 1.0 + 0.1 * f as f32).collect();
+    let bytes = pack_of(&m, Precision::I16);
+    let pack = ScenePack::parse(&bytes).unwrap();
+    assert_eq!(pack.exposure(0), Some(8192));
+    assert_eq!(pack.exposure(3), Some((1.3f64 * 8192.0).round() as i16));
+    assert_eq!(pack.exposure(10), None);
+    let mut buf = vec![0u8; Layout::Yuv420.frame_bytes(W, H)];
+    let mut scratch = vec![0i32; scratch_words(&pack)];
+    render_frame(&pack, &all(1), 3, &opts(), &mut buf, &mut scratch).unwrap();
+    let plain = buf.clone();
+    let data = &mut buf[..];
+    expose_band(
+        &pack,
+        Band { y0: 0, y1: H, data },
+        i32::from(pack.exposure(3).unwrap()),
+    );
+    for (i, (&p, &e)) in plain.iter().zip(&buf).enumerate() {
+        let want = if i < W * H {
+            ((p as f64 * 1.3).round()).min(255.0) as u8
+        } else {
+            p
+        };
+        assert_eq!(e, want, "sample {i}");
+    }
+    let data = &mut buf[..];
+    let before = data.to_vec();
+    expose_band(&pack, Band { y0: 0, y1: H, data }, 8192);
+    assert_eq!(buf, before);
+}

@@ -10,8 +10,17 @@ use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
 use lanesprite_testkit::toy::toy_scene;
 use lanesprite_testkit::{pack_of, replay};
 
+/// A small toy pack with every optional section: an exposure track and one
+/// vehicle's window corrections.
 fn small_pack() -> Vec<u8> {
-    pack_of(&toy_scene(Layout::Yuv420, 16, 12, 2, 2, 3), Precision::I16)
+    let mut m = toy_scene(Layout::Yuv420, 16, 12, 2, 2, 3);
+    m.source_frames = 12;
+    m.exposure = (0..12).map(|f| 0.9 + 0.02 * f as f32).collect();
+    let v = &mut m.vehicles[0];
+    v.corrections = (0..v.coeffs.len())
+        .map(|f| [0.5, -0.25, (f % 3) as f32, 1.0])
+        .collect();
+    pack_of(&m, Precision::I16)
 }
 
 fn reseal(bytes: &mut [u8]) {
@@ -38,6 +47,59 @@ fn exercise(bytes: &[u8]) -> Result<(), PackError> {
         .expect("valid pack renders");
     }
     Ok(())
+}
+
+/// A negative exposure gain, an exposure offset without its flag, and an
+/// unknown vehicle flag are refused, checksum or not.
+#[test]
+fn new_fields_are_checked() {
+    let bytes = small_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    assert!(pack.exposure(0).is_some() && pack.vehicle(0).unwrap().has_corrections());
+    let exp = u32::from_le_bytes(bytes[48..52].try_into().unwrap()) as usize;
+    let mut neg = bytes.clone();
+    neg[exp + 3] = 0x80;
+    reseal(&mut neg);
+    assert!(matches!(
+        ScenePack::parse(&neg),
+        Err(PackError::Invalid {
+            field: "exposure gain",
+            value: 1
+        })
+    ));
+    let mut unflagged = bytes.clone();
+    unflagged[21] &= !lanesprite_core::pack::FLAG_EXPOSURE;
+    reseal(&mut unflagged);
+    assert!(matches!(
+        ScenePack::parse(&unflagged),
+        Err(PackError::Invalid {
+            field: "exposure offset",
+            ..
+        })
+    ));
+    let table = u32::from_le_bytes(bytes[44..48].try_into().unwrap()) as usize;
+    let rec = u32::from_le_bytes(bytes[table..table + 4].try_into().unwrap()) as usize;
+    let mut flag = bytes.clone();
+    flag[rec + 32] |= 8;
+    reseal(&mut flag);
+    assert!(matches!(
+        ScenePack::parse(&flag),
+        Err(PackError::Invalid {
+            field: "vehicle flags",
+            ..
+        })
+    ));
+    // Corrections flagged off: the record is 8 bytes a track frame too long.
+    let mut off = bytes.clone();
+    off[rec + 32] &= !(lanesprite_core::pack::VFLAG_CORRECTIONS as u8);
+    reseal(&mut off);
+    assert!(matches!(
+        ScenePack::parse(&off),
+        Err(PackError::Truncated {
+            section: "vehicle arrays",
+            ..
+        })
+    ));
 }
 
 #[test]

@@ -311,10 +311,23 @@ proptest! {
         source_frames in any::<u32>(), occlusion in any::<bool>(),
         names in prop::collection::vec("[a-z0-9é-]{1,12}", 4),
         t_ref in -15i64..1000, // toy poles are ≥ 76 frames past t_ref; its path ends at 59
+        exposure in any::<bool>(), corrected in any::<bool>(),
     ) {
         let mut m = toy(layout, w, h, n, k, seed);
         m.fps = fps;
+        // An exposure track has a gain per input frame.
+        let source_frames = if exposure { source_frames % 300 } else { source_frames };
         m.source_frames = source_frames;
+        if exposure {
+            m.exposure = (0..source_frames).map(|f| (f % 17) as f32 * 0.21).collect();
+        }
+        if corrected {
+            for v in m.vehicles.iter_mut() {
+                v.corrections = (0..v.coeffs.len())
+                    .map(|f| std::array::from_fn(|c| ((f * 7 + c * 3) % 23) as f32 * 0.13 - 1.4))
+                    .collect();
+            }
+        }
         if !occlusion {
             m.occlusion = None;
         }
@@ -334,6 +347,12 @@ proptest! {
             prop_assert_eq!(pack.background(p), &m.background.planes[p][..]);
         }
         prop_assert_eq!(pack.has_occlusion(), occlusion);
+        prop_assert_eq!(pack.exposure(0).is_some(), exposure && source_frames > 0);
+        for (f, &g) in m.exposure.iter().enumerate() {
+            let want = (g as f64 * 8192.0).round().min(32767.0);
+            prop_assert_eq!(pack.exposure(f as u64).map(f64::from), Some(want));
+        }
+        prop_assert_eq!(pack.exposure(u64::from(source_frames)), None);
         if let Some(map) = &m.occlusion {
             for y in 0..h {
                 for x in 0..w {
@@ -354,6 +373,15 @@ proptest! {
             prop_assert_eq!(pv.path(), v.path);
             prop_assert_eq!(pv.observed(), v.observed);
             prop_assert_eq!(pv.track_range(), (v.track_first, v.coeffs.len()));
+            prop_assert_eq!(pv.has_corrections(), corrected);
+            for (f, c) in v.corrections.iter().enumerate() {
+                let at = pv.correction_at((v.track_first + f as i64) << 16);
+                for e in 0..4 {
+                    let want = (c[e] as f64 * 256.0).round();
+                    prop_assert_eq!(pv.correction(f, e) as f64, want);
+                    prop_assert_eq!(at[e] as f64, want * 256.0);
+                }
+            }
             let tr = pv.trajectory();
             prop_assert_eq!(tr.t_ref, t_ref << 16);
             for c in 0..4 {

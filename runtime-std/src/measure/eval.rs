@@ -3,8 +3,9 @@
 //! background alone as the floor a replay must beat.
 
 use crate::io::{self as video, OpenOptions, VideoError};
+use lanesprite_core::exposure::expose_band;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
+use lanesprite_core::render::{render_frame, scratch_words, Band, RenderOptions};
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::Instance;
 use std::path::Path;
@@ -116,6 +117,11 @@ pub fn evaluate(
                 };
                 if render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch).is_err() {
                     continue;
+                }
+                // A replay: at the camera's exposure of its source frame.
+                if let Some(g) = pack.exposure(f as u64) {
+                    let data = &mut buf[..];
+                    expose_band(&pack, Band { y0: 0, y1: h, data }, i32::from(g));
                 }
                 for &v in &wanted {
                     if let Some(b) = window_box(&pack, &inst[v], f as u64) {

@@ -13,8 +13,9 @@ use crate::io::{self as video, Layout, OpenOptions, VideoError};
 use crate::measure::eval::{score_box, Score};
 use crate::measure::reference;
 use crate::scene::model::VehicleModel;
+use lanesprite_core::exposure::expose_band;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
+use lanesprite_core::render::{render_frame, scratch_words, Band, RenderOptions};
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::Instance;
 use std::path::Path;
@@ -160,10 +161,11 @@ pub fn stage_scores(
                         {
                             continue;
                         }
-                        buf[..w * h]
-                            .iter()
-                            .map(|&v| (v as f64 * gain).round().clamp(0.0, 255.0) as u8)
-                            .collect()
+                        if let Some(g) = pack.exposure(f as u64) {
+                            let data = &mut buf[..];
+                            expose_band(&pack, Band { y0: 0, y1: h, data }, i32::from(g));
+                        }
+                        buf[..w * h].to_vec()
                     }
                 };
                 scores[s][v].add(&score_box(&drawn, real, w, bx));

@@ -4,6 +4,7 @@
 
 use crate::io::Frame;
 use crate::runtime::RuntimeError;
+use lanesprite_core::exposure::expose_band;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{
     band_bytes, place, plane_rows, render_band_with, scratch_words, Band, RenderOptions,
@@ -30,6 +31,8 @@ pub struct Renderer<'p> {
     /// The instances on screen this frame (the core draws at most
     /// `MAX_INSTANCES`; a long scenario has more in all).
     active: Vec<Instance>,
+    /// Draw frame `f` at the pack's exposure of input frame `f` (a replay).
+    source_exposure: bool,
 }
 
 impl<'p> Renderer<'p> {
@@ -57,7 +60,16 @@ impl<'p> Renderer<'p> {
             still: still_cache(&pack, still_bytes),
             frame: Frame::filled(l, w, h, [0; 3]),
             active: Vec::new(),
+            source_exposure: false,
         }
+    }
+
+    /// Draw scenario frame `f` at the camera's exposure of input frame `f`
+    /// (the pack's exposure track; nothing when it has none): right for a
+    /// replay, whose frame `f` is input frame `f`.
+    pub fn at_source_exposure(mut self, on: bool) -> Renderer<'p> {
+        self.source_exposure = on;
+        self
     }
 
     /// The frame buffer: load a base frame into it before [`Renderer::render`]
@@ -78,6 +90,11 @@ impl<'p> Renderer<'p> {
                 self.active.push(inst.clone());
             }
         }
+        let gain = self
+            .pack
+            .exposure(f)
+            .filter(|_| self.source_exposure)
+            .map(i32::from);
         let mut y0 = 0;
         while y0 < h {
             let y1 = (y0 + self.band_rows).min(h);
@@ -99,6 +116,10 @@ impl<'p> Renderer<'p> {
                 &mut self.scratch,
                 self.still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
             )?;
+            if let Some(g) = gain {
+                let data = &mut *band;
+                expose_band(&self.pack, Band { y0, y1, data }, g);
+            }
             band_to_rows(&mut self.frame, y0, y1, band);
             y0 = y1;
         }

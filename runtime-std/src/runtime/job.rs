@@ -102,7 +102,10 @@ pub fn run_job(
     mut each: impl FnMut(u64, &Frame),
 ) -> Result<Summary, RuntimeError> {
     let sc = job.scenario;
-    let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes);
+    // A replay over the pack's background is drawn at each input frame's
+    // exposure; over base frames the base carries its own.
+    let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes)
+        .at_source_exposure(sc.source_exposure && job.base.is_none());
     let mut labeller = labels
         .as_ref()
         .map(|_| Labeller::new(pack, job.opts.levels));

@@ -170,6 +170,7 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
         seed,
         instances: Vec::new(),
         info: Vec::new(),
+        source_exposure: false,
     };
     for ri in &raw.instance {
         let inst = compile_instance(&cx, ri, lanes.as_deref())?;

@@ -59,6 +59,9 @@ pub struct Scenario {
     pub instances: Vec<Instance>,
     /// What the labels need to know per instance, parallel to `instances`.
     pub info: Vec<InstanceInfo>,
+    /// Output frame `f` is input frame `f` (the built-in replay): drawn at
+    /// the camera's exposure of that frame when the pack stores it.
+    pub source_exposure: bool,
 }
 
 /// Per-instance facts the core's time map does not carry.
@@ -199,6 +202,7 @@ pub fn replay(pack: &ScenePack<'_>) -> Scenario {
         seed: 0,
         instances: (0..n).map(|v| Instance::replay(v, 0, 0)).collect(),
         info: vec![InstanceInfo::default(); n as usize],
+        source_exposure: true,
     }
 }
 

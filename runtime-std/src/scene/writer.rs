@@ -7,12 +7,15 @@
 //! for `i8`); the per-frame weight is `w_k = round(c_k · β_k · 2^S)`
 //! (`S` = 15 or 7), saturated to `i16`, so the core's `round(w_k · b / 2^S)`
 //! gives back `c_k · b_k`. Trajectory `p`, `q` round to Q15.16, `r` to Q1.30.
+//! Window corrections round to Q7.8 pixels and exposure gains to Q2.13,
+//! both saturated to `i16` (gains at 0 from below).
 
 use crate::scene::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
 use lanesprite_core::pack::{
-    FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
-    VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
+    CORRECTION_BITS, FLAG_EXPOSURE, FLAG_OCCLUSION, HEADER_BYTES, MAGIC, MAX_COMPONENTS,
+    MAX_VERTICES, NAME_BYTES, VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_CORRECTIONS,
+    VFLAG_SHADOW,
 };
 use std::fmt;
 
@@ -129,6 +132,21 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     } else {
         0
     };
+    let exposure = if model.exposure.is_empty() {
+        0
+    } else {
+        if model.exposure.len() != model.source_frames as usize {
+            return Err(scene_err(
+                "exposure track length differs from the input's frames",
+            ));
+        }
+        let off = out.len();
+        for &g in &model.exposure {
+            let q = (g as f64 * 8192.0).round().clamp(0.0, i16::MAX as f64) as i16;
+            out.extend_from_slice(&q.to_le_bytes());
+        }
+        off
+    };
     let table = out.len();
     out.resize(table + 8 * model.vehicles.len(), 0);
     for (i, v) in model.vehicles.iter().enumerate() {
@@ -160,7 +178,7 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         FLAG_OCCLUSION
     } else {
         0
-    };
+    } | if exposure != 0 { FLAG_EXPOSURE } else { 0 };
     h[22..24].copy_from_slice(&(model.vehicles.len() as u16).to_le_bytes());
     h[24..28].copy_from_slice(&model.fps.0.to_le_bytes());
     h[28..32].copy_from_slice(&model.fps.1.to_le_bytes());
@@ -168,6 +186,7 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     h[36..40].copy_from_slice(&(background as u32).to_le_bytes());
     h[40..44].copy_from_slice(&(occlusion as u32).to_le_bytes());
     h[44..48].copy_from_slice(&(table as u32).to_le_bytes());
+    h[48..52].copy_from_slice(&(exposure as u32).to_le_bytes());
     let mut crc = Crc32::new();
     crc.update(&out);
     let sum = crc.finish();
@@ -209,6 +228,11 @@ fn vehicle_record(
     if v.eigenvalues.len() != k {
         return Err(shape("eigenvalue count differs from the component count"));
     }
+    if !v.corrections.is_empty() && v.corrections.len() != v.coeffs.len() {
+        return Err(shape(
+            "correction track length differs from the coefficient track's",
+        ));
+    }
     let units: Vec<f64> = (0..n).map(|e| unit(v.kind(layout, e))).collect();
     let (qmax, shift) = match precision {
         Precision::I16 => (32767.0, 15),
@@ -227,6 +251,9 @@ fn vehicle_record(
     }
     if precision == Precision::I8 {
         flags |= VFLAG_BASIS_I8;
+    }
+    if !v.corrections.is_empty() {
+        flags |= VFLAG_CORRECTIONS;
     }
     r[32..34].copy_from_slice(&flags.to_le_bytes());
     r[36..40].copy_from_slice(&(v.t_ref as i32).to_le_bytes());
@@ -292,6 +319,12 @@ fn vehicle_record(
     for c in &v.coeffs {
         for (kk, &ck) in c.iter().enumerate() {
             r.extend_from_slice(&sat16(ck as f64 * scales[kk] * gain).to_le_bytes());
+        }
+    }
+    let unit = (1u32 << CORRECTION_BITS) as f64;
+    for c in &v.corrections {
+        for &x in c {
+            r.extend_from_slice(&sat16(x as f64 * unit).to_le_bytes());
         }
     }
     Ok(r)
