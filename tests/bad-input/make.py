@@ -38,13 +38,13 @@ put("packs/header-only.lspk", toy[:40])
 flip = bytearray(toy)
 flip[len(toy) // 2] ^= 0x10
 put("packs/bit-flipped.lspk", bytes(flip))
-put("packs/wrong-version.lspk", patched("<H", 4, 2))
+put("packs/wrong-version.lspk", patched("<H", 4, 3))
 put("packs/bad-magic.lspk", b"LSPX" + toy[4:])
 put("packs/oversized-frame.lspk", patched("<H", 16, 9000))
 put("packs/too-many-vehicles.lspk", patched("<H", 22, 2000))
 table = struct.unpack_from("<I", toy, 44)[0]
 rec = struct.unpack_from("<I", toy, table)[0]
-put("packs/too-many-components.lspk", patched("<H", rec + 30, 100))
+put("packs/too-many-components.lspk", patched("<H", rec + 30, 1000))
 put("packs/appended-garbage.lspk", toy + b"\0" * 16)
 put("packs/not-a-pack.lspk", b"P5\n8 6\n255\n" + bytes(48))
 
