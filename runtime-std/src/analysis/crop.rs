@@ -96,6 +96,20 @@ impl Crop {
         let (wx, fx, nx) = taps(sx);
         let (wy, fy, ny) = taps(sy);
         let mut acc = 0.0;
+        // Every tap inside the crop (and so the plane): no clamping.
+        let (cx, cy) = (fx - self.x0 as i64, fy - self.y0 as i64);
+        if cx >= 0 && cy >= 0 && cx as usize + nx <= self.w && cy as usize + ny <= self.h {
+            let (cx, cy) = (cx as usize, cy as usize);
+            for j in 0..ny {
+                let row = &self.data[(cy + j) * self.w + cx..][..nx];
+                let mut r = 0.0;
+                for i in 0..nx {
+                    r += wx[i] * row[i] as f64;
+                }
+                acc += wy[j] * r;
+            }
+            return acc;
+        }
         for j in 0..ny {
             let mut row = 0.0;
             for i in 0..nx {
@@ -266,19 +280,29 @@ pub fn blur_out(img: &mut [f32], alpha: &[f32], w: usize, h: usize) {
     }
 }
 
+/// Box blur of radius `r` (the sum over the `(2r+1)²` square inside the
+/// map, divided by its full size), by running sums: `O(w·h)` whatever `r`.
 fn box_blur(v: &[f64], w: usize, h: usize, r: usize) -> Vec<f64> {
+    let norm = (2 * r + 1) as f64;
     let mut tmp = vec![0.0; v.len()];
+    let mut pre = vec![0.0; w.max(h) + 1];
     for y in 0..h {
         for x in 0..w {
+            pre[x + 1] = pre[x] + v[y * w + x];
+        }
+        for x in 0..w {
             let (a, b) = (x.saturating_sub(r), (x + r + 1).min(w));
-            tmp[y * w + x] = v[y * w + a..y * w + b].iter().sum::<f64>() / (2 * r + 1) as f64;
+            tmp[y * w + x] = (pre[b] - pre[a]) / norm;
         }
     }
     let mut out = vec![0.0; v.len()];
-    for y in 0..h {
-        let (a, b) = (y.saturating_sub(r), (y + r + 1).min(h));
-        for x in 0..w {
-            out[y * w + x] = (a..b).map(|yy| tmp[yy * w + x]).sum::<f64>() / (2 * r + 1) as f64;
+    for x in 0..w {
+        for y in 0..h {
+            pre[y + 1] = pre[y] + tmp[y * w + x];
+        }
+        for y in 0..h {
+            let (a, b) = (y.saturating_sub(r), (y + r + 1).min(h));
+            out[y * w + x] = (pre[b] - pre[a]) / norm;
         }
     }
     out

@@ -81,12 +81,20 @@ pub fn register(frames: &[RegFrame<'_>], params: RegParams) -> Vec<[f64; 4]> {
             .zip(&delta)
             .map(|(f, d)| Grid::sample(f, *d, gw, gh))
             .collect();
+        // Running sums over the frames: a neighbourhood's sum is a difference.
+        let mut sums = vec![vec![0f64; gw * gh]; n + 1];
+        for (i, g) in grids.iter().enumerate() {
+            let (done, next) = sums.split_at_mut(i + 1);
+            for ((s, &p), &v) in next[0].iter_mut().zip(&done[i]).zip(&g.value) {
+                *s = p + v;
+            }
+        }
         let mut next = delta.clone();
         for j in 0..n {
             let lo = j.saturating_sub(params.radius);
             let hi = (j + params.radius + 1).min(n);
-            let others: Vec<&Grid> = (lo..hi).filter(|&i| i != j).map(|i| &grids[i]).collect();
-            if others.is_empty() {
+            let count = (hi - lo - 1) as f64;
+            if count <= 0.0 {
                 continue;
             }
             let g = &grids[j];
@@ -102,8 +110,7 @@ pub fn register(frames: &[RegFrame<'_>], params: RegParams) -> Vec<[f64; 4]> {
                         continue;
                     }
                     let u = (x as f64 + 0.5) / gw as f64;
-                    let r: f64 =
-                        others.iter().map(|o| o.value[i]).sum::<f64>() / others.len() as f64;
+                    let r: f64 = (sums[hi][i] - sums[lo][i] - g.value[i]) / count;
                     let (ix, iy, l) = (g.dx[i], g.dy[i], g.value[i]);
                     let jac = Vector6::new(ix * (1.0 - u), iy * (1.0 - v), ix * u, iy * v, l, 1.0);
                     let res = r - l;
@@ -167,8 +174,14 @@ impl Grid {
             for x in 0..gw {
                 let px = win[0] + (x as f64 + 0.5) * (win[2] - win[0]) / gw as f64;
                 g.value.push((f.luma)(px, py));
-                g.dx.push(((f.luma)(px + 0.5, py) - (f.luma)(px - 0.5, py)) / 1.0);
-                g.dy.push(((f.luma)(px, py + 0.5) - (f.luma)(px, py - 0.5)) / 1.0);
+                // The gradient only where this frame's alignment looks.
+                if f.weight[y * gw + x] > 0.0 {
+                    g.dx.push((f.luma)(px + 0.5, py) - (f.luma)(px - 0.5, py));
+                    g.dy.push((f.luma)(px, py + 0.5) - (f.luma)(px, py - 0.5));
+                } else {
+                    g.dx.push(0.0);
+                    g.dy.push(0.0);
+                }
             }
         }
         g

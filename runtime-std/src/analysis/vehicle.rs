@@ -396,13 +396,20 @@ fn pca_weights(
 
 /// The registration's corrections ([`register`]) of the frames `fit`
 /// (indices into `t.crops`): each frame's luma against its neighbours', over
-/// the body (the polygon grown by two grid samples, where the edges are).
+/// the body (the polygon grown by two grid samples, where the edges are), on
+/// the common grid or, when that is large, one of at most [`REG_GRID`]
+/// samples a side (a few thousand samples pin four edges down as well).
 fn register_windows(
     t: &Track,
     fit: &[usize],
     timed: &TimedPolygons,
     (cw, ch): (usize, usize),
 ) -> Vec<[f64; 4]> {
+    let s = (REG_GRID as f64 / cw.max(ch) as f64).min(1.0);
+    let (cw, ch) = (
+        ((cw as f64 * s).round() as usize).max(4),
+        ((ch as f64 * s).round() as usize).max(4),
+    );
     let lumas: Vec<Box<dyn Fn(f64, f64) -> f64 + '_>> = fit
         .iter()
         .map(|&i| {
@@ -442,6 +449,9 @@ fn register_windows(
         },
     )
 }
+
+/// Largest side of the grid [`register_windows`] aligns on.
+const REG_GRID: usize = 64;
 
 /// The corrections over the whole track (`len` frames from `first`): as
 /// registered on the PCA frames `frames` (ascending), linear between them,
