@@ -192,6 +192,7 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
         instances: Vec::new(),
         info: Vec::new(),
         traffic: None,
+        source_exposure: false,
     };
     for ri in &raw.instance {
         let inst = compile_instance(&cx, ri, lanes.as_deref())?;
