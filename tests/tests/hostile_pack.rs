@@ -5,6 +5,7 @@
 use lanesprite::io::Layout;
 use lanesprite::scene::writer::Precision;
 use lanesprite_core::checksum::crc32;
+use lanesprite_core::pack::layout::{header as hd, table as tb, vehicle as vh};
 use lanesprite_core::pack::{PackError, ScenePack};
 use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
 use lanesprite_testkit::toy::toy_scene;
@@ -24,9 +25,9 @@ fn small_pack() -> Vec<u8> {
 }
 
 fn reseal(bytes: &mut [u8]) {
-    bytes[12..16].fill(0);
+    bytes[hd::CRC..hd::CRC + 4].fill(0);
     let c = crc32(bytes);
-    bytes[12..16].copy_from_slice(&c.to_le_bytes());
+    bytes[hd::CRC..hd::CRC + 4].copy_from_slice(&c.to_le_bytes());
 }
 
 /// Parse, and render one frame of whatever parses.
@@ -56,7 +57,8 @@ fn new_fields_are_checked() {
     let bytes = small_pack();
     let pack = ScenePack::parse(&bytes).unwrap();
     assert!(pack.exposure(0).is_some() && pack.vehicle(0).unwrap().has_corrections());
-    let exp = u32::from_le_bytes(bytes[48..52].try_into().unwrap()) as usize;
+    let exp =
+        u32::from_le_bytes(bytes[hd::EXPOSURE..hd::EXPOSURE + 4].try_into().unwrap()) as usize;
     let mut neg = bytes.clone();
     neg[exp + 3] = 0x80;
     reseal(&mut neg);
@@ -68,7 +70,7 @@ fn new_fields_are_checked() {
         })
     ));
     let mut unflagged = bytes.clone();
-    unflagged[21] &= !lanesprite_core::pack::FLAG_EXPOSURE;
+    unflagged[hd::FLAGS] &= !lanesprite_core::pack::FLAG_EXPOSURE;
     reseal(&mut unflagged);
     assert!(matches!(
         ScenePack::parse(&unflagged),
@@ -77,10 +79,11 @@ fn new_fields_are_checked() {
             ..
         })
     ));
-    let table = u32::from_le_bytes(bytes[44..48].try_into().unwrap()) as usize;
-    let rec = u32::from_le_bytes(bytes[table..table + 4].try_into().unwrap()) as usize;
+    let table = u32::from_le_bytes(bytes[hd::TABLE..hd::TABLE + 4].try_into().unwrap()) as usize;
+    let rec = table + tb::RECORD;
+    let rec = u32::from_le_bytes(bytes[rec..rec + 4].try_into().unwrap()) as usize;
     let mut flag = bytes.clone();
-    flag[rec + 32] |= 8;
+    flag[rec + vh::FLAGS] |= 8;
     reseal(&mut flag);
     assert!(matches!(
         ScenePack::parse(&flag),
@@ -91,7 +94,7 @@ fn new_fields_are_checked() {
     ));
     // Corrections flagged off: the record is 8 bytes a track frame too long.
     let mut off = bytes.clone();
-    off[rec + 32] &= !(lanesprite_core::pack::VFLAG_CORRECTIONS as u8);
+    off[rec + vh::FLAGS] &= !(lanesprite_core::pack::VFLAG_CORRECTIONS as u8);
     reseal(&mut off);
     assert!(matches!(
         ScenePack::parse(&off),
@@ -213,8 +216,9 @@ fn absurd_fields_are_named() {
         }
     ));
     // The first vehicle record: absurd common size and component count.
-    let table = u32::from_le_bytes(bytes[44..48].try_into().unwrap()) as usize;
-    let rec = u32::from_le_bytes(bytes[table..table + 4].try_into().unwrap()) as usize;
+    let table = u32::from_le_bytes(bytes[hd::TABLE..hd::TABLE + 4].try_into().unwrap()) as usize;
+    let rec = table + tb::RECORD;
+    let rec = u32::from_le_bytes(bytes[rec..rec + 4].try_into().unwrap()) as usize;
     assert!(matches!(
         set(rec + 24, &u16::MAX.to_le_bytes()),
         PackError::TooLarge {

@@ -5,6 +5,7 @@
 use lanesprite::io::Layout;
 use lanesprite::scene::road::{LaneModel, RoadModel};
 use lanesprite::scene::writer::Precision;
+use lanesprite_core::pack::layout::header as hd;
 use lanesprite_core::pack::{PackError, ScenePack};
 use lanesprite_testkit::{pack_of, toy::toy_scene};
 
@@ -74,7 +75,7 @@ fn a_corrupt_road_section_is_refused_with_its_field() {
     );
     m.road = Some(road());
     let bytes = pack_of(&m, Precision::I16);
-    let off = u32::from_le_bytes(bytes[48..52].try_into().unwrap()) as usize;
+    let off = u32::from_le_bytes(bytes[hd::ROAD..hd::ROAD + 4].try_into().unwrap()) as usize;
     // Lane count 0, then a non-finite lane width; the CRC is fixed up so
     // the road check itself must catch them.
     for (at, value, field) in [
@@ -91,7 +92,7 @@ fn a_corrupt_road_section_is_refused_with_its_field() {
     }
     // A road flag on a version 1 pack.
     let mut b = bytes.clone();
-    b[4] = 1;
+    b[hd::VERSION] = 1;
     fix_crc(&mut b);
     assert!(matches!(
         ScenePack::parse(&b),
