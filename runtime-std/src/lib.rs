@@ -23,7 +23,8 @@
 //!   renderer.
 //! - [`cli`]: arguments, printing and exit statuses only.
 //! - [`fixed`]: the Q formats that cross into the core, typed.
-//! - [`text`]: one-line messages and line numbers of spans.
+//! - [`text`]: one-line, terminal-safe messages and line numbers of spans.
+//! - [`interrupt`]: termination signals: stop cleanly, remove temporaries.
 //!
 //! Test scenes (the synthetic scene, the toy pack, the bench scenes) live in
 //! the `lanesprite-testkit` crate, not here.
@@ -34,6 +35,7 @@ pub mod analysis;
 pub mod annotation;
 pub mod cli;
 pub mod fixed;
+pub mod interrupt;
 pub mod io;
 pub mod limits;
 pub mod measure;

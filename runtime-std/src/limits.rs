@@ -13,6 +13,14 @@
 //! | keys per vehicle | [`MAX_KEYS`] | `annotation::load` |
 //! | mask vertices per key | [`MAX_MASK_VERTICES`] | `annotation::load` |
 //! | LabelMe files in a folder | [`MAX_LABELME_FILES`] | `annotation::load` |
+//! | key windows | at most the frame's own width/height beyond its edges ([`MAX_WINDOW_MARGIN`]), \|coordinate\| ≤ [`MAX_COORDINATE`] | `annotation::load`, `check_against_video` |
+//! | vehicle names | 1 to 24 bytes, no control character | `annotation::load` |
+//! | scenario file | [`MAX_SCENARIO_BYTES`] (4 MiB), from `stat` (and a cut-off read, for `/dev/zero`) | `scenario::load` |
+//! | scenario length | [`MAX_SCENARIO_FRAMES`] | `scenario::parse` |
+//! | vehicles on screen at once | `lanesprite_core::render::MAX_INSTANCES` (256), from the scenario before rendering | `scenario::parse` |
+//! | frame rates (packs, scenarios, videos, `--fps`) | [`MIN_FPS`] to [`MAX_FPS`] | [`check_fps`] |
+//! | one trigger line | [`MAX_TRIGGER_LINE`] bytes | `runtime::pacing::Trigger` |
+//! | output size of a file or folder render | the target file system's free space, from the scenario's length before the first frame | `cli::render` |
 
 use std::fmt;
 use std::io::{self, Read};
@@ -33,6 +41,62 @@ pub const MAX_LABELME_FILES: usize = 100_000;
 /// Most frames of an analysed video: frame numbers must stay inside the
 /// pack's range (`lanesprite_core::pack::MAX_FRAME_NUMBER`).
 pub const MAX_VIDEO_FRAMES: usize = lanesprite_core::pack::MAX_FRAME_NUMBER as usize;
+
+/// Largest scenario file read.
+pub const MAX_SCENARIO_BYTES: u64 = 4 << 20;
+/// Longest scenario (output frames): four billion frames, over four years at
+/// 30 fps; longer runs use `--loop`. Generated traffic is produced frame by
+/// frame, but the generators fix vehicle ids by counting each lane's
+/// vehicles once before the first frame: about a second per 10^9 frames.
+pub const MAX_SCENARIO_FRAMES: u64 = u32::MAX as u64;
+/// Longest line of a trigger input (one frame per line).
+pub const MAX_TRIGGER_LINE: usize = 4096;
+/// How far beyond the frame's edges a key window may reach, as a multiple of
+/// the frame's own width (x) and height (y): vehicles enter and leave at
+/// the edges, but a window kilometres outside is a typo that would cost
+/// gigabytes of crops.
+pub const MAX_WINDOW_MARGIN: f64 = 1.0;
+/// Largest absolute key window or mask coordinate, pixels, checked before
+/// the video is known (three times the largest frame).
+pub const MAX_COORDINATE: f64 = 3.0 * crate::io::MAX_DIMENSION as f64;
+/// Slowest frame rate accepted anywhere, `(num, den)`: one frame an hour
+/// (real-time pacing then sleeps an hour a frame, not 136 years).
+pub const MIN_FPS: (u32, u32) = (1, 3600);
+/// Fastest frame rate accepted anywhere, frames per second.
+pub const MAX_FPS: u32 = 1000;
+
+/// A frame rate outside [`MIN_FPS`]..=[`MAX_FPS`] (or with a zero term).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FpsOutOfRange {
+    /// The rate as given, `(num, den)`.
+    pub fps: (u32, u32),
+}
+
+impl fmt::Display for FpsOutOfRange {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "frame rate {}/{} is outside {}/{} to {MAX_FPS} frames per second",
+            self.fps.0, self.fps.1, MIN_FPS.0, MIN_FPS.1
+        )
+    }
+}
+
+impl std::error::Error for FpsOutOfRange {}
+
+/// `Err` unless `fps = (num, den)` lies within [`MIN_FPS`]..=[`MAX_FPS`].
+pub fn check_fps(fps: (u32, u32)) -> Result<(), FpsOutOfRange> {
+    let (n, d) = (u64::from(fps.0), u64::from(fps.1));
+    let ok = n > 0
+        && d > 0
+        && n * u64::from(MIN_FPS.1) >= d * u64::from(MIN_FPS.0)
+        && n <= d * u64::from(MAX_FPS);
+    if ok {
+        Ok(())
+    } else {
+        Err(FpsOutOfRange { fps })
+    }
+}
 
 /// A declared size over a limit.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -116,6 +180,36 @@ pub fn read_pack_file(path: &Path) -> io::Result<Vec<u8>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn frame_rates_out_of_range_are_refused() {
+        for ok in [(25, 1), (30000, 1001), (1, 3600), (1000, 1), (2000, 2)] {
+            assert!(check_fps(ok).is_ok(), "{ok:?}");
+        }
+        for bad in [
+            (1, u32::MAX),
+            (0, 1),
+            (1, 0),
+            (1001, 1),
+            (1, 3601),
+            (u32::MAX, 1),
+        ] {
+            let e = check_fps(bad).unwrap_err();
+            assert!(e.to_string().contains("outside 1/3600 to 1000"), "{e}");
+        }
+    }
+
+    #[test]
+    fn an_endless_file_is_cut_off_at_the_limit() {
+        // /dev/zero declares no size; the read stops one byte past the limit.
+        let e = read_file_limited(Path::new("/dev/zero"), 1000, "TINY").unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::InvalidData);
+        assert!(
+            e.to_string()
+                .contains("1001 exceeds the limit of 1000 (TINY)"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn oversized_files_are_refused_from_their_size() {

@@ -25,7 +25,25 @@ fn main() -> ExitCode {
         eprintln!("lanesprite: internal error: {msg}{at}");
     }));
     let cli = Cli::parse();
-    match std::panic::catch_unwind(|| run(cli)) {
+    if let Err(e) = lanesprite::interrupt::install() {
+        eprintln!("lanesprite: cannot install the signal handlers: {e}");
+        return ExitCode::from(1);
+    }
+    let result = std::panic::catch_unwind(|| run(cli));
+    // Stopped by a termination signal: report (when the command has not)
+    // and end by that signal.
+    if let Some(sig) = lanesprite::interrupt::requested() {
+        match &result {
+            Ok(Err(e)) => eprintln!("lanesprite: {e}"),
+            Ok(Ok(())) => {}
+            Err(_) => eprintln!(
+                "lanesprite: stopped by {}",
+                lanesprite::interrupt::name(sig)
+            ),
+        }
+        lanesprite::interrupt::die(sig);
+    }
+    match result {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(e)) => {
             eprintln!("lanesprite: {e}");

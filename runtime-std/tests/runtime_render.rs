@@ -209,13 +209,30 @@ fn base_clip_is_composited_and_must_match_the_pack() {
         base.to_str().expect("utf8"),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    // Composited onto a 30-frame base: the run ends with the base.
+    // A 30-frame base under the 240-frame scenario is refused up front,
+    // not silently cut short.
     let out = dir.path().join("out.y4m");
     let o = render(&[
         "--scenario",
         example("normal").to_str().expect("utf8"),
         "--base",
         base.to_str().expect("utf8"),
+        "-o",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_bad(
+        &o,
+        &["base.y4m", "the base has 30 frames, the run needs 240"],
+    );
+    assert!(!out.exists());
+    // As long as the base, it composites.
+    let o = render(&[
+        "--scenario",
+        example("normal").to_str().expect("utf8"),
+        "--base",
+        base.to_str().expect("utf8"),
+        "--frames",
+        "30",
         "-o",
         out.to_str().expect("utf8"),
     ]);

@@ -37,6 +37,16 @@ pub enum AnalyzeError {
     },
     /// The video is empty.
     EmptyVideo(PathBuf),
+    /// A termination signal stopped the analysis (nothing was written).
+    Interrupted,
+    /// A buffer the analysis needs could not be allocated (a memory limit,
+    /// `ulimit -v`): a clean failure, exit status 1.
+    OutOfMemory {
+        /// What the buffer is for.
+        what: &'static str,
+        /// Bytes asked for.
+        bytes: usize,
+    },
 }
 
 impl fmt::Display for AnalyzeError {
@@ -54,6 +64,12 @@ impl fmt::Display for AnalyzeError {
             ),
             AnalyzeError::OcclusionMap { file, fault } => write!(f, "{}: {fault}", file.display()),
             AnalyzeError::EmptyVideo(p) => write!(f, "{}: the video has no frames", p.display()),
+            AnalyzeError::Interrupted => write!(f, "stopped by a signal; nothing written"),
+            AnalyzeError::OutOfMemory { what, bytes } => write!(
+                f,
+                "out of memory: {} MB for {what} could not be allocated",
+                bytes.div_ceil(1 << 20)
+            ),
         }
     }
 }
@@ -65,6 +81,7 @@ impl AnalyzeError {
     pub fn is_bad_input(&self) -> bool {
         match self {
             AnalyzeError::Video(e) => e.is_bad_input(),
+            AnalyzeError::Interrupted | AnalyzeError::OutOfMemory { .. } => false,
             _ => true,
         }
     }

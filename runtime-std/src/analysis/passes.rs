@@ -31,6 +31,15 @@ pub struct WindowPass {
     pub threshold: Option<f64>,
 }
 
+/// `Err(Interrupted)` once a termination signal has asked us to stop
+/// (checked once per frame of each pass).
+pub(crate) fn stop_requested() -> Result<(), AnalyzeError> {
+    match crate::interrupt::requested() {
+        Some(_) => Err(AnalyzeError::Interrupted),
+        None => Ok(()),
+    }
+}
+
 /// Pass 1: the per-pixel temporal median of every plane of `input`.
 pub fn median_pass(
     input: &Path,
@@ -51,6 +60,8 @@ pub fn median_pass(
     };
     // Refused from the declared length before the first pass when known.
     too_many(info.frames.unwrap_or(0))?;
+    crate::limits::check_fps(info.fps)
+        .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
     progress.start("background (median)", info.frames.map(|n| n as u64));
     let mut medians: Vec<MedianBuilder> = (0..layout.planes())
         .map(|p| {
@@ -66,6 +77,7 @@ pub fn median_pass(
         .sum();
     let mut frames = 0usize;
     while let Some(f) = src.next_frame()? {
+        stop_requested()?;
         for (m, plane) in medians.iter_mut().zip(&f.planes) {
             m.push(plane)
                 .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
@@ -110,6 +122,7 @@ pub fn window_pass(
         .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
     let mut f = 0i64;
     while let Some(frame) = src.next_frame()? {
+        stop_requested()?;
         if frame.width != w || frame.height != h || frame.layout != layout {
             return Err(AnalyzeError::Video(VideoError::malformed(
                 input,

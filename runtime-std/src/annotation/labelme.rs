@@ -32,12 +32,24 @@ fn frame_digits(name: &str) -> Option<u32> {
     stem[start..end].parse().ok()
 }
 
-/// Line of the first `"label": "<name>"` in a JSON text, if any.
-fn label_line(text: &str, name: &str) -> Option<usize> {
-    let quoted = serde_json::to_string(name).ok()?;
-    text.lines()
-        .position(|l| l.contains("\"label\"") && l.contains(&quoted))
-        .map(|i| i + 1)
+/// Line of the first `"label": "<name>"` of every label in a JSON text, in
+/// one pass over it (linear time, however many shapes and labels).
+fn label_lines(text: &str) -> HashMap<String, usize> {
+    let mut first = HashMap::new();
+    for (i, line) in text.lines().enumerate() {
+        let mut rest = line;
+        while let Some(k) = rest.find("\"label\"") {
+            rest = &rest[k + "\"label\"".len()..];
+            let Some(v) = rest.trim_start().strip_prefix(':') else {
+                continue;
+            };
+            let mut strings = serde_json::Deserializer::from_str(v).into_iter::<String>();
+            if let Some(Ok(label)) = strings.next() {
+                first.entry(label).or_insert(i + 1);
+            }
+        }
+    }
+    first
 }
 
 /// Per label in one LabelMe file: (label, rectangle, polygon).
@@ -120,17 +132,14 @@ fn labelme_texts(
     let mut index: HashMap<String, usize> = HashMap::new();
     for e in &entries {
         // Per label in this file: (rectangle, polygon), and where each label
-        // is first written (looked up once per label: a file with many
-        // shapes must not be rescanned per shape).
+        // is first written (one pass over the file for all labels).
         let mut found: Vec<Found> = Vec::new();
         let mut slots: HashMap<&str, usize> = HashMap::new();
-        let mut lines: HashMap<&str, Option<usize>> = HashMap::new();
+        let lines = label_lines(&e.text);
         let mut new_labels = 0usize;
         for shape in &e.doc.shapes {
             let label = shape.label.as_str();
-            let line = *lines
-                .entry(label)
-                .or_insert_with(|| label_line(&e.text, label));
+            let line = lines.get(label).copied();
             let at = Location {
                 file: e.file.clone(),
                 line,
@@ -216,7 +225,7 @@ fn labelme_texts(
             });
             map.vehicles[vi].keys.push(Location {
                 file: e.file.clone(),
-                line: lines.get(label.as_str()).copied().flatten(),
+                line: lines.get(label.as_str()).copied(),
             });
         }
     }

@@ -15,7 +15,11 @@
 //! ]
 //! ```
 //!
-//! - `name`: non-empty, unique in the file; scenarios refer to it.
+//! - `name`: unique in the file; scenarios refer to it and the labels CSV
+//!   carries it. 1 to [`NAME_BYTES`] (24) bytes of UTF-8 with no control
+//!   character (no tab, newline, ESC, DEL or C1 control); any other
+//!   character is allowed, spaces, commas and quotes included (the labels
+//!   CSV quotes them, see `runtime::labels`).
 //! - `keys`: at least three key windows, each at a different frame. Their
 //!   order in the file does not matter; [`load`] returns them sorted by frame.
 //! - `frame`: 0-based index in decode order (frame 0 is the first decoded
@@ -67,6 +71,8 @@ pub use labelme::from_labelme_strs;
 mod tests;
 mod toml_format;
 mod validate;
+
+pub use lanesprite_core::pack::NAME_BYTES;
 
 /// The minimum number of key windows per vehicle.
 pub const MIN_KEYS: usize = 3;
@@ -160,6 +166,19 @@ pub enum Fault {
     /// The name is empty.
     #[error("empty name")]
     EmptyName,
+    /// The name holds a control character (it would break the labels CSV
+    /// or reach a terminal as an escape sequence).
+    #[error("name holds a control character ({}); names are 1 to {NAME_BYTES} bytes of printable UTF-8", .character.escape_unicode())]
+    ControlInName {
+        /// The first control character.
+        character: char,
+    },
+    /// The name is longer than a pack stores.
+    #[error("name is {bytes} bytes long; names are 1 to {NAME_BYTES} bytes of printable UTF-8")]
+    NameTooLong {
+        /// Its length in bytes.
+        bytes: usize,
+    },
     /// A mask with fewer than three vertices.
     #[error("key at frame {frame}: mask has {count} vertices (need at least 3)")]
     MaskTooFewVertices {
@@ -190,6 +209,31 @@ pub enum Fault {
         frame: u32,
         /// Number of frames in the video.
         frames: usize,
+    },
+    /// A window or mask coordinate beyond
+    /// [`MAX_COORDINATE`](crate::limits::MAX_COORDINATE) in magnitude.
+    #[error(
+        "key at frame {frame}: coordinate {value} is beyond ±{} px (MAX_COORDINATE)",
+        crate::limits::MAX_COORDINATE
+    )]
+    CoordinateTooLarge {
+        /// The key's frame.
+        frame: u32,
+        /// The coordinate.
+        value: f64,
+    },
+    /// A window reaching further beyond the frame's edges than the frame's
+    /// own size ([`MAX_WINDOW_MARGIN`](crate::limits::MAX_WINDOW_MARGIN)).
+    #[error("key at frame {frame}: window {} reaches more than the frame's own size beyond the {width}x{height} frame (MAX_WINDOW_MARGIN)", fmt_window(.window))]
+    WindowFarOutside {
+        /// The key's frame.
+        frame: u32,
+        /// The window.
+        window: [f64; 4],
+        /// Frame width.
+        width: usize,
+        /// Frame height.
+        height: usize,
     },
     /// A window that does not overlap the frame at all.
     #[error("key at frame {frame}: window {} lies entirely outside the {width}x{height} frame", fmt_window(.window))]
@@ -244,7 +288,7 @@ pub enum AnnotationError {
         at: Location,
     },
     /// A vehicle's annotation is invalid.
-    #[error("{at}vehicle \"{vehicle}\": {fault}")]
+    #[error("{at}vehicle \"{}\": {fault}", crate::text::shown(.vehicle))]
     Invalid {
         /// Where.
         at: Location,

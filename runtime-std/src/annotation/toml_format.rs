@@ -2,7 +2,7 @@
 //! key and vertex for error messages) and writing it back.
 
 use super::*;
-use crate::text::line_of;
+use crate::text::LineIndex;
 use ::toml::Spanned;
 use serde::Deserialize;
 
@@ -33,9 +33,12 @@ pub(super) fn parse_toml(
     text: &str,
     file: &Path,
 ) -> Result<(Annotations, SourceMap), AnnotationError> {
+    // One index for every span: a file with a million vertices is not
+    // scanned a million times.
+    let lines = LineIndex::new(text);
     let at = |pos: Option<usize>| Location {
         file: file.to_path_buf(),
-        line: pos.map(|p| line_of(text, p)),
+        line: pos.map(|p| lines.line(p)),
     };
     let raw: RawFile = ::toml::from_str(text).map_err(|e| AnnotationError::Parse {
         at: at(e.span().map(|s| s.start)),

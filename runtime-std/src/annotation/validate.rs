@@ -42,6 +42,17 @@ impl Annotations {
             if v.name.trim().is_empty() {
                 return Err(invalid(v_at, Fault::EmptyName));
             }
+            if let Some(c) = v.name.chars().find(|c| c.is_control()) {
+                return Err(invalid(v_at, Fault::ControlInName { character: c }));
+            }
+            if v.name.len() > NAME_BYTES {
+                return Err(invalid(
+                    v_at,
+                    Fault::NameTooLong {
+                        bytes: v.name.len(),
+                    },
+                ));
+            }
             if let Some(first) = seen.get(v.name.as_str()) {
                 return Err(invalid(v_at, Fault::DuplicateName { first: *first }));
             }
@@ -80,6 +91,10 @@ impl Annotations {
                 if w[2] <= w[0] || w[3] <= w[1] {
                     return Err(invalid(k_at, Fault::EmptyWindow { frame, window: w }));
                 }
+                let huge = |c: f64| c.abs() > limits::MAX_COORDINATE;
+                if let Some(&value) = w.iter().find(|&&c| huge(c)) {
+                    return Err(invalid(k_at, Fault::CoordinateTooLarge { frame, value }));
+                }
                 let Some(mask) = &k.mask else { continue };
                 too_large(
                     k_at.clone(),
@@ -107,6 +122,9 @@ impl Annotations {
                     if !p[0].is_finite() || !p[1].is_finite() {
                         return Err(invalid(p_at, Fault::NotFinite { frame }));
                     }
+                    if let Some(&value) = p.iter().find(|&&c| huge(c)) {
+                        return Err(invalid(p_at, Fault::CoordinateTooLarge { frame, value }));
+                    }
                     let dx = (w[0] - p[0]).max(p[0] - w[2]);
                     let dy = (w[1] - p[1]).max(p[1] - w[3]);
                     let distance = dx.max(dy);
@@ -129,7 +147,8 @@ impl Annotations {
 
     /// Checks the keys against a video of `frames` frames of
     /// `width` x `height`: no key frame past the end, no window entirely
-    /// outside the frame (partly outside is fine).
+    /// outside the frame (partly outside is fine, by at most the frame's own
+    /// size: [`MAX_WINDOW_MARGIN`](crate::limits::MAX_WINDOW_MARGIN)).
     pub fn check_against_video(
         &self,
         frames: usize,
@@ -157,14 +176,28 @@ impl Annotations {
                     })
                 } else {
                     let w = k.window;
-                    let outside =
-                        w[2] <= 0.0 || w[3] <= 0.0 || w[0] >= width as f64 || w[1] >= height as f64;
-                    outside.then_some(Fault::WindowOutsideFrame {
-                        frame: k.frame,
-                        window: w,
-                        width,
-                        height,
-                    })
+                    let (fw, fh) = (width as f64, height as f64);
+                    let outside = w[2] <= 0.0 || w[3] <= 0.0 || w[0] >= fw || w[1] >= fh;
+                    let (mx, my) = (
+                        limits::MAX_WINDOW_MARGIN * fw,
+                        limits::MAX_WINDOW_MARGIN * fh,
+                    );
+                    let far = w[0] < -mx || w[1] < -my || w[2] > fw + mx || w[3] > fh + my;
+                    if outside {
+                        Some(Fault::WindowOutsideFrame {
+                            frame: k.frame,
+                            window: w,
+                            width,
+                            height,
+                        })
+                    } else {
+                        far.then_some(Fault::WindowFarOutside {
+                            frame: k.frame,
+                            window: w,
+                            width,
+                            height,
+                        })
+                    }
                 };
                 if let Some(fault) = fault {
                     return Err(AnnotationError::Invalid {

@@ -4,7 +4,7 @@ use super::progress::Bars;
 use crate::analysis::ar::ArMethod;
 use crate::analysis::{analyze, AnalyzeOptions, FitKind};
 use crate::cli::error::CliError;
-use crate::io::{atomic_write, write_gray_png};
+use crate::io::{check_distinct, encode_gray_png, Named, Outputs};
 use crate::scene::writer::{pack_bytes, Precision};
 use clap::{Args, ValueEnum};
 use lanesprite_core::resample::Resample;
@@ -173,12 +173,25 @@ impl AnalyzeArgs {
                 lanesprite_core::pack::MAX_COMPONENTS
             )));
         }
-        if !(0.0..=1.0).contains(&self.energy) {
-            return Err(CliError::usage("--energy must be within 0..1"));
-        }
         if self.max_common < 4 || self.max_common > lanesprite_core::pack::MAX_COMMON_DIM {
             return Err(CliError::usage("--max-common must be within 4..1024"));
         }
+        if let Some(f) = fps {
+            crate::limits::check_fps(f).map_err(|e| CliError::usage(format!("--fps: {e}")))?;
+        }
+        let within = |name: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(CliError::usage(format!(
+                    "{name} {v}: must be within {lo}..{hi}"
+                )))
+            }
+        };
+        within("--energy", self.energy, 0.0, 1.0)?;
+        within("--feather", self.feather, 0.0, 0.5)?;
+        within("--static-fraction", self.static_fraction, 0.0, 1.0)?;
+        within("--static-threshold", self.static_threshold, 0.0, 255.0)?;
         Ok(AnalyzeOptions {
             levels: self.levels,
             energy: self.energy,
@@ -206,6 +219,38 @@ impl AnalyzeArgs {
 /// Run `analyze`.
 pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     let opts = args.options()?;
+    if args.input.as_os_str() == "-" {
+        return Err(CliError::usage(
+            "--input -: the analysis reads the video twice and stdin only once; \
+             save it to a file first (e.g. `cat > clip.y4m`) and analyse that",
+        ));
+    }
+    // Before anything is read: no output may be an input or the other
+    // output, and every output's folder must exist (its temporary is made
+    // now, so a missing folder is found before the analysis, not after).
+    let text = |p: &std::path::Path| p.to_string_lossy().into_owned();
+    let (input, annotations) = (text(&args.input), text(&args.annotations));
+    let occlusion_map = args.occlusion_map.as_deref().map(text);
+    let (output, save) = (text(&args.output), args.save_occlusion.as_deref().map(text));
+    let mut inputs = vec![
+        Named::new("--input", &input),
+        Named::new("--annotations", &annotations),
+    ];
+    if let Some(m) = &occlusion_map {
+        inputs.push(Named::new("--occlusion-map", m));
+    }
+    let mut outputs = vec![Named::new("--output", &output)];
+    if let Some(s) = &save {
+        outputs.push(Named::new("--save-occlusion", s));
+    }
+    check_distinct(&inputs, &outputs)?;
+    let mut outs = Outputs::default();
+    let pack_slot = outs.reserve(&args.output)?;
+    let occlusion_slot = match &args.save_occlusion {
+        Some(p) => Some(outs.reserve(p)?),
+        None => None,
+    };
+
     let started = Instant::now();
     let mut bars = Bars::default();
     let a = analyze(&args.input, &args.annotations, &opts, &mut bars)?;
@@ -218,15 +263,18 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     // Check what we wrote reads back before it replaces anything.
     lanesprite_core::pack::ScenePack::parse(&bytes)
         .map_err(|e| CliError::failure(format!("internal: pack does not parse: {e}")))?;
-    atomic_write(&args.output, |w: &mut dyn Write| w.write_all(&bytes))?;
-    if let Some(p) = &args.save_occlusion {
+    outs.fill(pack_slot, |w: &mut dyn Write| w.write_all(&bytes))?;
+    if let Some(slot) = occlusion_slot {
         let img: Vec<u8> = a
             .occlusion
             .iter()
             .map(|&s| if s { 255 } else { 0 })
             .collect();
-        write_gray_png(p, a.model.width, a.model.height, &img)?;
+        let (w, h) = (a.model.width, a.model.height);
+        outs.fill(slot, |out| encode_gray_png(out, w, h, &img))?;
     }
+    // Both written and fsynced before either replaces anything.
+    outs.commit()?;
 
     let m = &a.model;
     crate::say!(
@@ -259,7 +307,7 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     for (r, b) in a.vehicles.iter().zip(sizes) {
         crate::say!(
             "{:<14} {:>6} {:>6} {:>4} {:>8.5} {:>7} {:>8.2}px {:>8}",
-            r.name,
+            crate::text::shown(&r.name),
             r.used,
             r.extrapolated,
             r.k,

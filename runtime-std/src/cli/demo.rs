@@ -91,8 +91,7 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
     let t0 = Instant::now();
     let pack = ScenePack::parse(demo_pack_bytes())
         .map_err(|e| CliError::failure(format!("built-in scene pack: {e}")))?;
-    std::fs::create_dir_all(&args.output)
-        .map_err(|e| CliError::failure(format!("{}: {e}", args.output.display())))?;
+    crate::cli::inspect::output_folder(&args.output)?;
     let zoom = (640 / pack.width()).clamp(1, 4);
     let mut wrote = Vec::new();
     for (name, text) in SCENARIOS {

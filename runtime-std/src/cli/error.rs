@@ -12,6 +12,9 @@ pub struct CliError {
     pub code: u8,
     /// One line naming the file (when there is one) and the fault.
     pub message: String,
+    /// The termination signal that stopped the command, when one did: the
+    /// process then ends by that signal after printing `message`.
+    pub signal: Option<i32>,
 }
 
 impl CliError {
@@ -20,6 +23,7 @@ impl CliError {
         CliError {
             code: 2,
             message: one_line(&format!("{}: {fault}", file.as_ref().display())),
+            signal: None,
         }
     }
     /// Bad usage (no file to name): exit status 2.
@@ -27,6 +31,7 @@ impl CliError {
         CliError {
             code: 2,
             message: one_line(&fault.to_string()),
+            signal: None,
         }
     }
     /// Anything else (I/O failure, internal fault): exit status 1.
@@ -34,6 +39,29 @@ impl CliError {
         CliError {
             code: 1,
             message: one_line(&fault.to_string()),
+            signal: None,
+        }
+    }
+    /// Stopped by termination signal `sig`; `what` says what was kept.
+    pub fn interrupted(sig: i32, what: impl fmt::Display) -> CliError {
+        CliError {
+            code: (128 + sig).clamp(0, 255) as u8,
+            message: one_line(&format!("stopped by {}{what}", crate::interrupt::name(sig))),
+            signal: Some(sig),
+        }
+    }
+    /// `e`'s message with exit status 2 if `bad_input`, else 1 — or, when a
+    /// termination signal has been asked for, as stopped by it: an error
+    /// that follows a signal (an interrupted read, a refused commit) is
+    /// reported as the stop it is.
+    fn from_error(e: &dyn fmt::Display, bad_input: bool) -> CliError {
+        if let Some(sig) = crate::interrupt::requested() {
+            return CliError::interrupted(sig, "; nothing written");
+        }
+        CliError {
+            code: if bad_input { 2 } else { 1 },
+            message: one_line(&e.to_string()),
+            signal: None,
         }
     }
 }
@@ -48,31 +76,19 @@ impl std::error::Error for CliError {}
 
 impl From<crate::io::VideoError> for CliError {
     fn from(e: crate::io::VideoError) -> CliError {
-        let code = if e.is_bad_input() { 2 } else { 1 };
-        CliError {
-            code,
-            message: one_line(&e.to_string()),
-        }
+        CliError::from_error(&e, e.is_bad_input())
     }
 }
 
 impl From<crate::analysis::AnalyzeError> for CliError {
     fn from(e: crate::analysis::AnalyzeError) -> CliError {
-        let code = if e.is_bad_input() { 2 } else { 1 };
-        CliError {
-            code,
-            message: one_line(&e.to_string()),
-        }
+        CliError::from_error(&e, e.is_bad_input())
     }
 }
 
 impl From<crate::runtime::RuntimeError> for CliError {
     fn from(e: crate::runtime::RuntimeError) -> CliError {
-        let code = if e.is_bad_input() { 2 } else { 1 };
-        CliError {
-            code,
-            message: one_line(&e.to_string()),
-        }
+        CliError::from_error(&e, e.is_bad_input())
     }
 }
 
@@ -80,19 +96,19 @@ impl From<crate::io::PackFileError> for CliError {
     fn from(e: crate::io::PackFileError) -> CliError {
         // A pack that is missing, unreadable, too large or corrupt is the
         // input's fault.
-        CliError {
-            code: 2,
-            message: one_line(&e.to_string()),
-        }
+        CliError::from_error(&e, true)
     }
 }
 
 impl From<crate::scenario::LoadError> for CliError {
     fn from(e: crate::scenario::LoadError) -> CliError {
         // A missing, unreadable or broken scenario is the input's fault.
-        CliError {
-            code: 2,
-            message: one_line(&e.to_string()),
-        }
+        CliError::from_error(&e, true)
+    }
+}
+
+impl From<crate::io::AliasError> for CliError {
+    fn from(e: crate::io::AliasError) -> CliError {
+        CliError::usage(e)
     }
 }

@@ -4,6 +4,7 @@
 //! (the paper's Figures 3, 8 and 9).
 
 use crate::cli::error::CliError;
+use crate::io::Named;
 use crate::io::{convert, write_png, Frame, Layout};
 use clap::Args;
 use lanesprite_core::appearance::{reconstruct, Weights};
@@ -29,13 +30,37 @@ pub struct InspectArgs {
     pub replay: Vec<u64>,
 }
 
+/// Refuses an output folder `dir` that is a file: bad usage (exit status
+/// 2), found before any work.
+pub fn not_a_file(dir: &std::path::Path) -> Result<(), CliError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::bad_input(
+            dir,
+            "exists and is not a folder (the output is a folder)",
+        ));
+    }
+    Ok(())
+}
+
+/// Creates the output folder `dir` (and its parents) if missing, after
+/// [`not_a_file`].
+pub fn output_folder(dir: &std::path::Path) -> Result<(), CliError> {
+    not_a_file(dir)?;
+    std::fs::create_dir_all(dir).map_err(|e| CliError::failure(format!("{}: {e}", dir.display())))
+}
+
 /// Run `inspect`.
 pub fn run(args: InspectArgs) -> Result<(), CliError> {
-    let bytes = crate::limits::read_pack_file(&args.scene)
-        .map_err(|e| CliError::bad_input(&args.scene, e))?;
+    let scene = args.scene.to_string_lossy();
+    let output = args.output.to_string_lossy();
+    crate::io::check_distinct(
+        &[Named::new("--scene", &scene)],
+        &[Named::new("--output", &output)],
+    )?;
+    not_a_file(&args.output)?;
+    let bytes = crate::io::read_pack(&args.scene)?;
     let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(&args.scene, e))?;
-    std::fs::create_dir_all(&args.output)
-        .map_err(|e| CliError::failure(format!("{}: {e}", args.output.display())))?;
+    output_folder(&args.output)?;
     let out = |name: &str| args.output.join(name);
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let bg = Frame {

@@ -8,7 +8,8 @@
 //! cleanly: one line on stderr, exit status 0, labels of the frames sent kept.
 
 use crate::cli::error::CliError;
-use crate::io::{self as video, VideoError, VideoInfo};
+use crate::io::{self as video, Named, Output, VideoError, VideoInfo};
+use crate::limits::MAX_SCENARIO_FRAMES;
 use crate::runtime::pacing::Trigger;
 use crate::runtime::{open_base, run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
 
@@ -131,6 +132,28 @@ pub fn progress(len: Option<u64>, quiet: bool, prefix: &str) -> ProgressBar {
 
 /// Run `render`.
 pub fn run(args: RenderArgs) -> Result<(), CliError> {
+    // Before anything is read: no output may be an input or another output,
+    // and the output must be one we write.
+    let scene = args.scene.to_string_lossy();
+    let labels_spec = args.labels.as_ref().map(|p| p.to_string_lossy());
+    let trigger_spec = args.trigger.as_ref().map(|p| p.to_string_lossy());
+    let mut inputs = vec![
+        Named::new("--scene", &scene),
+        Named::new("--scenario", &args.scenario),
+    ];
+    if let Some(b) = &args.base {
+        inputs.push(Named::new("--base", b));
+    }
+    if let Some(t) = &trigger_spec {
+        inputs.push(Named::new("--trigger", t));
+    }
+    let mut outputs = vec![Named::new("--output", &args.output)];
+    if let Some(l) = &labels_spec {
+        outputs.push(Named::new("--labels", l));
+    }
+    video::check_distinct(&inputs, &outputs)?;
+    let output = Output::parse(&args.output)?;
+
     let bytes = video::read_pack(&args.scene)?;
     let pack = ScenePack::parse(&bytes)
         .map_err(|e| CliError::bad_input(&args.scene, format!("bad scene pack: {e}")))?;
@@ -170,6 +193,18 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     let base = match &args.base {
         Some(spec) => {
             let src = open_base(spec, &pack)?;
+            // A clip shorter than the run would end it early: say so now.
+            if let (Some(have), Some(need), false) = (src.info().frames, count, args.looping) {
+                if (have as u64) < need {
+                    return Err(CliError::bad_input(
+                        spec,
+                        format!(
+                            "the base has {have} frames, the run needs {need}: \
+                             render fewer with --frames, or --loop to repeat the base"
+                        ),
+                    ));
+                }
+            }
             let reopen = (spec != "-").then(|| spec.clone());
             Some((src, reopen))
         }
@@ -187,7 +222,8 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         fps,
         frames: count.map(|c| c as usize),
     };
-    let sink = match video::open_sink(&args.output, &info) {
+    check_room(&output, &info, count, &args.output)?;
+    let sink = match video::open_output(&output, &info) {
         Ok(s) => s,
         Err(VideoError::ReaderClosed { path }) => {
             eprintln!(
@@ -198,7 +234,10 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         }
         Err(e) => return Err(e.into()),
     };
+    // Beside a stream the labels are streamed too (flushed per frame);
+    // beside a file or folder they commit with it.
     let labels = match &args.labels {
+        Some(p) if output.is_stream() => Some(LabelFile::streamed(p)?),
         Some(p) => Some(LabelFile::create(p)?),
         None => None,
     };
@@ -233,6 +272,29 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     if let Some(t) = &s.timing {
         eprintln!("{t}");
     }
+    if let (true, Some(base), Some(n)) = (s.base_ended, &args.base, count) {
+        let base = if base == "-" { "stdin" } else { base };
+        eprintln!(
+            "lanesprite: {base}: the base ended after {} of {n} frames; the output is that long",
+            s.frames
+        );
+    }
+    if let Some(sig) = s.interrupted {
+        let labels = args
+            .labels
+            .as_ref()
+            .map(|p| format!(" with their labels in {}", p.display()))
+            .unwrap_or_default();
+        let what = if s.kept {
+            format!(" after {} frames written to {out}{labels}", s.frames)
+        } else {
+            format!(
+                " after {} frames; {out} not written (a file output is complete or absent)",
+                s.frames
+            )
+        };
+        return Err(CliError::interrupted(sig, what));
+    }
     if !args.quiet {
         let late = if pace == Pace::Realtime {
             format!(", {} late", s.late)
@@ -245,6 +307,46 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
             s.seconds,
             s.frames as f64 / s.seconds.max(1e-9)
         );
+    }
+    Ok(())
+}
+
+/// Refuses, before the first frame, a run whose output cannot fit: more
+/// frames than a file or folder output may hold
+/// ([`MAX_SCENARIO_FRAMES`]), or more bytes than the target's file system
+/// has free.
+fn check_room(
+    output: &Output,
+    info: &VideoInfo,
+    count: Option<u64>,
+    spec: &str,
+) -> Result<(), CliError> {
+    if output.is_stream() {
+        return Ok(());
+    }
+    let Some(frames) = count else {
+        return Err(CliError::usage(format!(
+            "{spec}: --loop without --frames never ends; a file or folder output needs --frames"
+        )));
+    };
+    if frames > MAX_SCENARIO_FRAMES {
+        return Err(CliError::usage(format!(
+            "{spec}: {frames} frames is over the {MAX_SCENARIO_FRAMES} a file or folder output \
+             holds (MAX_SCENARIO_FRAMES)"
+        )));
+    }
+    if let (Some(need), Some(dir)) = (output.least_bytes(info, frames), output.folder()) {
+        if let Some(free) = video::free_bytes(&dir) {
+            if need > free {
+                return Err(CliError::bad_input(
+                    spec,
+                    format!(
+                        "{frames} frames need at least {need} bytes, {} has {free} free",
+                        dir.display()
+                    ),
+                ));
+            }
+        }
     }
     Ok(())
 }

@@ -19,6 +19,21 @@ pub enum VideoError {
         /// The missing path.
         path: PathBuf,
     },
+    /// The folder an output file goes into does not exist.
+    #[error("{}: output folder not found", .dir.display())]
+    NoOutputFolder {
+        /// The missing folder.
+        dir: PathBuf,
+    },
+    /// An output that cannot be written as named (a folder where a file
+    /// goes, an extension we do not write, no device named).
+    #[error("{}: {what}", .path.display())]
+    BadOutput {
+        /// The output as named.
+        path: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
     /// An operating-system error while reading, writing, creating or renaming.
     #[error("{}: {}", .path.display(), .cause)]
     Io {

@@ -9,12 +9,13 @@
 //! rate: 25 fps (ffmpeg's default for image sequences) unless overridden.
 
 use std::fs::{self, File};
-use std::io::BufReader;
+use std::io::{BufReader, BufWriter};
 use std::path::{Path, PathBuf};
 
+use super::atomic::TempDir;
 use super::pgm::read_pgm;
-use super::pngio::{read_png, write_png};
-use super::{Frame, FrameSink, FrameSource, VideoError, VideoInfo};
+use super::pngio::{encode_frame, read_png};
+use super::{check_frame, Frame, FrameSink, FrameSource, VideoError, VideoInfo};
 
 /// Frame rate of a folder when the caller gives none.
 const FOLDER_FPS: (u32, u32) = (25, 1);
@@ -141,13 +142,32 @@ impl FrameSource for FolderSource {
     }
 }
 
-/// Writes frames as `000000.png`, `000001.png`, ... into a folder, each
-/// file atomically (temporary file + rename).
+/// The number of a frame file of our own naming (`{:06}.png`, as
+/// [`PngFolderSink`] writes them), if `name` is one.
+fn our_frame_number(name: &str) -> Option<u64> {
+    let stem = name.strip_suffix(".png")?;
+    let n: u64 = stem.parse().ok()?;
+    (stem.bytes().all(|b| b.is_ascii_digit()) && format!("{n:06}") == stem).then_some(n)
+}
+
+/// Writes frames as `000000.png`, `000001.png`, ... into a folder.
+///
+/// The frames of a run go into a private temporary folder inside it
+/// (`.NAME.lanesprite-PID-N.tmp/`, each file fsynced), and
+/// [`FrameSink::finish`] moves them into place and then removes the
+/// numbered frames of our naming that an earlier, longer run left (those
+/// numbered from this run's count on): the folder then holds exactly this
+/// run's frames, and other files in it are left alone. A run that fails (a
+/// full disk, a bad frame) drops the temporary folder: the folder is left
+/// as it was, with no partial sequence. A run stopped by a signal finishes,
+/// keeping the frames written (see [`crate::interrupt`]). Frames appear in
+/// the folder at the end of the run, not one by one.
 pub struct PngFolderSink {
     dir: PathBuf,
     width: usize,
     height: usize,
     index: usize,
+    temp: TempDir,
 }
 
 impl PngFolderSink {
@@ -160,18 +180,21 @@ impl PngFolderSink {
             ));
         }
         fs::create_dir_all(dir).map_err(|e| VideoError::io(dir, e))?;
+        let temp = TempDir::create_in(dir)?;
         Ok(PngFolderSink {
             dir: dir.to_path_buf(),
             width: info.width,
             height: info.height,
             index: 0,
+            temp,
         })
     }
 }
 
 impl FrameSink for PngFolderSink {
     fn write_frame(&mut self, frame: &Frame) -> Result<(), VideoError> {
-        let path = self.dir.join(format!("{:06}.png", self.index));
+        let name = format!("{:06}.png", self.index);
+        let path = self.dir.join(&name);
         if (frame.width, frame.height) != (self.width, self.height) {
             return Err(VideoError::SizeMismatch {
                 path,
@@ -180,20 +203,54 @@ impl FrameSink for PngFolderSink {
                 reference: "the output's video info".into(),
             });
         }
-        write_png(&path, frame)?;
+        check_frame(&path, frame)?;
+        let temp = self.temp.path().join(&name);
+        let result = (|| {
+            let file = fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&temp)?;
+            let mut w = BufWriter::new(file);
+            encode_frame(&mut w, frame)?;
+            let file = w.into_inner().map_err(|e| e.into_error())?;
+            file.sync_all()
+        })();
+        result.map_err(|e| VideoError::io(&path, e))?;
         self.index += 1;
         Ok(())
     }
 
     fn finish(self: Box<Self>) -> Result<(), VideoError> {
-        Ok(())
+        let PngFolderSink {
+            dir, index, temp, ..
+        } = *self;
+        temp.while_kept(|t| {
+            for i in 0..index {
+                let name = format!("{i:06}.png");
+                fs::rename(t.join(&name), dir.join(&name))
+                    .map_err(|e| VideoError::io(&dir.join(&name), e))?;
+            }
+            // What an earlier, longer run left.
+            for e in fs::read_dir(&dir).map_err(|e| VideoError::io(&dir, e))? {
+                let e = e.map_err(|e| VideoError::io(&dir, e))?;
+                let name = e.file_name();
+                let stale = name
+                    .to_str()
+                    .and_then(our_frame_number)
+                    .is_some_and(|n| n >= index as u64);
+                if stale {
+                    fs::remove_file(e.path()).map_err(|err| VideoError::io(&e.path(), err))?;
+                }
+            }
+            Ok(())
+        })
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::{open, Layout};
+    use crate::io::{open, write_png, Layout};
 
     fn mono(w: usize, h: usize, v: u8) -> Frame {
         Frame::filled(Layout::Mono, w, h, [v, 0, 0])
@@ -315,5 +372,66 @@ mod tests {
             vals.push(f.planes[0][0]);
         }
         assert_eq!(vals, vec![0, 40, 80]);
+    }
+
+    fn listing(dir: &Path) -> Vec<String> {
+        let mut v: Vec<_> = fs::read_dir(dir)
+            .expect("ls")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_shorter_rerun_leaves_exactly_its_frames_and_other_files() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let out = dir.path().join("frames");
+        let info = VideoInfo {
+            layout: Layout::Mono,
+            width: 3,
+            height: 2,
+            fps: (30, 1),
+            frames: None,
+        };
+        let run = |n: u8| {
+            let mut sink = PngFolderSink::create(&out, &info).expect("sink");
+            for v in 0..n {
+                sink.write_frame(&mono(3, 2, v)).expect("write");
+            }
+            Box::new(sink).finish().expect("finish");
+        };
+        run(5);
+        fs::write(out.join("notes.txt"), "mine").expect("w");
+        fs::write(out.join("0000007.png"), "not our naming").expect("w");
+        run(2);
+        assert_eq!(
+            listing(&out),
+            vec!["000000.png", "0000007.png", "000001.png", "notes.txt"]
+        );
+        assert_eq!(our_frame_number("000123.png"), Some(123));
+        assert_eq!(our_frame_number("1234567.png"), Some(1234567));
+        assert_eq!(our_frame_number("0000007.png"), None);
+        assert_eq!(our_frame_number("12.png"), None);
+    }
+
+    #[test]
+    fn a_failed_run_leaves_the_folder_as_it_was() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let out = dir.path().join("frames");
+        let info = VideoInfo {
+            layout: Layout::Mono,
+            width: 3,
+            height: 2,
+            fps: (30, 1),
+            frames: None,
+        };
+        let mut sink = PngFolderSink::create(&out, &info).expect("sink");
+        sink.write_frame(&mono(3, 2, 1)).expect("write");
+        sink.write_frame(&mono(3, 2, 2)).expect("write");
+        // A frame of the wrong size fails the run; the sink is dropped.
+        assert!(sink.write_frame(&mono(2, 2, 0)).is_err());
+        drop(sink);
+        assert!(listing(&out).is_empty(), "{:?}", listing(&out));
     }
 }

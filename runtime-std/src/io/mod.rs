@@ -20,21 +20,23 @@ mod color;
 mod error;
 mod ffmpeg;
 mod folder;
+pub mod identity;
 mod pack;
 mod pgm;
 mod pngio;
 pub mod v4l2;
 mod yuv4mpeg;
 
-pub use atomic::atomic_write;
-pub(crate) use atomic::TempFile;
+pub use atomic::{atomic_write, remove_all, sweep_stale, Outputs};
+pub(crate) use atomic::{parent_dir, TempFile};
 pub use color::{convert, rgb_to_yuv420, yuv420_to_rgb};
 pub use error::{VideoError, MAX_DIMENSION};
 pub use ffmpeg::FfmpegSource;
 pub use folder::{FolderSource, PngFolderSink};
+pub use identity::{check_distinct, AliasError, Named};
 pub use pack::{read_pack, PackFault, PackFileError};
 pub use pgm::read_pgm;
-pub use pngio::{read_png, write_gray_png, write_png};
+pub use pngio::{encode_gray_png, read_png, write_gray_png, write_png};
 pub use yuv4mpeg::{Y4mFileSink, Y4mSource, Y4mStreamSink};
 
 /// One decoded frame: `layout.planes()` planes of 8-bit samples, each packed
@@ -127,6 +129,12 @@ pub trait FrameSink: Send {
     fn write_frame(&mut self, frame: &Frame) -> Result<(), VideoError>;
     /// Completes the output (renames a temporary file into place, flushes).
     fn finish(self: Box<Self>) -> Result<(), VideoError>;
+    /// Whether a run stopped early (by a termination signal) finishes this
+    /// output with the frames written so far (a stream, a folder), or drops
+    /// it, leaving nothing (a file: complete or absent).
+    fn keeps_partial(&self) -> bool {
+        true
+    }
 }
 
 /// Options of [`open_with`].
@@ -201,40 +209,176 @@ pub fn open_spec(
     spec: &str,
     expect: (usize, usize, (u32, u32)),
 ) -> Result<Box<dyn FrameSource>, VideoError> {
-    match v4l2::device_of(spec) {
-        Some(dev) => v4l2::open_source(dev, expect.0, expect.1, expect.2),
+    match v4l2::named_device(spec) {
+        Some(dev) => v4l2::open_source(dev?, expect.0, expect.1, expect.2),
         None => open(Path::new(spec)),
     }
 }
 
+/// Extensions of video containers and pictures we do not write: an output
+/// named so is refused with the list of outputs there are, instead of
+/// becoming a folder of PNGs named `out.mp4`.
+const NOT_WRITTEN: [&str; 22] = [
+    "mp4", "m4v", "mov", "avi", "mkv", "webm", "ts", "mts", "m2ts", "mpg", "mpeg", "flv", "wmv",
+    "ogv", "gif", "h264", "h265", "hevc", "png", "jpg", "jpeg", "yuv",
+];
+
+/// What the outputs of `render` are, for messages.
+pub const OUTPUTS: &str = "outputs are a .y4m file, `-` (Y4M on stdout: pipe it to ffmpeg \
+                           for other formats), a folder of numbered PNGs, a device such as \
+                           /dev/null, or v4l2:/dev/videoN";
+
+/// A video output as named on the command line, classified before anything
+/// is opened or rendered.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Output {
+    /// `-`: Y4M on stdout, flushed per frame.
+    Stdout,
+    /// An existing character device or FIFO (`/dev/null`, a named pipe): Y4M
+    /// written into it as a stream.
+    Device(PathBuf),
+    /// `v4l2:/dev/videoN`.
+    V4l2(String),
+    /// A `.y4m` file, written atomically.
+    Y4m(PathBuf),
+    /// A folder of numbered PNGs (created if missing).
+    Folder(PathBuf),
+}
+
+impl Output {
+    /// Classifies `spec`: refuses a `.y4m` name that is a folder, a folder
+    /// name that is a file, `v4l2:` naming no device, and container or
+    /// picture extensions we do not write.
+    pub fn parse(spec: &str) -> Result<Output, VideoError> {
+        use std::os::unix::fs::FileTypeExt;
+        if spec == "-" {
+            return Ok(Output::Stdout);
+        }
+        if let Some(dev) = v4l2::named_device(spec) {
+            return Ok(Output::V4l2(dev?.to_string()));
+        }
+        let path = Path::new(spec);
+        let bad = |what: String| VideoError::BadOutput {
+            path: path.to_path_buf(),
+            what,
+        };
+        let meta = std::fs::metadata(path).ok();
+        if let Some(t) = meta.as_ref().map(|m| m.file_type()) {
+            if t.is_char_device() || t.is_fifo() {
+                return Ok(Output::Device(path.to_path_buf()));
+            }
+        }
+        let is_dir = meta.as_ref().is_some_and(|m| m.is_dir());
+        if is_y4m_name(path) {
+            if is_dir {
+                return Err(bad("is a folder; a .y4m output is a file".into()));
+            }
+            return Ok(Output::Y4m(path.to_path_buf()));
+        }
+        if let Some(ext) = path.extension().and_then(|e| e.to_str()) {
+            let ext = ext.to_ascii_lowercase();
+            if !is_dir && NOT_WRITTEN.contains(&ext.as_str()) {
+                return Err(bad(format!("cannot write .{ext}: {OUTPUTS}")));
+            }
+        }
+        if meta.is_some() && !is_dir {
+            return Err(bad(format!(
+                "exists and is not a folder (a folder output holds numbered PNGs; {OUTPUTS})"
+            )));
+        }
+        Ok(Output::Folder(path.to_path_buf()))
+    }
+
+    /// Whether what is written stays written if the run stops early: a
+    /// stream has been sent, a folder keeps the frames written; a `.y4m`
+    /// file is complete or absent.
+    pub fn keeps_partial(&self) -> bool {
+        !matches!(self, Output::Y4m(_))
+    }
+
+    /// Whether frames go out as they are written (stdout, a device, V4L2):
+    /// labels are then flushed to their file frame by frame too.
+    pub fn is_stream(&self) -> bool {
+        matches!(self, Output::Stdout | Output::Device(_) | Output::V4l2(_))
+    }
+
+    /// The file system folder the output is written into, for its free
+    /// space (`None` for streams).
+    pub fn folder(&self) -> Option<PathBuf> {
+        match self {
+            Output::Y4m(p) => Some(atomic::parent_dir(p)),
+            Output::Folder(p) => Some(
+                p.ancestors()
+                    .find(|a| !a.as_os_str().is_empty() && a.exists())
+                    .map_or_else(|| PathBuf::from("."), Path::to_path_buf),
+            ),
+            _ => None,
+        }
+    }
+
+    /// Bytes `frames` frames of `info` take at least in this output (exact
+    /// for Y4M; for PNGs the smallest a PNG can be); `None` for streams.
+    pub fn least_bytes(&self, info: &VideoInfo, frames: u64) -> Option<u128> {
+        let frame = info.layout.frame_bytes(info.width, info.height) as u128;
+        match self {
+            Output::Y4m(_) => Some(100 + u128::from(frames) * (6 + frame)),
+            // Signature, IHDR, one IDAT, IEND, and the deflate stream's
+            // best case (about 1032:1).
+            Output::Folder(_) => Some(u128::from(frames) * (57 + frame / 1032)),
+            _ => None,
+        }
+    }
+}
+
+/// Free bytes for an unprivileged writer on the file system holding `dir`.
+pub fn free_bytes(dir: &Path) -> Option<u128> {
+    let s = rustix::fs::statvfs(dir).ok()?;
+    Some(u128::from(s.f_bavail) * u128::from(s.f_frsize))
+}
+
 /// Opens an output for frames described by `info`: `-` streams Y4M to
 /// stdout, `v4l2:/dev/videoN` a V4L2 output device, `*.y4m` writes a Y4M
-/// file atomically, anything else is a folder (created if missing) of
-/// numbered PNGs.
+/// file atomically, an existing device or FIFO gets a Y4M stream, anything
+/// else is a folder (created if missing) of numbered PNGs ([`Output`]).
 pub fn open_sink(spec: &str, info: &VideoInfo) -> Result<Box<dyn FrameSink>, VideoError> {
-    if spec == "-" {
-        // Std's stdout is line-buffered: it scans every frame for newlines
-        // (about a byte an instruction). A duplicate of its descriptor as a
-        // plain file, buffered only for the small headers, writes the planes
-        // straight through; the same file description, so the same stream.
-        let name = Path::new(STDOUT);
-        return Ok(match io::stdout().as_fd().try_clone_to_owned() {
-            Ok(fd) => Box::new(Y4mStreamSink::new(
-                io::BufWriter::with_capacity(1 << 16, std::fs::File::from(fd)),
-                name,
+    open_output(&Output::parse(spec)?, info)
+}
+
+/// Opens the classified output `out` for frames described by `info`.
+pub fn open_output(out: &Output, info: &VideoInfo) -> Result<Box<dyn FrameSink>, VideoError> {
+    Ok(match out {
+        Output::Stdout => stdout_sink(info)?,
+        Output::Device(p) => {
+            let f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(p)
+                .map_err(|e| VideoError::io(p, e))?;
+            Box::new(Y4mStreamSink::new(
+                io::BufWriter::with_capacity(1 << 16, f),
+                p,
                 info,
-            )?),
-            Err(_) => Box::new(Y4mStreamSink::new(io::stdout(), name, info)?),
-        });
-    }
-    if let Some(dev) = v4l2::device_of(spec) {
-        return v4l2::open_sink(dev, info);
-    }
-    let path = Path::new(spec);
-    if is_y4m_name(path) {
-        return Ok(Box::new(Y4mFileSink::create(path, info)?));
-    }
-    Ok(Box::new(PngFolderSink::create(path, info)?))
+            )?)
+        }
+        Output::V4l2(dev) => v4l2::open_sink(dev, info)?,
+        Output::Y4m(p) => Box::new(Y4mFileSink::create(p, info)?),
+        Output::Folder(p) => Box::new(PngFolderSink::create(p, info)?),
+    })
+}
+
+/// Y4M on stdout. Std's stdout is line-buffered: it scans every frame for
+/// newlines (about a byte an instruction). A duplicate of its descriptor as
+/// a plain file, buffered only for the small headers, writes the planes
+/// straight through; the same file description, so the same stream.
+fn stdout_sink(info: &VideoInfo) -> Result<Box<dyn FrameSink>, VideoError> {
+    let name = Path::new(STDOUT);
+    Ok(match io::stdout().as_fd().try_clone_to_owned() {
+        Ok(fd) => Box::new(Y4mStreamSink::new(
+            io::BufWriter::with_capacity(1 << 16, std::fs::File::from(fd)),
+            name,
+            info,
+        )?),
+        Err(_) => Box::new(Y4mStreamSink::new(io::stdout(), name, info)?),
+    })
 }
 
 /// Checks that `frame`'s planes have the sizes its layout and size imply,

@@ -108,6 +108,25 @@ fn encode(
     Ok(())
 }
 
+/// Encodes a `width × height` 8-bit grey picture as a PNG into `w`.
+pub fn encode_gray_png(
+    w: &mut dyn io::Write,
+    width: usize,
+    height: usize,
+    data: &[u8],
+) -> io::Result<()> {
+    if data.len() != width * height || width == 0 || height == 0 {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!(
+                "{} grey samples do not make a {width}x{height} picture",
+                data.len()
+            ),
+        ));
+    }
+    encode(w, width, height, png::ColorType::Grayscale, data)
+}
+
 /// Writes a `width × height` 8-bit grey picture to `path` atomically (for
 /// inspection pictures: masks, occlusion maps, shadow maps).
 pub fn write_gray_png(
@@ -134,8 +153,20 @@ pub fn write_gray_png(
 /// Yuv420 converted to RGB (BT.601 limited range).
 pub fn write_png(path: &Path, frame: &Frame) -> Result<(), VideoError> {
     check_frame(path, frame)?;
+    atomic_write(path, |w| encode_frame(w, frame))
+}
+
+/// Encodes `frame` as a PNG into `w` (as [`write_png`] does; `frame` has
+/// been checked).
+pub(crate) fn encode_frame(w: &mut dyn io::Write, frame: &Frame) -> io::Result<()> {
     match frame.layout {
-        Layout::Mono => write_gray_png(path, frame.width, frame.height, &frame.planes[0]),
+        Layout::Mono => encode(
+            w,
+            frame.width,
+            frame.height,
+            png::ColorType::Grayscale,
+            &frame.planes[0],
+        ),
         Layout::Rgb | Layout::Yuv420 => {
             let converted;
             let rgb = if frame.layout == Layout::Rgb {
@@ -148,9 +179,7 @@ pub fn write_png(path: &Path, frame: &Frame) -> Result<(), VideoError> {
             for i in 0..rgb.width * rgb.height {
                 data.extend_from_slice(&[rgb.planes[0][i], rgb.planes[1][i], rgb.planes[2][i]]);
             }
-            atomic_write(path, |w| {
-                encode(w, rgb.width, rgb.height, png::ColorType::Rgb, &data)
-            })
+            encode(w, rgb.width, rgb.height, png::ColorType::Rgb, &data)
         }
     }
 }

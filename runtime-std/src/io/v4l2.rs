@@ -17,6 +17,20 @@ pub fn device_of(spec: &str) -> Option<&str> {
     spec.strip_prefix(PREFIX)
 }
 
+/// The device of a `v4l2:` spec, refusing one that names none (`v4l2:`
+/// alone) with a message saying so.
+pub fn named_device(spec: &str) -> Option<Result<&str, VideoError>> {
+    let dev = device_of(spec)?;
+    Some(if dev.trim().is_empty() {
+        Err(VideoError::BadOutput {
+            path: Path::new(spec).to_path_buf(),
+            what: "names no device: write v4l2:/dev/videoN".into(),
+        })
+    } else {
+        Ok(dev)
+    })
+}
+
 /// Whether this build can talk to V4L2 devices.
 pub const AVAILABLE: bool = cfg!(all(feature = "v4l2", target_os = "linux"));
 

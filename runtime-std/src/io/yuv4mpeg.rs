@@ -548,6 +548,10 @@ impl<W: Write + Send> FrameSink for Y4mFileSink<W> {
         let Y4mFileSink { temp, .. } = *self;
         temp.commit()
     }
+
+    fn keeps_partial(&self) -> bool {
+        false
+    }
 }
 
 /// Streams Y4M to a byte sink (stdout, a pipe), flushing after every frame;

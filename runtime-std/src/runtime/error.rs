@@ -37,7 +37,10 @@ impl RuntimeError {
         match self {
             RuntimeError::Video(e) => e.is_bad_input(),
             RuntimeError::Render(_) => false,
-            RuntimeError::Trigger { .. } => false,
+            // A trigger line over the limit is the input's fault.
+            RuntimeError::Trigger { source, .. } => {
+                source.kind() == std::io::ErrorKind::InvalidData
+            }
             RuntimeError::BaseMismatch { .. } => true,
         }
     }

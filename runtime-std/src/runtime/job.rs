@@ -60,6 +60,15 @@ pub struct Summary {
     pub late: u64,
     /// The reader of a stream output went away.
     pub reader_closed: bool,
+    /// The termination signal that stopped the run early, if one did; the
+    /// output then holds the frames written if it keeps partial results
+    /// ([`FrameSink::keeps_partial`]), else nothing.
+    pub interrupted: Option<i32>,
+    /// Whether the output (and labels) were kept after an interruption.
+    pub kept: bool,
+    /// The base frames ran out before the frames asked for (a stream whose
+    /// length was not known up front).
+    pub base_ended: bool,
     /// The timing report, when asked for.
     pub timing: Option<String>,
 }
@@ -116,8 +125,16 @@ pub fn run_job(
     let mut base_frame = Frame::filled(pack.layout(), pack.width(), pack.height(), [0; 3]);
     let mut reader_closed = false;
     let total = sc.frames.max(1);
+    let mut interrupted = None;
+    let mut base_ended = false;
+    crate::interrupt::frames_written(0);
     loop {
         if job.count.is_some_and(|c| sent >= c) {
+            break;
+        }
+        // A termination signal: stop between frames (see crate::interrupt).
+        if let Some(sig) = crate::interrupt::requested() {
+            interrupted = Some(sig);
             break;
         }
         let f = if job.looping {
@@ -137,6 +154,7 @@ pub fn run_job(
                 }
             }
             if !more {
+                base_ended = true;
                 break;
             }
             for (dst, s) in r.frame_mut().planes.iter_mut().zip(&base_frame.planes) {
@@ -184,18 +202,32 @@ pub fn run_job(
             rows.clear();
             lab.frame(pack, &sc.instances, &sc.info, f, sent + 1, &mut rows);
             lf.write(&rows)?;
+            lf.end_frame()?;
         }
         sent += 1;
+        crate::interrupt::frames_written(sent);
     }
-    if !reader_closed {
-        match sink.finish() {
-            Ok(()) => {}
-            Err(VideoError::ReaderClosed { .. }) => reader_closed = true,
-            Err(e) => return Err(e.into()),
+    let kept = interrupted.is_none() || sink.keeps_partial();
+    if kept {
+        // The labels first: a full disk or an I/O error on them shows
+        // before the video is committed (the outputs commit all or none).
+        if let Some(lf) = labels.as_mut() {
+            lf.sync()?;
         }
-    }
-    if let Some(lf) = labels.take() {
-        lf.commit()?;
+        if !reader_closed {
+            match sink.finish() {
+                Ok(()) => {}
+                Err(VideoError::ReaderClosed { .. }) => reader_closed = true,
+                Err(e) => return Err(e.into()),
+            }
+        }
+        if let Some(lf) = labels.take() {
+            lf.commit()?;
+        }
+    } else {
+        // A file output stopped early: complete or absent, so absent.
+        drop(sink);
+        drop(labels.take());
     }
     let period = Duration::from_nanos(
         (job.fps.1.max(1) as u128 * 1_000_000_000 / job.fps.0.max(1) as u128) as u64,
@@ -205,6 +237,9 @@ pub fn run_job(
         seconds: t0.elapsed().as_secs_f64(),
         late: realtime.late(),
         reader_closed,
+        interrupted,
+        kept,
+        base_ended: base_ended && job.count.is_some_and(|c| sent < c),
         timing: job.report_timing.then(|| timing.report(period)),
     })
 }

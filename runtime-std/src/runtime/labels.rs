@@ -11,6 +11,18 @@
 //!   instance (one drawn later in the renderer's back-to-front order).
 //! - `event` is `stopped` (speed 0), `reversing` (speed < 0), `queued` (held
 //!   up by the jam's car-following model), else `moving`.
+//! - `model` is the vehicle's name, quoted by RFC 4180 when it holds a
+//!   comma, a quote or a line break (a quote doubled inside). A name that
+//!   starts with `=`, `+`, `-` or `@` (which a spreadsheet would run as a
+//!   formula) is written quoted with a `'` in front, `"'=SUM(A1)"`, as
+//!   spreadsheets themselves mark text; [`Label::parse`] removes it again.
+//!   Names with control characters are refused when annotated.
+//!
+//! A label file is written one of two ways ([`LabelFile`]): atomically
+//! (complete or absent, committed with a `.y4m` file or a PNG folder), or
+//! streamed beside a stream output (stdout, V4L2, a device), flushed after
+//! every frame, so it always holds the labels of exactly the frames sent
+//! so far, however the run ends.
 
 use crate::fixed::Q16;
 use crate::io::{TempFile, VideoError};
@@ -75,6 +87,66 @@ pub struct Label {
     pub event: Event,
 }
 
+/// Characters a spreadsheet takes as the start of a formula.
+const FORMULA_START: [char; 4] = ['=', '+', '-', '@'];
+
+/// `field` as one CSV field: RFC 4180 quoting where needed, and a `'` in
+/// front of a leading formula character (inside quotes).
+pub fn csv_field(field: &str) -> std::borrow::Cow<'_, str> {
+    let formula = field.starts_with(FORMULA_START);
+    let special = field.contains([',', '"', '\r', '\n']);
+    if !formula && !special {
+        return field.into();
+    }
+    let mut s = String::with_capacity(field.len() + 4);
+    s.push('"');
+    if formula {
+        s.push('\'');
+    }
+    s.push_str(&field.replace('"', "\"\""));
+    s.push('"');
+    s.into()
+}
+
+/// Splits one CSV row into fields (RFC 4180 quotes), undoing
+/// [`csv_field`]'s formula mark; `None` for an unterminated quote.
+pub fn csv_fields(line: &str) -> Option<Vec<String>> {
+    let mut fields = Vec::new();
+    let mut chars = line.chars().peekable();
+    loop {
+        let mut f = String::new();
+        if chars.peek() == Some(&'"') {
+            chars.next();
+            loop {
+                match chars.next()? {
+                    '"' if chars.peek() == Some(&'"') => {
+                        chars.next();
+                        f.push('"');
+                    }
+                    '"' => break,
+                    c => f.push(c),
+                }
+            }
+            if f.starts_with('\'') && f[1..].starts_with(FORMULA_START) {
+                f.remove(0);
+            }
+        }
+        // Up to the next comma.
+        let mut more = false;
+        for c in chars.by_ref() {
+            if c == ',' {
+                more = true;
+                break;
+            }
+            f.push(c);
+        }
+        fields.push(f);
+        if !more {
+            return Some(fields);
+        }
+    }
+}
+
 impl Label {
     /// Writes the row (with newline).
     pub fn write(&self, w: &mut dyn Write) -> io::Result<()> {
@@ -88,18 +160,18 @@ impl Label {
             self.w,
             self.h,
             self.visibility,
-            self.model,
+            csv_field(&self.model),
             self.event
         )
     }
 
     /// Parses a row written by [`Label::write`] (for tests and tools).
     pub fn parse(line: &str) -> Option<Label> {
-        let f: Vec<&str> = line.trim().split(',').collect();
+        let f = csv_fields(line.trim_end_matches(['\r', '\n']))?;
         if f.len() != 9 {
             return None;
         }
-        let event = match f[8] {
+        let event = match f[8].as_str() {
             "moving" => Event::Moving,
             "stopped" => Event::Stopped,
             "reversing" => Event::Reversing,
@@ -114,7 +186,7 @@ impl Label {
             w: f[4].parse().ok()?,
             h: f[5].parse().ok()?,
             visibility: f[6].parse().ok()?,
-            model: f[7].into(),
+            model: f[7].as_str().into(),
             event,
         })
     }
@@ -257,19 +329,53 @@ impl Labeller {
     }
 }
 
-/// Labels streamed to a temporary file beside the target, renamed into place
-/// at the end (complete or absent).
+/// A labels CSV being written: atomically (a temporary beside the target,
+/// renamed into place by [`LabelFile::commit`]: complete or absent) or
+/// streamed (the target itself, flushed at every [`LabelFile::end_frame`]:
+/// always the labels of exactly the frames sent).
 pub struct LabelFile {
-    temp: TempFile,
+    /// The temporary, when written atomically.
+    temp: Option<TempFile>,
     out: BufWriter<std::fs::File>,
     path: PathBuf,
 }
 
 impl LabelFile {
-    /// Starts `path` with the CSV header.
+    /// Starts `path` atomically with the CSV header.
     pub fn create(path: &Path) -> Result<LabelFile, VideoError> {
         let temp = TempFile::create(path)?;
         let file = temp.try_clone().map_err(|e| VideoError::io(path, e))?;
+        LabelFile::start(Some(temp), file, path)
+    }
+
+    /// Starts `path` itself (replacing what it held) with the CSV header,
+    /// for the labels of a stream.
+    pub fn streamed(path: &Path) -> Result<LabelFile, VideoError> {
+        if path.is_dir() {
+            return Err(VideoError::BadOutput {
+                path: path.to_path_buf(),
+                what: "is a folder, not a file".into(),
+            });
+        }
+        let file = std::fs::File::create(path).map_err(|e| {
+            if e.kind() == io::ErrorKind::NotFound {
+                VideoError::NoOutputFolder {
+                    dir: crate::io::parent_dir(path),
+                }
+            } else {
+                VideoError::io(path, e)
+            }
+        })?;
+        let mut lf = LabelFile::start(None, file, path)?;
+        lf.end_frame()?;
+        Ok(lf)
+    }
+
+    fn start(
+        temp: Option<TempFile>,
+        file: std::fs::File,
+        path: &Path,
+    ) -> Result<LabelFile, VideoError> {
         let mut out = BufWriter::new(file);
         writeln!(out, "{HEADER}").map_err(|e| VideoError::io(path, e))?;
         Ok(LabelFile {
@@ -288,15 +394,97 @@ impl LabelFile {
         Ok(())
     }
 
-    /// Flushes and renames into place.
-    pub fn commit(self) -> Result<(), VideoError> {
-        let LabelFile {
-            temp,
-            mut out,
-            path,
-        } = self;
-        out.flush().map_err(|e| VideoError::io(&path, e))?;
+    /// A frame's rows are all written: a streamed file is flushed, so it
+    /// ends on a whole frame whenever the run stops.
+    pub fn end_frame(&mut self) -> Result<(), VideoError> {
+        if self.temp.is_none() {
+            self.out
+                .flush()
+                .map_err(|e| VideoError::io(&self.path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Flushes and fsyncs (an atomic file's temporary): a full disk or an
+    /// I/O error shows here, before the video it goes with is committed.
+    pub fn sync(&mut self) -> Result<(), VideoError> {
+        self.out
+            .flush()
+            .map_err(|e| VideoError::io(&self.path, e))?;
+        match self.temp.as_mut() {
+            Some(t) => t.sync(),
+            None => Ok(()),
+        }
+    }
+
+    /// Flushes, fsyncs and (written atomically) renames into place.
+    pub fn commit(mut self) -> Result<(), VideoError> {
+        self.sync()?;
+        let LabelFile { temp, out, .. } = self;
         drop(out);
-        temp.commit()
+        match temp {
+            Some(t) => t.commit(),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn label(model: &str) -> Label {
+        Label {
+            frame: 3,
+            id: 7,
+            x: 1.0,
+            y: 2.5,
+            w: 10.0,
+            h: 4.25,
+            visibility: 0.5,
+            model: model.into(),
+            event: Event::Moving,
+        }
+    }
+
+    fn row(model: &str) -> String {
+        let mut v = Vec::new();
+        label(model).write(&mut v).unwrap();
+        String::from_utf8(v).unwrap()
+    }
+
+    #[test]
+    fn names_are_quoted_by_rfc_4180_and_formulas_neutralised() {
+        assert_eq!(
+            row("car-1"),
+            "3,7,1.00,2.50,10.00,4.25,0.500,car-1,moving\n"
+        );
+        assert_eq!(
+            row("a,b \"c\""),
+            "3,7,1.00,2.50,10.00,4.25,0.500,\"a,b \"\"c\"\"\",moving\n"
+        );
+        for f in ["=SUM(A1)", "+1", "-2", "@cmd"] {
+            let r = row(f);
+            assert!(r.contains(&format!(",\"'{f}\",")), "{r}");
+        }
+        assert!(row("line\nbreak").contains("\"line\nbreak\""));
+        for name in [
+            "car-1",
+            "a,b \"c\"",
+            "=SUM(A1)",
+            "'quoted",
+            "",
+            "x,",
+            "\"",
+            "-",
+        ] {
+            let back = Label::parse(&row(name)).unwrap_or_else(|| panic!("{name:?}"));
+            assert_eq!(back, label(name), "{name:?}");
+        }
+        assert_eq!(
+            csv_fields("a,,\"b,c\","),
+            Some(vec!["a".into(), "".into(), "b,c".into(), "".into()])
+        );
+        assert_eq!(csv_fields("\"open"), None);
     }
 }

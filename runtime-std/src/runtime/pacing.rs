@@ -103,9 +103,13 @@ impl<C: Clock> Realtime<C> {
 }
 
 /// One frame per line of a trigger file or FIFO; end of file ends the run.
+/// A line is any bytes up to a newline, at most
+/// [`MAX_TRIGGER_LINE`](crate::limits::MAX_TRIGGER_LINE) of them: a longer
+/// one (`/dev/zero`) is an `InvalidData` error, not a buffer that grows
+/// until memory runs out.
 pub struct Trigger<R: BufRead> {
     reader: R,
-    line: String,
+    line: Vec<u8>,
 }
 
 impl<R: BufRead> Trigger<R> {
@@ -113,14 +117,25 @@ impl<R: BufRead> Trigger<R> {
     pub fn new(reader: R) -> Trigger<R> {
         Trigger {
             reader,
-            line: String::new(),
+            line: Vec::new(),
         }
     }
 
     /// Blocks for the next trigger line: `Ok(false)` at end of file.
     pub fn wait(&mut self) -> std::io::Result<bool> {
+        use crate::limits::MAX_TRIGGER_LINE;
+        use std::io::Read;
         self.line.clear();
-        Ok(self.reader.read_line(&mut self.line)? > 0)
+        let n = (&mut self.reader)
+            .take(MAX_TRIGGER_LINE as u64 + 1)
+            .read_until(b'\n', &mut self.line)?;
+        if n > MAX_TRIGGER_LINE && self.line.last() != Some(&b'\n') {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("a line longer than {MAX_TRIGGER_LINE} bytes (MAX_TRIGGER_LINE)"),
+            ));
+        }
+        Ok(n > 0)
     }
 }
 
@@ -240,6 +255,22 @@ mod tests {
         assert!(t.wait().expect("read"));
         assert!(t.wait().expect("read"));
         assert!(t.wait().expect("read"));
+        assert!(!t.wait().expect("eof"));
+    }
+
+    #[test]
+    fn an_endless_trigger_line_is_refused_not_buffered() {
+        use crate::limits::MAX_TRIGGER_LINE;
+        let zeros = vec![0u8; 3 * MAX_TRIGGER_LINE];
+        let mut t = Trigger::new(&zeros[..]);
+        let e = t.wait().expect_err("too long");
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
+        assert!(e.to_string().contains("MAX_TRIGGER_LINE"), "{e}");
+        // A line of exactly the limit (newline included) is fine.
+        let mut ok = vec![b'x'; MAX_TRIGGER_LINE - 1];
+        ok.push(b'\n');
+        let mut t = Trigger::new(&ok[..]);
+        assert!(t.wait().expect("at the limit"));
         assert!(!t.wait().expect("eof"));
     }
 

@@ -4,7 +4,8 @@
 use super::generate;
 use super::{InstanceInfo, Scenario, ScenarioError, ScenarioFault};
 use crate::fixed::{SourceTime, Q16};
-use crate::text::{line_of, one_line};
+use crate::limits::{check_fps, MAX_FPS, MAX_SCENARIO_FRAMES, MIN_FPS};
+use crate::text::{one_line, LineIndex};
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::scenario::{Instance, TimeMap, TimeMapError};
 use serde::Deserialize;
@@ -62,20 +63,21 @@ pub(super) struct RawGenerate {
     pub(super) red: Option<Spanned<i64>>,
 }
 
-pub(super) struct Ctx<'t, 'p> {
-    pub(super) text: &'t str,
+pub(super) struct Ctx<'p> {
+    /// Line starts of the file's text: every error names its line in log time.
+    pub(super) lines: LineIndex,
     pub(super) pack: &'p ScenePack<'p>,
     pub(super) names: Vec<String>,
 }
 
-impl Ctx<'_, '_> {
+impl Ctx<'_> {
     pub(super) fn err<T>(
         &self,
         span: Range<usize>,
         fault: ScenarioFault,
     ) -> Result<T, ScenarioError> {
         Err(ScenarioError {
-            line: Some(line_of(self.text, span.start)),
+            line: Some(self.lines.line(span.start)),
             fault,
         })
     }
@@ -122,11 +124,11 @@ impl Ctx<'_, '_> {
 /// Compiles scenario TOML `text` against `pack`.
 pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError> {
     let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError {
-        line: e.span().map(|s| line_of(text, s.start)),
+        line: e.span().map(|s| LineIndex::new(text).line(s.start)),
         fault: ScenarioFault::Syntax(one_line(e.message())),
     })?;
     let cx = Ctx {
-        text,
+        lines: LineIndex::new(text),
         pack,
         names: (0..pack.vehicle_count())
             .map(|v| {
@@ -136,7 +138,7 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
             .collect(),
     };
     let frames = match &raw.frames {
-        Some(f) if *f.get_ref() < 1 => {
+        Some(f) if *f.get_ref() < 1 || *f.get_ref() as u64 > MAX_SCENARIO_FRAMES => {
             return cx.err(f.span(), ScenarioFault::Frames(*f.get_ref()))
         }
         Some(f) => *f.get_ref() as u64,
@@ -145,16 +147,24 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
     let fps = match &raw.fps {
         Some(f) => {
             let v = *f.get_ref();
-            if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
-                return cx.err(
-                    f.span(),
-                    ScenarioFault::Value {
-                        field: "fps",
-                        what: format!("{v} is not a frame rate in (0, 1000]"),
-                    },
-                );
+            let ratio = (v.is_finite() && v > 0.0 && v <= f64::from(MAX_FPS))
+                .then(|| fps_ratio(v))
+                .filter(|&r| check_fps(r).is_ok());
+            match ratio {
+                Some(r) => Some(r),
+                None => {
+                    return cx.err(
+                        f.span(),
+                        ScenarioFault::Value {
+                            field: "fps",
+                            what: format!(
+                                "{v} is not a frame rate from {}/{} to {MAX_FPS}",
+                                MIN_FPS.0, MIN_FPS.1
+                            ),
+                        },
+                    )
+                }
             }
-            Some(fps_ratio(v))
         }
         None => None,
     };
@@ -182,9 +192,13 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
     Ok(sc)
 }
 
-/// A frame rate as a ratio: integers exactly, else millihertz.
+/// A frame rate as a ratio: integers exactly, NTSC rates as N·1000/1001,
+/// rates under one frame a second as one frame per whole seconds, else
+/// millihertz.
 fn fps_ratio(v: f64) -> (u32, u32) {
-    if (v - v.round()).abs() < 1e-9 {
+    if v < 1.0 {
+        (1, (1.0 / v).round().min(u32::MAX as f64) as u32)
+    } else if (v - v.round()).abs() < 1e-9 {
         (v.round() as u32, 1)
     } else if (v * 1001.0 / 1000.0 - (v * 1001.0 / 1000.0).round()).abs() < 1e-3 {
         ((v * 1001.0 / 1000.0).round() as u32 * 1000, 1001)
@@ -194,7 +208,7 @@ fn fps_ratio(v: f64) -> (u32, u32) {
 }
 
 pub(super) fn names_to_lanes(
-    cx: &Ctx<'_, '_>,
+    cx: &Ctx<'_>,
     names: &[Spanned<String>],
     within: Option<&[u16]>,
 ) -> Result<Vec<u16>, ScenarioError> {
@@ -202,7 +216,7 @@ pub(super) fn names_to_lanes(
 }
 
 fn compile_instance(
-    cx: &Ctx<'_, '_>,
+    cx: &Ctx<'_>,
     ri: &RawInstance,
     lanes: Option<&[u16]>,
 ) -> Result<Instance, ScenarioError> {
@@ -275,7 +289,9 @@ fn compile_instance(
             (Some("stop"), _) => 0.0,
             (Some("resume"), _) => speed_f,
             (Some("reverse"), s) => -s.unwrap_or(speed_f).abs(),
-            (Some(k), _) => return cx.err(ev.span(), ScenarioFault::UnknownKind(k.into())),
+            (Some(k), _) => {
+                return cx.err(ev.span(), ScenarioFault::UnknownKind(crate::text::shown(k)))
+            }
         };
         let Some(q) = Q16::from_f64(sp).map(|q| q.0) else {
             return cx.err(ev.span(), value("speed", "is not a finite speed"));
@@ -284,11 +300,11 @@ fn compile_instance(
     }
     let time = TimeMap::new(start as u64, t0, speed, &events).map_err(|e| match e {
         TimeMapError::TooManyEvents => ScenarioError {
-            line: Some(line_of(cx.text, ri.model.span().start)),
+            line: Some(cx.lines.line(ri.model.span().start)),
             fault: ScenarioFault::TooManyEvents(events.len()),
         },
         other => ScenarioError {
-            line: Some(line_of(cx.text, ri.model.span().start)),
+            line: Some(cx.lines.line(ri.model.span().start)),
             fault: value("events", other.to_string()),
         },
     })?;

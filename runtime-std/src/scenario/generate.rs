@@ -8,7 +8,6 @@ use super::lanes::{distinct_lanes, fits_lane, lane_geometry, LaneGeometry};
 use super::rng::Lcg;
 use super::{InstanceInfo, Scenario, ScenarioError, ScenarioFault};
 use crate::fixed::SourceTime;
-use crate::text::line_of;
 use lanesprite_core::fixed::FRAME;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::scenario::{Instance, TimeMap, MAX_EVENTS, SPEED_ONE};
@@ -52,7 +51,7 @@ struct Gen {
 }
 
 pub(super) fn generate(
-    cx: &Ctx<'_, '_>,
+    cx: &Ctx<'_>,
     g: &Spanned<RawGenerate>,
     top_lanes: Option<&[u16]>,
     sc: &mut Scenario,
@@ -63,7 +62,7 @@ pub(super) fn generate(
             r.kind.span(),
             ScenarioFault::UnknownKind(format!(
                 "{}\" (generators are \"normal\", \"jam\", \"stopped\", \"wrong-way",
-                r.kind.get_ref()
+                crate::text::shown(r.kind.get_ref())
             )),
         );
     };
@@ -142,7 +141,7 @@ pub(super) fn generate(
         }
         GeneratorKind::Stopped | GeneratorKind::WrongWay => {
             let lane = special_lane.ok_or_else(|| ScenarioError {
-                line: Some(line_of(cx.text, g.span().start)),
+                line: Some(cx.lines.line(g.span().start)),
                 fault: value("lanes", "there is no lane to use"),
             })?;
             for &l in gen.lanes.iter().filter(|&&l| l != lane) {

@@ -41,6 +41,8 @@ pub use file::parse;
 pub use generate::GeneratorKind;
 pub use lanes::{distinct_lanes, fits_lane, lane_geometry, window_at, LaneGeometry};
 
+use crate::limits::{MAX_SCENARIO_BYTES, MAX_SCENARIO_FRAMES};
+use crate::text::shown;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::scenario::{Instance, MAX_EVENTS};
 use std::fmt;
@@ -95,7 +97,7 @@ pub enum ScenarioFault {
         /// The lanes that exist.
         known: Vec<String>,
     },
-    /// `frames` is zero or negative.
+    /// `frames` is below 1 or over [`MAX_SCENARIO_FRAMES`].
     Frames(i64),
     /// An event before the instance's start or before the previous event.
     EventOrder {
@@ -113,7 +115,8 @@ pub enum ScenarioFault {
     },
     /// More speed changes than the core stores per instance.
     TooManyEvents(usize),
-    /// An event or generator kind that does not exist.
+    /// An event or generator kind that does not exist (as shown in the
+    /// message: escaped and cut by [`shown`]).
     UnknownKind(String),
 }
 
@@ -122,12 +125,26 @@ impl fmt::Display for ScenarioFault {
         match self {
             ScenarioFault::Syntax(m) => write!(f, "{m}"),
             ScenarioFault::UnknownModel { name, known } => {
-                write!(f, "unknown model \"{name}\" (the pack has {})", list(known))
+                write!(
+                    f,
+                    "unknown model \"{}\" (the pack has {})",
+                    shown(name),
+                    list(known)
+                )
             }
             ScenarioFault::UnknownLane { name, known } => {
-                write!(f, "unknown lane \"{name}\" (lanes are {})", list(known))
+                write!(
+                    f,
+                    "unknown lane \"{}\" (lanes are {})",
+                    shown(name),
+                    list(known)
+                )
             }
-            ScenarioFault::Frames(n) => write!(f, "frames = {n}: must be at least 1"),
+            ScenarioFault::Frames(n) => write!(
+                f,
+                "frames = {n}: must be from 1 to {MAX_SCENARIO_FRAMES} (MAX_SCENARIO_FRAMES; \
+                 longer runs use --loop)"
+            ),
             ScenarioFault::EventOrder { at, after } => write!(
                 f,
                 "event at frame {at} is out of order (must be at or after frame {after})"
@@ -146,7 +163,7 @@ pub(crate) fn list(names: &[String]) -> String {
     let mut s = names
         .iter()
         .take(SHOWN)
-        .cloned()
+        .map(|n| shown(n))
         .collect::<Vec<_>>()
         .join(", ");
     if names.len() > SHOWN {
@@ -244,12 +261,25 @@ pub fn load(path: &str, pack: &ScenePack<'_>) -> Result<Scenario, LoadError> {
         path: path.to_string(),
         fault,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    // Refused from its size before it is read (and cut off at the limit
+    // when it declares none, as `/dev/zero` does).
+    let bytes = crate::limits::read_file_limited(
+        std::path::Path::new(path),
+        MAX_SCENARIO_BYTES,
+        "MAX_SCENARIO_BYTES",
+    )
+    .map_err(|e| {
         if e.kind() == std::io::ErrorKind::NotFound {
             err(LoadFault::NotFound)
         } else {
             err(LoadFault::Io(e))
         }
+    })?;
+    let text = String::from_utf8(bytes).map_err(|_| {
+        err(LoadFault::Io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        )))
     })?;
     parse(&text, pack).map_err(|e| err(LoadFault::Scenario(e)))
 }
