@@ -21,9 +21,14 @@ fuzz_target!(|data: &[u8]| {
     }
     let mut buf = vec![0u8; pack.layout().frame_bytes(pack.width(), pack.height())];
     let mut scratch = vec![0i32; scratch_words(&pack)];
-    // The core draws at most MAX_INSTANCES; the runtime passes those on screen.
-    let on: Vec<_> = sc.instances.iter().take(lanesprite_core::render::MAX_INSTANCES).cloned().collect();
+    // What the timeline gives a frame is what the runtime renders; the
+    // compiler refused any scenario with more on their paths than drawn.
+    let mut timeline = sc.timeline();
     for f in [0u64, 1, sc.frames / 2, sc.frames.saturating_sub(1), u32::MAX as u64] {
-        render_frame(&pack, &on, f, &RenderOptions::default(), &mut buf, &mut scratch).expect("renders");
+        let view = timeline.frame(f);
+        for i in view.instances {
+            assert!(i.model < n && i.lane < n, "instance names a missing vehicle");
+        }
+        render_frame(&pack, view.instances, f, &RenderOptions::default(), &mut buf, &mut scratch).expect("renders");
     }
 });

@@ -440,7 +440,6 @@ fn long_scenarios_with_more_instances_than_the_core_draws_render() {
     let text = std::fs::read_to_string(&sc).expect("read");
     let n = lanesprite::scenario::parse(&text, &pack)
         .expect("parse")
-        .instances
         .len();
     assert!(n > lanesprite_core::render::MAX_INSTANCES, "{n} instances");
     let out = dir.path().join("long.y4m");

@@ -57,7 +57,7 @@ fn normal_traffic_keeps_moving_on_every_lane() {
     let (labels, sc, _) = run_example("normal");
     // The toy's vehicles are long for their lanes (a car length is most of a
     // path), so few fit at once: at least one per lane.
-    assert!(sc.instances.len() >= 3, "{} instances", sc.instances.len());
+    assert!(sc.len() >= 3, "{} instances", sc.len());
     assert!(labels.iter().all(|l| l.event == Event::Moving));
     let frames: std::collections::BTreeSet<u64> = labels.iter().map(|l| l.frame).collect();
     assert!(
@@ -117,7 +117,7 @@ fn the_wrong_way_vehicle_moves_against_its_lane() {
     let id = rev[0].id;
     assert!(rev.iter().all(|l| l.id == id), "one wrong-way vehicle");
     // The lane's direction: where its own vehicle's window bottom goes.
-    let lane = sc.instances[id - 1].lane;
+    let lane = sc.every_instance()[id - 1].0.lane;
     let (p0, p1) = pack.vehicle(lane as usize).expect("lane").path();
     let b0 = scenario::window_at(&pack, lane, p0 as f64).expect("w")[3];
     let b1 = scenario::window_at(&pack, lane, p1 as f64).expect("w")[3];
@@ -160,11 +160,12 @@ fn the_jam_queues_without_overlap_on_a_lane() {
     for l in &labels {
         by_frame.entry(l.frame).or_default().push(l);
     }
+    let all = sc.every_instance();
     let mut worst = 0f64;
     for rows in by_frame.values() {
         for (i, a) in rows.iter().enumerate() {
             for b in &rows[i + 1..] {
-                if sc.instances[a.id - 1].lane == sc.instances[b.id - 1].lane {
+                if all[a.id - 1].0.lane == all[b.id - 1].0.lane {
                     worst = worst.max(iou(a, b));
                 }
             }
@@ -231,13 +232,14 @@ fn generators_are_seeded_and_respect_listed_lanes() {
     let t = std::fs::read_to_string(example("normal")).expect("toml");
     let a = scenario::parse(&t, &pack).expect("a");
     let b = scenario::parse(&t, &pack).expect("b");
-    assert_eq!(a.instances, b.instances, "same seed, same traffic");
+    let (a, b) = (a.every_instance(), b.every_instance());
+    assert_eq!(a, b, "same seed, same traffic");
     let c = scenario::parse(&t.replace("seed = 1", "seed = 99"), &pack).expect("c");
-    assert_ne!(a.instances, c.instances, "another seed, other traffic");
+    assert_ne!(a, c.every_instance(), "another seed, other traffic");
     let one = "frames = 100\nlanes = [\"toy-1\"]\n[generate]\nkind = \"normal\"\n";
-    let d = scenario::parse(one, &pack).expect("d");
-    assert!(!d.instances.is_empty() && d.instances.iter().all(|i| i.lane == 1));
-    for i in &d.instances {
+    let d = scenario::parse(one, &pack).expect("d").every_instance();
+    assert!(!d.is_empty() && d.iter().all(|(i, _)| i.lane == 1));
+    for (i, _) in &d {
         assert!(scenario::fits_lane(&pack, i.model, i.lane));
     }
 }

@@ -15,8 +15,9 @@ fn replay_labels_have_boxes_inside_and_sane_visibility() {
     let sc = lanesprite::scenario::replay(&pack);
     let mut lab = Labeller::new(&pack, usize::MAX);
     let mut out = Vec::new();
+    let mut timeline = sc.timeline();
     for f in 0..sc.frames {
-        lab.frame(&pack, &sc.instances, &sc.info, f, f + 1, &mut out);
+        lab.frame(&pack, &timeline.frame(f), f, f + 1, &mut out);
     }
     assert!(!out.is_empty());
     for l in &out {

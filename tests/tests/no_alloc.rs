@@ -99,14 +99,29 @@ fn run_loop(dir: &std::path::Path, base: &std::path::Path, frames: u64) -> usize
     use lanesprite::io as video;
     use lanesprite::runtime::{run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
     use lanesprite::scenario;
-    use lanesprite_core::scenario::TimeMap;
+    use lanesprite_core::scenario::{Instance, TimeMap, SPEED_ONE};
     let model = toy_scene(Layout::Yuv420, 64, 48, 4, 3, 5);
     let bytes = pack_of(&model, Precision::I16);
     let pack = ScenePack::parse(&bytes).unwrap();
-    let mut sc = scenario::replay(&pack);
-    for inst in sc.instances.iter_mut().step_by(2) {
-        inst.time = TimeMap::new(0, 10 << 16, 0, &[]).unwrap();
+    // The replay, with every other vehicle standing still at frame 10.
+    let mut sc = scenario::Scenario::new(u64::from(pack.source_frames()).max(1), None, 0);
+    for v in 0..pack.vehicle_count() as u16 {
+        let path = pack.vehicle(v as usize).unwrap().path_times();
+        let (t0, speed) = if v % 2 == 0 {
+            (10 << 16, 0)
+        } else {
+            (0, SPEED_ONE)
+        };
+        let inst = Instance {
+            model: v,
+            lane: v,
+            time: TimeMap::new(0, t0, speed, &[]).unwrap(),
+            offset: (0, 0),
+        };
+        let span = scenario::timeline::live_frames(0, t0, speed, &[], path);
+        sc.push(inst, Default::default(), span);
     }
+    sc.seal();
     let out = dir.join(format!("out-{frames}.y4m"));
     let info = video::open(base).unwrap().info();
     let sink = video::open_sink(out.to_str().unwrap(), &info).unwrap();

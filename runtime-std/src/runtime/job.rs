@@ -111,6 +111,7 @@ pub fn run_job(
     mut each: impl FnMut(u64, &Frame),
 ) -> Result<Summary, RuntimeError> {
     let sc = job.scenario;
+    let mut timeline = sc.timeline();
     let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes);
     let mut labeller = labels
         .as_ref()
@@ -167,7 +168,8 @@ pub fn run_job(
                 dst.copy_from_slice(s);
             }
         }
-        let frame = r.render(&sc.instances, f)?;
+        let view = timeline.frame(f);
+        let frame = r.render(view.instances, f)?;
         match job.pace {
             Pace::Free => {}
             Pace::Realtime => {
@@ -200,7 +202,7 @@ pub fn run_job(
         each(sent, frame);
         if let (Some(lf), Some(lab)) = (labels.as_mut(), labeller.as_mut()) {
             rows.clear();
-            lab.frame(pack, &sc.instances, &sc.info, f, sent + 1, &mut rows);
+            lab.frame(pack, &view, f, sent + 1, &mut rows);
             lf.write(&rows)?;
             lf.end_frame()?;
         }

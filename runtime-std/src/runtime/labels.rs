@@ -26,12 +26,11 @@
 
 use crate::fixed::Q16;
 use crate::io::{TempFile, VideoError};
-use crate::scenario::InstanceInfo;
+use crate::scenario::View;
 use lanesprite_core::fixed::ALPHA_ONE;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::raster::coverage_row;
 use lanesprite_core::render::{place, polygon};
-use lanesprite_core::scenario::Instance;
 use std::fmt;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -220,16 +219,17 @@ impl Labeller {
     }
 
     /// Appends the labels of output frame `frame` (0-based; written 1-based
-    /// as `label_frame`) to `out`, in id order.
+    /// as `label_frame`) of the instances on their paths `view` to `out`,
+    /// in id order.
     pub fn frame(
         &mut self,
         pack: &ScenePack<'_>,
-        instances: &[Instance],
-        info: &[InstanceInfo],
+        view: &View<'_>,
         frame: u64,
         label_frame: u64,
         out: &mut Vec<Label>,
     ) {
+        let instances = view.instances;
         let (fw, fh) = (pack.width(), pack.height());
         self.order.clear();
         for (i, inst) in instances.iter().enumerate() {
@@ -299,7 +299,7 @@ impl Labeller {
                 0.0
             };
             let speed = inst.time.speed(frame);
-            let queued = info.get(i).is_some_and(|inf| inf.is_queued(frame));
+            let queued = view.queued.get(i).copied().unwrap_or(false);
             let event = if queued {
                 Event::Queued
             } else if speed == 0 {
@@ -311,7 +311,7 @@ impl Labeller {
             };
             out.push(Label {
                 frame: label_frame,
-                id: i + 1,
+                id: view.ids.get(i).copied().unwrap_or(i + 1),
                 x: x0,
                 y: y0,
                 w: x1 - x0,

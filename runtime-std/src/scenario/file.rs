@@ -2,11 +2,14 @@
 //! error with the line it is on.
 
 use super::generate;
+use super::timeline::{drawable, live_frames, Span};
 use super::{InstanceInfo, Scenario, ScenarioError, ScenarioFault};
 use crate::fixed::{SourceTime, Q16};
 use crate::limits::{check_fps, MAX_FPS, MAX_SCENARIO_FRAMES, MIN_FPS};
 use crate::text::{one_line, LineIndex};
+use lanesprite_core::fixed::FRAME;
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::render::MAX_INSTANCES;
 use lanesprite_core::scenario::{Instance, TimeMap, TimeMapError};
 use serde::Deserialize;
 use std::ops::Range;
@@ -174,20 +177,29 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
         None => None,
     };
 
-    let mut sc = Scenario {
-        frames,
-        fps,
-        seed,
-        instances: Vec::new(),
-        info: Vec::new(),
-    };
+    let mut sc = Scenario::new(frames, fps, seed);
     for ri in &raw.instance {
-        let inst = compile_instance(&cx, ri, lanes.as_deref())?;
-        sc.instances.push(inst);
-        sc.info.push(InstanceInfo::default());
+        let (inst, span) = compile_instance(&cx, ri, lanes.as_deref(), frames)?;
+        sc.push(inst, InstanceInfo::default(), Some(span));
     }
     if let Some(g) = &raw.generate {
         generate::generate(&cx, g, lanes.as_deref(), &mut sc)?;
+    }
+    sc.seal();
+    // Known before the first frame: more on screen at once than the core
+    // draws is refused here, not at the frame where it happens.
+    let (peak, at) = sc.peak();
+    if !drawable(peak) {
+        return Err(ScenarioError {
+            line: raw.generate.as_ref().map(|g| cx.lines.line(g.span().start)),
+            fault: value(
+                "instances",
+                format!(
+                    "{peak} vehicles are on their paths at once from frame {at}; \
+                     at most {MAX_INSTANCES} are drawn (MAX_INSTANCES)"
+                ),
+            ),
+        });
     }
     Ok(sc)
 }
@@ -219,7 +231,8 @@ fn compile_instance(
     cx: &Ctx<'_>,
     ri: &RawInstance,
     lanes: Option<&[u16]>,
-) -> Result<Instance, ScenarioError> {
+    frames: u64,
+) -> Result<(Instance, Span), ScenarioError> {
     let model = cx.model(&ri.model)?;
     let lane = match &ri.lane {
         Some(l) => cx.lane(l, lanes)?,
@@ -235,10 +248,24 @@ fn compile_instance(
                 },
             )
         }
+        Some(s) if *s.get_ref() as u64 >= frames => {
+            return cx.err(
+                s.span(),
+                value(
+                    "start",
+                    format!(
+                        "{} is not before the scenario's end (frames = {frames}): \
+                         the instance would never be drawn",
+                        s.get_ref()
+                    ),
+                ),
+            )
+        }
         Some(s) => *s.get_ref(),
         None => 0,
     };
     let lane_model = cx.pack.vehicle(lane as usize);
+    let path = lane_model.map_or((0, -1), |m| m.path_times());
     let t0 = match &ri.t0 {
         Some(t) => match SourceTime::from_frames(*t.get_ref()) {
             Some(t) => t.0,
@@ -298,6 +325,24 @@ fn compile_instance(
         };
         events.push((e.at as u64, q));
     }
+    if let Some(t) = &ri.t0 {
+        if t0 < path.0 || t0 > path.1 {
+            return cx.err(
+                t.span(),
+                value(
+                    "t0",
+                    format!(
+                        "{} lies outside the path of lane \"{}\" (source frames {} to {}): \
+                         the instance would not be drawn there",
+                        t.get_ref(),
+                        cx.names.get(lane as usize).map_or("", |n| n.as_str()),
+                        path.0 / FRAME,
+                        path.1 / FRAME
+                    ),
+                ),
+            );
+        }
+    }
     let time = TimeMap::new(start as u64, t0, speed, &events).map_err(|e| match e {
         TimeMapError::TooManyEvents => ScenarioError {
             line: Some(cx.lines.line(ri.model.span().start)),
@@ -308,12 +353,17 @@ fn compile_instance(
             fault: value("events", other.to_string()),
         },
     })?;
-    Ok(Instance {
-        model,
-        lane,
-        time,
-        offset,
-    })
+    // On its path at `start` (t0 is within it), so the span is never empty.
+    let span = live_frames(start as u64, t0, speed, &events, path).unwrap_or((start as u64, None));
+    Ok((
+        Instance {
+            model,
+            lane,
+            time,
+            offset,
+        },
+        span,
+    ))
 }
 
 pub(super) fn value(field: &'static str, what: impl Into<String>) -> ScenarioFault {

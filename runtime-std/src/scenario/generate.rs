@@ -2,10 +2,29 @@
 //! instances with speed events — normal traffic (seeded headways), a jam
 //! (IDM car following behind a stop-and-go bottleneck), a stopped vehicle and
 //! a wrong-way driver.
+//!
+//! How long a scenario may be, and what that costs (until the traffic
+//! engine of issue 12 replaces this module with vehicles stepped frame by
+//! frame):
+//! - Normal traffic (also on the other lanes of `stopped` and `wrong-way`)
+//!   is never compiled whole: each lane is a [`LaneTraffic`], a seeded
+//!   cursor that produces its vehicles in start order as the frames reach
+//!   them ([`super::Timeline`]), in constant memory. Before the first frame
+//!   each lane is walked once without building anything (a few nanoseconds
+//!   a vehicle), to fix the random state each lane starts from and the
+//!   label ids (lane by lane, as they always were), and to find the most
+//!   vehicles on screen at once. The same seed gives the same traffic, ids
+//!   and bytes as the compiled form did.
+//! - The jam's car following is simulated over the whole scenario up front
+//!   (each car's track is compiled into speed events when it leaves), so it
+//!   is bounded: at most [`MAX_JAM_FRAMES`]; longer jams use `--loop`.
+//! - Lane geometry and which models fit a lane are computed once per
+//!   vehicle (they were per generated vehicle, quadratic in path length).
 
 use super::file::{names_to_lanes, value, Ctx, RawGenerate};
-use super::lanes::{distinct_lanes, fits_lane, lane_geometry, LaneGeometry};
+use super::lanes::{distinct_lanes, lane_geometry, LaneGeometry};
 use super::rng::Lcg;
+use super::timeline::{live_frames, Span};
 use super::{InstanceInfo, Scenario, ScenarioError, ScenarioFault};
 use crate::fixed::SourceTime;
 use lanesprite_core::fixed::FRAME;
@@ -43,11 +62,59 @@ impl GeneratorKind {
     }
 }
 
+/// Longest jam scenario: its car following is simulated whole before the
+/// first frame (about a second and 100 MB per million frames).
+pub const MAX_JAM_FRAMES: u64 = 1_000_000;
+
 struct Gen {
     kind: GeneratorKind,
     rate: f64,
     lanes: Vec<u16>,
     models: Vec<u16>,
+}
+
+/// Lane geometry and model fits, computed once per vehicle.
+struct Lanes<'p> {
+    pack: &'p ScenePack<'p>,
+    geometry: Vec<Option<Option<LaneGeometry>>>,
+}
+
+impl<'p> Lanes<'p> {
+    fn new(pack: &'p ScenePack<'p>) -> Lanes<'p> {
+        Lanes {
+            pack,
+            geometry: vec![None; pack.vehicle_count()],
+        }
+    }
+
+    fn geometry(&mut self, v: u16) -> Option<LaneGeometry> {
+        let pack = self.pack;
+        *self
+            .geometry
+            .get_mut(v as usize)?
+            .get_or_insert_with(|| lane_geometry(pack, v))
+    }
+
+    /// The models of `gen` whose windows fit lane `l`'s perspective (as
+    /// [`super::fits_lane`] decides).
+    fn fitting(&mut self, gen: &Gen, l: u16) -> Vec<u16> {
+        let lane = self.geometry(l);
+        let mut fit = Vec::new();
+        for &m in &gen.models {
+            let ok = m == l
+                || match (self.geometry(m), lane) {
+                    (Some(a), Some(b)) => {
+                        let (aa, ab) = (a.mid_size.0 * a.mid_size.1, b.mid_size.0 * b.mid_size.1);
+                        aa > 0.0 && ab > 0.0 && (0.5..=2.0).contains(&(aa / ab))
+                    }
+                    _ => false,
+                };
+            if ok {
+                fit.push(m);
+            }
+        }
+        fit
+    }
 }
 
 pub(super) fn generate(
@@ -121,14 +188,27 @@ pub(super) fn generate(
         Some(m) => Some(cx.model(m)?),
         None => None,
     };
-    let mut out = Vec::new();
+    let mut lanes = Lanes::new(cx.pack);
     match gen.kind {
         GeneratorKind::Normal => {
             for &l in &gen.lanes {
-                normal_lane(cx.pack, &gen, l, frames, fps, &mut rng, &mut out);
+                normal_lane(&mut lanes, &gen, l, frames, fps, &mut rng, sc);
             }
         }
         GeneratorKind::Jam => {
+            if frames > MAX_JAM_FRAMES {
+                return cx.err(
+                    r.kind.span(),
+                    value(
+                        "jam",
+                        format!(
+                            "a jam is simulated whole before the first frame: at most \
+                             {MAX_JAM_FRAMES} frames (MAX_JAM_FRAMES), the scenario has \
+                             {frames}; render a shorter jam with --loop"
+                        ),
+                    ),
+                );
+            }
             let jam = Jam {
                 queue_at: frac(&r.queue_at, "queue_at", 0.75)?,
                 from: int(&r.from, "from", (frames / 6) as i64, 0)? as f64,
@@ -136,7 +216,7 @@ pub(super) fn generate(
                 red: int(&r.red, "red", 70, 0)? as f64,
             };
             for &l in &gen.lanes {
-                jam_lane(cx.pack, &gen, l, frames, fps, &jam, &mut rng, &mut out);
+                jam_lane(&mut lanes, &gen, l, frames, fps, &jam, &mut rng, sc);
             }
         }
         GeneratorKind::Stopped | GeneratorKind::WrongWay => {
@@ -145,12 +225,13 @@ pub(super) fn generate(
                 fault: value("lanes", "there is no lane to use"),
             })?;
             for &l in gen.lanes.iter().filter(|&&l| l != lane) {
-                normal_lane(cx.pack, &gen, l, frames, fps, &mut rng, &mut out);
+                normal_lane(&mut lanes, &gen, l, frames, fps, &mut rng, sc);
             }
             let model = special_model.unwrap_or(lane);
-            let Some(geo) = lane_geometry(cx.pack, lane) else {
+            let Some(geo) = lanes.geometry(lane) else {
                 return cx.err(g.span(), value("lane", "has no drawable path"));
             };
+            let path = path_times(cx.pack, lane);
             if gen.kind == GeneratorKind::Stopped {
                 let at = int(&r.at, "at", (frames / 4) as i64, 0)?;
                 let duration = int(&r.duration, "duration", frames as i64, 1)?;
@@ -164,23 +245,16 @@ pub(super) fn generate(
                 if (at + duration) < frames as i64 {
                     ev.push(((at + duration) as u64, SPEED_ONE));
                 }
-                out.push(gen_instance(model, lane, start as u64, t0, SPEED_ONE, &ev));
+                let (inst, span) =
+                    gen_instance(model, lane, start as u64, t0, SPEED_ONE, &ev, path);
+                sc.push(inst, InstanceInfo::default(), span);
             } else {
                 let at = int(&r.at, "at", (frames / 5) as i64, 0)?;
-                out.push(gen_instance(
-                    model,
-                    lane,
-                    at as u64,
-                    geo.path.1,
-                    -SPEED_ONE,
-                    &[],
-                ));
+                let (inst, span) =
+                    gen_instance(model, lane, at as u64, geo.path.1, -SPEED_ONE, &[], path);
+                sc.push(inst, InstanceInfo::default(), span);
             }
         }
-    }
-    for (inst, info) in out {
-        sc.instances.push(inst);
-        sc.info.push(info);
     }
     Ok(())
 }
@@ -189,6 +263,12 @@ fn fps_f64(fps: (u32, u32)) -> f64 {
     fps.0 as f64 / fps.1.max(1) as f64
 }
 
+/// Lane `l`'s drawable path as Q16 source times (what the core draws).
+fn path_times(pack: &ScenePack<'_>, l: u16) -> (i64, i64) {
+    pack.vehicle(l as usize).map_or((0, -1), |m| m.path_times())
+}
+
+/// An instance from float times, and its live span.
 fn gen_instance(
     model: u16,
     lane: u16,
@@ -196,12 +276,17 @@ fn gen_instance(
     t0: f64,
     speed: i32,
     events: &[(u64, i32)],
-) -> (Instance, InstanceInfo) {
+    path: (i64, i64),
+) -> (Instance, Option<Span>) {
     // Generated events are ordered and at most MAX_EVENTS by construction.
     let t0 = SourceTime::from_frames(t0).map_or(0, |t| t.0);
-    let time = TimeMap::new(start, t0, speed, events)
-        .or_else(|_| TimeMap::new(start, t0, speed, &[]))
-        .unwrap_or_else(|_| TimeMap::constant(start, t0));
+    let (time, events) = match TimeMap::new(start, t0, speed, events) {
+        Ok(t) => (t, events),
+        Err(_) => (
+            TimeMap::new(start, t0, speed, &[]).unwrap_or_else(|_| TimeMap::constant(start, t0)),
+            &[][..],
+        ),
+    };
     (
         Instance {
             model,
@@ -209,17 +294,11 @@ fn gen_instance(
             time,
             offset: (0, 0),
         },
-        InstanceInfo::default(),
+        live_frames(start, t0, speed, events, path),
     )
 }
 
-fn pick_model(pack: &ScenePack<'_>, gen: &Gen, lane: u16, rng: &mut Lcg) -> u16 {
-    let fit: Vec<u16> = gen
-        .models
-        .iter()
-        .copied()
-        .filter(|&m| fits_lane(pack, m, lane))
-        .collect();
+fn pick_model(fit: &[u16], lane: u16, rng: &mut Lcg) -> u16 {
     if fit.is_empty() {
         return lane;
     }
@@ -228,34 +307,166 @@ fn pick_model(pack: &ScenePack<'_>, gen: &Gen, lane: u16, rng: &mut Lcg) -> u16 
 
 /// Exponential headways of mean `fps / rate` frames, never below two and a
 /// half vehicle lengths, so speed-1 traffic on a lane never overlaps.
-fn headway(geo: &LaneGeometry, gen: &Gen, fps: f64, rng: &mut Lcg) -> f64 {
+fn headway(geo: &LaneGeometry, rate: f64, fps: f64, rng: &mut Lcg) -> f64 {
     let min = 2.5 * geo.length;
-    let mean = (fps / gen.rate).max(min);
+    let mean = (fps / rate).max(min);
     min - (mean - min) * (1.0 - rng.next_f64()).max(1e-12).ln()
 }
 
+/// Normal traffic on lane `lane`: added to `sc` as a [`LaneTraffic`] (not
+/// compiled); `rng` is left as the whole lane's traffic leaves it.
 fn normal_lane(
-    pack: &ScenePack<'_>,
+    lanes: &mut Lanes<'_>,
     gen: &Gen,
     lane: u16,
     frames: u64,
     fps: f64,
     rng: &mut Lcg,
-    out: &mut Vec<(Instance, InstanceInfo)>,
+    sc: &mut Scenario,
 ) {
-    let Some(geo) = lane_geometry(pack, lane) else {
+    let Some(geo) = lanes.geometry(lane) else {
         return;
     };
-    // Start one path length early so the lane is already busy at frame 0.
-    let mut s = -geo.span() + rng.next_f64() * headway(&geo, gen, fps, rng);
-    while s < frames as f64 {
-        let model = pick_model(pack, gen, lane, rng);
-        let start = s.max(0.0).ceil();
-        let t0 = geo.path.0 + (start - s);
-        if t0 <= geo.path.1 {
-            out.push(gen_instance(model, lane, start as u64, t0, SPEED_ONE, &[]));
+    let mut t = LaneTraffic {
+        lane,
+        geo,
+        fit: lanes.fitting(gen, lane),
+        rate: gen.rate,
+        fps,
+        frames,
+        rng: rng.clone(),
+        path: path_times(lanes.pack, lane),
+        first_id: 0,
+        count: 0,
+    };
+    // The counting walk: how many vehicles, and the random state after them.
+    let mut c = t.cursor();
+    let mut count = 0;
+    while c.step().is_some() {
+        count += 1;
+    }
+    *rng = c.rng;
+    t.count = count;
+    sc.push_traffic(t);
+}
+
+/// Normal traffic on one lane, produced vehicle by vehicle in start order
+/// by a seeded cursor instead of compiled whole: exponential headways
+/// (never below two and a half vehicle lengths), models that fit the lane,
+/// each vehicle from the path's start at speed 1 (the first ones already on
+/// their way at frame 0). Label ids run `first_id..first_id + count`.
+#[derive(Clone, Debug)]
+pub struct LaneTraffic {
+    lane: u16,
+    geo: LaneGeometry,
+    /// Models that fit the lane (its own one when none does).
+    fit: Vec<u16>,
+    rate: f64,
+    fps: f64,
+    frames: u64,
+    /// The generator's random state where this lane's traffic begins.
+    rng: Lcg,
+    /// The lane's drawable path, Q16 source times.
+    path: (i64, i64),
+    /// Label id of the lane's first vehicle.
+    pub(crate) first_id: usize,
+    /// Vehicles on the lane over the whole scenario.
+    pub(crate) count: usize,
+}
+
+/// A vehicle a [`LaneCursor`] produced: its label id, instance and live span.
+#[derive(Debug)]
+pub struct Produced {
+    /// Label id.
+    pub id: usize,
+    /// The instance.
+    pub instance: Instance,
+    /// First live frame.
+    pub first: u64,
+    /// Last live frame.
+    pub last: u64,
+}
+
+/// Walks a [`LaneTraffic`] from its start.
+#[derive(Clone, Debug)]
+pub struct LaneCursor<'a> {
+    t: &'a LaneTraffic,
+    rng: Lcg,
+    /// Output frame at which the next vehicle enters the path (fractional).
+    s: f64,
+    /// Vehicles produced so far.
+    k: usize,
+}
+
+impl LaneTraffic {
+    /// A cursor at the lane's first vehicle.
+    pub fn cursor(&self) -> LaneCursor<'_> {
+        let mut rng = self.rng.clone();
+        // Start one path length early so the lane is already busy at frame 0.
+        let r = rng.next_f64();
+        let s = -self.geo.span() + r * headway(&self.geo, self.rate, self.fps, &mut rng);
+        LaneCursor {
+            t: self,
+            rng,
+            s,
+            k: 0,
         }
-        s += headway(&geo, gen, fps, rng);
+    }
+
+    /// The live spans of the lane's vehicles, in start order.
+    pub(crate) fn spans(&self) -> impl Iterator<Item = Span> + '_ {
+        let mut c = self.cursor();
+        std::iter::from_fn(move || {
+            let (_, start, t0) = c.step()?;
+            live_frames(start, t0, SPEED_ONE, &[], self.path)
+        })
+    }
+}
+
+impl LaneCursor<'_> {
+    /// The next vehicle's model, start frame and Q16 source time there,
+    /// drawing exactly what the compiled generator drew.
+    fn step(&mut self) -> Option<(u16, u64, i64)> {
+        let t = self.t;
+        while self.s < t.frames as f64 {
+            let model = pick_model(&t.fit, t.lane, &mut self.rng);
+            let start = self.s.max(0.0).ceil();
+            let t0 = t.geo.path.0 + (start - self.s);
+            self.s += headway(&t.geo, t.rate, t.fps, &mut self.rng);
+            if t0 <= t.geo.path.1 {
+                let t0 = SourceTime::from_frames(t0).map_or(0, |q| q.0);
+                self.k += 1;
+                return Some((model, start as u64, t0));
+            }
+        }
+        None
+    }
+}
+
+impl Iterator for LaneCursor<'_> {
+    type Item = Produced;
+
+    fn next(&mut self) -> Option<Produced> {
+        loop {
+            let (model, start, t0) = self.step()?;
+            let id = self.t.first_id + self.k - 1;
+            // A vehicle that is never on its path (rounding at the path's
+            // end) keeps its id but is not drawn.
+            let Some((first, last)) = live_frames(start, t0, SPEED_ONE, &[], self.t.path) else {
+                continue;
+            };
+            return Some(Produced {
+                id,
+                instance: Instance {
+                    model,
+                    lane: self.t.lane,
+                    time: TimeMap::constant(start, t0),
+                    offset: (0, 0),
+                },
+                first,
+                last: last.unwrap_or(u64::MAX),
+            });
+        }
     }
 }
 
@@ -284,18 +495,20 @@ const IDM_DELTA: i32 = 4;
 
 #[allow(clippy::too_many_arguments)]
 fn jam_lane(
-    pack: &ScenePack<'_>,
+    lanes: &mut Lanes<'_>,
     gen: &Gen,
     lane: u16,
     frames: u64,
     fps: f64,
     jam: &Jam,
     rng: &mut Lcg,
-    out: &mut Vec<(Instance, InstanceInfo)>,
+    sc: &mut Scenario,
 ) {
-    let Some(geo) = lane_geometry(pack, lane) else {
+    let Some(geo) = lanes.geometry(lane) else {
         return;
     };
+    let fit = lanes.fitting(gen, lane);
+    let path = path_times(lanes.pack, lane);
     let len = geo.length;
     let s0 = 0.6 * len; // standstill gap of the model
     let hard = 0.4 * len; // gap never violated, whatever the model says
@@ -307,18 +520,20 @@ fn jam_lane(
     let mut t = -(warm as f64);
     while t < frames as f64 {
         arrivals.push_back(t);
-        t += headway(&geo, gen, fps, rng);
+        t += headway(&geo, gen.rate, fps, rng);
     }
-    let mut cars: Vec<Car> = Vec::new();
-    let mut active: Vec<usize> = Vec::new(); // front to back
+    // The cars on the lane, front to back (no overtaking: they leave in the
+    // order they came, and each is compiled and freed as it leaves, so ids
+    // stay in arrival order and memory holds only the cars on the lane).
+    let mut active: std::collections::VecDeque<Car> = std::collections::VecDeque::new();
+    let last = |c: &Car| (c.x[c.x.len() - 1], c.v[c.v.len() - 1]);
     for f in -warm..frames as i64 {
         let ff = f as f64;
         let red = ff >= jam.from && (ff - jam.from).rem_euclid(jam.cycle) < jam.red;
         // Step the cars on the lane, front first.
         let mut leader: Option<(f64, f64)> = None; // new position, speed
-        for &c in &active {
-            let car = &cars[c];
-            let (x, v) = (car.x[car.x.len() - 1], car.v[car.v.len() - 1]);
+        for car in active.iter_mut() {
+            let (x, v) = last(car);
             let mut gap_lead: Option<(f64, f64)> = leader.map(|(lx, lv)| (lx - x - len, lv));
             if red && x < xb {
                 // The stop line, unless too close to stop comfortably (amber).
@@ -346,37 +561,53 @@ fn jam_lane(
                     nv = nx - x;
                 }
             }
-            let car = &mut cars[c];
             car.x.push(nx);
             car.v.push(nv);
             leader = Some((nx, nv));
         }
-        // Drop cars well past the path's end.
-        active.retain(|&c| cars[c].x[cars[c].x.len() - 1] < geo.path.1 + 4.0 * len);
+        // Cars well past the path's end leave (the front ones).
+        while active
+            .front()
+            .is_some_and(|c| last(c).0 >= geo.path.1 + 4.0 * len)
+        {
+            if let Some(car) = active.pop_front() {
+                push_track(sc, &car, frames, &geo, lane, len, path);
+            }
+        }
         // Let the next car in when it is due and there is room.
         if arrivals.front().is_some_and(|&a| a <= ff) {
-            let room = active.last().is_none_or(|&c| {
-                cars[c].x[cars[c].x.len() - 1] - geo.path.0 >= len + s0 + headway_t
-            });
+            let room = active
+                .back()
+                .is_none_or(|c| last(c).0 - geo.path.0 >= len + s0 + headway_t);
             if room {
                 arrivals.pop_front();
-                let v = active
-                    .last()
-                    .map_or(v0, |&c| cars[c].v[cars[c].v.len() - 1]);
-                cars.push(Car {
-                    model: pick_model(pack, gen, lane, rng),
+                let v = active.back().map_or(v0, |c| last(c).1);
+                active.push_back(Car {
+                    model: pick_model(&fit, lane, rng),
                     first: f,
                     x: vec![geo.path.0],
                     v: vec![v],
                 });
-                active.push(cars.len() - 1);
             }
         }
     }
-    for car in &cars {
-        if let Some(c) = compile_track(car, frames, &geo, lane, len) {
-            out.push(c);
-        }
+    for car in active {
+        push_track(sc, &car, frames, &geo, lane, len, path);
+    }
+}
+
+/// A car's compiled track into `sc` (when it is on the path in the run).
+fn push_track(
+    sc: &mut Scenario,
+    car: &Car,
+    frames: u64,
+    geo: &LaneGeometry,
+    lane: u16,
+    len: f64,
+    path: (i64, i64),
+) {
+    if let Some((inst, info, span)) = compile_track(car, frames, geo, lane, len, path) {
+        sc.push(inst, info, span);
     }
 }
 
@@ -389,7 +620,8 @@ fn compile_track(
     geo: &LaneGeometry,
     lane: u16,
     len: f64,
-) -> Option<(Instance, InstanceInfo)> {
+    path: (i64, i64),
+) -> Option<(Instance, InstanceInfo, Option<Span>)> {
     let skip = (-car.first).max(0) as usize;
     let start = car.first.max(0) as u64;
     let xs: Vec<f64> = car.x.iter().skip(skip).copied().collect();
@@ -423,6 +655,7 @@ fn compile_track(
         .collect();
     let speed = segs.first().map_or(SPEED_ONE, |s| s.1);
     let time = TimeMap::new(start, xq[0], speed, &events).ok()?;
+    let span = live_frames(start, xq[0], speed, &events, path);
     let mut queued = Vec::new();
     let mut run: Option<u64> = None;
     for (k, &v) in vs[..end].iter().enumerate() {
@@ -447,6 +680,7 @@ fn compile_track(
             offset: (0, 0),
         },
         InstanceInfo { queued },
+        span,
     ))
 }
 

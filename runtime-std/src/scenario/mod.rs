@@ -36,19 +36,26 @@ mod file;
 pub mod generate;
 pub mod lanes;
 pub mod rng;
+pub mod timeline;
 
 pub use file::parse;
 pub use generate::GeneratorKind;
 pub use lanes::{distinct_lanes, fits_lane, lane_geometry, window_at, LaneGeometry};
+pub use timeline::{Timeline, View};
 
 use crate::limits::{MAX_SCENARIO_BYTES, MAX_SCENARIO_FRAMES};
 use crate::text::shown;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::scenario::{Instance, MAX_EVENTS};
+use lanesprite_core::scenario::{Instance, MAX_EVENTS, SPEED_ONE};
 use std::fmt;
 use std::ops::Range;
 
 /// A compiled scenario: what to render and for how long.
+///
+/// Instances known up front (the file's, a jam's, the one stopped or
+/// wrong-way vehicle) are held here; generated normal traffic is held as
+/// one seeded cursor per lane and produced as the frames reach it. A
+/// [`Timeline`] gives the instances on their paths frame by frame.
 #[derive(Clone, Debug)]
 pub struct Scenario {
     /// Output length in frames.
@@ -57,10 +64,126 @@ pub struct Scenario {
     pub fps: Option<(u32, u32)>,
     /// The seed generators used.
     pub seed: u64,
-    /// The instances, in file order then generated order (label id = index + 1).
+    /// The instances known up front, in id order.
     pub instances: Vec<Instance>,
+    /// Their label ids (1-based: file order, then generated order), parallel.
+    pub ids: Vec<usize>,
     /// What the labels need to know per instance, parallel to `instances`.
     pub info: Vec<InstanceInfo>,
+    /// Their live spans (output frames on their paths), parallel; a span
+    /// that never starts is `(u64::MAX, Some(0))`.
+    live: Vec<timeline::Span>,
+    /// Indices of `instances` that are ever live, by first live frame.
+    by_start: Vec<usize>,
+    /// Generated normal traffic, one cursor per lane.
+    traffic: Vec<generate::LaneTraffic>,
+    /// The next label id to hand out.
+    next_id: usize,
+    /// Most instances on their paths at once, and the first frame with
+    /// that many.
+    peak: (usize, u64),
+}
+
+impl Scenario {
+    /// An empty scenario of `frames` frames.
+    pub fn new(frames: u64, fps: Option<(u32, u32)>, seed: u64) -> Scenario {
+        Scenario {
+            frames,
+            fps,
+            seed,
+            instances: Vec::new(),
+            ids: Vec::new(),
+            info: Vec::new(),
+            live: Vec::new(),
+            by_start: Vec::new(),
+            traffic: Vec::new(),
+            next_id: 1,
+            peak: (0, 0),
+        }
+    }
+
+    /// Adds an instance known up front with its live span (`None`: never
+    /// on its path; it keeps an id but is never drawn). Call
+    /// [`Scenario::seal`] when done.
+    pub fn push(&mut self, inst: Instance, info: InstanceInfo, span: Option<timeline::Span>) {
+        self.instances.push(inst);
+        self.info.push(info);
+        self.ids.push(self.next_id);
+        self.next_id += 1;
+        self.live.push(span.unwrap_or((u64::MAX, Some(0))));
+    }
+
+    /// Adds a lane of generated traffic (its ids follow).
+    pub(crate) fn push_traffic(&mut self, mut t: generate::LaneTraffic) {
+        t.first_id = self.next_id;
+        self.next_id += t.count;
+        self.traffic.push(t);
+    }
+
+    /// Orders the instances by start and counts the most on their paths at
+    /// once (walking the generated lanes once).
+    pub fn seal(&mut self) {
+        let mut by_start: Vec<usize> = (0..self.instances.len())
+            .filter(|&i| self.live[i].0 != u64::MAX)
+            .collect();
+        by_start.sort_by_key(|&i| (self.live[i].0, i));
+        self.by_start = by_start;
+        let mut sources: Vec<Box<dyn Iterator<Item = timeline::Span> + '_>> =
+            vec![Box::new(self.by_start.iter().map(|&i| self.live[i]))];
+        for t in &self.traffic {
+            sources.push(Box::new(t.spans()));
+        }
+        self.peak = timeline::peak(sources, self.frames);
+    }
+
+    /// The most instances on their paths at once within the scenario's
+    /// frames, and the first frame with that many (an upper bound of those
+    /// on screen).
+    pub fn peak(&self) -> (usize, u64) {
+        self.peak
+    }
+
+    /// Instances in all (label ids run from 1 to this).
+    pub fn len(&self) -> usize {
+        self.next_id - 1
+    }
+
+    /// Whether the scenario has no instance at all.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The instances on their paths frame by frame.
+    pub fn timeline(&self) -> Timeline<'_> {
+        Timeline::new(self)
+    }
+
+    /// Every instance in id order (entry `id - 1`), generated ones built:
+    /// for tests and tools on short scenarios (memory grows with the
+    /// scenario; rendering never calls this).
+    pub fn every_instance(&self) -> Vec<(Instance, InstanceInfo)> {
+        let mut all: Vec<Option<(Instance, InstanceInfo)>> = vec![None; self.len()];
+        for (k, inst) in self.instances.iter().enumerate() {
+            all[self.ids[k] - 1] = Some((inst.clone(), self.info[k].clone()));
+        }
+        for t in &self.traffic {
+            for p in t.cursor() {
+                all[p.id - 1] = Some((p.instance, InstanceInfo::default()));
+            }
+        }
+        // A generated vehicle never on its path has no instance: a
+        // placeholder that is never drawn (source time far past any path).
+        all.into_iter()
+            .map(|e| {
+                e.unwrap_or_else(|| {
+                    (
+                        Instance::replay(0, u64::MAX, i64::MIN),
+                        InstanceInfo::default(),
+                    )
+                })
+            })
+            .collect()
+    }
 }
 
 /// Per-instance facts the core's time map does not carry.
@@ -210,13 +333,14 @@ impl std::error::Error for ScenarioError {}
 /// `source_frames`.
 pub fn replay(pack: &ScenePack<'_>) -> Scenario {
     let n = pack.vehicle_count() as u16;
-    Scenario {
-        frames: u64::from(pack.source_frames()).max(1),
-        fps: None,
-        seed: 0,
-        instances: (0..n).map(|v| Instance::replay(v, 0, 0)).collect(),
-        info: vec![InstanceInfo::default(); n as usize],
+    let mut sc = Scenario::new(u64::from(pack.source_frames()).max(1), None, 0);
+    for v in 0..n {
+        let path = pack.vehicle(v as usize).map_or((0, -1), |m| m.path_times());
+        let span = timeline::live_frames(0, 0, SPEED_ONE, &[], path);
+        sc.push(Instance::replay(v, 0, 0), InstanceInfo::default(), span);
     }
+    sc.seal();
+    sc
 }
 
 /// A scenario file that could not be used, and why.
