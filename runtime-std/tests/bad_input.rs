@@ -65,6 +65,8 @@ enum Role {
     Video,
     /// `analyze -i GOOD -a FILE`.
     Annotations,
+    /// `render --scene TOY --scenario FILE -o OUT.y4m`.
+    Scenario,
 }
 
 /// Runs `file` in `role` in a fresh folder; asserts the bad-input contract.
@@ -72,6 +74,7 @@ fn expect_bad(file: &Path, role: Role, fragment: &str) {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join(match role {
         Role::Pack => "inspect",
+        Role::Scenario => "out.y4m",
         _ => "scene.lspk",
     });
     let (code, err) = match role {
@@ -94,6 +97,15 @@ fn expect_bad(file: &Path, role: Role, fragment: &str) {
                 &out,
             ])
         }
+        Role::Scenario => lanesprite(&[
+            Path::new("render"),
+            Path::new("--scene"),
+            &common::toy_pack(),
+            Path::new("--scenario"),
+            file,
+            Path::new("-o"),
+            &out,
+        ]),
         Role::Annotations => {
             let video = good_clip(d.path());
             lanesprite(&[
@@ -114,6 +126,7 @@ fn expect_bad(file: &Path, role: Role, fragment: &str) {
     assert_eq!(lines.len(), 1, "{what}: one stderr line: {err}");
     let line = lines[0];
     assert!(line.starts_with("lanesprite:"), "{what}: {line}");
+    assert_terminal_safe(&what, line);
     assert!(
         line.contains(name.as_ref()),
         "{what}: names the file: {line}"
@@ -142,11 +155,161 @@ fn table() -> Vec<(String, Role, String)> {
             "pack" => Role::Pack,
             "video" => Role::Video,
             "annotations" => Role::Annotations,
+            "scenario" => Role::Scenario,
             other => panic!("unknown role {other:?} in {line}"),
         };
         rows.push((tick(cells[1]), role, tick(cells[3])));
     }
     rows
+}
+
+/// A message line is short and holds no control character (no escape
+/// sequence reaches the terminal, no echoed megabyte).
+fn assert_terminal_safe(what: &str, line: &str) {
+    assert!(line.chars().count() < 1000, "{what}: {} chars", line.len());
+    assert!(
+        !line.chars().any(char::is_control),
+        "{what}: control character in {line:?}"
+    );
+}
+
+/// The command-line table: `| case | \`command\` | status | \`fragment\` |`.
+fn commands() -> Vec<(String, String, i32, String)> {
+    let text = std::fs::read_to_string(corpus().join("README.md")).unwrap();
+    let section = text
+        .split("## Command lines")
+        .nth(1)
+        .expect("a Command lines section");
+    let mut rows = Vec::new();
+    for line in section.lines().filter(|l| l.starts_with("| ")) {
+        let cells: Vec<&str> = line.split(" | ").map(str::trim).collect();
+        if cells.len() != 4 || !cells[1].starts_with('`') {
+            continue;
+        }
+        let tick = |s: &str| s.trim_end_matches('|').trim().trim_matches('`').to_string();
+        let status = cells[2]
+            .parse()
+            .unwrap_or_else(|_| panic!("status in {line}"));
+        rows.push((
+            cells[0].trim_start_matches("| ").to_string(),
+            tick(cells[1]),
+            status,
+            tick(cells[3]),
+        ));
+    }
+    rows
+}
+
+/// The folder `$T` of the command-line table (see the corpus README).
+fn command_folder(d: &Path) {
+    let toy = d.join("toy.lspk");
+    std::fs::copy(common::toy_pack(), &toy).unwrap();
+    good_clip(d);
+    std::fs::rename(d.join("good.y4m"), d.join("clip.y4m")).unwrap();
+    std::fs::rename(good_annotations(d), d.join("cars.toml")).unwrap();
+    std::fs::write(
+        d.join("short.toml"),
+        "frames = 10\n[[instance]]\nmodel = \"toy-0\"\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("short40.toml"),
+        "frames = 40\n[[instance]]\nmodel = \"toy-0\"\n",
+    )
+    .unwrap();
+    let (code, err) = lanesprite(&[
+        Path::new("render"),
+        Path::new("-q"),
+        Path::new("--scene"),
+        &toy,
+        Path::new("--scenario"),
+        Path::new("replay"),
+        Path::new("--frames"),
+        Path::new("30"),
+        Path::new("-o"),
+        &d.join("base.y4m"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    std::os::unix::fs::symlink(d.join("cars.toml"), d.join("link.toml")).unwrap();
+    std::fs::hard_link(&toy, d.join("hard.lspk")).unwrap();
+    std::fs::create_dir(d.join("sub")).unwrap();
+    std::fs::create_dir(d.join("dir.y4m")).unwrap();
+    std::fs::write(
+        d.join("long-name.toml"),
+        format!(
+            "frames = 10\n[[instance]]\nmodel = \"{}\"\n",
+            "x".repeat(3 << 20)
+        ),
+    )
+    .unwrap();
+}
+
+/// Every file under `d` (symlinks not followed) with its bytes.
+fn snapshot(d: &Path) -> std::collections::BTreeMap<PathBuf, Vec<u8>> {
+    let mut all = std::collections::BTreeMap::new();
+    let mut todo = vec![d.to_path_buf()];
+    while let Some(dir) = todo.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let e = e.unwrap();
+            let t = e.file_type().unwrap();
+            if t.is_dir() {
+                todo.push(e.path());
+                all.insert(e.path(), b"<folder>".to_vec());
+            } else if t.is_symlink() {
+                all.insert(e.path(), b"<symlink>".to_vec());
+            } else {
+                all.insert(e.path(), std::fs::read(e.path()).unwrap());
+            }
+        }
+    }
+    all
+}
+
+#[test]
+fn every_command_line_case_is_refused_and_changes_nothing() {
+    let rows = commands();
+    assert!(rows.len() >= 30, "{} command rows", rows.len());
+    for (case, command, status, fragment) in &rows {
+        let d = tempfile::tempdir().unwrap();
+        // A copy of the folder per case (links made anew).
+        command_folder(d.path());
+        let t = d.path().to_str().unwrap();
+        let fill = |s: &str| s.replace("$T", t).replace("$C", corpus().to_str().unwrap());
+        let args: Vec<String> = fill(command).split_whitespace().map(String::from).collect();
+        let before = snapshot(d.path());
+        let out = Command::new(env!("CARGO_BIN_EXE_lanesprite"))
+            .args(&args)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let what = format!("{case} ({command})");
+        assert_eq!(
+            out.status.code(),
+            Some(*status),
+            "{what}: status; stderr: {err}"
+        );
+        let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert_eq!(lines.len(), 1, "{what}: one stderr line: {err}");
+        let line = lines[0];
+        assert!(line.starts_with("lanesprite:"), "{what}: {line}");
+        assert_terminal_safe(&what, line);
+        let want = fill(fragment);
+        assert!(
+            line.contains(&want),
+            "{what}: {line:?} should contain {want:?}"
+        );
+        assert!(
+            !line.contains("panic") && !line.contains("internal error"),
+            "{what}: {line}"
+        );
+        assert_eq!(
+            snapshot(d.path()).keys().collect::<Vec<_>>(),
+            before.keys().collect::<Vec<_>>(),
+            "{what}: files added or removed"
+        );
+        assert!(snapshot(d.path()) == before, "{what}: a file changed");
+    }
 }
 
 #[test]
@@ -178,7 +341,7 @@ fn the_good_counterparts_are_good() {
 #[test]
 fn the_table_lists_every_corpus_file() {
     let listed: Vec<String> = table().into_iter().map(|r| r.0).collect();
-    for sub in ["packs", "annotations", "video"] {
+    for sub in ["packs", "annotations", "video", "scenarios"] {
         for e in std::fs::read_dir(corpus().join(sub)).unwrap() {
             let name = format!("{sub}/{}", e.unwrap().file_name().to_string_lossy());
             assert!(listed.contains(&name), "{name} is not in README.md");
@@ -230,10 +393,13 @@ fn annotation_counts_over_their_limits_are_refused() {
     let p = d.path().join("many-vehicles.toml");
     std::fs::write(&p, text).unwrap();
     expect_bad(&p, Role::Annotations, "MAX_ANNOTATED_VEHICLES");
-    // A mask with a vertex more than the limit.
-    let mask: Vec<String> = (0..=MAX_MASK_VERTICES)
+    // A mask of 100 000 vertices, far over the limit: refused at once (its
+    // vertices' lines are looked up in log time, not by rescanning the
+    // file per vertex, which took seconds).
+    let n = 100_000.max(MAX_MASK_VERTICES + 1);
+    let mask: Vec<String> = (0..n)
         .map(|i| {
-            let a = i as f64 / (MAX_MASK_VERTICES + 1) as f64 * std::f64::consts::TAU;
+            let a = i as f64 / n as f64 * std::f64::consts::TAU;
             format!("[{:.3}, {:.3}]", 10.0 + 4.0 * a.cos(), 8.0 + 3.0 * a.sin())
         })
         .collect();

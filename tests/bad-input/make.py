@@ -47,6 +47,9 @@ rec = struct.unpack_from("<I", toy, table)[0]
 put("packs/too-many-components.lspk", patched("<H", rec + 30, 100))
 put("packs/appended-garbage.lspk", toy + b"\0" * 16)
 put("packs/not-a-pack.lspk", b"P5\n8 6\n255\n" + bytes(48))
+slow = bytearray(toy)
+struct.pack_into("<II", slow, 24, 1, 0xFFFFFFFF)
+put("packs/fps-tiny.lspk", reseal(slow))
 
 # ---- annotations (lanesprite analyze with a good video)
 put("annotations/syntax.toml", b'[[vehicle]]\nname = "car"\nkeys = [\n  { frame = 2, window = [3, 3, 13, 11] },\n  { frame = 10 window = [11, 7, 21, 15] },\n]\n')
@@ -57,6 +60,12 @@ put("annotations/not-utf8.toml", b'[[vehicle]]\nname = "car\xff\xfe"\n')
 put("annotations/no-vehicles.toml", b"# nothing here\n")
 put("annotations/bad-labelme.json", b'{\n  "version": "5.2.1",\n  "shapes": [\n    {"label": "car", "points": [[3, 3], [13, 11]], "shape_type": "rectangle"},\n  ,\n  "imagePath": "frame_0002.png"\n}\n')
 put("annotations/labelme-circle_0002.json", b'{\n  "shapes": [\n    {"label": "car", "points": [[8, 7], [12, 7]], "shape_type": "circle"}\n  ],\n  "imagePath": "frame_0002.png"\n}\n')
+KEYS = b'keys = [\n  { frame = 2, window = [3, 3, 13, 11] },\n  { frame = 10, window = [11, 7, 21, 15] },\n  { frame = 18, window = [19, 11, 29, 19] },\n]\n'
+put("annotations/window-far-outside.toml", b'[[vehicle]]\nname = "car"\nkeys = [\n  { frame = 2, window = [-4000, 3, 13, 11] },\n  { frame = 10, window = [11, 7, 21, 15] },\n  { frame = 18, window = [19, 11, 29, 19] },\n]\n')
+put("annotations/window-1e5.toml", b'[[vehicle]]\nname = "car"\nkeys = [\n  { frame = 2, window = [3, 3, 100000, 11] },\n  { frame = 10, window = [11, 7, 21, 15] },\n  { frame = 18, window = [19, 11, 29, 19] },\n]\n')
+put("annotations/name-escape.toml", b'[[vehicle]]\nname = "car\\u001b[2J"\n' + KEYS)
+put("annotations/name-newline.toml", b'[[vehicle]]\nname = "car\\nx"\n' + KEYS)
+put("annotations/name-too-long.toml", b'[[vehicle]]\nname = "a-vehicle-name-of-30-bytes-xxx"\n' + KEYS)
 put("annotations/labelme-no-frame.json", b'{\n  "shapes": [\n    {"label": "car", "points": [[3, 3], [13, 11]], "shape_type": "rectangle"}\n  ],\n  "imagePath": "frame.png"\n}\n')
 
 
@@ -75,6 +84,7 @@ put("video/bad-width.y4m", b"YUV4MPEG2 W4x8 H32 Cmono\nFRAME\n" + bytes(64))
 put("video/not-y4m.y4m", b"RIFF\0\0\0\0AVI LIST" + bytes(32))
 put("video/bad-frame-marker.y4m", b"YUV4MPEG2 W4 H2 Cmono\nFRAMX\n" + bytes(8))
 put("video/empty.y4m", b"")
+put("video/fps-tiny.y4m", b"YUV4MPEG2 W48 H32 F1:4294967295 Cmono\n" + b"".join(b"FRAME\n" + ramp(48 * 32, k) for k in range(3)))
 
 
 def png(w, h, grey):
@@ -91,3 +101,16 @@ for n, (w, h) in enumerate([(48, 32), (48, 32), (40, 32)]):
     put("video/png-size-mismatch/%06d.png" % n, png(w, h, 60 + n))
 put("video/png-corrupt/000000.png", png(48, 32, 60))
 put("video/png-corrupt/000001.png", png(48, 32, 61)[:60])
+
+
+# ---- scenarios (lanesprite render with the toy pack)
+put("scenarios/frames-1e14.toml", b'frames = 100000000000000\n[generate]\nkind = "normal"\n')
+put("scenarios/fps-tiny.toml", b'frames = 10\nfps = 0.0000001\n')
+put("scenarios/t0-outside-path.toml", b'frames = 30\n[[instance]]\nmodel = "toy-0"\nt0 = 100000.0\n')
+put("scenarios/start-past-end.toml", b'frames = 30\n[[instance]]\nmodel = "toy-0"\nstart = 30\n')
+put("scenarios/too-many-on-screen.toml", b'frames = 30\n' + b'[[instance]]\nmodel = "toy-0"\n' * 300)
+put("scenarios/jam-too-long.toml", b'frames = 2000000\n[generate]\nkind = "jam"\n')
+put("scenarios/long-name.toml", b'frames = 30\n[[instance]]\nmodel = "' + b"x" * 5000 + b'"\n')
+put("scenarios/escape-name.toml", b'frames = 30\n[[instance]]\nmodel = "\\u001b]0;pwned\\u0007car"\n')
+put("scenarios/not-utf8.toml", b'frames = 30\n# \xff\xfe\n')
+put("scenarios/syntax.toml", b'frames = 30\n[[instance]]\nmodel = toy-0\n')

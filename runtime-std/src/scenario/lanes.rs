@@ -37,6 +37,9 @@ pub fn window_at(pack: &ScenePack<'_>, v: u16, t: f64) -> Option<[f64; 4]> {
     Some([px(w.x0), px(w.y0), px(w.x1), px(w.y1)])
 }
 
+/// Most windows [`lane_geometry`] evaluates to find a lane's visible part.
+pub const VISIBLE_SAMPLES: u64 = 4096;
+
 /// The geometry of the lane of vehicle `v`.
 pub fn lane_geometry(pack: &ScenePack<'_>, v: u16) -> Option<LaneGeometry> {
     let m = pack.vehicle(v as usize)?;
@@ -59,7 +62,12 @@ pub fn lane_geometry(pack: &ScenePack<'_>, v: u16) -> Option<LaneGeometry> {
         p1 - p0
     };
     let (fw, fh) = (pack.width() as f64, pack.height() as f64);
+    // Every frame of the path, or at most VISIBLE_SAMPLES evenly spaced
+    // ones for a longer path (a hostile pack's, which would otherwise cost
+    // millions of windows per lane).
+    let stride = ((p1 - p0) as u64 / VISIBLE_SAMPLES).max(1) as usize;
     let inside: Vec<f64> = (p0 as i64..=p1 as i64)
+        .step_by(stride)
         .map(|t| t as f64)
         .filter(|&t| {
             window_at(pack, v, t).is_some_and(|w| {
