@@ -119,7 +119,10 @@ pub fn run_job(
     let mut rows: Vec<Label> = Vec::new();
     let clock = MonotonicClock::default();
     let mut realtime = Realtime::new(MonotonicClock::default(), job.fps);
-    let mut timing = Timing::default();
+    let period = Duration::from_nanos(
+        (job.fps.1.max(1) as u128 * 1_000_000_000 / job.fps.0.max(1) as u128) as u64,
+    );
+    let mut timing = Timing::with_period(period);
     let t0 = Instant::now();
     let mut sent = 0u64;
     // Base frames are read into this one buffer (no allocation per frame).
@@ -231,9 +234,6 @@ pub fn run_job(
         drop(sink);
         drop(labels.take());
     }
-    let period = Duration::from_nanos(
-        (job.fps.1.max(1) as u128 * 1_000_000_000 / job.fps.0.max(1) as u128) as u64,
-    );
     Ok(Summary {
         frames: sent,
         seconds: t0.elapsed().as_secs_f64(),
@@ -242,6 +242,6 @@ pub fn run_job(
         interrupted,
         kept,
         base_ended: base_ended && job.count.is_some_and(|c| sent < c),
-        timing: job.report_timing.then(|| timing.report(period)),
+        timing: job.report_timing.then(|| timing.report()),
     })
 }

@@ -139,50 +139,140 @@ impl<R: BufRead> Trigger<R> {
     }
 }
 
-/// Send-time statistics for `--report-timing`.
+/// A histogram of non-negative millisecond values in constant memory: one
+/// bin for values under [`LogHistogram::FLOOR_MS`], then bins 1 % wide
+/// (relative) up to [`LogHistogram::CEIL_MS`], so a quantile is known to
+/// within 1 % however many values there were.
+#[derive(Clone, Debug)]
+pub struct LogHistogram {
+    bins: Vec<u64>,
+    count: u64,
+    max: f64,
+}
+
+impl Default for LogHistogram {
+    fn default() -> Self {
+        LogHistogram {
+            bins: vec![0; Self::BINS + 2],
+            count: 0,
+            max: 0.0,
+        }
+    }
+}
+
+impl LogHistogram {
+    /// Values below this (a nanosecond) count as zero.
+    pub const FLOOR_MS: f64 = 1e-6;
+    /// Values above this (a day) share the last bin.
+    pub const CEIL_MS: f64 = 86_400_000.0;
+    const RATIO: f64 = 1.01;
+    const BINS: usize = 3330; // ln(CEIL / FLOOR) / ln(RATIO), rounded up
+
+    /// Counts `v` milliseconds.
+    pub fn add(&mut self, v: f64) {
+        let v = if v.is_finite() {
+            v.max(0.0)
+        } else {
+            Self::CEIL_MS
+        };
+        let b = if v < Self::FLOOR_MS {
+            0
+        } else {
+            1 + ((v / Self::FLOOR_MS).ln() / Self::RATIO.ln())
+                .floor()
+                .min(Self::BINS as f64) as usize
+        };
+        self.bins[b] += 1;
+        self.count += 1;
+        self.max = self.max.max(v);
+    }
+
+    /// The `q` quantile (0..=1): the upper edge of the bin holding it (0
+    /// for the zero bin), never above the largest value counted.
+    pub fn quantile(&self, q: f64) -> f64 {
+        if self.count == 0 {
+            return 0.0;
+        }
+        let rank = ((self.count as f64 * q).ceil() as u64).clamp(1, self.count);
+        let mut seen = 0;
+        for (b, &n) in self.bins.iter().enumerate() {
+            seen += n;
+            if seen >= rank {
+                if b == 0 {
+                    return 0.0;
+                }
+                return (Self::FLOOR_MS * Self::RATIO.powi(b as i32)).min(self.max);
+            }
+        }
+        self.max
+    }
+
+    /// The largest value counted.
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+}
+
+/// Send-time statistics for `--report-timing`, in constant memory however
+/// long the run: counts, the interval sum, and histograms of the interval
+/// jitter and of the deadline error (no send time is kept).
 #[derive(Debug, Default)]
 pub struct Timing {
-    sends: Vec<Duration>,
+    first: Option<Duration>,
+    last: Option<Duration>,
+    sends: u64,
+    interval_sum_ms: f64,
+    /// |interval − period| per interval, ms; filled once the period is known.
+    jitter: LogHistogram,
+    /// |send − (first + k·period)| per send, ms.
+    deadline: LogHistogram,
+    period: Option<Duration>,
 }
 
 impl Timing {
+    /// Statistics against the nominal period `period`.
+    pub fn with_period(period: Duration) -> Timing {
+        Timing {
+            period: Some(period),
+            ..Timing::default()
+        }
+    }
+
     /// Records a send at `t`.
     pub fn record(&mut self, t: Duration) {
-        self.sends.push(t);
+        let p = self.period.unwrap_or_default().as_secs_f64() * 1e3;
+        let first = *self.first.get_or_insert(t);
+        if let Some(prev) = self.last {
+            let iv = t.saturating_sub(prev).as_secs_f64() * 1e3;
+            self.interval_sum_ms += iv;
+            self.jitter.add((iv - p).abs());
+        }
+        let ideal = self.sends as f64 * p;
+        self.deadline
+            .add((t.saturating_sub(first).as_secs_f64() * 1e3 - ideal).abs());
+        self.last = Some(t);
+        self.sends += 1;
     }
 
     /// One line: frames, mean interval, p99 and max jitter against the
-    /// nominal period `period`.
-    pub fn report(&self, period: Duration) -> String {
-        if self.sends.len() < 2 {
+    /// nominal period, and the p99 of the sends against their schedule.
+    pub fn report(&self) -> String {
+        let (Some(first), Some(last)) = (self.first, self.last) else {
+            return "timing: fewer than two frames sent".into();
+        };
+        if self.sends < 2 {
             return "timing: fewer than two frames sent".into();
         }
-        let iv: Vec<f64> = self
-            .sends
-            .windows(2)
-            .map(|w| (w[1] - w[0]).as_secs_f64() * 1e3)
-            .collect();
-        let p = period.as_secs_f64() * 1e3;
-        let mean = iv.iter().sum::<f64>() / iv.len() as f64;
-        let mut jit: Vec<f64> = iv.iter().map(|v| (v - p).abs()).collect();
-        jit.sort_by(f64::total_cmp);
-        let p99 = jit[((jit.len() as f64 * 0.99).ceil() as usize).clamp(1, jit.len()) - 1];
-        let max = jit[jit.len() - 1];
-        // Deadline error of each send against the ideal schedule.
-        let t0 = self.sends[0];
-        let mut dl: Vec<f64> = self
-            .sends
-            .iter()
-            .enumerate()
-            .map(|(k, &t)| ((t - t0).as_secs_f64() - k as f64 * period.as_secs_f64()).abs() * 1e3)
-            .collect();
-        dl.sort_by(f64::total_cmp);
-        let dl99 = dl[((dl.len() as f64 * 0.99).ceil() as usize).clamp(1, dl.len()) - 1];
+        let p = self.period.unwrap_or_default().as_secs_f64() * 1e3;
+        let mean = self.interval_sum_ms / (self.sends - 1) as f64;
         format!(
             "timing: {} frames over {:.2} s, interval mean {mean:.3} ms (nominal {p:.3} ms), \
-             jitter p99 {p99:.3} ms, max {max:.3} ms; send vs schedule p99 {dl99:.3} ms",
-            self.sends.len(),
-            (self.sends[self.sends.len() - 1] - t0).as_secs_f64()
+             jitter p99 {:.3} ms, max {:.3} ms; send vs schedule p99 {:.3} ms",
+            self.sends,
+            (last - first).as_secs_f64(),
+            self.jitter.quantile(0.99),
+            self.jitter.max(),
+            self.deadline.quantile(0.99)
         )
     }
 }
@@ -276,12 +366,36 @@ mod tests {
 
     #[test]
     fn timing_report_numbers() {
-        let mut t = Timing::default();
+        let mut t = Timing::with_period(Duration::from_millis(40));
         for k in 0..100u64 {
             t.record(Duration::from_millis(40 * k));
         }
-        let r = t.report(Duration::from_millis(40));
+        let r = t.report();
         assert!(r.contains("interval mean 40.000 ms"), "{r}");
         assert!(r.contains("jitter p99 0.000 ms"), "{r}");
+        assert!(r.contains("send vs schedule p99 0.000 ms"), "{r}");
+    }
+
+    #[test]
+    fn quantiles_within_one_percent_in_constant_memory() {
+        let mut h = LogHistogram::default();
+        // 1..=100_000 µs: the p99 is 99 ms, the max 100 ms.
+        for us in 1..=100_000u64 {
+            h.add(us as f64 / 1000.0);
+        }
+        let p99 = h.quantile(0.99);
+        assert!((p99 / 99.0 - 1.0).abs() < 0.011, "{p99}");
+        assert_eq!(h.max(), 100.0);
+        assert!((h.quantile(0.5) / 50.0 - 1.0).abs() < 0.011);
+        assert_eq!(h.bins.len(), LogHistogram::BINS + 2, "no growth");
+        // One slow send among many on time: the p99 stays 0, the max shows it.
+        let mut t = Timing::with_period(Duration::from_millis(10));
+        let mut at = Duration::ZERO;
+        for k in 0..1000 {
+            at += Duration::from_millis(if k == 500 { 60 } else { 10 });
+            t.record(at);
+        }
+        let r = t.report();
+        assert!(r.contains("jitter p99 0.000 ms, max 50.000 ms"), "{r}");
     }
 }
