@@ -25,6 +25,8 @@
 //! - [`fixed`]: the Q formats that cross into the core, typed.
 //! - [`text`]: one-line, terminal-safe messages and line numbers of spans.
 //! - [`interrupt`]: termination signals: stop cleanly, remove temporaries.
+//! - [`memory`]: large buffers allocated fallibly (out of memory is an
+//!   error, not an abort).
 //!
 //! Test scenes (the synthetic scene, the toy pack, the bench scenes) live in
 //! the `lanesprite-testkit` crate, not here.
@@ -39,6 +41,7 @@ pub mod interrupt;
 pub mod io;
 pub mod limits;
 pub mod measure;
+pub mod memory;
 pub mod runtime;
 pub mod scenario;
 pub mod scene;

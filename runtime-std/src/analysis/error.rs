@@ -87,6 +87,15 @@ impl AnalyzeError {
     }
 }
 
+impl From<crate::memory::OutOfMemory> for AnalyzeError {
+    fn from(e: crate::memory::OutOfMemory) -> Self {
+        AnalyzeError::OutOfMemory {
+            what: e.what,
+            bytes: e.bytes,
+        }
+    }
+}
+
 impl From<VideoError> for AnalyzeError {
     fn from(e: VideoError) -> Self {
         AnalyzeError::Video(e)

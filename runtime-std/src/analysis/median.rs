@@ -44,6 +44,30 @@ impl MedianMode {
         }
     }
 
+    /// For a video of `frames` frames (when known): every frame kept when
+    /// that takes less memory than [`MedianMode::default_for`] (the same
+    /// exact lower median, from `frames · w · h` bytes instead of 512 per
+    /// pixel: a short clip needs a fraction of the histograms), else the
+    /// default.
+    pub fn for_video(w: usize, h: usize, frames: Option<usize>) -> MedianMode {
+        let default = MedianMode::default_for(w, h);
+        match frames {
+            Some(n) if n >= 1 => {
+                let all = MedianMode::Subsample { every: 1, cap: n };
+                let fits = match default {
+                    MedianMode::Subsample { cap, .. } => n <= cap,
+                    MedianMode::Histogram => true,
+                };
+                if fits && all.memory_bound(w, h) < default.memory_bound(w, h) {
+                    all
+                } else {
+                    default
+                }
+            }
+            _ => default,
+        }
+    }
+
     /// Upper bound of the builder's state in bytes for a `w x h` plane.
     pub fn memory_bound(&self, w: usize, h: usize) -> usize {
         let n = w.saturating_mul(h);
@@ -65,6 +89,9 @@ pub enum MedianError {
         /// What was pushed.
         got: usize,
     },
+    /// Room for a kept frame could not be allocated.
+    #[error("{0}")]
+    OutOfMemory(crate::memory::OutOfMemory),
 }
 
 enum State {
@@ -90,21 +117,48 @@ impl MedianBuilder {
     }
 
     /// A builder in an explicit mode.
+    ///
+    /// # Panics
+    /// When its memory bound cannot be allocated (see
+    /// [`MedianBuilder::try_with_mode`]).
     pub fn with_mode(w: usize, h: usize, mode: MedianMode) -> MedianBuilder {
+        match MedianBuilder::try_with_mode(w, h, mode) {
+            Ok(b) => b,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    /// A builder in an explicit mode. The histograms are allocated now; kept
+    /// frames grow as frames come, never past the bound
+    /// ([`MedianMode::memory_bound`]). Memory that cannot be had is an
+    /// error, here or from [`MedianBuilder::push`].
+    pub fn try_with_mode(
+        w: usize,
+        h: usize,
+        mode: MedianMode,
+    ) -> Result<MedianBuilder, crate::memory::OutOfMemory> {
+        const WHAT: &str = "the median background";
         let n = w.saturating_mul(h);
         let state = match mode {
-            MedianMode::Histogram => State::Hist(vec![0; n.saturating_mul(256)]),
-            MedianMode::Subsample { every, cap } => State::Sub {
-                every: every.max(1),
-                cap: cap.max(1),
-                kept: Vec::new(),
-            },
+            MedianMode::Histogram => {
+                State::Hist(crate::memory::filled(n.saturating_mul(256), 0, WHAT)?)
+            }
+            MedianMode::Subsample { every, cap } => {
+                // A first frame's room now; more as frames come (fallibly).
+                let mut kept = Vec::new();
+                crate::memory::reserve(&mut kept, n, WHAT)?;
+                State::Sub {
+                    every: every.max(1),
+                    cap: cap.max(1),
+                    kept,
+                }
+            }
         };
-        MedianBuilder {
+        Ok(MedianBuilder {
             n,
             frames: 0,
             state,
-        }
+        })
     }
 
     /// Frames pushed so far.
@@ -153,6 +207,12 @@ impl MedianBuilder {
                     if !index.is_multiple_of(*every as u64) {
                         return Ok(());
                     }
+                }
+                if kept.capacity() - kept.len() < n {
+                    // Double, but never past the bound of `cap` frames.
+                    let want = (2 * kept.capacity()).max(kept.len() + n).min(*cap * n);
+                    crate::memory::reserve(kept, want - kept.len(), "the median background")
+                        .map_err(MedianError::OutOfMemory)?;
                 }
                 kept.extend_from_slice(frame);
             }

@@ -63,6 +63,9 @@ pub enum OcclusionError {
         /// What was given.
         got: usize,
     },
+    /// Its counts or calibration frames could not be allocated.
+    #[error("{0}")]
+    OutOfMemory(crate::memory::OutOfMemory),
 }
 
 /// Streaming occlusion-map builder.
@@ -93,15 +96,28 @@ impl OcclusionBuilder {
                 got: bg.len(),
             });
         }
+        // Both buffers at their bound now (no push allocates later).
+        const WHAT: &str = "the occlusion statistics";
+        let oom = OcclusionError::OutOfMemory;
+        let mut pending = Vec::new();
+        crate::memory::reserve(
+            &mut pending,
+            n.saturating_mul(params.calib_frames.max(1)),
+            WHAT,
+        )
+        .map_err(oom)?;
+        let mut own_bg = Vec::new();
+        crate::memory::reserve(&mut own_bg, n, WHAT).map_err(oom)?;
+        own_bg.extend_from_slice(bg);
         Ok(OcclusionBuilder {
-            bg: bg.to_vec(),
+            bg: own_bg,
             w,
             h,
             params,
-            pending: Vec::new(),
+            pending,
             threshold: None,
             sigma: None,
-            counts: vec![0; n],
+            counts: crate::memory::filled(n, 0, WHAT).map_err(oom)?,
             frames: 0,
         })
     }

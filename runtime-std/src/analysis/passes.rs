@@ -66,21 +66,32 @@ pub fn median_pass(
     let mut medians: Vec<MedianBuilder> = (0..layout.planes())
         .map(|p| {
             let (pw, ph) = layout.plane_size(p, w, h);
-            MedianBuilder::with_mode(pw, ph, MedianMode::default_for(pw, ph))
+            MedianBuilder::try_with_mode(pw, ph, MedianMode::for_video(pw, ph, info.frames))
         })
-        .collect();
-    let median_bytes = (0..layout.planes())
+        .collect::<Result<_, _>>()
+        .map_err(AnalyzeError::from)?;
+    let median_bytes: usize = (0..layout.planes())
         .map(|p| {
             let (pw, ph) = layout.plane_size(p, w, h);
-            MedianMode::default_for(pw, ph).memory_bound(pw, ph)
+            MedianMode::for_video(pw, ph, info.frames).memory_bound(pw, ph)
         })
         .sum();
+    // The pass's memory, asked for before it starts: the median's bound and
+    // the frame buffer (reused for every frame).
+    let frame_bytes = layout.frame_bytes(w, h);
+    crate::memory::probe(
+        median_bytes.saturating_add(2 * frame_bytes),
+        "the median background",
+    )?;
+    let mut f = Frame::empty(&info);
     let mut frames = 0usize;
-    while let Some(f) = src.next_frame()? {
+    while src.read_into(&mut f)? {
         stop_requested()?;
         for (m, plane) in medians.iter_mut().zip(&f.planes) {
-            m.push(plane)
-                .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
+            m.push(plane).map_err(|e| match e {
+                crate::analysis::median::MedianError::OutOfMemory(m) => AnalyzeError::from(m),
+                e => AnalyzeError::Video(VideoError::malformed(input, e.to_string())),
+            })?;
         }
         frames += 1;
         too_many(frames)?;
@@ -118,10 +129,24 @@ pub fn window_pass(
     let (layout, w, h) = (bg.info.layout, bg.info.width, bg.info.height);
     let mut src = video::open_with(input, open)?;
     progress.start("occlusion map and vehicle windows", Some(bg.frames as u64));
-    let mut occ = OcclusionBuilder::new(&bg.frame.planes[0], w, h, opts.occlusion)
-        .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
+    let mut occ =
+        OcclusionBuilder::new(&bg.frame.planes[0], w, h, opts.occlusion).map_err(|e| match e {
+            crate::analysis::occlusion::OcclusionError::OutOfMemory(m) => AnalyzeError::from(m),
+            e => AnalyzeError::Video(VideoError::malformed(input, e.to_string())),
+        })?;
+    // Every track's crops, at most one per frame of its path: the memory of
+    // this pass, asked for before it starts.
+    let crops: usize = tracks
+        .iter()
+        .map(|t| t.crop_bytes_bound(layout, w, h))
+        .fold(0, usize::saturating_add);
+    crate::memory::probe(
+        crops.saturating_add(2 * layout.frame_bytes(w, h)),
+        "the vehicle window crops",
+    )?;
     let mut f = 0i64;
-    while let Some(frame) = src.next_frame()? {
+    let mut frame = Frame::empty(&bg.info);
+    while src.read_into(&mut frame)? {
         stop_requested()?;
         if frame.width != w || frame.height != h || frame.layout != layout {
             return Err(AnalyzeError::Video(VideoError::malformed(

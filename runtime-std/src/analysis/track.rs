@@ -97,6 +97,26 @@ impl Track {
         )
     }
 
+    /// An upper bound of the bytes of every crop the second pass takes of
+    /// this track in a `w × h` video of `layout`: one per frame of the
+    /// path, each the window plus its margin, clamped to the plane.
+    pub fn crop_bytes_bound(&self, layout: crate::io::Layout, w: usize, h: usize) -> usize {
+        let mut total = 0usize;
+        for f in self.path.0.max(0)..=self.path.1 {
+            let Some(win) = self.fit.window(f as f64) else {
+                continue;
+            };
+            for p in 0..layout.planes() {
+                let s = (1u32 << layout.shift(p)) as f64;
+                let (pw, ph) = layout.plane_size(p, w, h);
+                let cw = ((win[2] - win[0]) / s + 8.0).clamp(1.0, pw as f64) as usize;
+                let ch = ((win[3] - win[1]) / s + 8.0).clamp(1.0, ph as f64) as usize;
+                total = total.saturating_add(cw * ch + std::mem::size_of::<Crop>());
+            }
+        }
+        total
+    }
+
     /// The crop taken at input frame `f`, if the path covers it.
     pub fn crop_at(&self, f: i64) -> Option<&WindowCrop> {
         self.crops.iter().find(|c| c.frame == f)

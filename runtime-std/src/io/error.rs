@@ -123,6 +123,25 @@ pub enum VideoError {
         /// ffmpeg's last non-empty stderr line.
         stderr: String,
     },
+    /// ffmpeg failed for lack of memory or another resource, or was killed
+    /// by a signal: the machine's fault, not the input's.
+    #[error("{}: ffmpeg failed ({status}), not for the input's sake: {stderr}", .path.display())]
+    FfmpegResources {
+        /// The input given to ffmpeg.
+        path: PathBuf,
+        /// The exit status or signal.
+        status: String,
+        /// ffmpeg's last non-empty stderr line.
+        stderr: String,
+    },
+    /// A frame buffer could not be allocated.
+    #[error("{}: {what}", .path.display())]
+    OutOfMemory {
+        /// The input.
+        path: PathBuf,
+        /// What could not be had (`out of memory: ...`).
+        what: String,
+    },
     /// The frame size in a header exceeds [`MAX_DIMENSION`].
     #[error("{}: frame size {width}x{height} exceeds the limit of {max}x{max}", .path.display())]
     LimitsExceeded {
@@ -183,6 +202,8 @@ impl VideoError {
             self,
             VideoError::Io { .. }
                 | VideoError::FfmpegMissing { .. }
+                | VideoError::FfmpegResources { .. }
+                | VideoError::OutOfMemory { .. }
                 | VideoError::ReaderClosed { .. }
         )
     }

@@ -152,12 +152,47 @@ impl FfmpegSource {
             return e;
         }
         match self.reap() {
-            Some(status) if !status.success() => VideoError::FfmpegFailed {
-                path: self.path.clone(),
-                status: status.to_string(),
-                stderr: self.stderr_line(),
-            },
+            Some(status) if !status.success() => {
+                let stderr = self.stderr_line();
+                ffmpeg_failure(&self.path, status, stderr)
+            }
             _ => e,
+        }
+    }
+}
+
+/// What ffmpeg says when the machine, not the input, is at fault.
+const RESOURCE_FAULTS: [&str; 5] = [
+    "Cannot allocate memory",
+    "Out of memory",
+    "No space left on device",
+    "Resource temporarily unavailable",
+    "Too many open files",
+];
+
+/// ffmpeg's failure on `path`: bad input ([`VideoError::FfmpegFailed`],
+/// exit status 2) unless it ran out of memory or another resource, or was
+/// killed by a signal (the OOM killer's SIGKILL, an abort): then the
+/// machine's fault ([`VideoError::FfmpegResources`], exit status 1).
+pub(crate) fn ffmpeg_failure(path: &Path, status: ExitStatus, stderr: String) -> VideoError {
+    use std::os::unix::process::ExitStatusExt;
+    let resources = status.signal().is_some()
+        || RESOURCE_FAULTS.iter().any(|f| {
+            stderr
+                .to_ascii_lowercase()
+                .contains(&f.to_ascii_lowercase())
+        });
+    if resources {
+        VideoError::FfmpegResources {
+            path: path.to_path_buf(),
+            status: status.to_string(),
+            stderr,
+        }
+    } else {
+        VideoError::FfmpegFailed {
+            path: path.to_path_buf(),
+            status: status.to_string(),
+            stderr,
         }
     }
 }
@@ -179,11 +214,10 @@ impl FrameSource for FfmpegSource {
         match inner.read_into(dst) {
             Ok(true) => Ok(true),
             Ok(false) => match self.reap() {
-                Some(status) if !status.success() => Err(VideoError::FfmpegFailed {
-                    path: self.path.clone(),
-                    status: status.to_string(),
-                    stderr: self.stderr_line(),
-                }),
+                Some(status) if !status.success() => {
+                    let stderr = self.stderr_line();
+                    Err(ffmpeg_failure(&self.path, status, stderr))
+                }
                 _ => Ok(false),
             },
             Err(e) => Err(self.fail(e)),
@@ -215,6 +249,38 @@ mod tests {
             .stderr(Stdio::null())
             .status()
             .is_ok()
+    }
+
+    /// A stand-in for ffmpeg: a shell script that prints `msg` and ends
+    /// with `end` (`exit 1`, `kill -9 $$`).
+    fn fake_ffmpeg(dir: &Path, msg: &str, end: &str) -> PathBuf {
+        use std::os::unix::fs::PermissionsExt;
+        let p = dir.join(format!("ffmpeg-{}", end.len()));
+        std::fs::write(&p, format!("#!/bin/sh\necho '{msg}' >&2\n{end}\n")).expect("w");
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+        p
+    }
+
+    #[test]
+    fn out_of_memory_is_not_bad_input() {
+        let d = tempfile::tempdir().expect("tempdir");
+        let clip = d.path().join("clip.avi");
+        std::fs::write(&clip, b"RIFF").expect("w");
+        let cases = [
+            ("[h264 @ 0x1] Cannot allocate memory", "exit 1", false),
+            ("Error while decoding stream", "kill -9 $$", false),
+            ("Invalid data found when processing input", "exit 1", true),
+        ];
+        for (msg, end, bad_input) in cases {
+            let opts = OpenOptions {
+                ffmpeg: fake_ffmpeg(d.path(), msg, end),
+                ..OpenOptions::default()
+            };
+            let e = open_with(&clip, &opts).err().expect("fails");
+            assert_eq!(e.is_bad_input(), bad_input, "{msg} / {end}: {e}");
+            let line = e.to_string();
+            assert!(line.contains("clip.avi"), "{line}");
+        }
     }
 
     #[test]

@@ -309,16 +309,26 @@ impl<R: BufRead + Send> FrameSource for Y4mSource<R> {
                 dst.width = w;
                 dst.height = h;
                 dst.planes.resize_with(n, Vec::new);
+                // Into the caller's buffers, grown fallibly: a frame that
+                // cannot be had is an error, not an abort.
+                let path = &self.path;
                 let copy = |d: &mut Vec<u8>, s: &[u8]| {
                     d.clear();
+                    crate::memory::reserve(d, s.len(), "a video frame").map_err(|e| {
+                        VideoError::OutOfMemory {
+                            path: path.clone(),
+                            what: e.to_string(),
+                        }
+                    })?;
                     d.extend_from_slice(s);
+                    Ok::<(), VideoError>(())
                 };
-                copy(&mut dst.planes[0], f.get_y_plane());
+                copy(&mut dst.planes[0], f.get_y_plane())?;
                 match self.chroma {
                     Chroma::Mono => {}
                     Chroma::C420 => {
-                        copy(&mut dst.planes[1], f.get_u_plane());
-                        copy(&mut dst.planes[2], f.get_v_plane());
+                        copy(&mut dst.planes[1], f.get_u_plane())?;
+                        copy(&mut dst.planes[2], f.get_v_plane())?;
                     }
                     Chroma::C444 => {
                         subsample_2x2_into(f.get_u_plane(), w, h, &mut dst.planes[1]);

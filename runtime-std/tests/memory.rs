@@ -1,0 +1,128 @@
+//! Out of memory is a clean failure: an analysis under `ulimit -v` either
+//! finishes or exits with status 1 and one line saying which buffer could
+//! not be had — never an abort, never a pack or a temporary left behind.
+//! A 720p clip (which needs under 80 MB), and a 4096x2304 one whose median,
+//! occlusion statistics and crops each fail to fit somewhere between 100
+//! and 300 MB.
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::Command;
+
+/// A `w`x`h` clip of `frames` frames (4:2:0, or mono when `mono`): a
+/// bright 120x80 block moving 10 px right and 5 px down a frame over a
+/// textured grey road.
+fn clip(dir: &Path, w: usize, h: usize, frames: usize, mono: bool) -> std::path::PathBuf {
+    let c = if mono { "mono" } else { "420jpeg" };
+    let mut y4m = format!("YUV4MPEG2 W{w} H{h} F25:1 Ip A1:1 C{c}\n").into_bytes();
+    for f in 0..frames {
+        y4m.extend_from_slice(b"FRAME\n");
+        let (bx, by) = (100 + 10 * f, 100 + 5 * f);
+        for y in 0..h {
+            for x in 0..w {
+                let inside = (bx..bx + 120).contains(&x) && (by..by + 80).contains(&y);
+                y4m.push(if inside {
+                    220
+                } else {
+                    60 + ((x * 7 + y * 3) % 11) as u8
+                });
+            }
+        }
+        if !mono {
+            y4m.extend(std::iter::repeat_n(128u8, 2 * (w / 2) * (h / 2)));
+        }
+    }
+    let p = dir.join(format!("{w}x{h}.y4m"));
+    std::fs::write(&p, y4m).unwrap();
+    p
+}
+
+/// Runs the analysis of `clip` (keys at `frames`) under each of `limits`
+/// (KiB of address space); returns the exit statuses.
+fn under_limits(d: &Path, clip: &Path, frames: [usize; 3], limits: &[u64]) -> Vec<Option<i32>> {
+    let key = |f: usize| {
+        let (x, y) = (100 + 10 * f, 100 + 5 * f);
+        format!(
+            "{{ frame = {f}, window = [{x}, {y}, {}, {}] }}",
+            x + 120,
+            y + 80
+        )
+    };
+    let ann = d.join("keys.toml");
+    std::fs::write(
+        &ann,
+        format!(
+            "[[vehicle]]\nname = \"block\"\nkeys = [{}, {}, {}]\n",
+            key(frames[0]),
+            key(frames[1]),
+            key(frames[2])
+        ),
+    )
+    .unwrap();
+    let pack = d.join("out.lspk");
+    let mut outcomes = Vec::new();
+    for &kib in limits {
+        let o = Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v {kib} && exec \"$0\" analyze -i {} -a {} -o {}",
+                clip.display(),
+                ann.display(),
+                pack.display()
+            ))
+            .arg(env!("CARGO_BIN_EXE_lanesprite"))
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        match o.status.code() {
+            Some(0) => assert!(pack.exists(), "{kib}: {err}"),
+            Some(1) => {
+                assert_eq!(err.trim_end().lines().count(), 1, "{kib}: {err}");
+                assert!(err.contains("out of memory: "), "{kib}: {err}");
+                assert!(!pack.exists(), "{kib}");
+            }
+            other => panic!("ulimit -v {kib}: status {other:?} (an abort?): {err}"),
+        }
+        let left: Vec<_> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".lanesprite-"))
+            .collect();
+        assert!(left.is_empty(), "{kib}: {left:?}");
+        outcomes.push(o.status.code());
+        let _ = std::fs::remove_file(&pack);
+    }
+    println!("{limits:?} KiB: {outcomes:?}");
+    outcomes
+}
+
+#[test]
+fn a_720p_analysis_under_ulimit_v_finishes_or_fails_cleanly() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = clip(d.path(), 1280, 720, 40, false);
+    let got = under_limits(
+        d.path(),
+        &clip,
+        [5, 20, 35],
+        &[80_000, 120_000, 200_000, 300_000],
+    );
+    // 300 MB is plenty for 40 frames of 720p.
+    assert_eq!(got.last(), Some(&Some(0)), "{got:?}");
+}
+
+#[test]
+fn a_4k_analysis_out_of_memory_fails_cleanly_at_every_step() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = clip(d.path(), 4096, 2304, 8, true);
+    let limits = [
+        100_000, 150_000, 200_000, 250_000, 280_000, 300_000, 600_000,
+    ];
+    let got = under_limits(d.path(), &clip, [1, 4, 7], &limits);
+    assert_eq!(
+        got.first(),
+        Some(&Some(1)),
+        "100 MB cannot hold it: {got:?}"
+    );
+    assert_eq!(got.last(), Some(&Some(0)), "600 MB can: {got:?}");
+}
