@@ -117,6 +117,7 @@ fn run_loop(dir: &std::path::Path, base: &std::path::Path, frames: u64) -> usize
             lane: v,
             time: TimeMap::new(0, t0, speed, &[]).unwrap(),
             offset: (0, 0),
+            placed: None,
         };
         let span = scenario::timeline::live_frames(0, t0, speed, &[], path);
         sc.push(inst, Default::default(), span);

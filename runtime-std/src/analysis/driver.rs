@@ -54,6 +54,9 @@ pub struct VehicleReport {
 pub struct Analysis {
     /// The scene model (quantise it with `scene::writer`).
     pub model: SceneModel,
+    /// How the lanes and ground plane were found (`None`: the paths gave
+    /// no vanishing point, and the pack has no road).
+    pub road: Option<crate::analysis::road::RoadReport>,
     /// Per vehicle.
     pub vehicles: Vec<VehicleReport>,
     /// The computed (or given) occlusion map over the whole frame, whether or
@@ -146,6 +149,10 @@ pub fn analyze_with(
     let (vehicles, reports, swept) =
         model_vehicles(&tracks, &bg, &occlusion, opts, keys.origin(), progress)?;
     let stored = stored_occlusion(&occlusion, &swept, opts, w, h);
+    let (road, road_report) = match crate::analysis::road::find_road(&vehicles, w, h, ann.road) {
+        Some((r, rep)) => (Some(r), Some(rep)),
+        None => (None, None),
+    };
     let model = SceneModel {
         layout: bg.info.layout,
         width: w,
@@ -155,9 +162,11 @@ pub fn analyze_with(
         background: bg.frame,
         occlusion: stored,
         vehicles,
+        road,
     };
     Ok(Analysis {
         model,
+        road: road_report,
         vehicles: reports,
         occlusion,
         swept,

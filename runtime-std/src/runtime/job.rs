@@ -6,12 +6,13 @@
 
 use crate::io::{self as video, Frame, FrameSink, FrameSource, VideoError};
 use crate::runtime::engine::Renderer;
-use crate::runtime::labels::{Label, LabelFile, Labeller};
+use crate::runtime::labels::{Described, Label, LabelFile, Labeller};
 use crate::runtime::pacing::{Clock, MonotonicClock, Realtime, Timing, Trigger};
 use crate::runtime::RuntimeError;
 use crate::scenario::Scenario;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
+use lanesprite_core::scenario::Instance;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -117,6 +118,11 @@ pub fn run_job(
         .as_ref()
         .map(|_| Labeller::new(pack, job.opts.levels));
     let mut rows: Vec<Label> = Vec::new();
+    // Engine traffic: stepped once per output frame, placed with the
+    // scenario's own instances in front of the list.
+    let mut traffic = sc.traffic.as_ref().map(|t| t.run());
+    let engine = traffic.is_some();
+    let mut all: Vec<Instance> = Vec::new();
     let clock = MonotonicClock::default();
     let mut realtime = Realtime::new(MonotonicClock::default(), job.fps);
     let period = Duration::from_nanos(
@@ -171,8 +177,22 @@ pub fn run_job(
                 dst.copy_from_slice(s);
             }
         }
+        // The scenario's instances on their paths, then (on a pack with a
+        // road) the engine's vehicles, stepped once per output frame.
         let view = timeline.frame(f);
-        let frame = r.render(view.instances, f)?;
+        let road_labels = match traffic.as_mut() {
+            Some(run) => {
+                let (inst, labels) = run.frame(f);
+                all.clear();
+                all.extend_from_slice(view.instances);
+                all.extend_from_slice(inst);
+                Some(labels)
+            }
+            None => pack.road().map(|_| &[][..]),
+        };
+        let instances: &[Instance] = if engine { &all } else { view.instances };
+        r.render(instances, f)?;
+        let frame = r.frame();
         match job.pace {
             Pace::Free => {}
             Pace::Realtime => {
@@ -205,7 +225,14 @@ pub fn run_job(
         each(sent, frame);
         if let (Some(lf), Some(lab)) = (labels.as_mut(), labeller.as_mut()) {
             rows.clear();
-            lab.frame(pack, &view, f, sent + 1, &mut rows);
+            let what = Described {
+                instances,
+                ids: view.ids,
+                queued: view.queued,
+                engine_ids_from: sc.len(),
+                road: road_labels,
+            };
+            lab.frame(pack, r.plan(), what, sent + 1, &mut rows);
             lf.write(&rows)?;
             lf.end_frame()?;
         }

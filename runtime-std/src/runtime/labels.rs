@@ -26,11 +26,11 @@
 
 use crate::fixed::Q16;
 use crate::io::{TempFile, VideoError};
-use crate::scenario::View;
 use lanesprite_core::fixed::ALPHA_ONE;
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
 use lanesprite_core::raster::coverage_row;
-use lanesprite_core::render::{place, polygon};
+use lanesprite_core::scenario::Instance;
 use std::fmt;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -38,6 +38,9 @@ use std::sync::Arc;
 
 /// The CSV header line (without newline).
 pub const HEADER: &str = "frame,id,x,y,w,h,visibility,model,event";
+
+/// The header of labels on a pack with a road: three more columns.
+pub const HEADER_ROAD: &str = "frame,id,x,y,w,h,visibility,model,event,lane,distance_m,speed_kmh";
 
 /// What a labelled vehicle is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,6 +87,9 @@ pub struct Label {
     pub model: Arc<str>,
     /// What it is doing.
     pub event: Event,
+    /// On a pack with a road: `(lane, distance_m, speed_kmh)`; the columns
+    /// are empty for vehicles that follow a path rather than the engine.
+    pub road: Option<Option<(u8, f64, f64)>>,
 }
 
 /// Characters a spreadsheet takes as the start of a formula.
@@ -149,7 +155,7 @@ pub fn csv_fields(line: &str) -> Option<Vec<String>> {
 impl Label {
     /// Writes the row (with newline).
     pub fn write(&self, w: &mut dyn Write) -> io::Result<()> {
-        writeln!(
+        write!(
             w,
             "{},{},{:.2},{:.2},{:.2},{:.2},{:.3},{},{}",
             self.frame,
@@ -161,15 +167,29 @@ impl Label {
             self.visibility,
             csv_field(&self.model),
             self.event
-        )
+        )?;
+        match self.road {
+            None => writeln!(w),
+            Some(None) => writeln!(w, ",,,"),
+            Some(Some((lane, d, v))) => writeln!(w, ",{lane},{d:.2},{v:.2}"),
+        }
     }
 
     /// Parses a row written by [`Label::write`] (for tests and tools).
     pub fn parse(line: &str) -> Option<Label> {
         let f = csv_fields(line.trim_end_matches(['\r', '\n']))?;
-        if f.len() != 9 {
+        if f.len() != 9 && f.len() != 12 {
             return None;
         }
+        let road = if f.len() == 12 {
+            Some(if f[9].is_empty() {
+                None
+            } else {
+                Some((f[9].parse().ok()?, f[10].parse().ok()?, f[11].parse().ok()?))
+            })
+        } else {
+            None
+        };
         let event = match f[8].as_str() {
             "moving" => Event::Moving,
             "stopped" => Event::Stopped,
@@ -187,8 +207,31 @@ impl Label {
             visibility: f[6].parse().ok()?,
             model: f[7].as_str().into(),
             event,
+            road,
         })
     }
+}
+
+/// What the labels of a frame describe besides its plan: the instances the
+/// plan was made of, what the scenario knows of those on their paths, and
+/// the engine's road facts of the rest.
+#[derive(Clone, Copy, Debug)]
+pub struct Described<'a> {
+    /// The frame's instances (the plan's indices point here): the
+    /// scenario's on their paths first (`ids.len()` of them), then the
+    /// engine's.
+    pub instances: &'a [Instance],
+    /// Label ids (1-based) of the scenario's instances, parallel to the
+    /// first `ids.len()` instances.
+    pub ids: &'a [usize],
+    /// Whether each of those is queued at this frame, parallel to `ids`.
+    pub queued: &'a [bool],
+    /// Engine vehicle `n` is labelled with id `engine_ids_from + n` (the
+    /// scenario's own ids end at `engine_ids_from`).
+    pub engine_ids_from: usize,
+    /// On a pack with a road: the engine's lane, distance and speed of the
+    /// instances after `ids`, in order (`Some(&[])` when none are driven).
+    pub road: Option<&'a [crate::scenario::traffic::RoadLabel]>,
 }
 
 /// Computes labels frame by frame, reusing its buffers.
@@ -197,7 +240,6 @@ pub struct Labeller {
     /// Coverage (0..=1) of nearer instances per frame pixel.
     nearer: Vec<f32>,
     row: Vec<i32>,
-    order: Vec<(i32, usize)>,
     names: Vec<Arc<str>>,
 }
 
@@ -208,7 +250,6 @@ impl Labeller {
             levels,
             nearer: vec![0.0; pack.width() * pack.height()],
             row: Vec::new(),
-            order: Vec::new(),
             names: (0..pack.vehicle_count())
                 .map(|v| {
                     pack.vehicle(v)
@@ -218,37 +259,35 @@ impl Labeller {
         }
     }
 
-    /// Appends the labels of output frame `frame` (0-based; written 1-based
-    /// as `label_frame`) of the instances on their paths `view` to `out`,
-    /// in id order.
+    /// Appends the labels of the frame `plan` was made for (written 1-based
+    /// as `label_frame`) to `out`, in id order: exactly the instances the
+    /// plan draws, with the windows and polygons it draws them at.
     pub fn frame(
         &mut self,
         pack: &ScenePack<'_>,
-        view: &View<'_>,
-        frame: u64,
+        plan: &FramePlan,
+        what: Described<'_>,
         label_frame: u64,
         out: &mut Vec<Label>,
     ) {
-        let instances = view.instances;
+        let Described {
+            instances,
+            ids,
+            queued,
+            engine_ids_from,
+            road,
+        } = what;
         let (fw, fh) = (pack.width(), pack.height());
-        self.order.clear();
-        for (i, inst) in instances.iter().enumerate() {
-            if let Some(pl) = place(pack, inst, frame) {
-                self.order.push((pl.window.y1, i));
-            }
-        }
-        // The renderer's order: farther (smaller bottom) first, ties by index.
-        self.order.sort_unstable();
+        let frame = plan.frame();
         self.nearer.iter_mut().for_each(|v| *v = 0.0);
         let first = out.len();
         // Nearest first, so `nearer` holds what covers each one.
-        for k in (0..self.order.len()).rev() {
-            let i = self.order[k].1;
-            let inst = &instances[i];
-            let Some(pl) = place(pack, inst, frame) else {
+        for ip in plan.in_draw_order().rev() {
+            let i = ip.index();
+            let Some(inst) = instances.get(i) else {
                 continue;
             };
-            let win = pl.window;
+            let win = ip.window();
             let px = |q: i32| Q16(q).to_f64();
             let (x0, y0) = (px(win.x0).max(0.0), px(win.y0).max(0.0));
             let (x1, y1) = (px(win.x1).min(fw as f64), px(win.y1).min(fh as f64));
@@ -257,7 +296,7 @@ impl Labeller {
             }
             let mut total = 0f64;
             let mut visible = 0f64;
-            if let Some(poly) = polygon(pack, inst, frame, self.levels) {
+            if let Some(poly) = ip.polygon(pack, self.levels) {
                 let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
                 for &(x, y) in poly.iter() {
                     bx0 = bx0.min(x >> 16);
@@ -299,8 +338,18 @@ impl Labeller {
                 0.0
             };
             let speed = inst.time.speed(frame);
-            let queued = view.queued.get(i).copied().unwrap_or(false);
-            let event = if queued {
+            let is_queued = queued.get(i).copied().unwrap_or(false);
+            // Instances past `ids` are the engine's, `road` parallel to them.
+            let engine = road.and_then(|r| i.checked_sub(ids.len()).and_then(|k| r.get(k)));
+            let event = if let Some(e) = engine {
+                use lanesprite_traffic::Status;
+                match e.status {
+                    Status::Moving => Event::Moving,
+                    Status::Queued => Event::Queued,
+                    Status::Stopped => Event::Stopped,
+                    Status::WrongWay => Event::Reversing,
+                }
+            } else if is_queued {
                 Event::Queued
             } else if speed == 0 {
                 Event::Stopped
@@ -311,7 +360,11 @@ impl Labeller {
             };
             out.push(Label {
                 frame: label_frame,
-                id: view.ids.get(i).copied().unwrap_or(i + 1),
+                id: match engine {
+                    Some(e) => engine_ids_from + e.id as usize,
+                    None => ids.get(i).copied().unwrap_or(i + 1),
+                },
+                road: road.map(|_| engine.map(|e| (e.lane, e.distance_m, e.speed_kmh))),
                 x: x0,
                 y: y0,
                 w: x1 - x0,
@@ -343,14 +396,20 @@ pub struct LabelFile {
 impl LabelFile {
     /// Starts `path` atomically with the CSV header.
     pub fn create(path: &Path) -> Result<LabelFile, VideoError> {
-        let temp = TempFile::create(path)?;
-        let file = temp.try_clone().map_err(|e| VideoError::io(path, e))?;
-        LabelFile::start(Some(temp), file, path)
+        LabelFile::create_for(path, false)
     }
 
-    /// Starts `path` itself (replacing what it held) with the CSV header,
-    /// for the labels of a stream.
-    pub fn streamed(path: &Path) -> Result<LabelFile, VideoError> {
+    /// Starts `path` with the CSV header, with the road columns
+    /// (`lane,distance_m,speed_kmh`) when the pack has a road.
+    pub fn create_for(path: &Path, road: bool) -> Result<LabelFile, VideoError> {
+        let temp = TempFile::create(path)?;
+        let file = temp.try_clone().map_err(|e| VideoError::io(path, e))?;
+        LabelFile::start(Some(temp), file, path, road)
+    }
+
+    /// Starts `path` itself (replacing what it held) with the CSV header
+    /// (road columns when `road`), for the labels of a stream.
+    pub fn streamed(path: &Path, road: bool) -> Result<LabelFile, VideoError> {
         if path.is_dir() {
             return Err(VideoError::BadOutput {
                 path: path.to_path_buf(),
@@ -366,7 +425,7 @@ impl LabelFile {
                 VideoError::io(path, e)
             }
         })?;
-        let mut lf = LabelFile::start(None, file, path)?;
+        let mut lf = LabelFile::start(None, file, path, road)?;
         lf.end_frame()?;
         Ok(lf)
     }
@@ -375,9 +434,11 @@ impl LabelFile {
         temp: Option<TempFile>,
         file: std::fs::File,
         path: &Path,
+        road: bool,
     ) -> Result<LabelFile, VideoError> {
         let mut out = BufWriter::new(file);
-        writeln!(out, "{HEADER}").map_err(|e| VideoError::io(path, e))?;
+        let header = if road { HEADER_ROAD } else { HEADER };
+        writeln!(out, "{header}").map_err(|e| VideoError::io(path, e))?;
         Ok(LabelFile {
             temp,
             out,
@@ -444,6 +505,7 @@ mod tests {
             visibility: 0.5,
             model: model.into(),
             event: Event::Moving,
+            road: None,
         }
     }
 

@@ -64,6 +64,27 @@ pub(super) struct RawGenerate {
     pub(super) from: Option<Spanned<i64>>,
     pub(super) cycle: Option<Spanned<i64>>,
     pub(super) red: Option<Spanned<i64>>,
+    pub(super) speed_kmh: Option<Spanned<f64>>,
+    pub(super) speed_spread: Option<Spanned<f64>>,
+    #[serde(default)]
+    pub(super) events: Vec<Spanned<RawTrafficEvent>>,
+}
+
+/// An engine event in `[generate] events = [...]` (packs with a road).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawTrafficEvent {
+    pub(super) kind: String,
+    pub(super) at: u64,
+    #[serde(default)]
+    pub(super) every: u64,
+    pub(super) lane: u8,
+    pub(super) to: Option<u8>,
+    pub(super) at_m: Option<f32>,
+    #[serde(default)]
+    pub(super) duration: u32,
+    pub(super) speed_kmh: Option<f32>,
+    pub(super) model: Option<String>,
 }
 
 pub(super) struct Ctx<'p> {
@@ -183,7 +204,10 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
         sc.push(inst, InstanceInfo::default(), Some(span));
     }
     if let Some(g) = &raw.generate {
-        generate::generate(&cx, g, lanes.as_deref(), &mut sc)?;
+        match super::traffic::RoadBasis::of(pack) {
+            Some(basis) => sc.traffic = Some(generate::generate_traffic(&cx, g, basis, &sc)?),
+            None => generate::generate(&cx, g, lanes.as_deref(), &mut sc)?,
+        }
     }
     sc.seal();
     // Known before the first frame: more on screen at once than the core
@@ -361,6 +385,7 @@ fn compile_instance(
             lane,
             time,
             offset,
+            placed: None,
         },
         span,
     ))

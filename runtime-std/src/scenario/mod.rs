@@ -37,6 +37,7 @@ pub mod generate;
 pub mod lanes;
 pub mod rng;
 pub mod timeline;
+pub mod traffic;
 
 pub use file::parse;
 pub use generate::GeneratorKind;
@@ -75,13 +76,18 @@ pub struct Scenario {
     live: Vec<timeline::Span>,
     /// Indices of `instances` that are ever live, by first live frame.
     by_start: Vec<usize>,
-    /// Generated normal traffic, one cursor per lane.
-    traffic: Vec<generate::LaneTraffic>,
+    /// Generated normal traffic on a pack without a road, one cursor per
+    /// lane.
+    lanes: Vec<generate::LaneTraffic>,
     /// The next label id to hand out.
     next_id: usize,
     /// Most instances on their paths at once, and the first frame with
     /// that many.
     peak: (usize, u64),
+    /// Generated traffic on the pack's road, stepped per frame by the
+    /// traffic engine (packs with a road section; else `None` and the
+    /// generators compile into `instances`).
+    pub traffic: Option<traffic::TrafficScene>,
 }
 
 impl Scenario {
@@ -96,8 +102,9 @@ impl Scenario {
             info: Vec::new(),
             live: Vec::new(),
             by_start: Vec::new(),
-            traffic: Vec::new(),
+            lanes: Vec::new(),
             next_id: 1,
+            traffic: None,
             peak: (0, 0),
         }
     }
@@ -117,7 +124,7 @@ impl Scenario {
     pub(crate) fn push_traffic(&mut self, mut t: generate::LaneTraffic) {
         t.first_id = self.next_id;
         self.next_id += t.count;
-        self.traffic.push(t);
+        self.lanes.push(t);
     }
 
     /// Orders the instances by start and counts the most on their paths at
@@ -130,7 +137,7 @@ impl Scenario {
         self.by_start = by_start;
         let mut sources: Vec<Box<dyn Iterator<Item = timeline::Span> + '_>> =
             vec![Box::new(self.by_start.iter().map(|&i| self.live[i]))];
-        for t in &self.traffic {
+        for t in &self.lanes {
             sources.push(Box::new(t.spans()));
         }
         self.peak = timeline::peak(sources, self.frames);
@@ -166,7 +173,7 @@ impl Scenario {
         for (k, inst) in self.instances.iter().enumerate() {
             all[self.ids[k] - 1] = Some((inst.clone(), self.info[k].clone()));
         }
-        for t in &self.traffic {
+        for t in &self.lanes {
             for p in t.cursor() {
                 all[p.id - 1] = Some((p.instance, InstanceInfo::default()));
             }

@@ -165,7 +165,7 @@ impl<'s> Timeline<'s> {
         self.lanes.clear();
         let sc = self.sc;
         self.lanes
-            .extend(sc.traffic.iter().map(|t| (t.cursor(), None)));
+            .extend(sc.lanes.iter().map(|t| (t.cursor(), None)));
         self.entries.clear();
         self.instances.clear();
         self.ids.clear();
