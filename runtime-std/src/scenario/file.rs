@@ -2,10 +2,14 @@
 //! error with the line it is on.
 
 use super::generate;
+use super::timeline::{drawable, live_frames, Span};
 use super::{InstanceInfo, Scenario, ScenarioError, ScenarioFault};
 use crate::fixed::{SourceTime, Q16};
-use crate::text::{line_of, one_line};
+use crate::limits::{check_fps, MAX_FPS, MAX_SCENARIO_FRAMES, MIN_FPS};
+use crate::text::{one_line, LineIndex};
+use lanesprite_core::fixed::FRAME;
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::render::MAX_INSTANCES;
 use lanesprite_core::scenario::{Instance, TimeMap, TimeMapError};
 use serde::Deserialize;
 use std::ops::Range;
@@ -83,20 +87,21 @@ pub(super) struct RawTrafficEvent {
     pub(super) model: Option<String>,
 }
 
-pub(super) struct Ctx<'t, 'p> {
-    pub(super) text: &'t str,
+pub(super) struct Ctx<'p> {
+    /// Line starts of the file's text: every error names its line in log time.
+    pub(super) lines: LineIndex,
     pub(super) pack: &'p ScenePack<'p>,
     pub(super) names: Vec<String>,
 }
 
-impl Ctx<'_, '_> {
+impl Ctx<'_> {
     pub(super) fn err<T>(
         &self,
         span: Range<usize>,
         fault: ScenarioFault,
     ) -> Result<T, ScenarioError> {
         Err(ScenarioError {
-            line: Some(line_of(self.text, span.start)),
+            line: Some(self.lines.line(span.start)),
             fault,
         })
     }
@@ -143,11 +148,11 @@ impl Ctx<'_, '_> {
 /// Compiles scenario TOML `text` against `pack`.
 pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError> {
     let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError {
-        line: e.span().map(|s| line_of(text, s.start)),
+        line: e.span().map(|s| LineIndex::new(text).line(s.start)),
         fault: ScenarioFault::Syntax(one_line(e.message())),
     })?;
     let cx = Ctx {
-        text,
+        lines: LineIndex::new(text),
         pack,
         names: (0..pack.vehicle_count())
             .map(|v| {
@@ -157,7 +162,7 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
             .collect(),
     };
     let frames = match &raw.frames {
-        Some(f) if *f.get_ref() < 1 => {
+        Some(f) if *f.get_ref() < 1 || *f.get_ref() as u64 > MAX_SCENARIO_FRAMES => {
             return cx.err(f.span(), ScenarioFault::Frames(*f.get_ref()))
         }
         Some(f) => *f.get_ref() as u64,
@@ -166,16 +171,24 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
     let fps = match &raw.fps {
         Some(f) => {
             let v = *f.get_ref();
-            if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
-                return cx.err(
-                    f.span(),
-                    ScenarioFault::Value {
-                        field: "fps",
-                        what: format!("{v} is not a frame rate in (0, 1000]"),
-                    },
-                );
+            let ratio = (v.is_finite() && v > 0.0 && v <= f64::from(MAX_FPS))
+                .then(|| fps_ratio(v))
+                .filter(|&r| check_fps(r).is_ok());
+            match ratio {
+                Some(r) => Some(r),
+                None => {
+                    return cx.err(
+                        f.span(),
+                        ScenarioFault::Value {
+                            field: "fps",
+                            what: format!(
+                                "{v} is not a frame rate from {}/{} to {MAX_FPS}",
+                                MIN_FPS.0, MIN_FPS.1
+                            ),
+                        },
+                    )
+                }
             }
-            Some(fps_ratio(v))
         }
         None => None,
     };
@@ -185,19 +198,10 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
         None => None,
     };
 
-    let mut sc = Scenario {
-        frames,
-        fps,
-        seed,
-        instances: Vec::new(),
-        info: Vec::new(),
-        traffic: None,
-        source_exposure: false,
-    };
+    let mut sc = Scenario::new(frames, fps, seed);
     for ri in &raw.instance {
-        let inst = compile_instance(&cx, ri, lanes.as_deref())?;
-        sc.instances.push(inst);
-        sc.info.push(InstanceInfo::default());
+        let (inst, span) = compile_instance(&cx, ri, lanes.as_deref(), frames)?;
+        sc.push(inst, InstanceInfo::default(), Some(span));
     }
     if let Some(g) = &raw.generate {
         match super::traffic::RoadBasis::of(pack) {
@@ -205,12 +209,32 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
             None => generate::generate(&cx, g, lanes.as_deref(), &mut sc)?,
         }
     }
+    sc.seal();
+    // Known before the first frame: more on screen at once than the core
+    // draws is refused here, not at the frame where it happens.
+    let (peak, at) = sc.peak();
+    if !drawable(peak) {
+        return Err(ScenarioError {
+            line: raw.generate.as_ref().map(|g| cx.lines.line(g.span().start)),
+            fault: value(
+                "instances",
+                format!(
+                    "{peak} vehicles are on their paths at once from frame {at}; \
+                     at most {MAX_INSTANCES} are drawn (MAX_INSTANCES)"
+                ),
+            ),
+        });
+    }
     Ok(sc)
 }
 
-/// A frame rate as a ratio: integers exactly, else millihertz.
+/// A frame rate as a ratio: integers exactly, NTSC rates as N·1000/1001,
+/// rates under one frame a second as one frame per whole seconds, else
+/// millihertz.
 fn fps_ratio(v: f64) -> (u32, u32) {
-    if (v - v.round()).abs() < 1e-9 {
+    if v < 1.0 {
+        (1, (1.0 / v).round().min(u32::MAX as f64) as u32)
+    } else if (v - v.round()).abs() < 1e-9 {
         (v.round() as u32, 1)
     } else if (v * 1001.0 / 1000.0 - (v * 1001.0 / 1000.0).round()).abs() < 1e-3 {
         ((v * 1001.0 / 1000.0).round() as u32 * 1000, 1001)
@@ -220,7 +244,7 @@ fn fps_ratio(v: f64) -> (u32, u32) {
 }
 
 pub(super) fn names_to_lanes(
-    cx: &Ctx<'_, '_>,
+    cx: &Ctx<'_>,
     names: &[Spanned<String>],
     within: Option<&[u16]>,
 ) -> Result<Vec<u16>, ScenarioError> {
@@ -228,10 +252,11 @@ pub(super) fn names_to_lanes(
 }
 
 fn compile_instance(
-    cx: &Ctx<'_, '_>,
+    cx: &Ctx<'_>,
     ri: &RawInstance,
     lanes: Option<&[u16]>,
-) -> Result<Instance, ScenarioError> {
+    frames: u64,
+) -> Result<(Instance, Span), ScenarioError> {
     let model = cx.model(&ri.model)?;
     let lane = match &ri.lane {
         Some(l) => cx.lane(l, lanes)?,
@@ -247,10 +272,24 @@ fn compile_instance(
                 },
             )
         }
+        Some(s) if *s.get_ref() as u64 >= frames => {
+            return cx.err(
+                s.span(),
+                value(
+                    "start",
+                    format!(
+                        "{} is not before the scenario's end (frames = {frames}): \
+                         the instance would never be drawn",
+                        s.get_ref()
+                    ),
+                ),
+            )
+        }
         Some(s) => *s.get_ref(),
         None => 0,
     };
     let lane_model = cx.pack.vehicle(lane as usize);
+    let path = lane_model.map_or((0, -1), |m| m.path_times());
     let t0 = match &ri.t0 {
         Some(t) => match SourceTime::from_frames(*t.get_ref()) {
             Some(t) => t.0,
@@ -301,30 +340,55 @@ fn compile_instance(
             (Some("stop"), _) => 0.0,
             (Some("resume"), _) => speed_f,
             (Some("reverse"), s) => -s.unwrap_or(speed_f).abs(),
-            (Some(k), _) => return cx.err(ev.span(), ScenarioFault::UnknownKind(k.into())),
+            (Some(k), _) => {
+                return cx.err(ev.span(), ScenarioFault::UnknownKind(crate::text::shown(k)))
+            }
         };
         let Some(q) = Q16::from_f64(sp).map(|q| q.0) else {
             return cx.err(ev.span(), value("speed", "is not a finite speed"));
         };
         events.push((e.at as u64, q));
     }
+    if let Some(t) = &ri.t0 {
+        if t0 < path.0 || t0 > path.1 {
+            return cx.err(
+                t.span(),
+                value(
+                    "t0",
+                    format!(
+                        "{} lies outside the path of lane \"{}\" (source frames {} to {}): \
+                         the instance would not be drawn there",
+                        t.get_ref(),
+                        cx.names.get(lane as usize).map_or("", |n| n.as_str()),
+                        path.0 / FRAME,
+                        path.1 / FRAME
+                    ),
+                ),
+            );
+        }
+    }
     let time = TimeMap::new(start as u64, t0, speed, &events).map_err(|e| match e {
         TimeMapError::TooManyEvents => ScenarioError {
-            line: Some(line_of(cx.text, ri.model.span().start)),
+            line: Some(cx.lines.line(ri.model.span().start)),
             fault: ScenarioFault::TooManyEvents(events.len()),
         },
         other => ScenarioError {
-            line: Some(line_of(cx.text, ri.model.span().start)),
+            line: Some(cx.lines.line(ri.model.span().start)),
             fault: value("events", other.to_string()),
         },
     })?;
-    Ok(Instance {
-        model,
-        lane,
-        time,
-        offset,
-        placed: None,
-    })
+    // On its path at `start` (t0 is within it), so the span is never empty.
+    let span = live_frames(start as u64, t0, speed, &events, path).unwrap_or((start as u64, None));
+    Ok((
+        Instance {
+            model,
+            lane,
+            time,
+            offset,
+            placed: None,
+        },
+        span,
+    ))
 }
 
 pub(super) fn value(field: &'static str, what: impl Into<String>) -> ScenarioFault {

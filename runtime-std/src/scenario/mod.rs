@@ -36,18 +36,27 @@ mod file;
 pub mod generate;
 pub mod lanes;
 pub mod rng;
+pub mod timeline;
 pub mod traffic;
 
 pub use file::parse;
 pub use generate::GeneratorKind;
 pub use lanes::{distinct_lanes, fits_lane, lane_geometry, window_at, LaneGeometry};
+pub use timeline::{Timeline, View};
 
+use crate::limits::{MAX_SCENARIO_BYTES, MAX_SCENARIO_FRAMES};
+use crate::text::shown;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::scenario::{Instance, MAX_EVENTS};
+use lanesprite_core::scenario::{Instance, MAX_EVENTS, SPEED_ONE};
 use std::fmt;
 use std::ops::Range;
 
 /// A compiled scenario: what to render and for how long.
+///
+/// Instances known up front (the file's, a jam's, the one stopped or
+/// wrong-way vehicle) are held here; generated normal traffic is held as
+/// one seeded cursor per lane and produced as the frames reach it. A
+/// [`Timeline`] gives the instances on their paths frame by frame.
 #[derive(Clone, Debug)]
 pub struct Scenario {
     /// Output length in frames.
@@ -56,10 +65,25 @@ pub struct Scenario {
     pub fps: Option<(u32, u32)>,
     /// The seed generators used.
     pub seed: u64,
-    /// The instances, in file order then generated order (label id = index + 1).
+    /// The instances known up front, in id order.
     pub instances: Vec<Instance>,
+    /// Their label ids (1-based: file order, then generated order), parallel.
+    pub ids: Vec<usize>,
     /// What the labels need to know per instance, parallel to `instances`.
     pub info: Vec<InstanceInfo>,
+    /// Their live spans (output frames on their paths), parallel; a span
+    /// that never starts is `(u64::MAX, Some(0))`.
+    live: Vec<timeline::Span>,
+    /// Indices of `instances` that are ever live, by first live frame.
+    by_start: Vec<usize>,
+    /// Generated normal traffic on a pack without a road, one cursor per
+    /// lane.
+    lanes: Vec<generate::LaneTraffic>,
+    /// The next label id to hand out.
+    next_id: usize,
+    /// Most instances on their paths at once, and the first frame with
+    /// that many.
+    peak: (usize, u64),
     /// Generated traffic on the pack's road, stepped per frame by the
     /// traffic engine (packs with a road section; else `None` and the
     /// generators compile into `instances`).
@@ -67,6 +91,110 @@ pub struct Scenario {
     /// Output frame `f` is input frame `f` (the built-in replay): drawn at
     /// the camera's exposure of that frame when the pack stores it.
     pub source_exposure: bool,
+}
+
+impl Scenario {
+    /// An empty scenario of `frames` frames.
+    pub fn new(frames: u64, fps: Option<(u32, u32)>, seed: u64) -> Scenario {
+        Scenario {
+            frames,
+            fps,
+            seed,
+            instances: Vec::new(),
+            ids: Vec::new(),
+            info: Vec::new(),
+            live: Vec::new(),
+            by_start: Vec::new(),
+            lanes: Vec::new(),
+            next_id: 1,
+            traffic: None,
+            source_exposure: false,
+            peak: (0, 0),
+        }
+    }
+
+    /// Adds an instance known up front with its live span (`None`: never
+    /// on its path; it keeps an id but is never drawn). Call
+    /// [`Scenario::seal`] when done.
+    pub fn push(&mut self, inst: Instance, info: InstanceInfo, span: Option<timeline::Span>) {
+        self.instances.push(inst);
+        self.info.push(info);
+        self.ids.push(self.next_id);
+        self.next_id += 1;
+        self.live.push(span.unwrap_or((u64::MAX, Some(0))));
+    }
+
+    /// Adds a lane of generated traffic (its ids follow).
+    pub(crate) fn push_traffic(&mut self, mut t: generate::LaneTraffic) {
+        t.first_id = self.next_id;
+        self.next_id += t.count;
+        self.lanes.push(t);
+    }
+
+    /// Orders the instances by start and counts the most on their paths at
+    /// once (walking the generated lanes once).
+    pub fn seal(&mut self) {
+        let mut by_start: Vec<usize> = (0..self.instances.len())
+            .filter(|&i| self.live[i].0 != u64::MAX)
+            .collect();
+        by_start.sort_by_key(|&i| (self.live[i].0, i));
+        self.by_start = by_start;
+        let mut sources: Vec<Box<dyn Iterator<Item = timeline::Span> + '_>> =
+            vec![Box::new(self.by_start.iter().map(|&i| self.live[i]))];
+        for t in &self.lanes {
+            sources.push(Box::new(t.spans()));
+        }
+        self.peak = timeline::peak(sources, self.frames);
+    }
+
+    /// The most instances on their paths at once within the scenario's
+    /// frames, and the first frame with that many (an upper bound of those
+    /// on screen).
+    pub fn peak(&self) -> (usize, u64) {
+        self.peak
+    }
+
+    /// Instances in all (label ids run from 1 to this).
+    pub fn len(&self) -> usize {
+        self.next_id - 1
+    }
+
+    /// Whether the scenario has no instance at all.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The instances on their paths frame by frame.
+    pub fn timeline(&self) -> Timeline<'_> {
+        Timeline::new(self)
+    }
+
+    /// Every instance in id order (entry `id - 1`), generated ones built:
+    /// for tests and tools on short scenarios (memory grows with the
+    /// scenario; rendering never calls this).
+    pub fn every_instance(&self) -> Vec<(Instance, InstanceInfo)> {
+        let mut all: Vec<Option<(Instance, InstanceInfo)>> = vec![None; self.len()];
+        for (k, inst) in self.instances.iter().enumerate() {
+            all[self.ids[k] - 1] = Some((inst.clone(), self.info[k].clone()));
+        }
+        for t in &self.lanes {
+            for p in t.cursor() {
+                all[p.id - 1] = Some((p.instance, InstanceInfo::default()));
+            }
+        }
+        // A generated vehicle never on its path has no instance: a
+        // placeholder that is never drawn (source time far past any path).
+        all.into_iter()
+            .map(|e| {
+                e.unwrap_or_else(|| {
+                    (
+                        Instance::replay(0, u64::MAX, i64::MIN),
+                        InstanceInfo::default(),
+                    )
+                })
+            })
+            .collect()
+    }
 }
 
 /// Per-instance facts the core's time map does not carry.
@@ -103,7 +231,7 @@ pub enum ScenarioFault {
         /// The lanes that exist.
         known: Vec<String>,
     },
-    /// `frames` is zero or negative.
+    /// `frames` is below 1 or over [`MAX_SCENARIO_FRAMES`].
     Frames(i64),
     /// An event before the instance's start or before the previous event.
     EventOrder {
@@ -121,7 +249,8 @@ pub enum ScenarioFault {
     },
     /// More speed changes than the core stores per instance.
     TooManyEvents(usize),
-    /// An event or generator kind that does not exist.
+    /// An event or generator kind that does not exist (as shown in the
+    /// message: escaped and cut by [`shown`]).
     UnknownKind(String),
 }
 
@@ -130,12 +259,26 @@ impl fmt::Display for ScenarioFault {
         match self {
             ScenarioFault::Syntax(m) => write!(f, "{m}"),
             ScenarioFault::UnknownModel { name, known } => {
-                write!(f, "unknown model \"{name}\" (the pack has {})", list(known))
+                write!(
+                    f,
+                    "unknown model \"{}\" (the pack has {})",
+                    shown(name),
+                    list(known)
+                )
             }
             ScenarioFault::UnknownLane { name, known } => {
-                write!(f, "unknown lane \"{name}\" (lanes are {})", list(known))
+                write!(
+                    f,
+                    "unknown lane \"{}\" (lanes are {})",
+                    shown(name),
+                    list(known)
+                )
             }
-            ScenarioFault::Frames(n) => write!(f, "frames = {n}: must be at least 1"),
+            ScenarioFault::Frames(n) => write!(
+                f,
+                "frames = {n}: must be from 1 to {MAX_SCENARIO_FRAMES} (MAX_SCENARIO_FRAMES; \
+                 longer runs use --loop)"
+            ),
             ScenarioFault::EventOrder { at, after } => write!(
                 f,
                 "event at frame {at} is out of order (must be at or after frame {after})"
@@ -154,7 +297,7 @@ pub(crate) fn list(names: &[String]) -> String {
     let mut s = names
         .iter()
         .take(SHOWN)
-        .cloned()
+        .map(|n| shown(n))
         .collect::<Vec<_>>()
         .join(", ");
     if names.len() > SHOWN {
@@ -201,15 +344,15 @@ impl std::error::Error for ScenarioError {}
 /// `source_frames`.
 pub fn replay(pack: &ScenePack<'_>) -> Scenario {
     let n = pack.vehicle_count() as u16;
-    Scenario {
-        frames: u64::from(pack.source_frames()).max(1),
-        fps: None,
-        seed: 0,
-        instances: (0..n).map(|v| Instance::replay(v, 0, 0)).collect(),
-        info: vec![InstanceInfo::default(); n as usize],
-        traffic: None,
-        source_exposure: true,
+    let mut sc = Scenario::new(u64::from(pack.source_frames()).max(1), None, 0);
+    for v in 0..n {
+        let path = pack.vehicle(v as usize).map_or((0, -1), |m| m.path_times());
+        let span = timeline::live_frames(0, 0, SPEED_ONE, &[], path);
+        sc.push(Instance::replay(v, 0, 0), InstanceInfo::default(), span);
     }
+    sc.source_exposure = true;
+    sc.seal();
+    sc
 }
 
 /// A scenario file that could not be used, and why.
@@ -254,12 +397,25 @@ pub fn load(path: &str, pack: &ScenePack<'_>) -> Result<Scenario, LoadError> {
         path: path.to_string(),
         fault,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    // Refused from its size before it is read (and cut off at the limit
+    // when it declares none, as `/dev/zero` does).
+    let bytes = crate::limits::read_file_limited(
+        std::path::Path::new(path),
+        MAX_SCENARIO_BYTES,
+        "MAX_SCENARIO_BYTES",
+    )
+    .map_err(|e| {
         if e.kind() == std::io::ErrorKind::NotFound {
             err(LoadFault::NotFound)
         } else {
             err(LoadFault::Io(e))
         }
+    })?;
+    let text = String::from_utf8(bytes).map_err(|_| {
+        err(LoadFault::Io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        )))
     })?;
     parse(&text, pack).map_err(|e| err(LoadFault::Scenario(e)))
 }
