@@ -2,6 +2,7 @@
 //! and compare byte for byte. `LANESPRITE_REGEN=1 cargo test -p
 //! lanesprite-tests --test fixtures_current` rewrites them.
 
+use lanesprite::analysis::road::{find_road, RoadHints};
 use lanesprite::io::Layout;
 use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
@@ -34,7 +35,10 @@ fn generate() -> Vec<(String, Vec<u8>)> {
     ]
 }
 
-/// The demo's built-in pack: the synthetic scene's truth model, 4:2:0.
+/// The demo's built-in pack: the synthetic scene's truth model, 4:2:0,
+/// with the road the analysis finds from its paths when told the camera's
+/// focal length, principal row and lane width (so `lanesprite demo` runs the
+/// traffic engine).
 fn generate_demo() -> Vec<(String, Vec<u8>)> {
     let scene = SynthScene::generate(&SynthParams::default());
     let opts = TruthOptions {
@@ -42,7 +46,19 @@ fn generate_demo() -> Vec<(String, Vec<u8>)> {
         max_common: 96,
         ..TruthOptions::default()
     };
-    let bytes = pack_of(&truth_model(&scene, &opts), Precision::I16);
+    let mut model = truth_model(&scene, &opts);
+    let (f, pp, _) = scene.camera();
+    let hints = RoadHints {
+        lane_width_m: Some(SynthScene::lane_geometry(0).0),
+        focal_px: Some(f),
+        principal_y: Some(pp[1]),
+    };
+    let road = find_road(&model.vehicles, model.width, model.height, hints);
+    model.road = Some(
+        road.expect("the synthetic paths meet in a vanishing point")
+            .0,
+    );
+    let bytes = pack_of(&model, Precision::I16);
     vec![("demo.lspk".into(), bytes)]
 }
 

@@ -35,6 +35,15 @@ pub const MAX_CLOSURES: usize = 8;
 /// holds beyond it).
 pub const MAX_BRAKE: f32 = 9.0;
 
+/// Deceleration at which a vehicle given a stop starts braking for it,
+/// m/s² (firm braking; it then brakes at the constant deceleration that
+/// stands it at the line).
+pub const STOP_BRAKE: f32 = 3.0;
+
+/// Closer than this to its stop point a braking vehicle stands (it is
+/// moving at walking pace or less by then), metres.
+const STAND_M: f32 = 0.05;
+
 /// Counters of a run (saturating).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -64,13 +73,33 @@ struct Arrival {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 enum LaneMode {
     Open,
-    /// A wrong-way driver waits for the lane to empty; entry closed.
+    /// A wrong-way driver waits for the lane to empty past `leave`; entry
+    /// closed (and the lane closed at `leave` when it is above 0).
     Clearing {
         id: u64,
         model: u8,
+        leave: Metres,
     },
-    /// A wrong-way driver is on it; entry closed.
-    WrongWay,
+    /// A wrong-way driver is on it until a jam gap short of `leave`; entry
+    /// closed, and the lane at `leave`.
+    WrongWay {
+        leave: Metres,
+    },
+}
+
+impl LaneMode {
+    /// Where the lane is closed for a wrong-way driver (not at 0: the
+    /// closed entry holds arrivals there).
+    fn closed_at(&self) -> Option<Metres> {
+        match *self {
+            LaneMode::Clearing { leave, .. } | LaneMode::WrongWay { leave }
+                if leave > Metres::ZERO =>
+            {
+                Some(leave)
+            }
+            _ => None,
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -414,12 +443,17 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                     self.stats.missed = self.stats.missed.saturating_add(1);
                 }
             }
-            EventKind::WrongWay { lane, model } => {
+            EventKind::WrongWay {
+                lane,
+                model,
+                leave_m,
+            } => {
                 let l = lane as usize;
                 let model = model.unwrap_or_else(|| self.wrong_way_model(l));
                 if self.lanes[l].mode == LaneMode::Open {
                     let id = self.take_id();
-                    self.lanes[l].mode = LaneMode::Clearing { id, model };
+                    let leave = Metres::from_m(leave_m);
+                    self.lanes[l].mode = LaneMode::Clearing { id, model, leave };
                 } else {
                     self.stats.missed = self.stats.missed.saturating_add(1);
                 }
@@ -483,6 +517,16 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
         let Some(i) = candidate else {
             return false;
         };
+        if let EventKind::Stop { .. } = ev.kind {
+            // It brakes once it needs STOP_BRAKE, or is within a headway.
+            let v = &self.vehicles[i];
+            let room = q32_to_f32(at.saturating_sub(v.u).saturating_sub(jam).0);
+            let vf = v.v.m_per_frame();
+            let firm = STOP_BRAKE / (self.fps * self.fps);
+            if vf * vf < 2.0 * firm * room && room > p.s0 + vf * p.t {
+                return false;
+            }
+        }
         let v = &mut self.vehicles[i];
         match ev.kind {
             EventKind::Stop { duration, .. } => v.hold = Hold::StopAt { at, duration },
@@ -604,16 +648,19 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
         let p = self.p;
         for i in 0..self.vehicles.len() {
             let v = self.vehicles[i];
-            let lead = (i > 0 && self.vehicles[i - 1].lane == v.lane).then(|| self.vehicles[i - 1]);
+            let lead = (i > 0
+                && self.vehicles[i - 1].lane == v.lane
+                && self.vehicles[i - 1].travel == v.travel)
+                .then(|| self.vehicles[i - 1]);
             // The obstacles: leader (new position), a closure it can stop
-            // for, its own stop line.
+            // for; and its own stop point.
             let vf = v.v.m_per_frame();
             // A closure binds vehicles that can still stop before it with the
             // hardest braking (a camera's view is often shorter than a
             // comfortable stop).
             let stop_dist = vf * vf / (2.0 * p.max_brake);
             let mut limit: Option<Metres> = None;
-            let mut obstacles: [Option<(Metres, Speed)>; 3] = [None; 3];
+            let mut obstacles: [Option<(Metres, Speed)>; 2] = [None; 2];
             if let Some(l) = lead {
                 let rear = l.u.saturating_sub(l.length);
                 obstacles[0] = Some((rear.saturating_sub(v.u), l.v));
@@ -621,14 +668,23 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
             }
             if v.travel == Travel::With {
                 let mut near: Option<Metres> = None;
-                for c in self
+                // A wrong-way driver's closure binds every vehicle before it
+                // once the driver is on the lane (those that could not stop
+                // were let past while it cleared).
+                let mode = self.lanes[v.lane as usize].mode;
+                let binding = matches!(mode, LaneMode::WrongWay { .. });
+                let lane_closures = self
                     .closures
                     .iter()
-                    .filter(|c| c.lane == v.lane && c.at > v.u)
-                {
-                    let gap = c.at.saturating_sub(v.u);
-                    if q32_to_f32(gap.0) >= stop_dist && near.is_none_or(|n| c.at < n) {
-                        near = Some(c.at);
+                    .filter(|c| c.lane == v.lane)
+                    .map(|c| (c.at, false))
+                    .chain(mode.closed_at().map(|at| (at, binding)));
+                // At the line too: a vehicle clamped there stays.
+                for (at, must) in lane_closures.filter(|&(at, _)| at >= v.u) {
+                    let gap = at.saturating_sub(v.u);
+                    let can = must || q32_to_f32(gap.0) >= stop_dist;
+                    if can && near.is_none_or(|n| at < n) {
+                        near = Some(at);
                     }
                 }
                 if let Some(at) = near {
@@ -636,9 +692,14 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                     limit = Some(limit.map_or(at, |l| l.min(at)));
                 }
             }
-            if let Hold::StopAt { at, .. } = v.hold {
-                obstacles[2] = Some((at.saturating_sub(v.u), Speed::ZERO));
-                limit = Some(limit.map_or(at, |l| l.min(at)));
+            // A vehicle given a stop brakes at the constant deceleration
+            // that stands it a jam gap before the line: v² / 2·room.
+            let stop_point = match v.hold {
+                Hold::StopAt { at, .. } => Some(at.saturating_sub(p.jam_gap).max(v.u)),
+                _ => None,
+            };
+            if let Some(sp) = stop_point {
+                limit = Some(limit.map_or(sp, |l| l.min(sp)));
             }
             let mut w = v;
             match v.hold {
@@ -661,7 +722,16 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                         .map(|&o| self.interaction(v.v, o))
                         .fold(0.0f32, f32::max);
                     let bound = inter > 0.0;
-                    let acc = (self.free_road(v.v, v0) - inter).max(-p.max_brake);
+                    let mut acc = (self.free_road(v.v, v0) - inter).max(-p.max_brake);
+                    if let Some(sp) = stop_point {
+                        let room = q32_to_f32(sp.saturating_sub(v.u).0);
+                        let need = if room > 0.0 {
+                            vf * vf / (2.0 * room)
+                        } else {
+                            vf
+                        };
+                        acc = acc.min(-need.min(vf));
+                    }
                     let mut nv = Speed(v.v.0.saturating_add(q32_from_f32(acc)).max(0));
                     let mut nu = v.u.saturating_add(nv.per_frame());
                     if let Some(l) = limit {
@@ -675,16 +745,16 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                     // Held up: slow, and the binding obstacle within 2 s*.
                     let nvf = nv.m_per_frame();
                     let star = p.s0 + nvf * p.t;
-                    let near = obstacles[..2]
+                    let near = obstacles
                         .iter()
                         .flatten()
                         .any(|o| q32_to_f32(o.0 .0) < 2.0 * star);
                     w.queued = bound && near && nv.0 < v0.0 / 2;
                     w.hold = match v.hold {
-                        Hold::StopAt { at, duration } => {
-                            let close = at.saturating_sub(nu)
-                                <= p.jam_gap.saturating_add(Metres::from_m(0.5));
-                            if nv == Speed::ZERO || (close && nvf < 0.02) {
+                        Hold::StopAt { duration, .. } => {
+                            let sp = stop_point.unwrap_or(nu);
+                            let close = sp.saturating_sub(nu) <= Metres::from_m(STAND_M);
+                            if nv == Speed::ZERO || close {
                                 w.v = Speed::ZERO;
                                 Hold::Stopped {
                                     left: (duration > 0).then_some(duration),
@@ -720,16 +790,27 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
         }
     }
 
-    /// Removes vehicles whose rear has passed their lane's end.
+    /// Removes vehicles whose rear has passed their lane's end, and
+    /// wrong-way drivers whose front has come a jam gap short of where they
+    /// leave.
     fn leave(&mut self) {
         let lanes = &self.lanes;
+        let jam = self.p.jam_gap;
         let before = self.vehicles.len();
-        self.vehicles
-            .retain(|v| v.u.saturating_sub(v.length) <= lanes[v.lane as usize].length);
+        self.vehicles.retain(|v| {
+            let lane = &lanes[v.lane as usize];
+            match (v.travel, lane.mode.closed_at()) {
+                // Its front at lane position `length − u`.
+                (Travel::Against, Some(leave)) => {
+                    lane.length.saturating_sub(v.u) > leave.saturating_add(jam)
+                }
+                _ => v.u.saturating_sub(v.length) <= lane.length,
+            }
+        });
         let gone = (before - self.vehicles.len()) as u64;
         self.stats.exited = self.stats.exited.saturating_add(gone);
         for (l, lane) in self.lanes.iter_mut().enumerate() {
-            if lane.mode == LaneMode::WrongWay
+            if matches!(lane.mode, LaneMode::WrongWay { .. })
                 && !self
                     .vehicles
                     .iter()
@@ -775,33 +856,49 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
                 .vehicles
                 .iter()
                 .rev()
-                .find(|v| v.lane as usize == l)
+                .find(|v| v.lane as usize == l && v.travel == Travel::With)
                 .copied();
-            match self.lanes[l].mode {
-                LaneMode::Open => {
-                    let Some(a) = self.lanes[l].pending.front().copied() else {
-                        continue;
-                    };
-                    let speed = last.map_or(a.desired, |w| a.desired.min(w.v));
-                    if let Some(w) = last {
-                        let gap = q32_to_f32(w.u.saturating_sub(w.length).0);
-                        if gap < p.s0 + speed.m_per_frame() * p.t {
-                            continue;
-                        }
-                    }
-                    if self.vehicles.is_full() {
-                        continue;
-                    }
-                    self.lanes[l].pending.pop_front();
-                    self.admit(a.id, l, a.model, speed, a.desired, Travel::With);
-                }
-                LaneMode::Clearing { id, model } if last.is_none() && !self.vehicles.is_full() => {
+            // For a wrong-way driver the lane past its closure must be
+            // empty, and every vehicle before it able to stop there (the
+            // whole lane empty when it drives it all).
+            let clear = match self.lanes[l].mode.closed_at() {
+                Some(leave) => !self.vehicles.iter().any(|v| {
+                    let vf = v.v.m_per_frame();
+                    let room = q32_to_f32(leave.saturating_sub(v.u).0);
+                    v.lane as usize == l
+                        && v.travel == Travel::With
+                        && (v.u > leave || room < vf * vf / (2.0 * p.max_brake))
+                }),
+                None => last.is_none(),
+            };
+            let mode = self.lanes[l].mode;
+            if let LaneMode::Clearing { id, model, leave } = mode {
+                if clear && !self.vehicles.is_full() {
                     let d = self.lanes[l].desired;
                     self.admit(id, l, model, d, d, Travel::Against);
-                    self.lanes[l].mode = LaneMode::WrongWay;
+                    self.lanes[l].mode = LaneMode::WrongWay { leave };
                 }
-                _ => {}
             }
+            // Arrivals enter an open lane, and one closed further on for a
+            // wrong-way driver (they queue at the closure).
+            if mode != LaneMode::Open && mode.closed_at().is_none() {
+                continue;
+            }
+            let Some(a) = self.lanes[l].pending.front().copied() else {
+                continue;
+            };
+            let speed = last.map_or(a.desired, |w| a.desired.min(w.v));
+            if let Some(w) = last {
+                let gap = q32_to_f32(w.u.saturating_sub(w.length).0);
+                if gap < p.s0 + speed.m_per_frame() * p.t {
+                    continue;
+                }
+            }
+            if self.vehicles.is_full() {
+                continue;
+            }
+            self.lanes[l].pending.pop_front();
+            self.admit(a.id, l, a.model, speed, a.desired, Travel::With);
         }
     }
 
@@ -834,10 +931,14 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
         self.stats.entered = self.stats.entered.saturating_add(1);
     }
 
-    /// Insertion sort by (lane, front first, id): the order barely changes
-    /// from frame to frame, so this is linear in practice.
+    /// Insertion sort by (lane, with its direction before against, front
+    /// first, id): the order barely changes from frame to frame, so this is
+    /// linear in practice.
     fn sort(&mut self) {
-        let key = |v: &Vehicle| (v.lane, core::cmp::Reverse(v.u), v.id);
+        let key = |v: &Vehicle| {
+            let against = v.travel == Travel::Against;
+            (v.lane, against, core::cmp::Reverse(v.u), v.id)
+        };
         let vs = &mut self.vehicles;
         for i in 1..vs.len() {
             let mut j = i;
@@ -863,7 +964,12 @@ fn event_ok(e: &Event, road: &Road, models: usize) -> bool {
         } => pos_ok(at_m) && finite_pos(speed_kmh) && speed_kmh < 1000.0,
         EventKind::Resume { .. } => true,
         EventKind::Close { at_m, duration, .. } => pos_ok(at_m) && duration > 0,
-        EventKind::WrongWay { model, .. } => model.is_none_or(|m| (m as usize) < models),
+        EventKind::WrongWay { model, leave_m, .. } => {
+            model.is_none_or(|m| (m as usize) < models)
+                && leave_m.is_finite()
+                && leave_m >= 0.0
+                && leave_m < lanes[lane].length().m()
+        }
         EventKind::LaneChange { to, at_m, .. } => {
             (to as usize) < lanes.len()
                 && to as usize != lane

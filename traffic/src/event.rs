@@ -27,9 +27,12 @@ pub struct Event {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum EventKind {
     /// The nearest vehicle upstream of `at_m` that can stop there (braking
-    /// at most [`crate::engine::MAX_BRAKE`]) brakes, stands `duration` frames (0: until
-    /// a [`EventKind::Resume`] of its lane), then drives on. Vehicles behind
-    /// it queue.
+    /// at most [`crate::engine::MAX_BRAKE`]) brakes at a constant
+    /// deceleration to stand a jam gap before `at_m`, stands `duration`
+    /// frames (0: until a [`EventKind::Resume`] of its lane), then drives
+    /// on. It starts braking once it needs
+    /// [`crate::engine::STOP_BRAKE`] or is within a time headway of the
+    /// line (the event waits armed until then). Vehicles behind it queue.
     Stop {
         /// Lane index.
         lane: u8,
@@ -68,16 +71,22 @@ pub enum EventKind {
         /// Frames closed (> 0).
         duration: u32,
     },
-    /// A wrong-way driver: the lane's entry closes, and once the lane is
-    /// empty one vehicle enters at its exit and drives it against its
-    /// direction to the entry; then the entry opens again. `model`: which
-    /// model (default: one seen driving another direction if there is one,
-    /// else one of the lane's own direction, driving it reversed).
+    /// A wrong-way driver: the lane closes at `leave_m` (at its entry when
+    /// 0), and once no vehicle of the lane is past that point one vehicle
+    /// enters at its exit and drives it against its direction until its
+    /// front is a jam gap short of `leave_m`, where it leaves the road (at
+    /// 0: once its rear passes the entry); then the lane opens again.
+    /// Vehicles held at the closure queue there. `model`: which model
+    /// (default: one seen driving another direction if there is one, else
+    /// one of the lane's own direction, driving it reversed).
     WrongWay {
         /// Lane index.
         lane: u8,
         /// Model index, or any.
         model: Option<u8>,
+        /// Where the driver leaves and the lane is closed meanwhile, lane
+        /// metres (≥ 0, below the lane's length; 0: the whole lane).
+        leave_m: f32,
     },
     /// The nearest vehicle upstream of `at_m` moves to lane `to` (same
     /// direction) as soon as the gaps there are safe.

@@ -111,6 +111,7 @@ pub const EVENTS: [Event; 4] = [
         kind: EventKind::WrongWay {
             lane: 2,
             model: None,
+            leave_m: 0.0,
         },
     },
 ];

@@ -161,6 +161,7 @@ fn wrong_way_driver_waits_for_an_empty_lane_and_drives_it_exit_to_entry() {
         kind: EventKind::WrongWay {
             lane: 0,
             model: None,
+            leave_m: 0.0,
         },
     }];
     let mut t = T::new(&r, &config(9, &f, &m, &ev)).unwrap();
@@ -193,6 +194,81 @@ fn wrong_way_driver_waits_for_an_empty_lane_and_drives_it_exit_to_entry() {
         .any(|v| v.lane == 0 && v.travel == Travel::With));
 }
 
+/// A wrong-way driver that leaves at `leave_m` on a 250 m lane with `rate`
+/// arrivals/s: (frames it drove, its first lane position, its last,
+/// the most vehicles queued at the closure while it drove, vehicles of the
+/// lane after it left). Asserts every frame that no vehicle of the lane is
+/// past the closure while the driver is on it.
+fn wrong_way_leaving_at(leave_m: f32, rate: f32) -> (usize, f32, f32, usize, usize) {
+    let r = road(&straight(2, 250.0), &[0, 1]);
+    let (m, f) = (models(&[0, 1]), flows(2, rate, 80.0));
+    let ev = [Event {
+        at: 100,
+        every: 0,
+        kind: EventKind::WrongWay {
+            lane: 0,
+            model: None,
+            leave_m,
+        },
+    }];
+    let mut t = T::new(&r, &config(9, &f, &m, &ev)).unwrap();
+    t.warm_up(800);
+    let (mut track, mut most) = (Vec::new(), 0);
+    for _ in 0..3000 {
+        t.step();
+        let Some(w) = t.vehicles().iter().find(|v| v.travel == Travel::Against) else {
+            continue;
+        };
+        let front = t.lane_position(w).m();
+        let with: Vec<_> = t
+            .vehicles()
+            .iter()
+            .filter(|v| v.lane == 0 && v.travel == Travel::With)
+            .collect();
+        for v in &with {
+            let u = t.lane_position(v).m();
+            assert!(
+                u <= leave_m + 1e-3,
+                "frame {}: {u} m past the closure",
+                t.frame()
+            );
+            assert!(
+                u < front,
+                "frame {}: overlaps the wrong-way driver",
+                t.frame()
+            );
+        }
+        most = most.max(with.iter().filter(|v| v.status() == Status::Queued).count());
+        track.push(front);
+    }
+    let after = t.vehicles().iter().filter(|v| v.lane == 0).count();
+    let (first, last) = (track[0], *track.last().unwrap());
+    (track.len(), first, last, most, after)
+}
+
+#[test]
+fn a_wrong_way_driver_leaving_before_the_entry_holds_a_queue_at_its_closure() {
+    let (frames, first, last, queued, after) = wrong_way_leaving_at(120.0, 0.5);
+    assert!(frames > 100, "it drove for {frames} frames");
+    assert!(first > 249.0, "enters at the exit: {first}");
+    // It leaves a jam gap (2 m) short of the closure at 120 m.
+    assert!(last > 120.0 && last < 124.0, "leaves at {last} m");
+    assert!(queued >= 2, "{queued} queued at the closure");
+    assert!(after > 0, "the lane drives again");
+}
+
+#[test]
+fn a_closure_closer_to_the_entry_than_a_stop_still_holds_every_entrant() {
+    // 20 m: less than 80 km/h needs to stop at 9 m/s² (27 m); light
+    // traffic, so vehicles enter an empty lane at full speed.
+    let (frames, _, last, queued, _) = wrong_way_leaving_at(20.0, 0.15);
+    assert!(
+        frames > 100 && last < 24.0,
+        "{frames} frames, left at {last} m"
+    );
+    assert!(queued >= 1, "{queued} queued");
+}
+
 #[test]
 fn wrong_way_on_a_one_direction_road_reverses_an_own_model() {
     let r = road(&straight(1, 200.0), &[0]);
@@ -203,6 +279,7 @@ fn wrong_way_on_a_one_direction_road_reverses_an_own_model() {
         kind: EventKind::WrongWay {
             lane: 0,
             model: None,
+            leave_m: 0.0,
         },
     }];
     let mut t = T::new(&r, &config(2, &f, &m, &ev)).unwrap();

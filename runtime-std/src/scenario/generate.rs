@@ -145,6 +145,9 @@ pub(super) fn generate_traffic(
         Some(n) => lane_of_name(n)?,
         None => (0..nl).find(|&l| on[l]).unwrap_or(0) as u8,
     };
+    // A wrong-way driver leaves the road (and the lane is closed meanwhile)
+    // this far before the lane's drawn part, out of view.
+    let leave_default = |l: usize| (basis.drawn[l].0 - traffic::WRONG_WAY_MARGIN_M).max(0.0);
     let frames = sc.frames;
     let mut events = Vec::new();
     match kind {
@@ -192,7 +195,11 @@ pub(super) fn generate_traffic(
             events.push(TEvent {
                 at,
                 every: 0,
-                kind: EventKind::WrongWay { lane, model },
+                kind: EventKind::WrongWay {
+                    lane,
+                    model,
+                    leave_m: leave_default(lane as usize),
+                },
             });
         }
     }
@@ -221,6 +228,7 @@ pub(super) fn generate_traffic(
                     },
                     None => None,
                 },
+                leave_m: e.at_m.unwrap_or_else(|| leave_default(e.lane as usize % nl.max(1))),
             },
             "lane-change" | "lane_change" => match e.to {
                 Some(to) => EventKind::LaneChange { lane: e.lane, to, at_m },

@@ -42,6 +42,11 @@ pub const LEAD_IN_M: f32 = 250.0;
 /// Metres the engine's lanes reach past the pack's lane's exit.
 pub const LEAD_OUT_M: f32 = 50.0;
 
+/// How far before a lane's drawn part a wrong-way driver leaves the road
+/// (and the lane is closed while it drives it), metres: out of view, so it
+/// drives the whole visible lane and the queue it holds up stands unseen.
+pub const WRONG_WAY_MARGIN_M: f32 = 10.0;
+
 /// A body's length over its width, for the engine's model lengths (the
 /// camera shows widths reliably, lengths not).
 pub const LENGTH_PER_WIDTH: f64 = 2.5;
@@ -67,6 +72,9 @@ pub struct RoadLabel {
     pub distance_m: f64,
     /// Speed, km/h.
     pub speed_kmh: f64,
+    /// Body length bumper to bumper, metres (the engine's; not a CSV
+    /// column: gaps between labelled vehicles need it).
+    pub length_m: f64,
     /// What it is doing.
     pub status: Status,
 }
@@ -79,8 +87,7 @@ pub struct TrafficScene {
     models: Vec<ModelSpec>,
     refs: Vec<ModelRef>,
     events: Vec<Event>,
-    observed: Vec<(f32, f32)>,
-    lane_lengths: Vec<f32>,
+    drawn: Vec<(f32, f32)>,
     /// Seed of the engine.
     pub seed: u64,
     /// Frames per second.
@@ -107,6 +114,9 @@ pub struct RoadBasis {
     refs: Vec<ModelRef>,
     /// Lanes' observed extents, lane metres.
     pub observed: Vec<(f32, f32)>,
+    /// Lanes' drawn extents (observed, widened by [`EXTENT_EXTENSION`] of
+    /// the pack lane's length at each end), lane metres.
+    pub drawn: Vec<(f32, f32)>,
     /// Median observed speed per lane, km/h (90 when unknown).
     pub lane_speed_kmh: Vec<f64>,
     /// Lane of each pack vehicle, if any.
@@ -164,6 +174,15 @@ impl RoadBasis {
             })
             .collect();
         let road = Road::new(&specs, h).ok()?;
+        let drawn = road
+            .lanes()
+            .iter()
+            .zip(&observed)
+            .map(|(l, &(o0, o1))| {
+                let ext = EXTENT_EXTENSION as f32 * (l.length().m() - LEAD_IN_M - LEAD_OUT_M);
+                (o0 - ext, o1 + ext)
+            })
+            .collect();
         let mut models = Vec::new();
         let mut refs = Vec::new();
         let mut speeds: Vec<Vec<f64>> = vec![Vec::new(); dirs.len()];
@@ -232,6 +251,7 @@ impl RoadBasis {
             models,
             refs,
             observed,
+            drawn,
             lane_speed_kmh,
             lane_of,
         })
@@ -265,8 +285,7 @@ impl TrafficScene {
             models: basis.models,
             refs: basis.refs,
             events,
-            observed: basis.observed,
-            lane_lengths,
+            drawn: basis.drawn,
             seed,
             fps,
             idm,
@@ -313,7 +332,13 @@ pub struct TrafficRun<'a> {
     labels: Vec<RoadLabel>,
 }
 
-impl TrafficRun<'_> {
+impl<'a> TrafficRun<'a> {
+    /// The engine, at the frame [`TrafficRun::frame`] last placed (every
+    /// vehicle, drawn or not: for checks against the labels).
+    pub fn engine(&self) -> &Traffic<'a> {
+        &self.engine
+    }
+
     /// Steps to output frame `f` (forwards one step a frame; a jump back
     /// restarts, a jump ahead steps through) and places the vehicles; the
     /// instances and their labels, parallel.
@@ -331,10 +356,8 @@ impl TrafficRun<'_> {
         for v in self.engine.vehicles() {
             let r = &sc.refs[v.model as usize];
             let pl = place(&self.engine, v);
-            let lane = v.lane as usize;
-            let (o0, o1) = sc.observed[lane];
-            let ext = EXTENT_EXTENSION as f32 * (sc.lane_lengths[lane] - LEAD_IN_M - LEAD_OUT_M);
-            if pl.s_m < o0 - ext || pl.s_m > o1 + ext {
+            let (d0, d1) = sc.drawn[v.lane as usize];
+            if pl.s_m < d0 || pl.s_m > d1 {
                 continue;
             }
             let (Some(fi), Some(ri)) = (h.to_image(pl.front), h.to_image(pl.rear)) else {
@@ -387,6 +410,7 @@ impl TrafficRun<'_> {
                 lane: v.lane,
                 distance_m: pl.s_m as f64,
                 speed_kmh: v.v.kmh(sc.fps) as f64,
+                length_m: v.length().m() as f64,
                 status: v.status(),
             });
         }

@@ -78,7 +78,7 @@ pub fn config<'a>(
 /// the same way, metres: `(lane, follower id, gap)`.
 pub fn gaps(vs: &[Vehicle]) -> Vec<(u8, u64, f64)> {
     vs.windows(2)
-        .filter(|w| w[0].lane == w[1].lane)
+        .filter(|w| w[0].lane == w[1].lane && w[0].travel == w[1].travel)
         .map(|w| {
             let g = w[0].u.0 - w[0].length().0 - w[1].u.0;
             (w[1].lane, w[1].id, g as f64 / 4_294_967_296.0)
