@@ -1,0 +1,331 @@
+//! The shipped scenarios (normal, jam, stopped, wrong-way) run by the
+//! traffic engine on the demo pack and on packs analysed from both footage
+//! clips (read in place from ../shared/footage/; skipped, and said so, when
+//! the footage or ffmpeg is missing), checked frame by frame from what is
+//! drawn and labelled:
+//! - consecutive drawn vehicles of one lane and direction keep at least the
+//!   engine's hard floor `min_gap_m` (1 m) bumper to bumper, road metres;
+//! - in free flow (normal) no two boxes overlap with IoU > 0.5;
+//! - where two drawn windows overlap, the one whose footprint is nearer the
+//!   camera (lower in the image, through the ground plane) is drawn later,
+//!   in front;
+//! - every drawn window lies within the sizes its model was observed at,
+//!   widened by the scale extension (drawn only where plausible);
+//! - a queue forms behind the stopped vehicle; the jam queues;
+//! - the wrong-way driver takes a lane of the other direction when the pack
+//!   has one, else its own lane reversed with a model of that lane.
+
+use lanesprite::analysis::{analyze, AnalyzeOptions};
+use lanesprite::runtime::labels::{Described, Event, Label, Labeller};
+use lanesprite::scenario;
+use lanesprite::scenario::traffic::SCALE_EXTENSION;
+use lanesprite::scene::writer::{pack_bytes, Precision};
+use lanesprite_core::fixed::FRAME;
+use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
+use lanesprite_traffic::view::place;
+use std::collections::{HashMap, HashSet};
+use std::path::PathBuf;
+
+/// The engine's hard gap floor (`Idm::default().min_gap_m`), metres.
+const MIN_GAP_M: f64 = 1.0;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn scenario_text(name: &str) -> String {
+    std::fs::read_to_string(root().join(format!("fixtures/scenarios/{name}.toml"))).unwrap()
+}
+
+/// A pack analysed from footage clip `video` with its fixture annotations,
+/// or `None` (said) when the clip or ffmpeg is missing.
+fn footage_pack(video: &str, ann: &str, fps: Option<(u32, u32)>) -> Option<Vec<u8>> {
+    let path = root().join("../shared/footage").join(video);
+    let ffmpeg = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok();
+    if !path.exists() || !ffmpeg {
+        eprintln!("skipped: {} or ffmpeg not available", path.display());
+        return None;
+    }
+    let opts = AnalyzeOptions {
+        fps,
+        ..AnalyzeOptions::default()
+    };
+    let ann = root().join("fixtures/annotations").join(ann);
+    let a = analyze(&path, &ann, &opts, &mut ()).unwrap();
+    assert!(a.model.road.is_some(), "{video}: the analysis finds a road");
+    Some(pack_bytes(&a.model, Precision::I16).unwrap())
+}
+
+/// What one scenario run showed.
+#[derive(Debug, Default)]
+struct Seen {
+    rows: usize,
+    smallest_gap_m: f64,
+    worst_iou: f64,
+    overlapping_pairs: usize,
+    stopped_lane: Option<u8>,
+    queued_behind_stop: HashSet<usize>,
+    queued_rows: usize,
+    /// (lane, label) rows of the wrong-way driver.
+    reversing: Vec<(u8, Label)>,
+}
+
+fn iou(a: &Label, b: &Label) -> f64 {
+    let ix = (a.x + a.w).min(b.x + b.w) - a.x.max(b.x);
+    let iy = (a.y + a.h).min(b.y + b.h) - a.y.max(b.y);
+    if ix <= 0.0 || iy <= 0.0 {
+        return 0.0;
+    }
+    let i = ix * iy;
+    i / (a.w * a.h + b.w * b.h - i)
+}
+
+/// Observed window sizes of each pack vehicle: (min w, max w, min h, max h).
+fn observed_sizes(pack: &ScenePack<'_>) -> Vec<(f64, f64, f64, f64)> {
+    (0..pack.vehicle_count())
+        .map(|v| {
+            let m = pack.vehicle(v).unwrap();
+            let (o0, o1) = m.observed();
+            let mut s = (f64::MAX, 0.0f64, f64::MAX, 0.0f64);
+            for t in o0..=o1 {
+                if let Some(w) = m.trajectory().window(t * FRAME) {
+                    let ww = (w.x1 - w.x0) as f64 / 65536.0;
+                    let wh = (w.y1 - w.y0) as f64 / 65536.0;
+                    s = (s.0.min(ww), s.1.max(ww), s.2.min(wh), s.3.max(wh));
+                }
+            }
+            s
+        })
+        .collect()
+}
+
+/// Runs scenario `name` on `pack` (for `frames` frames if given), checking
+/// every frame; what it saw.
+fn run(pack: &ScenePack<'_>, name: &str, frames: Option<u64>) -> Seen {
+    let mut text = scenario_text(name);
+    if let Some(n) = frames {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("frames"))
+            .unwrap()
+            .to_string();
+        text = text.replace(&line, &format!("frames = {n}"));
+    }
+    let sc = scenario::parse(&text, pack).unwrap();
+    let t = sc.traffic.as_ref().expect("a road pack runs the engine");
+    let sizes = observed_sizes(pack);
+    let mut run = t.run();
+    let mut lab = Labeller::new(pack, 20);
+    let mut plan = FramePlan::<256>::new();
+    let mut seen = Seen {
+        smallest_gap_m: f64::INFINITY,
+        ..Seen::default()
+    };
+    for f in 0..sc.frames {
+        let (inst, road) = run.frame(f);
+        let (inst, road) = (inst.to_vec(), road.to_vec());
+        plan.update(pack, &inst, f).expect("plan");
+        let mut rows = Vec::new();
+        let what = Described {
+            instances: &inst,
+            info: &[],
+            road: Some(&road),
+        };
+        lab.frame(pack, &plan, what, f + 1, &mut rows);
+        seen.rows += rows.len();
+        let engine = run.engine();
+        let h = *engine.road().homography();
+        // Image row of each engine vehicle's footprint point nearest the
+        // camera, by serial.
+        let ground_y: HashMap<u64, f32> = engine
+            .vehicles()
+            .iter()
+            .filter_map(|v| {
+                let p = place(engine, v);
+                let (a, b) = (h.to_image(p.front)?, h.to_image(p.rear)?);
+                Some((v.id, a[1].max(b[1])))
+            })
+            .collect();
+        // Drawn only at plausible sizes.
+        for ip in plan.instances() {
+            let w = ip.window();
+            let (ww, wh) = (
+                (w.x1 - w.x0) as f64 / 65536.0,
+                (w.y1 - w.y0) as f64 / 65536.0,
+            );
+            let (w0, w1, h0, h1) = sizes[ip.model() as usize];
+            let e = SCALE_EXTENSION * 1.001;
+            assert!(
+                ww >= w0 / e && ww <= w1 * e && wh >= h0 / e && wh <= h1 * e,
+                "{name} frame {f}: window {ww:.1}x{wh:.1} outside {w0:.1}..{w1:.1} x {h0:.1}..{h1:.1}"
+            );
+        }
+        // Nearer in front where windows overlap.
+        let order: Vec<_> = plan.in_draw_order().collect();
+        for (i, back) in order.iter().enumerate() {
+            for front in &order[i + 1..] {
+                let (a, b) = (back.window(), front.window());
+                let overlap = a.x0.max(b.x0) < a.x1.min(b.x1) && a.y0.max(b.y0) < a.y1.min(b.y1);
+                if !overlap {
+                    continue;
+                }
+                seen.overlapping_pairs += 1;
+                let ya = ground_y[&road[back.index()].id];
+                let yb = ground_y[&road[front.index()].id];
+                assert!(
+                    yb >= ya,
+                    "{name} frame {f}: vehicle {} (footprint at row {yb:.1}) drawn over {} (row {ya:.1})",
+                    road[front.index()].id,
+                    road[back.index()].id
+                );
+            }
+        }
+        // Gaps, per lane and direction, between drawn vehicles.
+        let mut by_lane: HashMap<u8, Vec<&lanesprite::scenario::traffic::RoadLabel>> =
+            HashMap::new();
+        for r in road
+            .iter()
+            .filter(|r| r.status != lanesprite_traffic::Status::WrongWay)
+        {
+            by_lane.entry(r.lane).or_default().push(r);
+        }
+        for lane in by_lane.values_mut() {
+            lane.sort_by(|a, b| b.distance_m.total_cmp(&a.distance_m));
+            for p in lane.windows(2) {
+                let gap = p[0].distance_m - p[0].length_m - p[1].distance_m;
+                assert!(
+                    gap >= MIN_GAP_M - 1e-6,
+                    "{name} frame {f} lane {}: {gap:.3} m between {} and {}",
+                    p[0].lane,
+                    p[0].id,
+                    p[1].id
+                );
+                seen.smallest_gap_m = seen.smallest_gap_m.min(gap);
+            }
+        }
+        for (i, a) in rows.iter().enumerate() {
+            for b in &rows[i + 1..] {
+                seen.worst_iou = seen.worst_iou.max(iou(a, b));
+            }
+        }
+        // Queues behind the stopped vehicle.
+        for r in &rows {
+            let (lane, d, _) = r.road.flatten().expect("engine labels carry the road");
+            match r.event {
+                Event::Stopped => seen.stopped_lane = Some(lane),
+                Event::Queued => seen.queued_rows += 1,
+                Event::Reversing => seen.reversing.push((lane, r.clone())),
+                Event::Moving => {}
+            }
+            if r.event == Event::Queued {
+                let stop = rows.iter().find(|s| {
+                    s.event == Event::Stopped && s.road.flatten().is_some_and(|x| x.0 == lane)
+                });
+                if stop.is_some_and(|s| s.road.flatten().unwrap().1 > d) {
+                    seen.queued_behind_stop.insert(r.id);
+                }
+            }
+        }
+    }
+    seen
+}
+
+/// Runs all four scenarios on `pack` and asserts what each must show; the
+/// wrong-way one for `wrong_way_frames` frames (the driver comes once the
+/// vehicles past its closure have left, which takes long on a slow road).
+fn check_pack(what: &str, bytes: &[u8], wrong_way_frames: Option<u64>) {
+    let pack = ScenePack::parse(bytes).unwrap();
+    let road = pack.road().expect("a pack with a road");
+    for name in ["normal", "jam", "stopped", "wrong-way"] {
+        let frames = if name == "wrong-way" {
+            wrong_way_frames
+        } else {
+            None
+        };
+        let s = run(&pack, name, frames);
+        eprintln!(
+            "{what} {name}: {} rows, smallest gap {:.2} m, largest IoU {:.3}, {} overlapping pairs, {} queued rows, {} queued behind the stop",
+            s.rows,
+            s.smallest_gap_m,
+            s.worst_iou,
+            s.overlapping_pairs,
+            s.queued_rows,
+            s.queued_behind_stop.len()
+        );
+        assert!(s.rows > 0, "{what} {name}: something is drawn");
+        match name {
+            "normal" => assert!(s.worst_iou <= 0.5, "{what}: IoU {}", s.worst_iou),
+            "jam" => assert!(s.queued_rows > 0, "{what}: the jam queues"),
+            "stopped" => {
+                assert!(s.stopped_lane.is_some(), "{what}: a vehicle stops");
+                assert!(
+                    !s.queued_behind_stop.is_empty(),
+                    "{what}: a queue forms behind it"
+                );
+            }
+            _ => {
+                assert!(s.reversing.len() > 10, "{what}: the driver is seen");
+                let (lane, first) = &s.reversing[0];
+                let dir = road.lane(*lane as usize).unwrap().direction();
+                let two_way =
+                    (0..road.lane_count()).any(|l| road.lane(l).unwrap().direction() != dir);
+                // The lane its model was seen on.
+                let model = pack.find(&first.model).unwrap() as u16;
+                let own = (0..road.lane_count())
+                    .find(|&l| {
+                        let ln = road.lane(l).unwrap();
+                        (0..ln.member_count()).any(|m| ln.member(m) == model)
+                    })
+                    .unwrap();
+                let own_dir = road.lane(own).unwrap().direction();
+                eprintln!(
+                    "{what} wrong-way: {} rows on lane {lane}; {}",
+                    s.reversing.len(),
+                    if two_way {
+                        "two directions: a model seen on the other direction"
+                    } else {
+                        "one direction: one of the lane's own models, reversed"
+                    }
+                );
+                if two_way {
+                    assert_ne!(own_dir, dir, "{what}: a model of the other direction");
+                } else {
+                    assert_eq!(own_dir, dir, "{what}: one of the lane's own models");
+                }
+                let ds: Vec<f64> = s
+                    .reversing
+                    .iter()
+                    .map(|(_, r)| r.road.flatten().unwrap().1)
+                    .collect();
+                assert!(
+                    ds.windows(2).all(|w| w[1] <= w[0]),
+                    "{what}: drives from the exit towards the entry"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_demo_pack_keeps_gaps_order_and_queues() {
+    let bytes = std::fs::read(root().join("fixtures/demo/demo.lspk")).unwrap();
+    check_pack("demo", &bytes, None);
+}
+
+#[test]
+fn the_cdnet_highway_pack_keeps_gaps_order_and_queues() {
+    if let Some(b) = footage_pack("cdnet-highway.avi", "cdnet-highway.toml", Some((30, 1))) {
+        check_pack("cdnet-highway", &b, Some(1200));
+    }
+}
+
+#[test]
+fn the_uk_motorway_pack_keeps_gaps_order_and_queues() {
+    if let Some(b) = footage_pack("uk-motorway-cctv.avi", "uk-motorway-cctv.toml", None) {
+        check_pack("uk-motorway", &b, Some(1200));
+    }
+}
