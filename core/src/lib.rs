@@ -56,6 +56,7 @@ pub mod appearance;
 pub mod band;
 pub mod checksum;
 pub mod composite;
+pub mod exposure;
 pub mod fixed;
 pub mod frame;
 pub mod pack;

@@ -50,7 +50,7 @@ put("packs/oversized-frame.lspk", patched("<H", L.HEADER_WIDTH, 9000))
 put("packs/too-many-vehicles.lspk", patched("<H", L.HEADER_VEHICLES, 2000))
 table = struct.unpack_from("<I", toy, L.HEADER_TABLE)[0]
 rec = struct.unpack_from("<I", toy, table + L.TABLE_RECORD)[0]
-put("packs/too-many-components.lspk", patched("<H", rec + L.VEHICLE_COMPONENTS, 100))
+put("packs/too-many-components.lspk", patched("<H", rec + L.VEHICLE_COMPONENTS, 1000))
 put("packs/appended-garbage.lspk", toy + b"\0" * 16)
 put("packs/not-a-pack.lspk", b"P5\n8 6\n255\n" + bytes(48))
 

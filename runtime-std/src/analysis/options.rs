@@ -48,15 +48,27 @@ pub struct AnalyzeOptions {
     /// PCA weight of one polygon coordinate, in common-grid pixels (a 1 px
     /// vertex error weighs as much as this many grey levels).
     pub polygon_weight: f64,
-    /// PCA weight of a shadow ratio (1.0 = no change) in grey levels.
-    pub shadow_weight: f64,
     /// How far beyond the first and last key (as a fraction of their span)
     /// frames are used for the PCA; further out the extrapolated trajectory
     /// is not trusted to find the vehicle, and coefficients are extrapolated.
     pub key_margin: f64,
+    /// Ridge `ε` of the fit that makes each grid draw back into its own
+    /// window as the frame ([`crate::analysis::crop::fit_to_window`]); `None`
+    /// keeps the forward resampling alone.
+    pub grid_fit: Option<f64>,
+    /// Measure each frame's exposure gain, model the vehicles at exposure 1
+    /// and store the gains for replays ([`crate::analysis::exposure`]).
+    pub exposure: bool,
+    /// Register each PCA frame's window against its neighbours'
+    /// ([`crate::analysis::register`]) and store the corrections.
+    pub registration: bool,
     /// Hold back the last fraction of each vehicle's usable frames from the
     /// PCA and extrapolate them instead (for measuring extrapolation).
     pub holdout: f64,
+    /// Keep every PCA frame's appearance vector in
+    /// [`Analysis::samples`](crate::analysis::Analysis::samples), for
+    /// measuring the analysis stage by stage (costs their memory).
+    pub keep_samples: bool,
 }
 
 impl Default for AnalyzeOptions {
@@ -80,9 +92,12 @@ impl Default for AnalyzeOptions {
             shadows: true,
             feather: 0.0,
             polygon_weight: 4.0,
-            shadow_weight: 64.0,
             key_margin: 0.1,
+            grid_fit: Some(0.3),
+            exposure: true,
+            registration: true,
             holdout: 0.0,
+            keep_samples: false,
         }
     }
 }

@@ -5,7 +5,7 @@
 
 use crate::fixed::{SourceTime, Q16};
 use crate::io::Frame;
-use crate::scene::model::SceneModel;
+use crate::scene::model::{SceneModel, VehicleModel};
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::Instance;
 
@@ -25,6 +25,22 @@ pub fn render(
     out
 }
 
+/// A frame's brightness planes (luma, or every RGB channel) multiplied by
+/// the exposure `gain`, rounded and clamped: a replay drawn at the
+/// camera's exposure of its source frame.
+pub fn expose(frame: &mut Frame, gain: f64) {
+    let planes = if frame.layout == crate::io::Layout::Rgb {
+        3
+    } else {
+        1
+    };
+    for p in frame.planes.iter_mut().take(planes) {
+        for v in p.iter_mut() {
+            *v = (*v as f64 * gain).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
 /// Where an instance is: window and model time, as `lanesprite_core::render::place`.
 pub fn place(model: &SceneModel, inst: &Instance, frame: u64) -> Option<([f64; 4], f64)> {
     let lane = model.vehicles.get(inst.lane as usize)?;
@@ -36,23 +52,25 @@ pub fn place(model: &SceneModel, inst: &Instance, frame: u64) -> Option<([f64; 4
     }
     let tf = SourceTime(t).frames();
     let mut w = lane.window(tf)?;
-    let (dx, dy) = (Q16(inst.offset.0).to_f64(), Q16(inst.offset.1).to_f64());
-    w[0] += dx;
-    w[2] += dx;
-    w[1] += dy;
-    w[3] += dy;
-    if !(w[2] > w[0] && w[3] > w[1] && w[2] > 0.0 && w[3] > 0.0)
-        || w[0] >= model.width as f64
-        || w[1] >= model.height as f64
-    {
-        return None;
-    }
     let mt = if inst.model == inst.lane {
         tf
     } else {
         let span = (lane.path.1 - lane.path.0).max(1) as f64;
         vm.path.0 as f64 + (tf - lane.path.0 as f64) * (vm.path.1 - vm.path.0) as f64 / span
     };
+    // The model's registration: where its sprite sits against the window.
+    let c = vm.correction_at(mt);
+    let (dx, dy) = (Q16(inst.offset.0).to_f64(), Q16(inst.offset.1).to_f64());
+    w[0] += dx + c[0];
+    w[2] += dx + c[2];
+    w[1] += dy + c[1];
+    w[3] += dy + c[3];
+    if !(w[2] > w[0] && w[3] > w[1] && w[2] > 0.0 && w[3] > 0.0)
+        || w[0] >= model.width as f64
+        || w[1] >= model.height as f64
+    {
+        return None;
+    }
     Some((w, mt))
 }
 
@@ -161,10 +179,25 @@ fn draw(
     resample: Resample,
     out: &mut Frame,
 ) {
-    let layout = model.layout;
     let vm = &model.vehicles[v];
     let c = vm.coeffs_at(t, levels);
     let rec = vm.reconstruct(&c);
+    draw_vector(model, vm, &rec, win, resample, out);
+}
+
+/// Draw one appearance vector `rec` of `vm` (polygon, sprite planes, shadow
+/// map, real units) at window `win` onto `out`, as the core composites it:
+/// the last step of [`render`], for measuring a vector that did not come
+/// from the PCA (a frame's own sample, say).
+pub fn draw_vector(
+    model: &SceneModel,
+    vm: &VehicleModel,
+    rec: &[f64],
+    win: [f64; 4],
+    resample: Resample,
+    out: &mut Frame,
+) {
+    let layout = model.layout;
     let (cw, ch) = vm.common;
     for p in 0..layout.planes() {
         let scale = (1u32 << layout.shift(p)) as f64;

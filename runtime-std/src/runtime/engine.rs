@@ -4,6 +4,7 @@
 
 use crate::io::Frame;
 use crate::runtime::RuntimeError;
+use lanesprite_core::exposure::expose_band;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
 use lanesprite_core::render::{
@@ -31,6 +32,8 @@ pub struct Renderer<'p> {
     /// instance on screen, computed once and read by every band and by the
     /// labels.
     plan: Box<FramePlan>,
+    /// Draw frame `f` at the pack's exposure of input frame `f` (a replay).
+    source_exposure: bool,
 }
 
 impl<'p> Renderer<'p> {
@@ -58,7 +61,16 @@ impl<'p> Renderer<'p> {
             still: still_cache(&pack, still_bytes),
             frame: Frame::filled(l, w, h, [0; 3]),
             plan: Box::default(),
+            source_exposure: false,
         }
+    }
+
+    /// Draw scenario frame `f` at the camera's exposure of input frame `f`
+    /// (the pack's exposure track; nothing when it has none): right for a
+    /// replay, whose frame `f` is input frame `f`.
+    pub fn at_source_exposure(mut self, on: bool) -> Renderer<'p> {
+        self.source_exposure = on;
+        self
     }
 
     /// The frame buffer: load a base frame into it before [`Renderer::render`]
@@ -72,6 +84,11 @@ impl<'p> Renderer<'p> {
     pub fn render(&mut self, instances: &[Instance], f: u64) -> Result<(), RuntimeError> {
         let (l, w, h) = (self.pack.layout(), self.pack.width(), self.pack.height());
         self.plan.update(&self.pack, instances, f)?;
+        let gain = self
+            .pack
+            .exposure(f)
+            .filter(|_| self.source_exposure)
+            .map(i32::from);
         let mut y0 = 0;
         while y0 < h {
             let y1 = (y0 + self.band_rows).min(h);
@@ -92,6 +109,10 @@ impl<'p> Renderer<'p> {
                 &mut self.scratch,
                 self.still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
             )?;
+            if let Some(g) = gain {
+                let data = &mut *band;
+                expose_band(&self.pack, Band { y0, y1, data }, g);
+            }
             band_to_rows(&mut self.frame, y0, y1, band);
             y0 = y1;
         }

@@ -64,6 +64,9 @@ pub struct Scenario {
     /// traffic engine (packs with a road section; else `None` and the
     /// generators compile into `instances`).
     pub traffic: Option<traffic::TrafficScene>,
+    /// Output frame `f` is input frame `f` (the built-in replay): drawn at
+    /// the camera's exposure of that frame when the pack stores it.
+    pub source_exposure: bool,
 }
 
 /// Per-instance facts the core's time map does not carry.
@@ -205,6 +208,7 @@ pub fn replay(pack: &ScenePack<'_>) -> Scenario {
         instances: (0..n).map(|v| Instance::replay(v, 0, 0)).collect(),
         info: vec![InstanceInfo::default(); n as usize],
         traffic: None,
+        source_exposure: true,
     }
 }
 
