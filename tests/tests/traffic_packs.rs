@@ -15,6 +15,7 @@
 //! - the wrong-way driver takes a lane of the other direction when the pack
 //!   has one, else its own lane reversed with a model of that lane.
 
+use lanesprite::analysis::road::{find_road, RoadHints};
 use lanesprite::analysis::{analyze, AnalyzeOptions};
 use lanesprite::runtime::labels::{Described, Event, Label, Labeller};
 use lanesprite::scenario;
@@ -23,6 +24,9 @@ use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::fixed::FRAME;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
+use lanesprite_testkit::pack_of;
+use lanesprite_testkit::synth::truth::{truth_model, TruthOptions};
+use lanesprite_testkit::synth::{SynthParams, SynthScene};
 use lanesprite_traffic::view::place;
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
@@ -115,7 +119,12 @@ fn run(pack: &ScenePack<'_>, name: &str, frames: Option<u64>) -> Seen {
             .to_string();
         text = text.replace(&line, &format!("frames = {n}"));
     }
-    let sc = scenario::parse(&text, pack).unwrap();
+    run_text(pack, name, &text)
+}
+
+/// Runs scenario `text` (called `name`) on `pack`, checking every frame.
+fn run_text(pack: &ScenePack<'_>, name: &str, text: &str) -> Seen {
+    let sc = scenario::parse(text, pack).unwrap();
     let t = sc.traffic.as_ref().expect("a road pack runs the engine");
     let sizes = observed_sizes(pack);
     let mut run = t.run();
@@ -328,4 +337,92 @@ fn the_uk_motorway_pack_keeps_gaps_order_and_queues() {
     if let Some(b) = footage_pack("uk-motorway-cctv.avi", "uk-motorway-cctv.toml", None) {
         check_pack("uk-motorway", &b, Some(1200));
     }
+}
+
+/// The synthetic scene's model with the road the analysis finds (camera
+/// declared), changed by `edit`, as a pack.
+fn synth_pack_with(edit: impl Fn(&mut lanesprite::scene::road::RoadModel)) -> Vec<u8> {
+    let scene = SynthScene::generate(&SynthParams::default());
+    let mut model = truth_model(&scene, &TruthOptions::default());
+    let (f, pp, _) = scene.camera();
+    let hints = RoadHints {
+        lane_width_m: Some(SynthScene::lane_geometry(0).0),
+        focal_px: Some(f),
+        principal_y: Some(pp[1]),
+    };
+    let mut road = find_road(&model.vehicles, model.width, model.height, hints)
+        .unwrap()
+        .0;
+    edit(&mut road);
+    model.road = Some(road);
+    pack_of(&model, Precision::I16)
+}
+
+/// Free flow on `pack` at `rate` arrivals/s per lane for 600 frames: the
+/// checks above, and how many lanes the engine had vehicles on.
+fn flow(pack: &ScenePack<'_>, what: &str, rate: f64) -> (Seen, usize) {
+    let text = format!(
+        "frames = 600\nseed = 6\n[generate]\nkind = \"normal\"\nrate = {rate}\nspeed_kmh = 90\n"
+    );
+    let s = run_text(pack, what, &text);
+    let sc = scenario::parse(&text, pack).unwrap();
+    let t = sc.traffic.as_ref().unwrap();
+    let mut r = t.run();
+    let mut lanes = HashSet::new();
+    for f in 0..600 {
+        r.frame(f);
+        let e = r.engine();
+        assert!(e.vehicles().len() <= 128, "bounded");
+        lanes.extend(e.vehicles().iter().map(|v| v.lane));
+    }
+    eprintln!(
+        "{what} at {rate}/s: {} rows, smallest gap {:.2} m, largest IoU {:.3}, engine lanes used {}",
+        s.rows,
+        s.smallest_gap_m,
+        s.worst_iou,
+        lanes.len()
+    );
+    (s, lanes.len())
+}
+
+#[test]
+fn one_lane_pack_at_rate_zero_and_at_saturation() {
+    let bytes = synth_pack_with(|r| r.lanes.truncate(1));
+    let pack = ScenePack::parse(&bytes).unwrap();
+    assert_eq!(pack.road().unwrap().lane_count(), 1);
+    let (s, lanes) = flow(&pack, "one lane", 0.0);
+    assert_eq!((s.rows, lanes), (0, 0), "rate 0: an empty road");
+    // Saturation: an arrival every frame; entries limited by the gaps.
+    let (s, lanes) = flow(&pack, "one lane", 1000.0);
+    assert!(s.rows > 100 && lanes == 1, "{} rows", s.rows);
+    assert!(s.smallest_gap_m >= MIN_GAP_M);
+}
+
+#[test]
+fn eight_lane_pack_runs_every_lane_within_bounds() {
+    // The four synthetic lanes and four more beside them, a road width
+    // further across (partly off the picture: drawn only where plausible).
+    let bytes = synth_pack_with(|r| {
+        let n = r.lanes.len();
+        assert_eq!(n, 4, "the synthetic road has four lanes");
+        let w = r.lane_width_m * n as f64;
+        for i in 0..n {
+            let mut l = r.lanes[i].clone();
+            let (a, b) = (l.points[0], l.points[l.points.len() - 1]);
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let across = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
+            for p in l.points.iter_mut() {
+                *p = [p[0] + across[0] * w, p[1] + across[1] * w];
+            }
+            l.members.clear();
+            r.lanes.push(l);
+        }
+    });
+    let pack = ScenePack::parse(&bytes).unwrap();
+    assert_eq!(pack.road().unwrap().lane_count(), 8);
+    let (s, lanes) = flow(&pack, "eight lanes", 0.5);
+    assert!(s.rows > 100 && lanes == 8, "{} rows, {lanes} lanes", s.rows);
+    assert!(s.worst_iou <= 0.5, "IoU {}", s.worst_iou);
+    let (s, lanes) = flow(&pack, "eight lanes", 1000.0);
+    assert!(s.rows > 100 && lanes == 8, "{} rows, {lanes} lanes", s.rows);
 }
