@@ -19,7 +19,7 @@ use lanesprite::analysis::road::{find_road, RoadHints};
 use lanesprite::analysis::{analyze, AnalyzeOptions};
 use lanesprite::runtime::labels::{Described, Event, Label, Labeller};
 use lanesprite::scenario;
-use lanesprite::scenario::traffic::SCALE_EXTENSION;
+use lanesprite::scenario::traffic::{EXTENT_EXTENSION, LEAD_IN_M, SCALE_EXTENSION};
 use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::fixed::FRAME;
 use lanesprite_core::pack::ScenePack;
@@ -76,6 +76,8 @@ struct Seen {
     queued_rows: usize,
     /// (lane, label) rows of the wrong-way driver.
     reversing: Vec<(u8, Label)>,
+    /// Every label row.
+    labels: Vec<Label>,
 }
 
 fn iou(a: &Label, b: &Label) -> f64 {
@@ -146,6 +148,7 @@ fn run_text(pack: &ScenePack<'_>, name: &str, text: &str) -> Seen {
         };
         lab.frame(pack, &plan, what, f + 1, &mut rows);
         seen.rows += rows.len();
+        seen.labels.extend(rows.iter().cloned());
         let engine = run.engine();
         let h = *engine.road().homography();
         // Image row of each engine vehicle's footprint point nearest the
@@ -192,6 +195,30 @@ fn run_text(pack: &ScenePack<'_>, name: &str, text: &str) -> Seen {
                     road[back.index()].id
                 );
             }
+        }
+        // Drawn only within the lane's observed extent, widened by the
+        // stated extension (engine metres count from 250 m before the
+        // pack's lane).
+        for r in &road {
+            let ln = pack.road().unwrap().lane(r.lane as usize).unwrap();
+            let (o0, o1) = ln.observed();
+            let len: f32 = (1..ln.point_count())
+                .map(|k| {
+                    let (a, b) = (ln.point(k - 1), ln.point(k));
+                    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
+                })
+                .sum();
+            let ext = EXTENT_EXTENSION * len as f64;
+            let (d0, d1) = (
+                o0 as f64 + LEAD_IN_M as f64 - ext,
+                o1 as f64 + LEAD_IN_M as f64 + ext,
+            );
+            assert!(
+                r.distance_m >= d0 - 1e-3 && r.distance_m <= d1 + 1e-3,
+                "{name} frame {f}: vehicle {} drawn at {:.1} m, outside {d0:.1}..{d1:.1}",
+                r.id,
+                r.distance_m
+            );
         }
         // Gaps, per lane and direction, between drawn vehicles.
         let mut by_lane: HashMap<u8, Vec<&lanesprite::scenario::traffic::RoadLabel>> =
@@ -425,4 +452,53 @@ fn eight_lane_pack_runs_every_lane_within_bounds() {
     assert!(s.worst_iou <= 0.5, "IoU {}", s.worst_iou);
     let (s, lanes) = flow(&pack, "eight lanes", 1000.0);
     assert!(s.rows > 100 && lanes == 8, "{} rows, {lanes} lanes", s.rows);
+}
+
+#[test]
+fn a_lane_change_moves_a_vehicle_across_without_a_jump() {
+    let bytes = std::fs::read(root().join("fixtures/demo/demo.lspk")).unwrap();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let road = pack.road().unwrap();
+    // Two lanes of one direction.
+    let n = road.lane_count();
+    let (a, b) = (0..n)
+        .flat_map(|a| (0..n).map(move |b| (a, b)))
+        .find(|&(a, b)| {
+            a != b && road.lane(a).unwrap().direction() == road.lane(b).unwrap().direction()
+        })
+        .expect("two lanes of one direction");
+    // Given at the middle of the observed extent (the default `at_m`).
+    let text = format!(
+        "frames = 600\nseed = 8\n[generate]\nkind = \"normal\"\nrate = 0.5\n\
+         events = [ {{ kind = \"lane-change\", at = 30, every = 90, lane = {a}, to = {b} }} ]\n"
+    );
+    let s = run_text(&pack, "lane-change", &text);
+    let mut tracks: HashMap<usize, Vec<&Label>> = HashMap::new();
+    for l in &s.labels {
+        tracks.entry(l.id).or_default().push(l);
+    }
+    let lane = |l: &Label| l.road.flatten().unwrap().0 as usize;
+    let mut changed = 0;
+    let mut worst = 0.0f64;
+    for t in tracks.values() {
+        let from = t.iter().position(|l| lane(l) == a);
+        let to = t.iter().rposition(|l| lane(l) == b);
+        let (Some(i), Some(j)) = (from, to) else {
+            continue;
+        };
+        if j <= i {
+            continue;
+        }
+        changed += 1;
+        // A jump to the other lane would move the box a lane width (about
+        // two car widths) sideways in one frame; blended, it drifts.
+        for w in t[i..=j].windows(2).filter(|w| w[1].frame == w[0].frame + 1) {
+            let (c0, c1) = (w[0].x + w[0].w / 2.0, w[1].x + w[1].w / 2.0);
+            let step = (c1 - c0).abs() / w[0].w.max(w[1].w);
+            worst = worst.max(step);
+        }
+    }
+    eprintln!("lane {a} -> {b}: {changed} vehicles seen changing, largest sideways step {worst:.3} box widths a frame");
+    assert!(changed >= 1, "a vehicle changes lane in view");
+    assert!(worst < 0.5, "sideways step {worst} box widths");
 }
