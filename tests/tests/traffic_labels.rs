@@ -191,3 +191,70 @@ fn a_wrong_way_driver_takes_a_lane_of_the_other_direction() {
         .unwrap();
     assert_ne!(road.lane(own).unwrap().direction(), dir);
 }
+
+#[test]
+fn labelled_speeds_match_the_true_camera_within_5_percent() {
+    // What is drawn, measured as a speed camera would on the real scene:
+    // each drawn vehicle's anchor (its footprint point nearest the camera,
+    // put in the image through the analysed homography) taken back to the
+    // road through the synthetic scene's true camera, distance over frames,
+    // against the mean of its labelled speed.
+    let scene = SynthScene::generate(&SynthParams::default());
+    let (f, pp, hc) = scene.camera();
+    // The true camera: image (x, y) of camera ground point (X, Z) is
+    // (cx + f X / Z, cy + f hc / Z); the road axes are turned by the
+    // camera's yaw (tan 0.05) from the camera's.
+    let n = (0.05f64 * 0.05 + 1.0).sqrt();
+    let (sa, ca) = (0.05 / n, 1.0 / n);
+    let true_road = |p: [f32; 2]| {
+        let z = f * hc / (p[1] as f64 - pp[1]);
+        let x = (p[0] as f64 - pp[0]) * z / f;
+        [x * ca - z * sa, x * sa + z * ca]
+    };
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let toml = "frames = 900\nseed = 3\n[generate]\nkind = \"normal\"\nrate = 0.2\nspeed_kmh = 80\nspeed_spread = 0.0\n";
+    let sc = scenario::parse(toml, &pack).unwrap();
+    let t = sc.traffic.as_ref().unwrap();
+    let fps = pack.fps().0 as f64 / pack.fps().1 as f64;
+    let mut run = t.run();
+    // Per serial: (frame, true road point, labelled km/h).
+    let mut tracks: HashMap<u64, Vec<(u64, [f64; 2], f64)>> = HashMap::new();
+    for fr in 0..sc.frames {
+        let (_, road) = run.frame(fr);
+        let road = road.to_vec();
+        let e = run.engine();
+        let h = *e.road().homography();
+        for r in &road {
+            let v = e.vehicles().iter().find(|v| v.id == r.id).unwrap();
+            let p = lanesprite_traffic::view::place(e, v);
+            let (a, b) = (h.to_image(p.front).unwrap(), h.to_image(p.rear).unwrap());
+            let img = if a[1] >= b[1] { a } else { b };
+            tracks
+                .entry(r.id)
+                .or_default()
+                .push((fr, true_road(img), r.speed_kmh));
+        }
+    }
+    let mut measured = 0;
+    let mut worst = 0.0f64;
+    for tr in tracks.values().filter(|t| t.len() > 30) {
+        // Approaching vehicles show their front, receding ones their rear:
+        // either way one body point, so its motion is the vehicle's.
+        let ((f0, p0, _), (f1, p1, _)) = (tr[0], tr[tr.len() - 1]);
+        if f1 - f0 + 1 != tr.len() as u64 {
+            continue; // left the view and came back: not one stretch
+        }
+        let d = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
+        let kmh = d / (f1 - f0) as f64 * fps * 3.6;
+        let label = tr.iter().map(|x| x.2).sum::<f64>() / tr.len() as f64;
+        worst = worst.max((kmh / label - 1.0).abs());
+        measured += 1;
+    }
+    eprintln!(
+        "{measured} vehicles: true-camera speed within {:.2} % of the labels",
+        100.0 * worst
+    );
+    assert!(measured >= 6, "{measured} vehicles measured");
+    assert!(worst < 0.05, "{:.2} %", 100.0 * worst);
+}
