@@ -42,7 +42,9 @@ fn labels(pack: &ScenePack<'_>, toml: &str) -> Vec<Label> {
         plan.update(pack, &inst, f).expect("plan");
         let what = Described {
             instances: &inst,
-            info: &[],
+            ids: &[],
+            queued: &[],
+            engine_ids_from: 0,
             road: Some(&road),
         };
         lab.frame(pack, &plan, what, f + 1, &mut out);
