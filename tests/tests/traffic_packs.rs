@@ -143,7 +143,9 @@ fn run_text(pack: &ScenePack<'_>, name: &str, text: &str) -> Seen {
         let mut rows = Vec::new();
         let what = Described {
             instances: &inst,
-            info: &[],
+            ids: &[],
+            queued: &[],
+            engine_ids_from: 0,
             road: Some(&road),
         };
         lab.frame(pack, &plan, what, f + 1, &mut rows);
