@@ -45,6 +45,15 @@ pub struct VehicleReport {
     pub energy: f64,
     /// RMS residual of the trajectory fit at the keys, pixels.
     pub fit_rms: f64,
+    /// The trajectory fit used (joint or independent).
+    pub fit: crate::analysis::FitKind,
+    /// The key the fitted window passes farthest from (`t` is its frame).
+    pub worst_key: crate::analysis::trajectory_fit::KeyResidual,
+    /// Every fit tried and its worst key, in the order tried.
+    pub fits_tried: Vec<(
+        crate::analysis::FitKind,
+        crate::analysis::trajectory_fit::KeyResidual,
+    )>,
     /// Whether a shadow map was modelled.
     pub shadow: bool,
 }

@@ -32,4 +32,4 @@ pub mod vehicle;
 pub use driver::{analyze, analyze_with, read_occlusion_png, Analysis, Progress, VehicleReport};
 pub use error::AnalyzeError;
 pub use keys::{AnnotationFile, KeySource, VideoFacts};
-pub use options::{AnalyzeOptions, FitKind};
+pub use options::{AnalyzeOptions, FitKind, KEY_TOLERANCE};

@@ -10,12 +10,31 @@ use std::path::PathBuf;
 /// Which trajectory fit to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum FitKind {
+    /// The joint fit where it passes within [`KEY_TOLERANCE`] of every key,
+    /// else the independent fit where that does, else whichever passes
+    /// nearer its worst key (and analyze names that key).
+    #[default]
+    Auto,
     /// One denominator for the four coordinates (a point moving uniformly
     /// in 3-D seen by a pinhole camera): the physically right model.
-    #[default]
     Joint,
     /// The paper's independent fit per coordinate.
     Independent,
+}
+
+/// How far (pixels) a fitted window edge may pass from a key's before
+/// [`FitKind::Auto`] tries another fit and analyze warns.
+pub const KEY_TOLERANCE: f64 = 1.0;
+
+impl FitKind {
+    /// The name analyze prints.
+    pub fn name(self) -> &'static str {
+        match self {
+            FitKind::Auto => "auto",
+            FitKind::Joint => "joint",
+            FitKind::Independent => "independent",
+        }
+    }
 }
 
 /// Everything `analyze` can be told.
@@ -76,7 +95,7 @@ impl Default for AnalyzeOptions {
         AnalyzeOptions {
             levels: 20,
             energy: 0.9999,
-            fit: FitKind::Joint,
+            fit: FitKind::Auto,
             resample: Resample::Bicubic,
             extrapolation: ArMethod::BurgDiff {
                 order: 3,

@@ -3,8 +3,10 @@
 //! that path (filled by the second pass over the video).
 
 use crate::analysis::crop::Crop;
-use crate::analysis::trajectory_fit::{fit_independent, fit_joint, TimedWindow, TrajectoryFit};
-use crate::analysis::{AnalyzeError, AnalyzeOptions, FitKind};
+use crate::analysis::trajectory_fit::{
+    fit_independent, fit_joint, FitError, KeyResidual, TimedWindow, TrajectoryFit,
+};
+use crate::analysis::{AnalyzeError, AnalyzeOptions, FitKind, KEY_TOLERANCE};
 use crate::annotation::{self, VehicleAnnotation};
 use std::path::Path;
 
@@ -26,6 +28,12 @@ pub struct Track {
     pub name: String,
     /// The trajectory fit.
     pub fit: TrajectoryFit,
+    /// Which fit it is (joint or independent, never auto).
+    pub fit_kind: FitKind,
+    /// The key it passes farthest from.
+    pub worst_key: KeyResidual,
+    /// Every fit tried and its worst key, in the order tried.
+    pub fits_tried: Vec<(FitKind, KeyResidual)>,
     /// Drawable path, first and last input frame.
     pub path: (i64, i64),
     /// The keys, sorted by frame.
@@ -62,11 +70,9 @@ impl Track {
             vehicle: v.name.clone(),
             fault,
         };
-        let fit = match opts.fit {
-            FitKind::Joint => fit_joint(&keys, (k0 as f64, k1 as f64), 5),
-            FitKind::Independent => fit_independent(&keys, (k0 as f64, k1 as f64)),
-        }
-        .map_err(|e| fit_err(e.to_string()))?;
+        let (fit, fit_kind, worst_key, fits_tried) =
+            choose_fit(&keys, (k0 as f64, k1 as f64), opts.fit)
+                .map_err(|e| fit_err(e.to_string()))?;
         let (mut p0, mut p1) = fit
             .extent_range(w as f64, h as f64, k0, k1, 1500)
             .ok_or_else(|| fit_err("the fitted window is not drawable between the keys".into()))?;
@@ -85,6 +91,9 @@ impl Track {
         Ok(Track {
             name: v.name.clone(),
             fit,
+            fit_kind,
+            worst_key,
+            fits_tried,
             path: (p0, p1),
             keys: v.keys.clone(),
             crops: Vec::new(),
@@ -99,8 +108,157 @@ impl Track {
         )
     }
 
+    /// Whether the fit passes within [`KEY_TOLERANCE`] of every key.
+    pub fn meets_keys(&self) -> bool {
+        self.worst_key.distance <= KEY_TOLERANCE
+    }
+
     /// The crop taken at input frame `f`, if the path covers it.
     pub fn crop_at(&self, f: i64) -> Option<&WindowCrop> {
         self.crops.iter().find(|c| c.frame == f)
+    }
+}
+
+/// The fit `kind` asks for over `path`, which it is, its worst key, and
+/// every fit tried with its worst key. [`FitKind::Auto`] tries the joint
+/// fit, then the independent one, stopping at the first that passes within
+/// [`KEY_TOLERANCE`] of every key; when none does it keeps the one that
+/// passes nearest its worst key (an error only when no fit exists at all).
+#[allow(clippy::type_complexity)]
+pub fn choose_fit(
+    keys: &[TimedWindow],
+    path: (f64, f64),
+    kind: FitKind,
+) -> Result<
+    (
+        TrajectoryFit,
+        FitKind,
+        KeyResidual,
+        Vec<(FitKind, KeyResidual)>,
+    ),
+    FitError,
+> {
+    let one = |k: FitKind| -> Result<(TrajectoryFit, KeyResidual), FitError> {
+        let fit = match k {
+            FitKind::Independent => fit_independent(keys, path)?,
+            _ => fit_joint(keys, path, 5)?,
+        };
+        let worst = fit.worst_key(keys).ok_or(FitError::TooFewKeys { got: 0 })?;
+        Ok((fit, worst))
+    };
+    let order: &[FitKind] = match kind {
+        FitKind::Auto => &[FitKind::Joint, FitKind::Independent],
+        FitKind::Joint => &[FitKind::Joint],
+        FitKind::Independent => &[FitKind::Independent],
+    };
+    let mut tried = Vec::new();
+    let mut best: Option<(TrajectoryFit, FitKind, KeyResidual)> = None;
+    let mut first_err = None;
+    for &k in order {
+        match one(k) {
+            Ok((fit, worst)) => {
+                tried.push((k, worst));
+                let better = best.as_ref().is_none_or(|b| worst.distance < b.2.distance);
+                if better {
+                    best = Some((fit, k, worst));
+                }
+                if worst.distance <= KEY_TOLERANCE {
+                    break;
+                }
+            }
+            Err(e) => {
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    match best {
+        Some((fit, k, worst)) => Ok((fit, k, worst, tried)),
+        None => Err(first_err.unwrap_or(FitError::Degenerate)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Keys of a window whose x edges close in with one perspective and
+    /// whose y edges with another: no shared denominator fits them, the
+    /// paper's per-coordinate fit passes through three keys exactly.
+    fn split_perspective(times: &[f64]) -> Vec<TimedWindow> {
+        times
+            .iter()
+            .map(|&t| {
+                let (dx, dy) = (1.0 + 0.02 * t, 1.0 - 0.008 * t);
+                TimedWindow {
+                    t,
+                    window: [
+                        (100.0 + 4.0 * t) / dx,
+                        (50.0 + 3.0 * t) / dy,
+                        (160.0 + 4.5 * t) / dx,
+                        (90.0 + 3.6 * t) / dy,
+                    ],
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn auto_replaces_a_joint_fit_that_misses_a_key() {
+        let keys = split_perspective(&[0.0, 30.0, 60.0]);
+        let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Joint).unwrap();
+        assert_eq!(kind, FitKind::Joint);
+        assert!(worst.distance > KEY_TOLERANCE, "joint passes {worst:?}");
+        assert_eq!(tried.len(), 1);
+        let (fit, kind, auto_worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Auto).unwrap();
+        assert_eq!(kind, FitKind::Independent);
+        assert!(auto_worst.distance < 1e-6, "{auto_worst:?}");
+        assert_eq!(tried.len(), 2);
+        assert_eq!(tried[0].0, FitKind::Joint);
+        assert!((tried[0].1.distance - worst.distance).abs() < 1e-9);
+        assert_eq!(fit.worst_key(&keys), Some(auto_worst));
+    }
+
+    #[test]
+    fn auto_keeps_the_joint_fit_when_it_meets_every_key() {
+        // A pinhole view of uniform motion: one denominator.
+        let keys: Vec<TimedWindow> = [0.0, 20.0, 45.0, 70.0]
+            .iter()
+            .map(|&t: &f64| {
+                let d = 1.0 + 0.01 * t;
+                TimedWindow {
+                    t,
+                    window: [
+                        (100.0 + 2.0 * t) / d,
+                        (40.0 + t) / d,
+                        (150.0 + 2.4 * t) / d,
+                        (80.0 + 1.5 * t) / d,
+                    ],
+                }
+            })
+            .collect();
+        let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 70.0), FitKind::Auto).unwrap();
+        assert_eq!(kind, FitKind::Joint);
+        assert!(worst.distance < 1e-6);
+        assert_eq!(tried.len(), 1);
+    }
+
+    #[test]
+    fn a_key_no_fit_meets_is_named() {
+        let mut keys = split_perspective(&[0.0, 15.0, 30.0, 45.0, 60.0]);
+        // Key 3 drawn 8 px too far right: neither fit can pass near it.
+        keys[3].window[0] += 8.0;
+        keys[3].window[2] += 8.0;
+        let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Auto).unwrap();
+        assert_eq!(tried.len(), 2);
+        assert!(tried.iter().all(|(_, w)| w.distance > KEY_TOLERANCE));
+        assert_eq!(worst.key, 3);
+        assert_eq!(worst.t, 45.0);
+        // The kept fit is the one nearer its worst key.
+        let best = tried
+            .iter()
+            .min_by(|a, b| a.1.distance.total_cmp(&b.1.distance))
+            .unwrap();
+        assert_eq!(kind, best.0);
+        assert_eq!(worst.distance, best.1.distance);
     }
 }

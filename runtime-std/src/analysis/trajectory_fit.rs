@@ -146,6 +146,45 @@ impl TrajectoryFit {
     }
 }
 
+/// How far a fitted window passes from one key: the largest distance of
+/// its four edges from the key's, pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KeyResidual {
+    /// Index of the key (in the order given to the fit).
+    pub key: usize,
+    /// The key's time (frames).
+    pub t: f64,
+    /// Largest edge distance, pixels (infinite at a pole).
+    pub distance: f64,
+}
+
+impl TrajectoryFit {
+    /// Each key's residual: how far the fitted window's farthest edge passes
+    /// from the key's (the RMS hides one bad key among many good ones).
+    pub fn key_residuals(&self, keys: &[TimedWindow]) -> Vec<KeyResidual> {
+        keys.iter()
+            .enumerate()
+            .map(|(key, k)| KeyResidual {
+                key,
+                t: k.t,
+                distance: match self.window(k.t) {
+                    Some(w) => (0..4)
+                        .map(|c| (w[c] - k.window[c]).abs())
+                        .fold(0.0, f64::max),
+                    None => f64::INFINITY,
+                },
+            })
+            .collect()
+    }
+
+    /// The key the fit passes farthest from (`None` without keys).
+    pub fn worst_key(&self, keys: &[TimedWindow]) -> Option<KeyResidual> {
+        self.key_residuals(keys)
+            .into_iter()
+            .max_by(|a, b| a.distance.total_cmp(&b.distance))
+    }
+}
+
 /// Why a trajectory could not be fitted.
 #[derive(Debug, Error, Clone, Copy, PartialEq)]
 pub enum FitError {

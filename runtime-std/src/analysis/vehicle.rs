@@ -185,6 +185,9 @@ pub fn model_vehicle(
         k,
         energy,
         fit_rms: t.fit.rms_residual,
+        fit: t.fit_kind,
+        worst_key: t.worst_key,
+        fits_tried: t.fits_tried.clone(),
         shadow: has_shadow,
     };
     Ok((vm, rep, kept_samples))

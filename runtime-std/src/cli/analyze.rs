@@ -37,8 +37,10 @@ pub struct AnalyzeArgs {
     /// Basis precision in the pack.
     #[arg(long, value_enum, default_value_t = PrecisionArg::I16)]
     pub precision: PrecisionArg,
-    /// Trajectory fit: one shared denominator (joint) or the paper's per coordinate.
-    #[arg(long, value_enum, default_value_t = FitArg::Joint)]
+    /// Trajectory fit: auto (joint where it passes within 1 px of every key,
+    /// else independent where that does, else the nearer), one shared
+    /// denominator (joint) or the paper's per coordinate (independent).
+    #[arg(long, value_enum, default_value_t = FitArg::Auto)]
     pub fit: FitArg,
     /// Resampler from window to common size.
     #[arg(long, value_enum, default_value_t = ResampleArg::Bicubic)]
@@ -86,6 +88,8 @@ pub enum PrecisionArg {
 /// Trajectory fit.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum FitArg {
+    /// Joint, or independent where only that passes within 1 px of every key.
+    Auto,
     /// Shared denominator.
     Joint,
     /// Per coordinate (the paper).
@@ -183,6 +187,7 @@ impl AnalyzeArgs {
             levels: self.levels,
             energy: self.energy,
             fit: match self.fit {
+                FitArg::Auto => FitKind::Auto,
                 FitArg::Joint => FitKind::Joint,
                 FitArg::Independent => FitKind::Independent,
             },
@@ -229,8 +234,18 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     }
 
     let m = &a.model;
+    let worst = a
+        .vehicles
+        .iter()
+        .max_by(|x, y| x.worst_key.distance.total_cmp(&y.worst_key.distance))
+        .map_or_else(String::new, |r| {
+            format!(
+                ", worst key residual {:.2} px ({} key {})",
+                r.worst_key.distance, r.name, r.worst_key.t
+            )
+        });
     crate::say!(
-        "{}: {}x{} {:?}, {} frames, {} vehicles, occlusion map {}, median memory {:.1} MB",
+        "{}: {}x{} {:?}, {} frames, {} vehicles, occlusion map {}, median memory {:.1} MB{worst}",
         args.output.display(),
         m.width,
         m.height,
@@ -245,29 +260,38 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
         a.median_bytes as f64 / 1e6
     );
     crate::say!(
-        "{:<14} {:>6} {:>6} {:>4} {:>8} {:>7} {:>9} {:>8}",
+        "{:<14} {:>6} {:>6} {:>4} {:>8} {:>7} {:>11} {:>9} {:>9} {:>8}",
         "vehicle",
         "used",
         "extrap",
         "K",
         "energy",
         "shadow",
+        "fit",
         "fit rms",
+        "worst key",
         "bytes"
     );
     let sizes = vehicle_bytes(&bytes);
     for (r, b) in a.vehicles.iter().zip(sizes) {
         crate::say!(
-            "{:<14} {:>6} {:>6} {:>4} {:>8.5} {:>7} {:>8.2}px {:>8}",
+            "{:<14} {:>6} {:>6} {:>4} {:>8.5} {:>7} {:>11} {:>7.2}px {:>7.2}px {:>8}",
             r.name,
             r.used,
             r.extrapolated,
             r.k,
             r.energy,
             if r.shadow { "yes" } else { "no" },
+            r.fit.name(),
             r.fit_rms,
+            r.worst_key.distance,
             b
         );
+    }
+    for r in &a.vehicles {
+        if let Some(note) = fit_note(r) {
+            crate::say!("{note}");
+        }
     }
     match (&m.road, &a.road) {
         (Some(road), Some(rep)) => {
@@ -316,6 +340,43 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// What analyze says about a vehicle's fit and its keys: nothing when the
+/// first fit tried passes within 1 px of every key; which fit replaced it
+/// when another does; a warning naming the key and the distance when none does.
+pub fn fit_note(r: &crate::analysis::VehicleReport) -> Option<String> {
+    let tried: Vec<String> = r
+        .fits_tried
+        .iter()
+        .map(|(k, w)| {
+            format!(
+                "{} {:.2} px from the key at frame {}",
+                k.name(),
+                w.distance,
+                w.t
+            )
+        })
+        .collect();
+    if r.worst_key.distance > crate::analysis::KEY_TOLERANCE {
+        Some(format!(
+            "warning: {}: no fit passes within {} px of every key ({}); kept {}",
+            r.name,
+            crate::analysis::KEY_TOLERANCE,
+            tried.join(", "),
+            r.fit.name()
+        ))
+    } else if r.fits_tried.len() > 1 {
+        Some(format!(
+            "{}: {}; the {} fit passes within {:.2} px of every key and is used",
+            r.name,
+            tried[..tried.len() - 1].join(", "),
+            r.fit.name(),
+            r.worst_key.distance
+        ))
+    } else {
+        None
+    }
+}
+
 /// Bytes of each vehicle record of a pack (its vehicle table).
 fn vehicle_bytes(pack: &[u8]) -> Vec<usize> {
     use lanesprite_core::pack::layout::{header, table};
@@ -327,4 +388,64 @@ fn vehicle_bytes(pack: &[u8]) -> Vec<usize> {
     (0..p.vehicle_count())
         .map(|v| u32_at(start + table::BYTES * v + table::RECORD_BYTES) as usize)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::trajectory_fit::KeyResidual;
+    use crate::analysis::VehicleReport;
+
+    fn report(fit: FitKind, tried: &[(FitKind, f64)]) -> VehicleReport {
+        let res = |d: f64| KeyResidual {
+            key: 2,
+            t: 140.0,
+            distance: d,
+        };
+        let worst = tried.iter().find(|(k, _)| *k == fit).unwrap().1;
+        VehicleReport {
+            name: "car-2".into(),
+            used: 10,
+            extrapolated: 0,
+            held_back: Vec::new(),
+            usable: Vec::new(),
+            k: 1,
+            energy: 1.0,
+            fit_rms: 0.0,
+            fit,
+            worst_key: res(worst),
+            fits_tried: tried.iter().map(|&(k, d)| (k, res(d))).collect(),
+            shadow: false,
+        }
+    }
+
+    #[test]
+    fn fit_note_names_the_key_and_the_fit_used() {
+        let ok = report(FitKind::Joint, &[(FitKind::Joint, 0.4)]);
+        assert_eq!(fit_note(&ok), None);
+        let switched = report(
+            FitKind::Independent,
+            &[(FitKind::Joint, 18.0), (FitKind::Independent, 0.3)],
+        );
+        let note = fit_note(&switched).unwrap();
+        assert!(
+            note.contains("joint 18.00 px from the key at frame 140"),
+            "{note}"
+        );
+        assert!(
+            note.contains("independent fit passes within 0.30 px"),
+            "{note}"
+        );
+        let bad = report(
+            FitKind::Independent,
+            &[(FitKind::Joint, 18.0), (FitKind::Independent, 5.5)],
+        );
+        let note = fit_note(&bad).unwrap();
+        assert!(note.starts_with("warning: car-2:"), "{note}");
+        assert!(
+            note.contains("independent 5.50 px from the key at frame 140"),
+            "{note}"
+        );
+        assert!(note.ends_with("kept independent"), "{note}");
+    }
 }
