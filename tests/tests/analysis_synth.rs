@@ -131,3 +131,85 @@ fn analysis_recovers_the_synthetic_truth() {
     println!("replay vs input inside windows: {db:.2} dB over the usable frames, {db_all:.2} dB over every frame (extrapolated ones too)");
     assert!(db >= 35.0);
 }
+
+#[test]
+fn repeated_frames_are_found_and_left_out() {
+    // Every fourth frame shows the previous frame's picture again (what a
+    // frame-rate conversion does); the timing stays the input's.
+    let scene = SynthScene::generate(&SynthParams::default());
+    let dir = tempfile::tempdir().unwrap();
+    let video = dir.path().join("synth-repeats.y4m");
+    let repeats = |f: usize| f % 4 == 2;
+    lanesprite_testkit::synth::write_y4m_shown(
+        &scene,
+        &video,
+        |f| {
+            if repeats(f) {
+                f - 1
+            } else {
+                f
+            }
+        },
+    )
+    .unwrap();
+    let ann = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fixtures/synth/annotations.toml");
+    let a = analyze(&video, &ann, &AnalyzeOptions::default(), &mut ()).unwrap();
+    let want: Vec<usize> = (0..scene.params.frames).filter(|&f| repeats(f)).collect();
+    assert_eq!(a.repeated, want);
+    // The same clip without repeats: the usable frames are its own less the
+    // repeats (up to a frame or two that the occlusion map, computed from a
+    // clip with a quarter of its frames doubled, calls occluded).
+    let clean_video = dir.path().join("synth.y4m");
+    write_y4m(&scene, &clean_video).unwrap();
+    let clean = analyze(&clean_video, &ann, &AnalyzeOptions::default(), &mut ()).unwrap();
+    assert!(clean.repeated.is_empty());
+    for (r, c) in a.vehicles.iter().zip(&clean.vehicles) {
+        let expect: Vec<i64> = c
+            .usable
+            .iter()
+            .copied()
+            .filter(|&f| !repeats(f as usize))
+            .collect();
+        assert!(
+            r.usable.iter().all(|f| expect.contains(f)),
+            "{}: usable {:?}, the clean clip's less the repeats {expect:?}",
+            r.name,
+            r.usable
+        );
+        assert!(
+            r.usable.len() * 10 >= expect.len() * 9,
+            "{}: usable {:?}, the clean clip's less the repeats {expect:?}",
+            r.name,
+            r.usable
+        );
+        assert!(r.usable.len() < c.usable.len(), "{}", r.name);
+        assert!(r.repeated > 0, "{}: no repeats between its keys", r.name);
+    }
+    // The model still replays the new pictures (frames it was fitted on)
+    // as well as the clip without repeats does (≥ 35 dB).
+    let model = &a.model;
+    let bytes = pack_of(model, Precision::I16);
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let inst = replay(&pack);
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for f in 0..scene.params.frames as u64 {
+        if repeats(f as usize) {
+            continue;
+        }
+        let core = render_core(&pack, &inst, f, &RenderOptions::default(), model.height);
+        let input = scene.frame(f as usize).planes.concat();
+        for (v, r) in a.vehicles.iter().enumerate() {
+            if r.usable.contains(&(f as i64)) {
+                let (p, q) = vehicle_window_samples(model, v, f, &core, &input);
+                x.extend(p);
+                y.extend(q);
+            }
+        }
+    }
+    let db = psnr(&x, &y);
+    println!(
+        "{} repeated frames found; replay vs input over the usable frames {db:.2} dB",
+        a.repeated.len()
+    );
+    assert!(db >= 35.0);
+}

@@ -37,8 +37,11 @@ pub struct VehicleReport {
     pub extrapolated: usize,
     /// Frames held back (see [`AnalyzeOptions::holdout`]).
     pub held_back: Vec<i64>,
-    /// Usable frames (window inside, clear of occluders), in order.
+    /// Usable frames (window inside, clear of occluders, not repeats), in order.
     pub usable: Vec<i64>,
+    /// Frames between its first and last key that repeat the previous one
+    /// (left out of the PCA, the trajectory fit and the registration).
+    pub repeated: usize,
     /// Components kept.
     pub k: usize,
     /// Fraction of the energy they retain.
@@ -78,6 +81,8 @@ pub struct Analysis {
     pub occlusion_threshold: Option<f64>,
     /// Frames in the input.
     pub frames: usize,
+    /// Input frames that repeat the previous one ([`crate::analysis::repeat`]).
+    pub repeated: Vec<usize>,
     /// Bytes the median held.
     pub median_bytes: usize,
     /// The keys the models were built from, as the key source gave them.
@@ -151,7 +156,7 @@ pub fn analyze_with(
     let mut tracks = ann
         .vehicles
         .iter()
-        .map(|v| Track::fit(v, keys.origin(), opts, w, h))
+        .map(|v| Track::fit(v, keys.origin(), opts, w, h, &bg.repeats))
         .collect::<Result<Vec<_>, _>>()?;
     let pass = passes::window_pass(input, &open, &bg, &mut tracks, opts, progress)?;
     let occlusion = match &opts.occlusion_map {
@@ -185,6 +190,7 @@ pub fn analyze_with(
         swept,
         occlusion_threshold: pass.threshold,
         frames: bg.frames,
+        repeated: (0..bg.frames).filter(|&f| bg.repeats[f]).collect(),
         median_bytes: bg.median_bytes,
         keys: ann,
         samples,
@@ -220,7 +226,7 @@ fn model_vehicles(
     let mut swept = vec![false; w * h];
     let mut kept = Vec::new();
     for t in tracks {
-        let (vm, rep, samples) = model_vehicle(t, &bg.frame, occlusion, frames, opts, origin)?;
+        let (vm, rep, samples) = model_vehicle(t, &bg.frame, occlusion, &bg.repeats, opts, origin)?;
         kept.push(samples);
         for f in vm.path.0.max(0)..=vm.path.1.min(frames as i64 - 1) {
             if let Some(win) = vm.window(f as f64) {

@@ -24,6 +24,7 @@ pub mod passes;
 pub mod pca;
 pub mod polygon;
 pub mod register;
+pub mod repeat;
 pub mod road;
 pub mod track;
 pub mod trajectory_fit;

@@ -6,6 +6,7 @@ use crate::analysis::crop::Crop;
 use crate::analysis::exposure::frame_gain;
 use crate::analysis::median::{MedianBuilder, MedianMode};
 use crate::analysis::occlusion::OcclusionBuilder;
+use crate::analysis::repeat::RepeatDetector;
 use crate::analysis::track::{Track, WindowCrop};
 use crate::analysis::{AnalyzeError, AnalyzeOptions, Progress};
 use crate::io::{self as video, Frame, OpenOptions, VideoError, VideoInfo};
@@ -27,6 +28,8 @@ pub struct Background {
     pub frames: usize,
     /// Bytes the median held (its stated bound).
     pub median_bytes: usize,
+    /// Per frame: whether it repeats the previous one ([`crate::analysis::repeat`]).
+    pub repeats: Vec<bool>,
 }
 
 /// What the second pass learnt besides the crops (stored in the tracks).
@@ -74,7 +77,9 @@ pub fn median_pass(
         })
         .sum();
     let mut frames = 0usize;
+    let mut repeats = RepeatDetector::default();
     while let Some(f) = src.next_frame()? {
+        repeats.push(&f.planes[0]);
         for (m, plane) in medians.iter_mut().zip(&f.planes) {
             m.push(plane)
                 .map_err(|e| AnalyzeError::Video(VideoError::malformed(input, e.to_string())))?;
@@ -99,6 +104,7 @@ pub fn median_pass(
         info,
         frames,
         median_bytes,
+        repeats: repeats.repeats,
     })
 }
 

@@ -45,17 +45,23 @@ pub struct Track {
 impl Track {
     /// Fits the trajectory of `v`'s keys and finds its drawable path in a
     /// `w × h` frame: extended from the keys to where the window leaves the
-    /// picture, trimmed where it has shrunk below 2 px.
+    /// picture, trimmed where it has shrunk below 2 px. Keys on frames that
+    /// repeat the previous one (`repeats`, per input frame) show the vehicle
+    /// at an earlier time and are left out while three others remain.
     pub fn fit(
         v: &VehicleAnnotation,
         origin: &Path,
         opts: &AnalyzeOptions,
         w: usize,
         h: usize,
+        repeats: &[bool],
     ) -> Result<Track, AnalyzeError> {
+        let repeated = |f: u32| repeats.get(f as usize) == Some(&true);
+        let fresh = v.keys.iter().filter(|k| !repeated(k.frame)).count();
         let keys: Vec<TimedWindow> = v
             .keys
             .iter()
+            .filter(|k| fresh < 3 || !repeated(k.frame))
             .map(|k| TimedWindow {
                 t: k.frame as f64,
                 window: k.window,

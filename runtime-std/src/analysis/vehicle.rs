@@ -53,7 +53,7 @@ pub fn model_vehicle(
     t: &Track,
     background: &Frame,
     occlusion: &[bool],
-    frames: usize,
+    repeats: &[bool],
     opts: &AnalyzeOptions,
     origin: &Path,
 ) -> Result<(VehicleModel, VehicleReport, Vec<FrameSample>), AnalyzeError> {
@@ -66,7 +66,7 @@ pub fn model_vehicle(
     let timed = key_polygons(t, background);
     let nv = timed.first().map_or(4, |p| p.1.len()).max(3);
 
-    let usable_frames = usable_frames(t, &timed, background, occlusion, frames, opts);
+    let usable_frames = usable_frames(t, &timed, background, occlusion, repeats, opts);
     if usable_frames.is_empty() {
         return Err(AnalyzeError::NoUsableFrames {
             file: origin.to_path_buf(),
@@ -182,6 +182,14 @@ pub fn model_vehicle(
         extrapolated: len - fit_frames.len(),
         held_back: held.iter().map(|&i| t.crops[i].frame).collect(),
         usable: usable_frames.iter().map(|&i| t.crops[i].frame).collect(),
+        repeated: t
+            .crops
+            .iter()
+            .filter(|c| {
+                let (k0, k1) = t.key_span();
+                c.frame >= k0 && c.frame <= k1 && repeats.get(c.frame as usize) == Some(&true)
+            })
+            .count(),
         k,
         energy,
         fit_rms: t.fit.rms_residual,
@@ -256,16 +264,18 @@ fn key_polygons(t: &Track, background: &Frame) -> TimedPolygons {
 }
 
 /// Indices into `t.crops` of the usable frames: inside the picture, clear of
-/// occluders, and near the keys (the fit is only trusted a little beyond
-/// them).
+/// occluders, near the keys (the fit is only trusted a little beyond them),
+/// and new pictures (`repeats`: per input frame, whether it repeats the
+/// previous one; those are interpolated instead).
 fn usable_frames(
     t: &Track,
     timed: &TimedPolygons,
     background: &Frame,
     occlusion: &[bool],
-    frames: usize,
+    repeats: &[bool],
     opts: &AnalyzeOptions,
 ) -> Vec<usize> {
+    let frames = repeats.len();
     let (w, h) = (background.width, background.height);
     let (k0, k1) = t.key_span();
     let margin = ((k1 - k0) as f64 * opts.key_margin).round() as i64;
@@ -276,6 +286,7 @@ fn usable_frames(
         .filter(|(_, c)| {
             c.frame >= 0
                 && (c.frame as usize) < frames
+                && !repeats[c.frame as usize]
                 && usable(
                     c.window,
                     &interpolate(timed, c.frame as f64),

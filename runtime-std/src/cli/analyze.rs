@@ -245,12 +245,13 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
             )
         });
     crate::say!(
-        "{}: {}x{} {:?}, {} frames, {} vehicles, occlusion map {}, median memory {:.1} MB{worst}",
+        "{}: {}x{} {:?}, {} frames ({} repeat the previous one: left out of the PCA and the fits), {} vehicles, occlusion map {}, median memory {:.1} MB{worst}",
         args.output.display(),
         m.width,
         m.height,
         m.layout,
         a.frames,
+        a.repeated.len(),
         m.vehicles.len(),
         if m.occlusion.is_some() {
             "stored"
@@ -409,6 +410,7 @@ mod tests {
             extrapolated: 0,
             held_back: Vec::new(),
             usable: Vec::new(),
+            repeated: 0,
             k: 1,
             energy: 1.0,
             fit_rms: 0.0,

@@ -41,7 +41,7 @@ mod paint;
 mod tests;
 pub mod truth;
 
-pub use output::{write_fixture, write_y4m};
+pub use output::{write_fixture, write_y4m, write_y4m_shown};
 
 use lanesprite::io::{Frame, Layout};
 use paint::{Kind, Livery, Rgb};

@@ -86,6 +86,17 @@ pub(crate) fn write_png(
 
 /// Write the scene's video as Y4M (Mono or YUV 4:2:0; RGB is refused).
 pub fn write_y4m(scene: &SynthScene, path: &Path) -> io::Result<()> {
+    write_y4m_shown(scene, path, |f| f)
+}
+
+/// Write the scene's video as Y4M with input frame `f` showing the scene's
+/// frame `shown(f)` (e.g. `f - 1` for a frame that repeats its predecessor,
+/// as a frame-rate conversion makes): same length, same timing.
+pub fn write_y4m_shown(
+    scene: &SynthScene,
+    path: &Path,
+    shown: impl Fn(usize) -> usize,
+) -> io::Result<()> {
     let cs = match scene.params.layout {
         Layout::Mono => y4m::Colorspace::Cmono,
         Layout::Yuv420 => y4m::Colorspace::C420jpeg,
@@ -107,7 +118,7 @@ pub fn write_y4m(scene: &SynthScene, path: &Path) -> io::Result<()> {
     .write_header(file)
     .map_err(y4m_err)?;
     for f in 0..scene.params.frames {
-        let fr = scene.frame(f);
+        let fr = scene.frame(shown(f).min(scene.params.frames - 1));
         let empty: &[u8] = &[];
         let planes = match scene.params.layout {
             Layout::Mono => [&fr.planes[0][..], empty, empty],
