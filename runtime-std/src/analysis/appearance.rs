@@ -168,6 +168,14 @@ pub fn appearance_vector(
             },
         );
     }
+    if let Some(tau) = opts.shadow_smooth {
+        let seen: Vec<bool> = luma_alpha.iter().map(|&a| a > 0.0).collect();
+        let r = reach(cw, win[2] - win[0]).max(reach(ch, win[3] - win[1]));
+        let near = dilate(&seen, cw, ch, r);
+        let px =
+            (cw as f64 / (win[2] - win[0]).max(1.0)).max(ch as f64 / (win[3] - win[1]).max(1.0));
+        smooth_shadow(&mut ratio, &near, cw, ch, (2.0 * px).ceil() as usize, tau);
+    }
     if blur {
         let through: Vec<bool> = luma_alpha.iter().map(|&a| a < 1.0).collect();
         let r = reach(cw, win[2] - win[0]).max(reach(ch, win[3] - win[1]));
@@ -191,6 +199,26 @@ pub fn appearance_vector(
         v.push(r as f32);
     }
     (v, outside > 0 && dark * 50 >= outside)
+}
+
+/// Keep only the shadow in a shadow map: away from the mask (`near` false)
+/// the ratio is averaged over a `(2r+1)²` square (a cast shadow is smooth;
+/// compression noise and texture the median lacks are not) and pulled
+/// towards 1 by `tau` (a ratio within `tau` of 1 is no shadow: exactly 1,
+/// the road the replay draws outside the window). Near the mask the ratio
+/// stays exact: there it makes the soft edge give back the frame.
+pub fn smooth_shadow(ratio: &mut [f32], near: &[bool], w: usize, h: usize, r: usize, tau: f64) {
+    let v: Vec<f64> = ratio.iter().map(|&x| x as f64).collect();
+    let sum = crate::analysis::crop::box_blur(&v, w, h, r);
+    let n = crate::analysis::crop::box_blur(&vec![1.0; w * h], w, h, r);
+    for i in 0..w * h {
+        if near[i] || n[i] <= 0.0 {
+            continue;
+        }
+        let d = sum[i] / n[i] - 1.0;
+        let d = d.signum() * (d.abs() - tau).max(0.0);
+        ratio[i] = (1.0 + d) as f32;
+    }
 }
 
 #[cfg(test)]
@@ -336,5 +364,37 @@ mod tests {
         assert_ne!(sprite[0], img[0] as f32);
         let mid = (h / 2) * w + w / 2;
         assert_ne!(shadow[mid] * 90.0, img[mid] as f32);
+    }
+
+    #[test]
+    fn smooth_shadow_keeps_the_shadow_and_drops_the_noise() {
+        let (w, h) = (40, 20);
+        // Left half: a cast shadow (0.6); right half: road with +-4 % noise.
+        let mut ratio: Vec<f32> = (0..w * h)
+            .map(|i| {
+                if i % w < 20 {
+                    0.6
+                } else if (i * 7919) % 3 == 0 {
+                    1.04
+                } else {
+                    0.98
+                }
+            })
+            .collect();
+        let raw = ratio.clone();
+        let near: Vec<bool> = (0..w * h).map(|i| i / w < 3).collect();
+        smooth_shadow(&mut ratio, &near, w, h, 2, 0.03);
+        for y in 0..h {
+            for x in 0..w {
+                let (i, r) = (y * w + x, ratio[y * w + x]);
+                if near[i] {
+                    assert_eq!(r, raw[i]);
+                } else if x < 17 {
+                    assert!((r - 0.63).abs() < 1e-5, "shadow at {x},{y}: {r}");
+                } else if x > 22 {
+                    assert_eq!(r, 1.0, "road at {x},{y}");
+                }
+            }
+        }
     }
 }

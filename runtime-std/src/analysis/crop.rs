@@ -282,7 +282,7 @@ pub fn blur_out(img: &mut [f32], alpha: &[f32], w: usize, h: usize) {
 
 /// Box blur of radius `r` (the sum over the `(2r+1)²` square inside the
 /// map, divided by its full size), by running sums: `O(w·h)` whatever `r`.
-fn box_blur(v: &[f64], w: usize, h: usize, r: usize) -> Vec<f64> {
+pub(crate) fn box_blur(v: &[f64], w: usize, h: usize, r: usize) -> Vec<f64> {
     let norm = (2 * r + 1) as f64;
     let mut tmp = vec![0.0; v.len()];
     let mut pre = vec![0.0; w.max(h) + 1];

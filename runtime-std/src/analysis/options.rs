@@ -64,6 +64,12 @@ pub struct AnalyzeOptions {
     /// border (0 = off): hides the seam where the road outside the window
     /// differs from the median.
     pub feather: f64,
+    /// Away from the mask, keep only the shadow in the shadow map: the ratio
+    /// averaged over 2 px and pulled towards 1 by this much
+    /// ([`crate::analysis::appearance::smooth_shadow`]); `None` (the
+    /// default) keeps the raw ratio. Measured on uk-motorway-cctv with 0.03:
+    /// border seam +2.74 -> +2.53 grey levels, K=20 37.67 -> 37.48 dB.
+    pub shadow_smooth: Option<f64>,
     /// PCA weight of one polygon coordinate, in common-grid pixels (a 1 px
     /// vertex error weighs as much as this many grey levels).
     pub polygon_weight: f64,
@@ -110,6 +116,7 @@ impl Default for AnalyzeOptions {
             max_common: 192,
             shadows: true,
             feather: 0.0,
+            shadow_smooth: None,
             polygon_weight: 4.0,
             key_margin: 0.1,
             grid_fit: Some(0.3),

@@ -71,6 +71,10 @@ pub struct AnalyzeArgs {
     /// Fade the shadow map to 1 over this fraction of the window at its border (0 = off).
     #[arg(long, default_value_t = 0.0)]
     pub feather: f64,
+    /// Shadow map away from the mask: average it over 2 px and pull it
+    /// towards 1 by this ratio, e.g. 0.03 (default off: the raw ratio).
+    #[arg(long)]
+    pub shadow_smooth: Option<f64>,
     /// Do not model cast shadows.
     #[arg(long)]
     pub no_shadows: bool,
@@ -198,6 +202,7 @@ impl AnalyzeArgs {
             max_common: self.max_common,
             shadows: !self.no_shadows,
             feather: self.feather,
+            shadow_smooth: self.shadow_smooth,
             occlusion: crate::analysis::occlusion::OcclusionParams {
                 frac: self.static_fraction,
                 t_min: self.static_threshold,

@@ -58,6 +58,10 @@ pub enum Study {
     /// components and at K = 20; each vehicle alone, in the windows of its
     /// keys' exact fit (the shared scorer's).
     Stages,
+    /// The seam: mean absolute luma step across each window's border and
+    /// across the mask edge, replay (default settings) against the real
+    /// frame, over the usable frames between the keys.
+    Seams,
 }
 
 struct Row {
@@ -305,6 +309,13 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
                 rows.push(Row { label, per_vehicle });
             }
         }
+        Study::Seams => {
+            let a = run_analysis(&args, &base)?;
+            let frames = key_ranges(&a);
+            let bytes = pack_bytes(&a.model, Precision::I16).map_err(CliError::failure)?;
+            let seams = crate::measure::seam::seams(&bytes, &a.model, &args.input, fps, &frames)?;
+            return print_seams(&args, &a, &seams);
+        }
         Study::Precision => {
             let a = run_analysis(&args, &base)?;
             names = a.vehicles.iter().map(|r| r.name.clone()).collect();
@@ -319,6 +330,52 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         }
     }
     print_table(&args, &names, &rows)
+}
+
+fn print_seams(
+    args: &EvalArgs,
+    a: &Analysis,
+    seams: &[crate::measure::seam::Seam],
+) -> Result<(), CliError> {
+    use crate::measure::seam::Steps;
+    let mut out = String::new();
+    let mut csv = String::from("vehicle,edge,pairs,replay_step,real_step,excess\n");
+    let _ = writeln!(
+        out,
+        "{:<14} {:>24} {:>24}",
+        "seam step (grey levels)", "window border replay/real", "mask edge replay/real"
+    );
+    let (mut border, mut mask) = (Steps::default(), Steps::default());
+    let mut line = |out: &mut String, name: &str, b: &Steps, m: &Steps| {
+        let (br, bf) = b.means();
+        let (mr, mf) = m.means();
+        let _ = writeln!(
+            out,
+            "{name:<23} {br:>8.2}/{bf:.2} ({:+.2}) {mr:>10.2}/{mf:.2} ({:+.2})",
+            b.excess(),
+            m.excess()
+        );
+        for (edge, s) in [("border", b), ("mask", m)] {
+            let (r, f) = s.means();
+            let _ = writeln!(
+                csv,
+                "{name},{edge},{},{r:.3},{f:.3},{:.3}",
+                s.pairs,
+                s.excess()
+            );
+        }
+    };
+    for (r, s) in a.vehicles.iter().zip(seams) {
+        border.add(&s.border);
+        mask.add(&s.mask);
+        line(&mut out, &r.name, &s.border, &s.mask);
+    }
+    line(&mut out, "all", &border, &mask);
+    crate::say!("{}", out.trim_end());
+    if let Some(p) = &args.csv {
+        crate::io::atomic_write(p, |w| w.write_all(csv.as_bytes()))?;
+    }
+    Ok(())
 }
 
 fn print_table(args: &EvalArgs, names: &[String], rows: &[Row]) -> Result<(), CliError> {

@@ -5,4 +5,5 @@
 
 pub mod eval;
 pub mod reference;
+pub mod seam;
 pub mod stages;
