@@ -105,7 +105,7 @@ pub fn mask_pairs(poly: &[[f64; 2]], w: usize, h: usize) -> Vec<(usize, usize)> 
         let b = poly[(i + 1) % poly.len()];
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len = (dx * dx + dy * dy).sqrt();
-        if !(len >= 1.0) {
+        if len.is_nan() || len < 1.0 {
             continue;
         }
         let (nx, ny) = (-dy / len, dx / len);
