@@ -10,12 +10,31 @@ use std::path::PathBuf;
 /// Which trajectory fit to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum FitKind {
+    /// The joint fit where it passes within [`KEY_TOLERANCE`] of every key,
+    /// else the independent fit where that does, else whichever passes
+    /// nearer its worst key (and analyze names that key).
+    #[default]
+    Auto,
     /// One denominator for the four coordinates (a point moving uniformly
     /// in 3-D seen by a pinhole camera): the physically right model.
-    #[default]
     Joint,
     /// The paper's independent fit per coordinate.
     Independent,
+}
+
+/// How far (pixels) a fitted window edge may pass from a key's before
+/// [`FitKind::Auto`] tries another fit and analyze warns.
+pub const KEY_TOLERANCE: f64 = 1.0;
+
+impl FitKind {
+    /// The name analyze prints.
+    pub fn name(self) -> &'static str {
+        match self {
+            FitKind::Auto => "auto",
+            FitKind::Joint => "joint",
+            FitKind::Independent => "independent",
+        }
+    }
 }
 
 /// Everything `analyze` can be told.
@@ -45,6 +64,12 @@ pub struct AnalyzeOptions {
     /// border (0 = off): hides the seam where the road outside the window
     /// differs from the median.
     pub feather: f64,
+    /// Away from the mask, keep only the shadow in the shadow map: the ratio
+    /// averaged over 2 px and pulled towards 1 by this much
+    /// ([`crate::analysis::appearance::smooth_shadow`]); `None` (the
+    /// default) keeps the raw ratio. Measured on uk-motorway-cctv with 0.03:
+    /// border seam +2.74 -> +2.53 grey levels, K=20 37.67 -> 37.48 dB.
+    pub shadow_smooth: Option<f64>,
     /// PCA weight of one polygon coordinate, in common-grid pixels (a 1 px
     /// vertex error weighs as much as this many grey levels).
     pub polygon_weight: f64,
@@ -76,7 +101,7 @@ impl Default for AnalyzeOptions {
         AnalyzeOptions {
             levels: 20,
             energy: 0.9999,
-            fit: FitKind::Joint,
+            fit: FitKind::Auto,
             resample: Resample::Bicubic,
             extrapolation: ArMethod::BurgDiff {
                 order: 3,
@@ -91,6 +116,7 @@ impl Default for AnalyzeOptions {
             max_common: 192,
             shadows: true,
             feather: 0.0,
+            shadow_smooth: None,
             polygon_weight: 4.0,
             key_margin: 0.1,
             grid_fit: Some(0.3),
