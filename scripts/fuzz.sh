@@ -9,7 +9,8 @@
 #   scripts/fuzz.sh --seeds                regenerate the seed inputs in
 #                                          fuzz/corpus/ from the fixtures
 #
-# Targets: pack_render, annotation, y4m. A crash exits non-zero and leaves
+# Targets: pack_render, annotation, y4m, scenario (1 s and 256 MB per
+# input). A crash, timeout or out-of-memory exits non-zero and leaves
 # the input in fuzz/artifacts/TARGET/; make it a regression test
 # (tests/tests/fuzz_regressions.rs) before fixing. Needs `cargo +nightly`
 # and `cargo install cargo-fuzz`. Each run ends with a line
@@ -111,9 +112,14 @@ run() { # target seconds mode
         dirs=("fuzz/work/$t" "fuzz/corpus/$t")
     fi
     mkdir -p "fuzz/artifacts/$t"
+    # The scenario-to-frames path has its cost bounded (issue 13): an input
+    # that takes over 1 s or 256 MB is a finding. The others keep the
+    # generous defaults (a whole pack or video per input).
+    local limits=(-timeout=20 -rss_limit_mb=2560)
+    [ "$t" = scenario ] && limits=(-timeout=1 -rss_limit_mb=256)
     local rc=0
     (cd fuzz && cargo +nightly fuzz run "$t" "${dirs[@]/#fuzz\//}" -- \
-        -max_total_time="$secs" -timeout=20 -rss_limit_mb=2560 -print_final_stats=1 \
+        -max_total_time="$secs" "${limits[@]}" -print_final_stats=1 \
         -artifact_prefix="artifacts/$t/") 2>&1 | tee "$log" | grep -E "^(#[0-9]+ *(INITED|DONE)|==|SUMMARY|thread|panicked|Done)" || true
     rc=${PIPESTATUS[0]}
     grep -q "ERROR: libFuzzer\|panicked\|deadly signal\|SUMMARY: " "$log" && rc=1

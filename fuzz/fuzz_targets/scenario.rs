@@ -1,12 +1,19 @@
 //! Arbitrary text through the scenario compiler against the toy pack, then
-//! a few frames of whatever compiles rendered by the core. Any error is
-//! fine; a panic, an instance naming a vehicle the pack lacks, or a render
-//! error is a finding.
+//! frames of whatever compiles through the runtime's own path: the
+//! timeline, the renderer (one frame plan per frame, bands) and the
+//! labeller reading that plan. Any error is fine; a panic, an instance
+//! naming a vehicle the pack lacks, a render error, or a label outside the
+//! frame is a finding. Run with `-timeout=1 -rss_limit_mb=256`
+//! (scripts/fuzz.sh): an input that costs more than a second or 256 MB,
+//! compile included, is a finding too (issue 13: a scenario's cost is
+//! bounded before its first frame, and per frame whatever its length).
 #![no_main]
 
+use lanesprite::runtime::engine::Renderer;
+use lanesprite::runtime::labels::{Described, Labeller};
 use lanesprite::scenario;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
+use lanesprite_core::render::RenderOptions;
 use libfuzzer_sys::fuzz_target;
 
 static PACK: &[u8] = include_bytes!("../../fixtures/toy/toy-yuv420.lspk");
@@ -19,16 +26,34 @@ fuzz_target!(|data: &[u8]| {
     for i in &sc.instances {
         assert!(i.model < n && i.lane < n, "compiled instance names a missing vehicle");
     }
-    let mut buf = vec![0u8; pack.layout().frame_bytes(pack.width(), pack.height())];
-    let mut scratch = vec![0i32; scratch_words(&pack)];
+    let mut r = Renderer::new(pack, RenderOptions::default(), 7, 1 << 20);
+    let mut lab = Labeller::new(&pack, usize::MAX);
+    let mut rows = Vec::new();
     // What the timeline gives a frame is what the runtime renders; the
     // compiler refused any scenario with more on their paths than drawn.
     let mut timeline = sc.timeline();
-    for f in [0u64, 1, sc.frames / 2, sc.frames.saturating_sub(1), u32::MAX as u64] {
+    let last = sc.frames.saturating_sub(1);
+    for f in [0u64, 1, 2, sc.frames / 2, last.saturating_sub(1), last, u32::MAX as u64] {
         let view = timeline.frame(f);
         for i in view.instances {
             assert!(i.model < n && i.lane < n, "instance names a missing vehicle");
         }
-        render_frame(&pack, view.instances, f, &RenderOptions::default(), &mut buf, &mut scratch).expect("renders");
+        r.render(view.instances, f).expect("renders");
+        rows.clear();
+        let what = Described {
+            instances: view.instances,
+            ids: view.ids,
+            queued: view.queued,
+            engine_ids_from: sc.len(),
+            road: None,
+        };
+        lab.frame(&pack, r.plan(), what, f + 1, &mut rows);
+        for l in &rows {
+            assert!(l.id >= 1 && l.id <= sc.len(), "label id {} of {}", l.id, sc.len());
+            assert!(l.x >= 0.0 && l.y >= 0.0 && l.w > 0.0 && l.h > 0.0, "{l:?}");
+            assert!(l.x + l.w <= pack.width() as f64 + 1e-9, "{l:?}");
+            assert!(l.y + l.h <= pack.height() as f64 + 1e-9, "{l:?}");
+            assert!((0.0..=1.0).contains(&l.visibility), "{l:?}");
+        }
     }
 });

@@ -47,7 +47,8 @@ pub const MAX_SCENARIO_BYTES: u64 = 4 << 20;
 /// Longest scenario (output frames): four billion frames, over four years at
 /// 30 fps; longer runs use `--loop`. Generated traffic is produced frame by
 /// frame, but the generators fix vehicle ids by counting each lane's
-/// vehicles once before the first frame: about a second per 10^9 frames.
+/// vehicles once before the first frame, so the vehicles they bring are
+/// bounded too (`scenario::generate::MAX_GENERATED_VEHICLES`).
 pub const MAX_SCENARIO_FRAMES: u64 = u32::MAX as u64;
 /// Longest line of a trigger input (one frame per line).
 pub const MAX_TRIGGER_LINE: usize = 4096;

@@ -454,3 +454,30 @@ fn long_scenarios_with_more_instances_than_the_core_draws_render() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(y4m_frames(&out), 10);
 }
+
+#[test]
+fn dev_null_is_an_output_and_its_labels_are_kept() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let csv = dir.path().join("labels.csv");
+    let o = render(&[
+        "--scenario",
+        example("normal").to_str().expect("utf8"),
+        "-o",
+        "/dev/null",
+        "--labels",
+        csv.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("rendered 240 frames"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("to /dev/null"), "{}", stderr(&o));
+    // A device is a stream: its labels are written as the frames go, one
+    // frame number per frame sent.
+    let text = std::fs::read_to_string(&csv).expect("labels");
+    let frames: std::collections::BTreeSet<u64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(frames.iter().next_back(), Some(&240));
+    assert!(frames.len() > 200, "{} frames labelled", frames.len());
+}

@@ -193,3 +193,22 @@ fn a_wrong_way_driver_takes_a_lane_of_the_other_direction() {
         .unwrap();
     assert_ne!(road.lane(own).unwrap().direction(), dir);
 }
+
+#[test]
+fn instances_and_the_engine_over_what_is_drawn_are_refused_up_front() {
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let name = pack.vehicle(0).unwrap().name().to_string();
+    let many = |n: usize| {
+        format!("frames = 30\n[generate]\nkind = \"normal\"\n")
+            + &format!("[[instance]]\nmodel = \"{name}\"\n").repeat(n)
+    };
+    // 128 of the scenario's own fit beside the engine's 128.
+    assert!(scenario::parse(&many(128), &pack).is_ok());
+    let e = scenario::parse(&many(129), &pack).err().expect("refused");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("129 vehicles are on their paths at once from frame 0, and the traffic engine drives up to 128 more; at most 256 are drawn"),
+        "{msg}"
+    );
+}

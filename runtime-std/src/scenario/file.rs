@@ -213,15 +213,28 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
     // Known before the first frame: more on screen at once than the core
     // draws is refused here, not at the frame where it happens.
     let (peak, at) = sc.peak();
-    if !drawable(peak) {
+    // On a pack with a road the engine may add as many as it drives.
+    let engine = sc
+        .traffic
+        .as_ref()
+        .map_or(0, |_| super::traffic::ENGINE_VEHICLES);
+    if !drawable(peak + engine) {
         return Err(ScenarioError {
             line: raw.generate.as_ref().map(|g| cx.lines.line(g.span().start)),
             fault: value(
                 "instances",
-                format!(
-                    "{peak} vehicles are on their paths at once from frame {at}; \
-                     at most {MAX_INSTANCES} are drawn (MAX_INSTANCES)"
-                ),
+                if engine == 0 {
+                    format!(
+                        "{peak} vehicles are on their paths at once from frame {at}; \
+                         at most {MAX_INSTANCES} are drawn (MAX_INSTANCES)"
+                    )
+                } else {
+                    format!(
+                        "{peak} vehicles are on their paths at once from frame {at}, and the \
+                         traffic engine drives up to {engine} more; at most {MAX_INSTANCES} \
+                         are drawn (MAX_INSTANCES)"
+                    )
+                },
             ),
         });
     }

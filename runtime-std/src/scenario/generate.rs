@@ -10,11 +10,13 @@
 //!   is never compiled whole: each lane is a [`LaneTraffic`], a seeded
 //!   cursor that produces its vehicles in start order as the frames reach
 //!   them ([`super::Timeline`]), in constant memory. Before the first frame
-//!   each lane is walked once without building anything (a few nanoseconds
-//!   a vehicle), to fix the random state each lane starts from and the
-//!   label ids (lane by lane, as they always were), and to find the most
-//!   vehicles on screen at once. The same seed gives the same traffic, ids
-//!   and bytes as the compiled form did.
+//!   each lane is walked once without building anything (about 0.2 µs a
+//!   vehicle), to fix the random state each lane starts from and the label
+//!   ids (lane by lane, as they always were), and to find the most vehicles
+//!   on screen at once. The same seed gives the same traffic, ids and bytes
+//!   as the compiled form did. So that walk is bounded: the vehicles a
+//!   scenario's rate and length make (expected, from the mean headway) are
+//!   at most [`MAX_GENERATED_VEHICLES`]; longer runs use `--loop`.
 //! - The jam's car following is simulated over the whole scenario up front
 //!   (each car's track is compiled into speed events when it leaves), so it
 //!   is bounded: at most [`MAX_JAM_FRAMES`]; longer jams use `--loop`.
@@ -65,6 +67,12 @@ impl GeneratorKind {
 /// Longest jam scenario: its car following is simulated whole before the
 /// first frame (about a second and 100 MB per million frames).
 pub const MAX_JAM_FRAMES: u64 = 1_000_000;
+
+/// Most vehicles normal traffic may bring over a scenario (expected from
+/// the rate, the lanes and the length): each is walked once before the
+/// first frame, so this bounds the start-up (under half a second here; a
+/// 10^7-frame run on the demo pack at 0.8 vehicles/s brings 0.87 M).
+pub const MAX_GENERATED_VEHICLES: f64 = 2_000_000.0;
 
 struct Gen {
     kind: GeneratorKind,
@@ -405,6 +413,31 @@ pub(super) fn generate(
         None => None,
     };
     let mut lanes = Lanes::new(cx.pack);
+    // Known before any walk: how many vehicles normal traffic brings.
+    if gen.kind != GeneratorKind::Jam {
+        let mut expected = 0.0;
+        for &l in &gen.lanes {
+            if let Some(geo) = lanes.geometry(l) {
+                let mean = (fps / rate).max(2.5 * geo.length);
+                expected += (frames as f64 + geo.span()) / mean;
+            }
+        }
+        if expected > MAX_GENERATED_VEHICLES {
+            return cx.err(
+                r.kind.span(),
+                value(
+                    "generate",
+                    format!(
+                        "{} frames at {rate} vehicles/s on {} lanes bring about {expected:.0} \
+                         vehicles; at most {MAX_GENERATED_VEHICLES} are generated \
+                         (MAX_GENERATED_VEHICLES): render a shorter scenario with --loop",
+                        frames,
+                        gen.lanes.len()
+                    ),
+                ),
+            );
+        }
+    }
     match gen.kind {
         GeneratorKind::Normal => {
             for &l in &gen.lanes {

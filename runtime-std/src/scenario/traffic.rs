@@ -27,6 +27,13 @@ use lanesprite_traffic::{
     Config, Event, Homography, Idm, LaneFlow, LaneSpec, ModelSpec, Road, Status, Traffic,
 };
 
+/// Most vehicles the engine drives at once (its default capacity): with the
+/// scenario's own instances, what a frame may have to draw.
+pub const ENGINE_VEHICLES: usize = 128;
+
+/// The engine as the runtime runs it: exact maths, [`ENGINE_VEHICLES`].
+type Engine<'a> = Traffic<'a, lanesprite_traffic::math::Libm, ENGINE_VEHICLES>;
+
 /// How far beyond the observed scales a model may be drawn: a factor.
 pub const SCALE_EXTENSION: f64 = 1.25;
 
@@ -273,7 +280,7 @@ impl TrafficScene {
             warm_up: (1.5 * longest / (slowest / 3.6) * fps) as u64,
         };
         // Validate now: the run cannot fail later.
-        let t: Result<Traffic<'_>, _> = Traffic::new(&scene.road, &scene.config());
+        let t: Result<Engine<'_>, _> = Traffic::new(&scene.road, &scene.config());
         t.map(|_| ())?;
         Ok(scene)
     }
@@ -291,7 +298,7 @@ impl TrafficScene {
 
     /// A run from output frame 0 (after the warm-up).
     pub fn run(&self) -> TrafficRun<'_> {
-        let mut engine: Traffic<'_> = match Traffic::new(&self.road, &self.config()) {
+        let mut engine: Engine<'_> = match Traffic::new(&self.road, &self.config()) {
             Ok(t) => t,
             Err(_) => unreachable!("validated in TrafficScene::new"),
         };
@@ -308,7 +315,7 @@ impl TrafficScene {
 /// A running engine and this frame's instances.
 pub struct TrafficRun<'a> {
     scene: &'a TrafficScene,
-    engine: Traffic<'a>,
+    engine: Engine<'a>,
     instances: Vec<Instance>,
     labels: Vec<RoadLabel>,
 }
