@@ -1,4 +1,4 @@
-//! The scene pack's byte layout (version 1) as named constants: where each
+//! The scene pack's byte layout (version 3) as named constants: where each
 //! field sits, in bytes. The reader ([`super::ScenePack::parse`]), the
 //! writer (runtime-std `pack_writer`), the fuzzer and the tests use these
 //! names instead of raw offsets.
@@ -56,7 +56,8 @@ groups! {
         HEIGHT = 18;
         /// `u8` pixel layout code.
         LAYOUT = 20;
-        /// `u8` flags (bit 0: occlusion map present).
+        /// `u8` flags (bit 0 occlusion map, bit 1 road section, bit 2
+        /// exposure track present).
         FLAGS = 21;
         /// `u16` vehicle count.
         VEHICLES = 22;
@@ -72,14 +73,17 @@ groups! {
         OCCLUSION = 40;
         /// `u32` offset of the vehicle table.
         TABLE = 44;
-        /// `u32` offset of the road section (version 2 with flag bit 1; else 0).
+        /// `u32` offset of the road section (version ≥ 2 with flag bit 1; else 0).
         ROAD = 48;
         /// `u32` bytes of the road section (0 when absent).
         ROAD_BYTES = 52;
+        /// `u32` offset of the exposure track (version 3 with flag bit 2;
+        /// else 0): `source_frames × i16` gains, Q2.13.
+        EXPOSURE = 56;
         /// Reserved bytes, zero.
-        RESERVED = 56;
+        RESERVED = 60;
         /// Bytes of the reserved field.
-        RESERVED_BYTES = 8;
+        RESERVED_BYTES = 4;
         /// Bytes of the header.
         BYTES = 64;
     }
@@ -109,7 +113,8 @@ groups! {
         VERTICES = 28;
         /// `u16` stored PCA components `K`.
         COMPONENTS = 30;
-        /// `u16` flags (bit 0 shadow part, bit 1 `i8` basis).
+        /// `u16` flags (bit 0 shadow part, bit 1 `i8` basis, bit 2 window
+        /// corrections after the coefficient track, version 3).
         FLAGS = 32;
         /// `u16` reserved, zero.
         RESERVED_U16 = 34;
@@ -179,6 +184,7 @@ mod tests {
                 (header::TABLE, 4),
                 (header::ROAD, 4),
                 (header::ROAD_BYTES, 4),
+                (header::EXPOSURE, 4),
                 (header::RESERVED, header::RESERVED_BYTES),
             ],
             "table" => &[(table::RECORD, 4), (table::RECORD_BYTES, 4)],

@@ -3,8 +3,9 @@
 //! background alone as the floor a replay must beat.
 
 use crate::io::{self as video, OpenOptions, VideoError};
+use lanesprite_core::exposure::expose_band;
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
+use lanesprite_core::render::{render_frame, scratch_words, Band, RenderOptions};
 use lanesprite_core::resample::Resample;
 use lanesprite_core::scenario::Instance;
 use std::path::Path;
@@ -105,7 +106,7 @@ pub fn evaluate(
             let real = &frame.planes[0];
             for &v in &wanted {
                 if let Some(b) = window_box(&pack, &inst[v], f as u64) {
-                    background[v].add(&score(bg, real, w, b));
+                    background[v].add(&score_box(bg, real, w, b));
                 }
             }
             for (s, set) in settings.iter().enumerate() {
@@ -117,9 +118,14 @@ pub fn evaluate(
                 if render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch).is_err() {
                     continue;
                 }
+                // A replay: at the camera's exposure of its source frame.
+                if let Some(g) = pack.exposure(f as u64) {
+                    let data = &mut buf[..];
+                    expose_band(&pack, Band { y0: 0, y1: h, data }, i32::from(g));
+                }
                 for &v in &wanted {
                     if let Some(b) = window_box(&pack, &inst[v], f as u64) {
-                        scores[s][v].add(&score(&buf[..w * h], real, w, b));
+                        scores[s][v].add(&score_box(&buf[..w * h], real, w, b));
                     }
                 }
             }
@@ -140,8 +146,9 @@ fn window_box(pack: &ScenePack<'_>, inst: &Instance, f: u64) -> Option<[usize; 4
     (x1 > x0 && y1 > y0).then_some([x0 as usize, y0 as usize, x1 as usize, y1 as usize])
 }
 
-/// SSE and SSIM of `a` against `b` (planes `w` wide) inside box `b0`.
-fn score(a: &[u8], b: &[u8], w: usize, bx: [usize; 4]) -> Score {
+/// SSE and SSIM of `a` against `b` (planes `w` wide) inside box `bx`
+/// (`[x0, y0, x1, y1)` pixels).
+pub fn score_box(a: &[u8], b: &[u8], w: usize, bx: [usize; 4]) -> Score {
     let (bw, bh) = (bx[2] - bx[0], bx[3] - bx[1]);
     let mut sse = 0.0;
     let mut ca = Vec::with_capacity(bw * bh);

@@ -88,6 +88,9 @@ pub struct Scenario {
     /// traffic engine (packs with a road section; else `None` and the
     /// generators compile into `instances`).
     pub traffic: Option<traffic::TrafficScene>,
+    /// Output frame `f` is input frame `f` (the built-in replay): drawn at
+    /// the camera's exposure of that frame when the pack stores it.
+    pub source_exposure: bool,
 }
 
 impl Scenario {
@@ -105,6 +108,7 @@ impl Scenario {
             lanes: Vec::new(),
             next_id: 1,
             traffic: None,
+            source_exposure: false,
             peak: (0, 0),
         }
     }
@@ -346,6 +350,7 @@ pub fn replay(pack: &ScenePack<'_>) -> Scenario {
         let span = timeline::live_frames(0, 0, SPEED_ONE, &[], path);
         sc.push(Instance::replay(v, 0, 0), InstanceInfo::default(), span);
     }
+    sc.source_exposure = true;
     sc.seal();
     sc
 }

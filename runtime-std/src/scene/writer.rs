@@ -7,14 +7,17 @@
 //! for `i8`); the per-frame weight is `w_k = round(c_k · β_k · 2^S)`
 //! (`S` = 15 or 7), saturated to `i16`, so the core's `round(w_k · b / 2^S)`
 //! gives back `c_k · b_k`. Trajectory `p`, `q` round to Q15.16, `r` to Q1.30.
+//! Window corrections round to Q7.8 pixels and exposure gains to Q2.13,
+//! both saturated to `i16` (gains at 0 from below).
 
 use crate::scene::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
 use lanesprite_core::fixed::PIXEL;
 use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
 use lanesprite_core::pack::{
-    FLAG_OCCLUSION, FLAG_ROAD, HEADER_BYTES, MAGIC, MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES,
-    VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW,
+    CORRECTION_BITS, FLAG_EXPOSURE, FLAG_OCCLUSION, FLAG_ROAD, HEADER_BYTES, MAGIC, MAX_COMPONENTS,
+    MAX_VERTICES, NAME_BYTES, VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_CORRECTIONS,
+    VFLAG_SHADOW,
 };
 use std::fmt;
 
@@ -131,6 +134,21 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     } else {
         0
     };
+    let exposure = if model.exposure.is_empty() {
+        0
+    } else {
+        if model.exposure.len() != model.source_frames as usize {
+            return Err(scene_err(
+                "exposure track length differs from the input's frames",
+            ));
+        }
+        let off = out.len();
+        for &g in &model.exposure {
+            let q = (g as f64 * 8192.0).round().clamp(0.0, i16::MAX as f64) as i16;
+            out.extend_from_slice(&q.to_le_bytes());
+        }
+        off
+    };
     let table = out.len();
     out.resize(table + tb::BYTES * model.vehicles.len(), 0);
     for i in 0..model.vehicles.len() {
@@ -177,9 +195,17 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     }
     let h = &mut out[..HEADER_BYTES];
     put(h, hd::MAGIC, &MAGIC);
-    // Version 1 describes a pack without a road section byte for byte, so
-    // such packs keep version 1 (and their bytes); a road needs version 2.
-    let version: u16 = if model.road.is_some() { VERSION } else { 1 };
+    // The lowest version that holds the content, so that a pack without the
+    // newer sections keeps its bytes (and older readers): a road needs
+    // version 2, an exposure track or window corrections version 3.
+    let version: u16 = if exposure != 0 || model.vehicles.iter().any(|v| !v.corrections.is_empty())
+    {
+        VERSION
+    } else if model.road.is_some() {
+        2
+    } else {
+        1
+    };
     put(h, hd::VERSION, &version.to_le_bytes());
     put(h, hd::HEADER_BYTES, &(HEADER_BYTES as u16).to_le_bytes());
     put(h, hd::TOTAL_BYTES, &(total as u32).to_le_bytes());
@@ -190,7 +216,8 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
         FLAG_OCCLUSION
     } else {
         0
-    } | if model.road.is_some() { FLAG_ROAD } else { 0 };
+    } | if model.road.is_some() { FLAG_ROAD } else { 0 }
+        | if exposure != 0 { FLAG_EXPOSURE } else { 0 };
     put(
         h,
         hd::VEHICLES,
@@ -204,6 +231,7 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     put(h, hd::TABLE, &(table as u32).to_le_bytes());
     put(h, hd::ROAD, &(road_off as u32).to_le_bytes());
     put(h, hd::ROAD_BYTES, &(road_len as u32).to_le_bytes());
+    put(h, hd::EXPOSURE, &(exposure as u32).to_le_bytes());
     // The CRC field is still zero: the checksum of the pack with it as 0.
     let mut crc = Crc32::new();
     crc.update(&out);
@@ -238,7 +266,7 @@ fn vehicle_record(
         return Err(shape("polygon vertex count must be 3..=64"));
     }
     if k > MAX_COMPONENTS {
-        return Err(shape("more than 64 components"));
+        return Err(shape("more components than a pack holds (MAX_COMPONENTS)"));
     }
     if v.mean.len() != n || v.basis.iter().any(|b| b.len() != n) {
         return Err(shape(
@@ -250,6 +278,11 @@ fn vehicle_record(
     }
     if v.eigenvalues.len() != k {
         return Err(shape("eigenvalue count differs from the component count"));
+    }
+    if !v.corrections.is_empty() && v.corrections.len() != v.coeffs.len() {
+        return Err(shape(
+            "correction track length differs from the coefficient track's",
+        ));
     }
     let units: Vec<f64> = (0..n).map(|e| unit(v.kind(layout, e))).collect();
     let (qmax, shift) = match precision {
@@ -273,6 +306,9 @@ fn vehicle_record(
     }
     if precision == Precision::I8 {
         flags |= VFLAG_BASIS_I8;
+    }
+    if !v.corrections.is_empty() {
+        flags |= VFLAG_CORRECTIONS;
     }
     put(&mut r, vh::FLAGS, &flags.to_le_bytes());
     put(&mut r, vh::T_REF, &(v.t_ref as i32).to_le_bytes());
@@ -344,6 +380,12 @@ fn vehicle_record(
     for c in &v.coeffs {
         for (kk, &ck) in c.iter().enumerate() {
             r.extend_from_slice(&sat16(ck as f64 * scales[kk] * gain).to_le_bytes());
+        }
+    }
+    let unit = (1u32 << CORRECTION_BITS) as f64;
+    for c in &v.corrections {
+        for &x in c {
+            r.extend_from_slice(&sat16(x as f64 * unit).to_le_bytes());
         }
     }
     Ok(r)
