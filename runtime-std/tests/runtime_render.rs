@@ -468,16 +468,21 @@ fn dev_null_is_an_output_and_its_labels_are_kept() {
         csv.to_str().expect("utf8"),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("rendered 240 frames"), "{}", stderr(&o));
-    assert!(stderr(&o).contains("to /dev/null"), "{}", stderr(&o));
-    // A device is a stream: its labels are written as the frames go, one
-    // frame number per frame sent.
-    let text = std::fs::read_to_string(&csv).expect("labels");
-    let frames: std::collections::BTreeSet<u64> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').next().unwrap().parse().unwrap())
-        .collect();
-    assert_eq!(frames.iter().next_back(), Some(&240));
-    assert!(frames.len() > 200, "{} frames labelled", frames.len());
+    assert_eq!(stderr(&o), "", "quiet and no fault");
+    // A device is a stream: its labels are written as the frames go, and
+    // they are the labels the same run into a file commits.
+    let file_csv = dir.path().join("file.csv");
+    let o = render(&[
+        "--scenario",
+        example("normal").to_str().expect("utf8"),
+        "-o",
+        dir.path().join("o.y4m").to_str().expect("utf8"),
+        "--labels",
+        file_csv.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let streamed = std::fs::read_to_string(&csv).expect("labels");
+    let committed = std::fs::read_to_string(&file_csv).expect("labels");
+    assert!(committed.lines().count() > 100, "{committed}");
+    assert_eq!(streamed, committed);
 }

@@ -200,13 +200,15 @@ fn instances_and_the_engine_over_what_is_drawn_are_refused_up_front() {
     let pack = ScenePack::parse(&bytes).unwrap();
     let name = pack.vehicle(0).unwrap().name().to_string();
     let many = |n: usize| {
-        format!("frames = 30\n[generate]\nkind = \"normal\"\n")
+        "frames = 30\n[generate]\nkind = \"normal\"\n".to_string()
             + &format!("[[instance]]\nmodel = \"{name}\"\n").repeat(n)
     };
     // 128 of the scenario's own fit beside the engine's 128.
     assert!(scenario::parse(&many(128), &pack).is_ok());
-    let e = scenario::parse(&many(129), &pack).err().expect("refused");
-    let msg = e.to_string();
+    let msg = match scenario::parse(&many(129), &pack) {
+        Ok(_) => panic!("129 instances beside the engine compiled"),
+        Err(e) => e.to_string(),
+    };
     assert!(
         msg.contains("129 vehicles are on their paths at once from frame 0, and the traffic engine drives up to 128 more; at most 256 are drawn"),
         "{msg}"
