@@ -454,3 +454,35 @@ fn long_scenarios_with_more_instances_than_the_core_draws_render() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(y4m_frames(&out), 10);
 }
+
+#[test]
+fn dev_null_is_an_output_and_its_labels_are_kept() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let csv = dir.path().join("labels.csv");
+    let o = render(&[
+        "--scenario",
+        example("normal").to_str().expect("utf8"),
+        "-o",
+        "/dev/null",
+        "--labels",
+        csv.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "", "quiet and no fault");
+    // A device is a stream: its labels are written as the frames go, and
+    // they are the labels the same run into a file commits.
+    let file_csv = dir.path().join("file.csv");
+    let o = render(&[
+        "--scenario",
+        example("normal").to_str().expect("utf8"),
+        "-o",
+        dir.path().join("o.y4m").to_str().expect("utf8"),
+        "--labels",
+        file_csv.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let streamed = std::fs::read_to_string(&csv).expect("labels");
+    let committed = std::fs::read_to_string(&file_csv).expect("labels");
+    assert!(committed.lines().count() > 100, "{committed}");
+    assert_eq!(streamed, committed);
+}

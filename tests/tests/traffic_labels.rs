@@ -195,6 +195,27 @@ fn a_wrong_way_driver_takes_a_lane_of_the_other_direction() {
 }
 
 #[test]
+fn instances_and_the_engine_over_what_is_drawn_are_refused_up_front() {
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let name = pack.vehicle(0).unwrap().name().to_string();
+    let many = |n: usize| {
+        "frames = 30\n[generate]\nkind = \"normal\"\n".to_string()
+            + &format!("[[instance]]\nmodel = \"{name}\"\n").repeat(n)
+    };
+    // 128 of the scenario's own fit beside the engine's 128.
+    assert!(scenario::parse(&many(128), &pack).is_ok());
+    let msg = match scenario::parse(&many(129), &pack) {
+        Ok(_) => panic!("129 instances beside the engine compiled"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        msg.contains("129 vehicles are on their paths at once from frame 0, and the traffic engine drives up to 128 more; at most 256 are drawn"),
+        "{msg}"
+    );
+}
+
+#[test]
 fn labelled_speeds_match_the_true_camera_within_5_percent() {
     // What is drawn, measured as a speed camera would on the real scene:
     // each drawn vehicle's anchor (its footprint point nearest the camera,
