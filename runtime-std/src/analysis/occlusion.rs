@@ -8,16 +8,28 @@
 //!   the signed difference `frame - bg` over all pixels of the first
 //!   `calib_frames` frames (a global, foreground-robust noise estimate: MAD
 //!   ignores up to half the samples being vehicles);
-//! * per pixel, count the frames with `|frame - bg| > T`;
+//! * per pixel, the threshold rises with the background's local contrast:
+//!   `T_p = max(T, contrast * (max - min of bg over the 3x3 neighbourhood))`.
+//!   A codec's error is not uniform: on thin, high-contrast structures (a
+//!   traffic-light pole, a tree's branches) it drifts by 5-10 grey levels
+//!   for runs of frames, far above the global noise, while flat road stays
+//!   quiet; with one global T such a pole departs in a third of the frames
+//!   and is never static (intersection-poles.mp4, docs/accuracy.md "A real
+//!   occluder"). On flat road `T_p = T`, so vehicles are found as before;
+//!   the cost is a pixel or so next to strong edges that needs a larger
+//!   departure to count, which the morphology below mostly removes from
+//!   thin edges (zebra stripes) while wide structures (poles) survive;
+//! * per pixel, count the frames with `|frame - bg| > T_p`;
 //! * static iff `count <= frac * frames`;
 //! * then opening and closing with a `(2r+1)^2` square ([`super::morph`]) to
 //!   remove speckle.
 //!
 //! Streaming: the first `calib_frames` frames are buffered (memory
 //! `calib_frames * w * h` bytes) until T is known; after that only a `u32`
-//! count per pixel is kept (`4 * w * h` bytes). The defaults (`t_min = 3`
-//! grey levels, the paper's 0.012 * 255; `k = 3`; `frac = 0.01`; radius 1)
-//! are starting points, to be justified on footage.
+//! count and a `u16` threshold per pixel are kept (`6 * w * h` bytes). The
+//! defaults (`t_min = 3` grey levels, the paper's 0.012 * 255; `k = 3`;
+//! `frac = 0.01`; `contrast = 1.5`, measured on intersection-poles.mp4;
+//! radius 1) are starting points, to be justified on footage.
 
 use super::morph;
 use thiserror::Error;
@@ -31,6 +43,10 @@ pub struct OcclusionParams {
     pub k: f64,
     /// Largest fraction of frames a static pixel may depart in.
     pub frac: f64,
+    /// Per-pixel threshold floor in units of the background's 3x3 range
+    /// (max - min), so that codec drift on high-contrast structures does
+    /// not count as motion; 0 gives the one global threshold.
+    pub contrast: f64,
     /// Morphology radius (square `2r+1`); 0 disables the clean-up.
     pub radius: usize,
     /// Frames used for the noise estimate (at least 1).
@@ -45,6 +61,7 @@ impl Default for OcclusionParams {
             t_min: 3.0,
             k: 3.0,
             frac: 0.01,
+            contrast: 1.5,
             radius: 1,
             calib_frames: 16,
             sigma_override: None,
@@ -74,6 +91,9 @@ pub struct OcclusionBuilder {
     pending: Vec<u8>, // calibration frames, until the threshold is known
     threshold: Option<f64>,
     sigma: Option<f64>,
+    /// Per pixel: departures above this many grey levels count (set at
+    /// calibration; `d > T_p` for an integer `d` is `d > floor(T_p)`).
+    limits: Vec<u16>,
     counts: Vec<u32>,
     frames: u64,
 }
@@ -101,6 +121,7 @@ impl OcclusionBuilder {
             pending: Vec::new(),
             threshold: None,
             sigma: None,
+            limits: Vec::new(),
             counts: vec![0; n],
             frames: 0,
         })
@@ -116,7 +137,7 @@ impl OcclusionBuilder {
         }
         self.frames += 1;
         match self.threshold {
-            Some(t) => self.count(frame, t),
+            Some(_) => self.count(frame),
             None => {
                 self.pending.extend_from_slice(frame);
                 let n = self.bg.len().max(1);
@@ -159,23 +180,58 @@ impl OcclusionBuilder {
         let t = if t.is_finite() { t } else { self.params.t_min };
         self.sigma = Some(sigma);
         self.threshold = Some(t);
+        let contrast = if self.params.contrast.is_finite() {
+            self.params.contrast.max(0.0)
+        } else {
+            0.0
+        };
+        self.limits = local_range(&self.bg, self.w, self.h)
+            .iter()
+            .map(|&r| {
+                t.max(contrast * f64::from(r))
+                    .floor()
+                    .min(f64::from(u16::MAX)) as u16
+            })
+            .collect();
         let pending = std::mem::take(&mut self.pending);
         let n = self.bg.len();
         if n > 0 {
             for f in pending.chunks_exact(n) {
-                self.count(f, t);
+                self.count(f);
             }
         }
     }
 
-    fn count(&mut self, frame: &[u8], t: f64) {
-        for ((c, &f), &b) in self.counts.iter_mut().zip(frame).zip(&self.bg) {
+    fn count(&mut self, frame: &[u8]) {
+        let px = self.counts.iter_mut().zip(&self.limits);
+        for ((c, &l), (&f, &b)) in px.zip(frame.iter().zip(&self.bg)) {
             let d = (i16::from(f) - i16::from(b)).unsigned_abs();
-            if f64::from(d) > t {
+            if d > l {
                 *c = c.saturating_add(1);
             }
         }
     }
+}
+
+/// Per pixel, `max - min` of `plane` (`w * h`) over the pixel's 3x3
+/// neighbourhood, clipped at the frame's edges.
+pub fn local_range(plane: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let mut out = vec![0u8; plane.len()];
+    for y in 0..h {
+        let (ya, yb) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        for x in 0..w {
+            let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let (mut lo, mut hi) = (u8::MAX, u8::MIN);
+            for yy in ya..=yb {
+                for &v in &plane[yy * w + xa..=yy * w + xb] {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+            out[y * w + x] = hi - lo;
+        }
+    }
+    out
 }
 
 /// `1.4826 * median(|d - median(d)|)` of `d = frame - bg` over all pixels of
@@ -295,6 +351,73 @@ mod tests {
         // The post survives the 3x3 morphology.
         assert!(map[24 * w + 31]);
         assert!(!map[24 * w + 10]);
+    }
+
+    /// A thin dark pole (3 px, blurred edges) on flat road whose pixels
+    /// drift by +8 grey levels in a third of the frames (what the codec
+    /// does to the poles of intersection-poles.mp4), a vehicle crossing
+    /// behind it: with one global threshold the pole is never static; with
+    /// the contrast floor it is, and the road the vehicle crosses is not.
+    #[test]
+    fn codec_drift_on_a_thin_pole_stays_static() {
+        let (w, h) = (48, 32);
+        let pole = |x: usize| (22..25).contains(&x);
+        let bg: Vec<u8> = (0..w * h)
+            .map(|i| match i % w {
+                23 => 20,
+                22 | 24 => 60,
+                _ => 110,
+            })
+            .collect();
+        let mut rng = Rng(11);
+        let frames: Vec<Vec<u8>> = (0..300)
+            .map(|f| {
+                let cx = (f * 2) % (w + 16);
+                (0..w * h)
+                    .map(|i| {
+                        let (x, y) = (i % w, i / w);
+                        let drift = if pole(x) && (f / 25) % 3 == 0 {
+                            8.0
+                        } else {
+                            0.0
+                        };
+                        let v = if !pole(x) && (8..24).contains(&y) && x + 16 >= cx && x < cx {
+                            200.0
+                        } else {
+                            f64::from(bg[i]) + drift + 1.5 * rng.gauss()
+                        };
+                        v.round().clamp(0.0, 255.0) as u8
+                    })
+                    .collect()
+            })
+            .collect();
+        let map = |contrast: f64| {
+            let params = OcclusionParams {
+                contrast,
+                frac: 0.002,
+                ..OcclusionParams::default()
+            };
+            let mut b = OcclusionBuilder::new(&bg, w, h, params).unwrap();
+            frames.iter().for_each(|f| b.push(f).unwrap());
+            b.finish()
+        };
+        let (global, floored) = (map(0.0), map(1.5));
+        let pole_px = |m: &[bool]| (8..24).filter(|&y| (22..25).all(|x| m[y * w + x])).count();
+        assert_eq!(pole_px(&global), 0, "one global threshold: the pole drifts");
+        assert_eq!(pole_px(&floored), 16, "contrast floor: the pole is static");
+        for y in 8..24 {
+            for x in (0..w).filter(|&x| !(21..26).contains(&x)) {
+                assert!(!floored[y * w + x], "road ({x}, {y}) the vehicle crosses");
+            }
+        }
+    }
+
+    #[test]
+    fn local_range_of_a_step() {
+        let plane = [10u8, 10, 90, 10, 10, 90];
+        assert_eq!(local_range(&plane, 3, 2), vec![0, 80, 80, 0, 80, 80]);
+        assert_eq!(local_range(&[7], 1, 1), vec![0]);
+        assert!(local_range(&[], 0, 0).is_empty());
     }
 
     #[test]

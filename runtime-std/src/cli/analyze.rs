@@ -63,6 +63,11 @@ pub struct AnalyzeArgs {
     /// uses max(this, 3 × the estimated noise)).
     #[arg(long, default_value_t = 3.0)]
     pub static_threshold: f64,
+    /// Occlusion map: the threshold is at least this many times the
+    /// background's local contrast (3x3 max - min), so that codec drift on
+    /// poles and branches is not taken for motion; 0 = one global threshold.
+    #[arg(long, default_value_t = 1.5)]
+    pub static_contrast: f64,
     /// Largest common sprite width or height.
     #[arg(long, default_value_t = 192)]
     pub max_common: usize,
@@ -176,6 +181,9 @@ impl AnalyzeArgs {
         if !(0.0..=1.0).contains(&self.energy) {
             return Err(CliError::usage("--energy must be within 0..1"));
         }
+        if !(self.static_contrast.is_finite() && self.static_contrast >= 0.0) {
+            return Err(CliError::usage("--static-contrast must be 0 or more"));
+        }
         if self.max_common < 4 || self.max_common > lanesprite_core::pack::MAX_COMMON_DIM {
             return Err(CliError::usage("--max-common must be within 4..1024"));
         }
@@ -196,6 +204,7 @@ impl AnalyzeArgs {
             occlusion: crate::analysis::occlusion::OcclusionParams {
                 frac: self.static_fraction,
                 t_min: self.static_threshold,
+                contrast: self.static_contrast,
                 ..AnalyzeOptions::default().occlusion
             },
             ..AnalyzeOptions::default()
