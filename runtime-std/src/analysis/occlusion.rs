@@ -15,10 +15,13 @@
 //!   for runs of frames, far above the global noise, while flat road stays
 //!   quiet; with one global T such a pole departs in a third of the frames
 //!   and is never static (intersection-poles.mp4, docs/accuracy.md "A real
-//!   occluder"). On flat road `T_p = T`, so vehicles are found as before;
-//!   the cost is a pixel or so next to strong edges that needs a larger
-//!   departure to count, which the morphology below mostly removes from
-//!   thin edges (zebra stripes) while wide structures (poles) survive;
+//!   occluder"). On flat road `T_p = T`, so vehicles are found as before.
+//!   The cost: every high-contrast static texture needs a large departure
+//!   to count, the road markings a vehicle drives over too, so they can
+//!   turn static and be drawn over it (on the synthetic scene the lane
+//!   markings do: gantry IoU 0.987 -> 0.80 with `contrast = 1.5`). Hence
+//!   off by default (`contrast = 0`), for footage whose codec drift hides
+//!   its occluders (`lanesprite analyze --static-contrast 1.5`);
 //! * per pixel, count the frames with `|frame - bg| > T_p`;
 //! * static iff `count <= frac * frames`;
 //! * then opening and closing with a `(2r+1)^2` square ([`super::morph`]) to
@@ -28,7 +31,7 @@
 //! `calib_frames * w * h` bytes) until T is known; after that only a `u32`
 //! count and a `u16` threshold per pixel are kept (`6 * w * h` bytes). The
 //! defaults (`t_min = 3` grey levels, the paper's 0.012 * 255; `k = 3`;
-//! `frac = 0.01`; `contrast = 1.5`, measured on intersection-poles.mp4;
+//! `frac = 0.01`; `contrast = 0`, 1.5 measured best on intersection-poles.mp4;
 //! radius 1) are starting points, to be justified on footage.
 
 use super::morph;
@@ -61,7 +64,7 @@ impl Default for OcclusionParams {
             t_min: 3.0,
             k: 3.0,
             frac: 0.01,
-            contrast: 1.5,
+            contrast: 0.0,
             radius: 1,
             calib_frames: 16,
             sigma_override: None,

@@ -66,7 +66,9 @@ pub struct AnalyzeArgs {
     /// Occlusion map: the threshold is at least this many times the
     /// background's local contrast (3x3 max - min), so that codec drift on
     /// poles and branches is not taken for motion; 0 = one global threshold.
-    #[arg(long, default_value_t = 1.5)]
+    /// 1.5 finds the poles of a heavily compressed clip, but can also make
+    /// road markings static (docs/accuracy.md "A real occluder").
+    #[arg(long, default_value_t = 0.0)]
     pub static_contrast: f64,
     /// Largest common sprite width or height.
     #[arg(long, default_value_t = 192)]
