@@ -83,6 +83,9 @@ pub enum OcclusionError {
         /// What was given.
         got: usize,
     },
+    /// Its counts or calibration frames could not be allocated.
+    #[error("{0}")]
+    OutOfMemory(crate::memory::OutOfMemory),
 }
 
 /// Streaming occlusion-map builder.
@@ -94,8 +97,9 @@ pub struct OcclusionBuilder {
     pending: Vec<u8>, // calibration frames, until the threshold is known
     threshold: Option<f64>,
     sigma: Option<f64>,
-    /// Per pixel: departures above this many grey levels count (set at
-    /// calibration; `d > T_p` for an integer `d` is `d > floor(T_p)`).
+    /// Per pixel: the background's 3x3 range until calibration, then the
+    /// departures above this many grey levels count (`d > T_p` for an
+    /// integer `d` is `d > floor(T_p)`).
     limits: Vec<u16>,
     counts: Vec<u32>,
     frames: u64,
@@ -116,16 +120,34 @@ impl OcclusionBuilder {
                 got: bg.len(),
             });
         }
+        // Both buffers at their bound now (no push allocates later).
+        const WHAT: &str = "the occlusion statistics";
+        let oom = OcclusionError::OutOfMemory;
+        let mut pending = Vec::new();
+        crate::memory::reserve(
+            &mut pending,
+            n.saturating_mul(params.calib_frames.max(1)),
+            WHAT,
+        )
+        .map_err(oom)?;
+        let mut own_bg = Vec::new();
+        crate::memory::reserve(&mut own_bg, n, WHAT).map_err(oom)?;
+        own_bg.extend_from_slice(bg);
+        // The background's local contrast now; calibration turns it into
+        // the per-pixel limits in place.
+        let mut range = Vec::new();
+        crate::memory::reserve(&mut range, n, WHAT).map_err(oom)?;
+        range.extend(local_range(bg, w, h).into_iter().map(u16::from));
         Ok(OcclusionBuilder {
-            bg: bg.to_vec(),
+            bg: own_bg,
             w,
             h,
             params,
-            pending: Vec::new(),
+            pending,
             threshold: None,
             sigma: None,
-            limits: Vec::new(),
-            counts: vec![0; n],
+            limits: range,
+            counts: crate::memory::filled(n, 0, WHAT).map_err(oom)?,
             frames: 0,
         })
     }
@@ -188,14 +210,12 @@ impl OcclusionBuilder {
         } else {
             0.0
         };
-        self.limits = local_range(&self.bg, self.w, self.h)
-            .iter()
-            .map(|&r| {
-                t.max(contrast * f64::from(r))
-                    .floor()
-                    .min(f64::from(u16::MAX)) as u16
-            })
-            .collect();
+        for l in self.limits.iter_mut() {
+            *l = t
+                .max(contrast * f64::from(*l))
+                .floor()
+                .min(f64::from(u16::MAX)) as u16;
+        }
         let pending = std::mem::take(&mut self.pending);
         let n = self.bg.len();
         if n > 0 {

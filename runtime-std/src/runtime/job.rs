@@ -61,6 +61,15 @@ pub struct Summary {
     pub late: u64,
     /// The reader of a stream output went away.
     pub reader_closed: bool,
+    /// The termination signal that stopped the run early, if one did; the
+    /// output then holds the frames written if it keeps partial results
+    /// ([`FrameSink::keeps_partial`]), else nothing.
+    pub interrupted: Option<i32>,
+    /// Whether the output (and labels) were kept after an interruption.
+    pub kept: bool,
+    /// The base frames ran out before the frames asked for (a stream whose
+    /// length was not known up front).
+    pub base_ended: bool,
     /// The timing report, when asked for.
     pub timing: Option<String>,
 }
@@ -103,6 +112,7 @@ pub fn run_job(
     mut each: impl FnMut(u64, &Frame),
 ) -> Result<Summary, RuntimeError> {
     let sc = job.scenario;
+    let mut timeline = sc.timeline();
     // A replay over the pack's background is drawn at each input frame's
     // exposure; over base frames the base carries its own.
     let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes)
@@ -118,15 +128,26 @@ pub fn run_job(
     let mut all: Vec<Instance> = Vec::new();
     let clock = MonotonicClock::default();
     let mut realtime = Realtime::new(MonotonicClock::default(), job.fps);
-    let mut timing = Timing::default();
+    let period = Duration::from_nanos(
+        (job.fps.1.max(1) as u128 * 1_000_000_000 / job.fps.0.max(1) as u128) as u64,
+    );
+    let mut timing = Timing::with_period(period);
     let t0 = Instant::now();
     let mut sent = 0u64;
     // Base frames are read into this one buffer (no allocation per frame).
     let mut base_frame = Frame::filled(pack.layout(), pack.width(), pack.height(), [0; 3]);
     let mut reader_closed = false;
     let total = sc.frames.max(1);
+    let mut interrupted = None;
+    let mut base_ended = false;
+    crate::interrupt::frames_written(0);
     loop {
         if job.count.is_some_and(|c| sent >= c) {
+            break;
+        }
+        // A termination signal: stop between frames (see crate::interrupt).
+        if let Some(sig) = crate::interrupt::requested() {
+            interrupted = Some(sig);
             break;
         }
         let f = if job.looping {
@@ -146,6 +167,7 @@ pub fn run_job(
                 }
             }
             if !more {
+                base_ended = true;
                 break;
             }
             for (dst, s) in r.frame_mut().planes.iter_mut().zip(&base_frame.planes) {
@@ -158,17 +180,20 @@ pub fn run_job(
                 dst.copy_from_slice(s);
             }
         }
+        // The scenario's instances on their paths, then (on a pack with a
+        // road) the engine's vehicles, stepped once per output frame.
+        let view = timeline.frame(f);
         let road_labels = match traffic.as_mut() {
             Some(run) => {
                 let (inst, labels) = run.frame(f);
                 all.clear();
-                all.extend_from_slice(&sc.instances);
+                all.extend_from_slice(view.instances);
                 all.extend_from_slice(inst);
                 Some(labels)
             }
             None => pack.road().map(|_| &[][..]),
         };
-        let instances: &[Instance] = if engine { &all } else { &sc.instances };
+        let instances: &[Instance] = if engine { &all } else { view.instances };
         r.render(instances, f)?;
         let frame = r.frame();
         match job.pace {
@@ -205,32 +230,48 @@ pub fn run_job(
             rows.clear();
             let what = Described {
                 instances,
-                info: &sc.info,
+                ids: view.ids,
+                queued: view.queued,
+                engine_ids_from: sc.len(),
                 road: road_labels,
             };
             lab.frame(pack, r.plan(), what, sent + 1, &mut rows);
             lf.write(&rows)?;
+            lf.end_frame()?;
         }
         sent += 1;
+        crate::interrupt::frames_written(sent);
     }
-    if !reader_closed {
-        match sink.finish() {
-            Ok(()) => {}
-            Err(VideoError::ReaderClosed { .. }) => reader_closed = true,
-            Err(e) => return Err(e.into()),
+    let kept = interrupted.is_none() || sink.keeps_partial();
+    if kept {
+        // The labels first: a full disk or an I/O error on them shows
+        // before the video is committed (the outputs commit all or none).
+        if let Some(lf) = labels.as_mut() {
+            lf.sync()?;
         }
+        if !reader_closed {
+            match sink.finish() {
+                Ok(()) => {}
+                Err(VideoError::ReaderClosed { .. }) => reader_closed = true,
+                Err(e) => return Err(e.into()),
+            }
+        }
+        if let Some(lf) = labels.take() {
+            lf.commit()?;
+        }
+    } else {
+        // A file output stopped early: complete or absent, so absent.
+        drop(sink);
+        drop(labels.take());
     }
-    if let Some(lf) = labels.take() {
-        lf.commit()?;
-    }
-    let period = Duration::from_nanos(
-        (job.fps.1.max(1) as u128 * 1_000_000_000 / job.fps.0.max(1) as u128) as u64,
-    );
     Ok(Summary {
         frames: sent,
         seconds: t0.elapsed().as_secs_f64(),
         late: realtime.late(),
         reader_closed,
-        timing: job.report_timing.then(|| timing.report(period)),
+        interrupted,
+        kept,
+        base_ended: base_ended && job.count.is_some_and(|c| sent < c),
+        timing: job.report_timing.then(|| timing.report()),
     })
 }
