@@ -65,6 +65,13 @@ pub struct AnalyzeArgs {
     /// uses max(this, 3 × the estimated noise)).
     #[arg(long, default_value_t = 3.0)]
     pub static_threshold: f64,
+    /// Occlusion map: the threshold is at least this many times the
+    /// background's local contrast (3x3 max - min), so that codec drift on
+    /// poles and branches is not taken for motion; 0 = one global threshold.
+    /// 1.5 finds the poles of a heavily compressed clip, but can also make
+    /// road markings static (docs/accuracy.md "A real occluder").
+    #[arg(long, default_value_t = 0.0)]
+    pub static_contrast: f64,
     /// Largest common sprite width or height.
     #[arg(long, default_value_t = 192)]
     pub max_common: usize,
@@ -200,6 +207,7 @@ impl AnalyzeArgs {
         within("--feather", self.feather, 0.0, 0.5)?;
         within("--static-fraction", self.static_fraction, 0.0, 1.0)?;
         within("--static-threshold", self.static_threshold, 0.0, 255.0)?;
+        within("--static-contrast", self.static_contrast, 0.0, 255.0)?;
         Ok(AnalyzeOptions {
             levels: self.levels,
             energy: self.energy,
@@ -219,6 +227,7 @@ impl AnalyzeArgs {
             occlusion: crate::analysis::occlusion::OcclusionParams {
                 frac: self.static_fraction,
                 t_min: self.static_threshold,
+                contrast: self.static_contrast,
                 ..AnalyzeOptions::default().occlusion
             },
             ..AnalyzeOptions::default()
