@@ -14,6 +14,12 @@
 //!   `slope * d^s`; Gardner's damped trend).
 //! * [`ArMethod::BurgDiff`]: the same on the first differences, integrated
 //!   back (the level persists, drift and oscillation decay).
+//! * [`ArMethod::Validated`]: per component, whichever of a few simple
+//!   forecasters (repeat last, mean, half-way between, the recent linear
+//!   trend, BurgDiff) best forecast the end of the observed track from its
+//!   earlier part (rolling origins over the last quarter). Uses only the
+//!   observed samples; a component that drifts gets the trend, one that
+//!   wanders gets the last value or the mean.
 //! * Baselines [`ArMethod::RepeatLast`] and [`ArMethod::Mean`] (the track's
 //!   mean; zeros when coefficients are mean-removed).
 //!
@@ -46,6 +52,13 @@ pub enum ArMethod {
         /// Root scaling and drift factor per step.
         damping: f64,
     },
+    /// Per component, the forecaster of [`VALIDATED`] that best forecast
+    /// the last quarter of the observed track from what came before it.
+    Validated,
+    /// Half-way between the last sample and the track's mean.
+    Halfway,
+    /// The line through the last quarter (at least 4 samples), continued.
+    RecentTrend,
     /// Repeat the last sample.
     RepeatLast,
     /// The track's mean.
@@ -133,6 +146,12 @@ pub fn extrapolate_track(x: &[f64], n: usize, method: ArMethod, margin: f64) -> 
     match method {
         ArMethod::RepeatLast => vec![last; n],
         ArMethod::Mean => vec![mean; n],
+        ArMethod::Halfway => vec![0.5 * (last + mean); n],
+        ArMethod::RecentTrend => {
+            let m = (len / 4).max(4).min(len);
+            let (level, slope) = line_end(&x[len - m..]);
+            (1..=n).map(|s| clamp(level + slope * s as f64)).collect()
+        }
         ArMethod::Trend { window, damping } => {
             let m = window.clamp(1, len);
             let tail = &x[len - m..];
@@ -161,6 +180,20 @@ pub fn extrapolate_track(x: &[f64], n: usize, method: ArMethod, margin: f64) -> 
             }
             out
         }
+        ArMethod::Validated => {
+            let best = VALIDATED
+                .iter()
+                .map(|&m| (m, validation_error(x, m, margin)))
+                .fold((ArMethod::RepeatLast, f64::INFINITY), |b, c| {
+                    if c.1 < b.1 {
+                        c
+                    } else {
+                        b
+                    }
+                })
+                .0;
+            extrapolate_track(x, n, best, margin)
+        }
         ArMethod::BurgDiff { order, damping } => {
             if len < 2 {
                 return vec![last; n];
@@ -184,6 +217,44 @@ pub fn extrapolate_track(x: &[f64], n: usize, method: ArMethod, margin: f64) -> 
             out
         }
     }
+}
+
+/// The forecasters [`ArMethod::Validated`] chooses from, in order of
+/// preference on a tie: the baselines first, then the trends.
+pub const VALIDATED: [ArMethod; 5] = [
+    ArMethod::RepeatLast,
+    ArMethod::Mean,
+    ArMethod::Halfway,
+    ArMethod::RecentTrend,
+    ArMethod::BurgDiff {
+        order: 3,
+        damping: 0.9,
+    },
+];
+
+/// Mean squared forecast error of `method` on the end of `x`: from origins
+/// `h` = ¼, ½, ¾ and all of the last quarter before the end, forecast the
+/// `h` samples that follow and compare (each origin's mean, summed). Zero
+/// for tracks too short to split.
+fn validation_error(x: &[f64], method: ArMethod, margin: f64) -> f64 {
+    let len = x.len();
+    let v = (len / 4).max(2);
+    let mut e = 0.0;
+    for s in [1.0, 0.75, 0.5, 0.25] {
+        let h = ((v as f64 * s).round() as usize).max(1);
+        if len < h + 4 {
+            continue;
+        }
+        let o = len - h;
+        let f = extrapolate_track(&x[..o], h, method, margin);
+        e += f
+            .iter()
+            .zip(&x[o..])
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            / h as f64;
+    }
+    e
 }
 
 /// Burg polynomial of order `p` with roots scaled by `d` (`a_i d^i`).

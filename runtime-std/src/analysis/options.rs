@@ -78,10 +78,7 @@ impl Default for AnalyzeOptions {
             energy: 0.9999,
             fit: FitKind::Joint,
             resample: Resample::Bicubic,
-            extrapolation: ArMethod::BurgDiff {
-                order: 3,
-                damping: 0.9,
-            },
+            extrapolation: ArMethod::Validated,
             occlusion: OcclusionParams {
                 frac: 0.002,
                 ..OcclusionParams::default()

@@ -13,7 +13,7 @@
 //!    between fitted frames, extrapolated outside.
 
 use crate::analysis::appearance::appearance_vector;
-use crate::analysis::ar::{extrapolate_backward, extrapolate_with};
+use crate::analysis::ar::{extrapolate_backward, extrapolate_with, ArMethod};
 use crate::analysis::coverage::usable;
 use crate::analysis::crop::{fit_to_window, to_grid, Crop};
 use crate::analysis::mask::propose_mask;
@@ -172,6 +172,7 @@ pub fn model_vehicle(
             &reg,
             t.path.0,
             len,
+            opts.extrapolation,
         ),
     };
     // The fit's t_ref may be fractional; re-express the rationals about an integer t_ref.
@@ -455,33 +456,66 @@ const REG_GRID: usize = 64;
 
 /// The corrections over the whole track (`len` frames from `first`): as
 /// registered on the PCA frames `frames` (ascending), linear between them,
-/// fading to zero beyond the first and last (× 0.9 a frame: away from the
-/// frames it was measured on, a correction is a guess). Empty when every
-/// correction is zero.
-fn correction_track(frames: &[i64], reg: &[[f64; 4]], first: i64, len: usize) -> Vec<[f32; 4]> {
+/// extrapolated beyond the first and last by `method`, as the coefficients
+/// are (the correction is part of the sprite's appearance: it places the
+/// sprite's content in the window, and it drifts as the vehicle grows).
+/// Empty when every correction is zero.
+fn correction_track(
+    frames: &[i64],
+    reg: &[[f64; 4]],
+    first: i64,
+    len: usize,
+    method: ArMethod,
+) -> Vec<[f32; 4]> {
     if frames.is_empty() || reg.iter().all(|d| d.iter().all(|&x| x == 0.0)) {
         return Vec::new();
     }
-    let at = |f: i64| -> [f64; 4] {
+    let inside = |f: i64| -> [f64; 4] {
         let i = frames.partition_point(|&g| g < f);
-        if i < frames.len() && frames[i] == f {
+        if frames[i] == f {
             return reg[i];
-        }
-        if i == 0 {
-            let fade = 0.9f64.powi((frames[0] - f).min(1000) as i32);
-            return reg[0].map(|x| x * fade);
-        }
-        if i == frames.len() {
-            let fade = 0.9f64.powi((f - frames[i - 1]).min(1000) as i32);
-            return reg[i - 1].map(|x| x * fade);
         }
         let (a, b) = (frames[i - 1], frames[i]);
         let u = (f - a) as f64 / (b - a) as f64;
         std::array::from_fn(|c| reg[i - 1][c] * (1.0 - u) + reg[i][c] * u)
     };
-    (0..len as i64)
-        .map(|j| at(first + j).map(|x| x as f32))
-        .collect()
+    let (f0, f1) = (frames[0], frames[frames.len() - 1]);
+    let seq: Vec<Vec<f32>> = (f0..=f1)
+        .map(|f| inside(f).iter().map(|&x| x as f32).collect())
+        .collect();
+    let before = (f0 - first).clamp(0, len as i64) as usize;
+    let after = (first + len as i64 - 1 - f1).clamp(0, len as i64) as usize;
+    // The drift may well leave the range it was measured in: a wide clamp.
+    let method = correction_method(method);
+    let mut out: Vec<[f32; 4]> = extrapolate_backward(&seq, before, method, 1.0)
+        .into_iter()
+        .map(|c| std::array::from_fn(|k| c[k]))
+        .collect();
+    let lo = first.max(f0);
+    let hi = (first + len as i64 - 1).min(f1);
+    out.extend((lo..=hi).map(|f| inside(f).map(|x| x as f32)));
+    out.extend(
+        extrapolate_with(&seq, after, method, 1.0)
+            .into_iter()
+            .map(|c| std::array::from_fn(|k| c[k])),
+    );
+    out
+}
+
+/// How the corrections are extrapolated under the coefficients' `method`:
+/// [`ArMethod::Validated`] continues the line through the last registration
+/// radius of frames, the ones registered against neighbours on one side only,
+/// where the vehicle's growth away from them shows as a steady drift (and a
+/// validation over the last quarter would mostly look at two-sided frames);
+/// every other method as it is.
+fn correction_method(method: ArMethod) -> ArMethod {
+    match method {
+        ArMethod::Validated => ArMethod::Trend {
+            window: RegParams::default().radius,
+            damping: 1.0,
+        },
+        m => m,
+    }
 }
 
 /// The largest value of `a` (`w × h`) in each `(2r+1)²` square (inside the map).
@@ -576,17 +610,26 @@ mod tests {
     use super::*;
 
     #[test]
-    fn correction_track_interpolates_and_fades() {
+    fn correction_track_interpolates_and_extrapolates() {
         let reg = [[1.0, 0.0, 0.0, -2.0], [3.0, 0.0, 0.0, 2.0]];
-        let c = correction_track(&[12, 14], &reg, 10, 7);
-        assert_eq!(c.len(), 7);
-        // Frames 10..=16: faded before 12, exact at 12 and 14, linear between, faded after.
-        assert_eq!(c[2], [1.0, 0.0, 0.0, -2.0]);
-        assert_eq!(c[3], [2.0, 0.0, 0.0, 0.0]);
-        assert_eq!(c[4], [3.0, 0.0, 0.0, 2.0]);
-        assert!((c[1][0] - 0.9).abs() < 1e-6 && (c[0][0] - 0.81).abs() < 1e-6);
-        assert!((c[6][3] - 2.0 * 0.81).abs() < 1e-6);
-        assert!(correction_track(&[12, 14], &[[0.0; 4]; 2], 10, 7).is_empty());
-        assert!(correction_track(&[], &[], 10, 7).is_empty());
+        let hold = correction_track(&[12, 14], &reg, 10, 7, ArMethod::RepeatLast);
+        assert_eq!(hold.len(), 7);
+        // Frames 10..=16: held before 12, exact at 12 and 14, linear between, held after.
+        assert_eq!(hold[0], [1.0, 0.0, 0.0, -2.0]);
+        assert_eq!(hold[2], [1.0, 0.0, 0.0, -2.0]);
+        assert_eq!(hold[3], [2.0, 0.0, 0.0, 0.0]);
+        assert_eq!(hold[4], [3.0, 0.0, 0.0, 2.0]);
+        assert_eq!(hold[6], [3.0, 0.0, 0.0, 2.0]);
+        let mean = correction_track(&[12, 14], &reg, 10, 7, ArMethod::Mean);
+        assert_eq!(mean[0], [2.0, 0.0, 0.0, 0.0]);
+        assert_eq!(mean[6], [2.0, 0.0, 0.0, 0.0]);
+        // A track shorter than the registered span is cut to it.
+        assert_eq!(
+            correction_track(&[12, 14], &reg, 13, 1, ArMethod::Mean).len(),
+            1
+        );
+        let none = [[0.0; 4]; 2];
+        assert!(correction_track(&[12, 14], &none, 10, 7, ArMethod::Mean).is_empty());
+        assert!(correction_track(&[], &[], 10, 7, ArMethod::Mean).is_empty());
     }
 }

@@ -44,7 +44,7 @@ pub struct AnalyzeArgs {
     #[arg(long, value_enum, default_value_t = ResampleArg::Bicubic)]
     pub resample: ResampleArg,
     /// Coefficient extrapolation for cut-off frames.
-    #[arg(long, value_enum, default_value_t = ExtrapolationArg::BurgDiff)]
+    #[arg(long, value_enum, default_value_t = ExtrapolationArg::Validated)]
     pub extrapolation: ExtrapolationArg,
     /// Frame rate to use when the video's header is wrong, e.g. 30 or 30000/1001.
     #[arg(long)]
@@ -116,13 +116,16 @@ impl From<ResampleArg> for Resample {
 /// Extrapolation method.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum ExtrapolationArg {
-    /// Burg AR(3) on the first differences, damped (the default, measured best).
+    /// Per component, the simple forecaster that best forecast the end of the
+    /// observed track (the default, measured best).
+    Validated,
+    /// Burg AR(3) on the first differences, damped.
     BurgDiff,
     /// Burg AR(3) on the coefficients, damped.
     Burg,
     /// Damped linear trend.
     Trend,
-    /// Repeat the last usable frame's coefficients.
+    /// Repeat the last usable frame's coefficients and window correction.
     RepeatLast,
     /// The mean appearance.
     Mean,
@@ -131,6 +134,7 @@ pub enum ExtrapolationArg {
 impl From<ExtrapolationArg> for ArMethod {
     fn from(e: ExtrapolationArg) -> ArMethod {
         match e {
+            ExtrapolationArg::Validated => ArMethod::Validated,
             ExtrapolationArg::BurgDiff => ArMethod::BurgDiff {
                 order: 3,
                 damping: 0.9,

@@ -161,7 +161,11 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             }
         }
         Study::Extrapolation => {
-            let methods: [(&str, ArMethod); 9] = [
+            let methods: [(&str, ArMethod); 10] = [
+                (
+                    "validated (per component, the best forecaster of the observed end)",
+                    ArMethod::Validated,
+                ),
                 (
                     "BurgDiff (AR(3) on differences, damping 0.9)",
                     ArMethod::from(ExtrapolationArg::BurgDiff),
