@@ -23,7 +23,7 @@
 //! * Baselines [`ArMethod::RepeatLast`] and [`ArMethod::Mean`] (the track's
 //!   mean; zeros when coefficients are mean-removed).
 //!
-//! Burg and Trend outputs are clamped to the observed `[min, max]` of each
+//! Burg, Trend, RecentTrend and BurgDiff outputs are clamped to the observed `[min, max]` of each
 //! component, widened by `margin * (max - min)` on each side.
 
 /// How to extrapolate.
@@ -429,6 +429,27 @@ mod tests {
     }
 
     #[test]
+    fn validated_picks_the_trend_of_a_drift_and_the_mean_of_noise() {
+        // A steady drift: the validated forecast follows it, repeat-last lags.
+        let drift: Vec<f64> = (0..60).map(|t| 0.1 * t as f64).collect();
+        let truth: Vec<f64> = (60..70).map(|t| 0.1 * t as f64).collect();
+        let v = extrapolate_track(&drift, 10, ArMethod::Validated, 0.5);
+        let r = extrapolate_track(&drift, 10, ArMethod::RepeatLast, 0.5);
+        assert!(rms(&v, &truth) < 0.1 * rms(&r, &truth), "{v:?}");
+        // White noise about 3: the mean forecasts it better than the last sample.
+        let mut seed = 7u64;
+        let noisy: Vec<f64> = (0..80).map(|_| 3.0 + noise(&mut seed)).collect();
+        let v = extrapolate_track(&noisy, 5, ArMethod::Validated, 0.1);
+        let mean = noisy.iter().sum::<f64>() / noisy.len() as f64;
+        let last = noisy[noisy.len() - 1];
+        assert!(
+            v.iter()
+                .all(|x| (x - mean).abs() <= 0.5 * (last - mean).abs() + 1e-9),
+            "{v:?} mean {mean} last {last}"
+        );
+    }
+
+    #[test]
     fn explosive_input_stays_in_clamp() {
         let seq: Vec<Vec<f32>> = (0..30)
             .map(|t| vec![1.2f32.powi(t), -(1.1f32.powi(t))])
@@ -450,6 +471,8 @@ mod tests {
                 order: 3,
                 damping: 1.0,
             },
+            ArMethod::Validated,
+            ArMethod::RecentTrend,
         ] {
             let ext = extrapolate(&seq, 200, m);
             let fwd_max = seq.iter().map(|s| s[0]).fold(f32::MIN, f32::max);
@@ -488,6 +511,9 @@ mod tests {
                 order: 3,
                 damping: 0.9,
             },
+            ArMethod::Validated,
+            ArMethod::Halfway,
+            ArMethod::RecentTrend,
             ArMethod::RepeatLast,
             ArMethod::Mean,
         ] {
@@ -504,6 +530,8 @@ mod tests {
                 order: 3,
                 damping: 0.9,
             },
+            ArMethod::Validated,
+            ArMethod::RecentTrend,
         ] {
             let e = extrapolate(&two, 5, m);
             assert!(
