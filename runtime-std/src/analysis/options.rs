@@ -103,10 +103,7 @@ impl Default for AnalyzeOptions {
             energy: 0.9999,
             fit: FitKind::Auto,
             resample: Resample::Bicubic,
-            extrapolation: ArMethod::BurgDiff {
-                order: 3,
-                damping: 0.9,
-            },
+            extrapolation: ArMethod::Validated,
             occlusion: OcclusionParams {
                 frac: 0.002,
                 ..OcclusionParams::default()
