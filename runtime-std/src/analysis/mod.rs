@@ -6,6 +6,7 @@
 //! glues these together lives elsewhere.
 
 pub mod ar;
+pub mod detect;
 pub mod mask;
 pub mod median;
 pub mod morph;

@@ -19,6 +19,7 @@ macro_rules! say {
 }
 
 pub mod analyze;
+pub mod annotate;
 pub mod bench;
 pub mod demo;
 pub mod eval;
@@ -40,6 +41,8 @@ pub struct Cli {
 pub enum Command {
     /// Analyse a video plus key-frame annotations into a scene pack.
     Analyze(analyze::AnalyzeArgs),
+    /// Propose key windows and masks from the video alone (no hand annotation).
+    Annotate(annotate::AnnotateArgs),
     /// Analyse a clip in memory and score replays against its real frames.
     Eval(eval::EvalArgs),
     /// Write the pictures a user checks an analysis by.
@@ -59,6 +62,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Analyze(a) => analyze::run(a),
+        Command::Annotate(a) => annotate::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Render(a) => render::run(a),

@@ -1,0 +1,227 @@
+//! One detected object of one frame: its box (vehicle and cast shadow:
+//! what a key window holds) and its body (the object minus its shadow:
+//! what a key mask holds), as a convex polygon.
+//!
+//! The body: the object's foreground pixels that fail the shadow test
+//! ([`super::foreground::is_shadow`]), opened (parts thinner than
+//! `2 * open + 1` pixels go: the bright rim a soft shadow edge leaves),
+//! closed, its largest part, and the convex hull of that part's pixels
+//! (pixel corners, so it bounds the pixels). A convex hull fills the dark
+//! windscreen or roof a shadow test takes for road, and a vehicle seen from
+//! above is close to convex. An object with no body left (a dark vehicle in
+//! soft light) keeps the hull of all its pixels.
+
+use super::binary::{self, Scratch};
+use super::components::{Component, Labeller};
+use super::foreground::{is_shadow, Background, FrameNoise, ShadowRule};
+use super::planes::WorkPlanes;
+
+/// How a body is cut out of an object.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyRule {
+    /// The shadow test.
+    pub shadow: ShadowRule,
+    /// Opening radius of the non-shadow pixels.
+    pub open: usize,
+    /// Closing radius after it.
+    pub close: usize,
+    /// Most vertices of the body polygon.
+    pub max_vertices: usize,
+}
+
+impl Default for BodyRule {
+    fn default() -> Self {
+        BodyRule {
+            shadow: ShadowRule::default(),
+            open: 2,
+            close: 2,
+            max_vertices: 16,
+        }
+    }
+}
+
+/// An object found in one frame (working coordinates).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Object {
+    /// Box of the object (body and shadow), x1/y1 exclusive.
+    pub bbox: [f32; 4],
+    /// Foreground pixels of the object.
+    pub pixels: u32,
+    /// Convex body polygon (counter-clockwise on screen is not implied).
+    pub body: Vec<[f32; 2]>,
+    /// Pixels of the body part before the hull.
+    pub body_pixels: u32,
+    /// Pixels that passed the shadow test.
+    pub shadow_pixels: u32,
+}
+
+/// Reusable buffers.
+#[derive(Default, Debug, Clone)]
+pub struct BodyScratch {
+    mask: Vec<u8>,
+    morph: Scratch,
+    labels: Labeller,
+}
+
+/// The object of component `c` (labels of the grouped mask in `groups`,
+/// foreground in `fg`).
+#[allow(clippy::too_many_arguments)]
+pub fn object(
+    f: &WorkPlanes,
+    bg: &Background,
+    noise: &FrameNoise,
+    fg: &[u8],
+    groups: &Labeller,
+    c: &Component,
+    rule: &BodyRule,
+    s: &mut BodyScratch,
+) -> Object {
+    let w = f.w;
+    let [x0, y0, x1, y1] = c.bbox.map(|v| v as usize);
+    let (bw, bh) = (x1 - x0, y1 - y0);
+    s.mask.clear();
+    s.mask.resize(bw * bh, 0);
+    let (mut pixels, mut shadow) = (0u32, 0u32);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let i = y * w + x;
+            if groups.labels[i] != c.label || fg[i] == 0 {
+                continue;
+            }
+            pixels += 1;
+            if is_shadow(f, bg, noise, &rule.shadow, x, y) {
+                shadow += 1;
+            } else {
+                s.mask[(y - y0) * bw + (x - x0)] = 1;
+            }
+        }
+    }
+    binary::open(&mut s.mask, bw, bh, rule.open, &mut s.morph);
+    binary::close(&mut s.mask, bw, bh, rule.close, &mut s.morph);
+    let parts = s.labels.label(&s.mask, bw, bh);
+    let best = parts.iter().max_by_key(|p| p.pixels).copied();
+    let (sel, body_pixels): (Box<dyn Fn(usize, usize) -> bool>, u32) = match best {
+        Some(b) if b.pixels >= 4 => {
+            let labels = &s.labels.labels;
+            (Box::new(move |x, y| labels[y * bw + x] == b.label), b.pixels)
+        }
+        _ => (
+            Box::new(|x, y| {
+                let i = (y0 + y) * w + x0 + x;
+                groups.labels[i] == c.label && fg[i] != 0
+            }),
+            pixels,
+        ),
+    };
+    let hull = row_hull(bw, bh, &*sel);
+    let body = simplify_convex(&hull, rule.max_vertices, 1.0)
+        .into_iter()
+        .map(|[x, y]| [x + x0 as f32, y + y0 as f32])
+        .collect();
+    Object {
+        bbox: [x0 as f32, y0 as f32, x1 as f32, y1 as f32],
+        pixels,
+        body,
+        body_pixels,
+        shadow_pixels: shadow,
+    }
+}
+
+/// Convex hull (positive [`crate::analysis::polygon::signed_area`]) of the pixel squares `sel(x, y)` selects in a
+/// `w x h` grid, from each row's leftmost and rightmost pixel.
+pub fn row_hull(w: usize, h: usize, sel: &dyn Fn(usize, usize) -> bool) -> Vec<[f32; 2]> {
+    let mut pts: Vec<[i32; 2]> = Vec::new();
+    for y in 0..h {
+        let first = (0..w).find(|&x| sel(x, y));
+        let Some(lo) = first else { continue };
+        let hi = (lo..w).rev().find(|&x| sel(x, y)).unwrap_or(lo);
+        let (y, lo, hi) = (y as i32, lo as i32, hi as i32 + 1);
+        pts.extend_from_slice(&[[lo, y], [lo, y + 1], [hi, y], [hi, y + 1]]);
+    }
+    convex_hull(&mut pts)
+        .into_iter()
+        .map(|[x, y]| [x as f32, y as f32])
+        .collect()
+}
+
+/// Monotone-chain convex hull of integer points, collinear points dropped,
+/// positive shoelace area.
+pub fn convex_hull(pts: &mut [[i32; 2]]) -> Vec<[i32; 2]> {
+    pts.sort_unstable();
+    let n = pts.len();
+    if n < 3 {
+        return pts.to_vec();
+    }
+    let cross = |o: [i32; 2], a: [i32; 2], b: [i32; 2]| -> i64 {
+        i64::from(a[0] - o[0]) * i64::from(b[1] - o[1])
+            - i64::from(a[1] - o[1]) * i64::from(b[0] - o[0])
+    };
+    let mut hull: Vec<[i32; 2]> = Vec::with_capacity(2 * n);
+    for &p in pts.iter() {
+        while hull.len() >= 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0 {
+            hull.pop();
+        }
+        hull.push(p);
+    }
+    let lower = hull.len() + 1;
+    for &p in pts.iter().rev().skip(1) {
+        while hull.len() >= lower && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0 {
+            hull.pop();
+        }
+        hull.push(p);
+    }
+    hull.pop();
+    hull
+}
+
+/// Drops the vertex cutting off the smallest triangle while more than
+/// `max` vertices remain or that triangle is under `min_area` px² (at least
+/// three vertices stay). On a convex polygon this only shrinks it.
+pub fn simplify_convex(poly: &[[f32; 2]], max: usize, min_area: f32) -> Vec<[f32; 2]> {
+    let mut p = poly.to_vec();
+    let tri = |a: [f32; 2], b: [f32; 2], c: [f32; 2]| -> f32 {
+        0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).abs()
+    };
+    while p.len() > 3 {
+        let n = p.len();
+        let (mut best, mut area) = (0usize, f32::INFINITY);
+        for i in 0..n {
+            let t = tri(p[(i + n - 1) % n], p[i], p[(i + 1) % n]);
+            if t < area {
+                area = t;
+                best = i;
+            }
+        }
+        if n <= max.max(3) && area >= min_area {
+            break;
+        }
+        p.remove(best);
+    }
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::polygon::signed_area;
+
+    #[test]
+    fn hull_bounds_the_pixels() {
+        // A plus sign of 5 pixels in a 3x3 grid: hull is the octagon
+        // through the pixel corners, area 7.
+        let sel = |x: usize, y: usize| x == 1 || y == 1;
+        let h = row_hull(3, 3, &sel);
+        let f: Vec<[f64; 2]> = h.iter().map(|p| [p[0] as f64, p[1] as f64]).collect();
+        assert!((signed_area(&f) - 7.0).abs() < 1e-9, "{h:?}");
+        assert_eq!(h.len(), 8);
+    }
+
+    #[test]
+    fn simplify_keeps_the_bound() {
+        let sq: Vec<[f32; 2]> = vec![[0.0, 0.0], [5.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]];
+        let s = simplify_convex(&sq, 16, 1.0);
+        assert_eq!(s.len(), 4, "collinear vertex dropped: {s:?}");
+        let oct = simplify_convex(&sq, 3, 0.0);
+        assert_eq!(oct.len(), 3);
+    }
+}

@@ -1,0 +1,444 @@
+//! Automatic key annotation: vehicles found, tracked, keyed and masked
+//! from the video alone (what a user would otherwise draw by hand).
+//!
+//! Two passes over the video at working size ([`planes`]: binned to at
+//! most 480 pixels across):
+//!
+//! 1. the per-pixel median background of luma and chroma (every frame
+//!    offered, at most [`BACKGROUND_FRAMES`] kept, evenly spread);
+//! 2. per frame: foreground minus cast shadow ([`foreground`]), cleaned
+//!    (3x3 closing and opening), grouped into objects (connected parts of
+//!    the foreground closed by 5x5, [`components`]), each object's box and
+//!    body polygon ([`body`]); tracking with merges and splits
+//!    ([`tracker`]); the occlusion map (static pixels) on the side.
+//!
+//! Then: frames whose body lies over static pixels are marked occluded;
+//! each track's longest clean stretch is kept or rejected with a reason
+//! ([`select`]); lanes and kinds, quotas ([`lanes`]); keys, windows and
+//! masks ([`keys`]). Windows include the cast shadow; masks do not.
+
+pub mod background;
+pub mod binary;
+pub mod body;
+pub mod compare;
+pub mod components;
+pub mod foreground;
+pub mod keys;
+pub mod lanes;
+pub mod picture;
+pub mod planes;
+pub mod select;
+pub mod tracker;
+
+use crate::analysis::mask::rasterize_soft;
+use crate::analysis::occlusion::{OcclusionBuilder, OcclusionParams};
+use crate::annotation::{Annotations, VehicleAnnotation};
+use crate::pipeline::Progress;
+use crate::video::{self, Frame, OpenOptions, VideoError};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use body::{BodyRule, BodyScratch};
+use components::Labeller;
+use foreground::{Background, ForegroundRule};
+use keys::KeyRule;
+use lanes::{Kind, Quota};
+use planes::WorkPlanes;
+use select::{Candidate, Rejected, SelectRule};
+use tracker::{Track, TrackRule, Tracker, OCCLUDED};
+
+/// Most frames the background median keeps.
+pub const BACKGROUND_FRAMES: usize = 128;
+
+/// Everything the detector can be told.
+#[derive(Clone, Debug)]
+pub struct DetectOptions {
+    /// Foreground thresholds.
+    pub foreground: ForegroundRule,
+    /// Body (shadow removal) rule.
+    pub body: BodyRule,
+    /// Tracking.
+    pub track: TrackRule,
+    /// Which tracks are kept.
+    pub select: SelectRule,
+    /// Keys.
+    pub keys: KeyRule,
+    /// How many vehicles.
+    pub quota: Quota,
+    /// Objects smaller than this many working pixels are ignored.
+    pub min_object_pixels: u32,
+    /// Static-pixel rule (the occluder test).
+    pub occlusion: OcclusionParams,
+    /// Most fraction of a body over static pixels.
+    pub max_occluded: f64,
+    /// Frame-rate override (only reported).
+    pub fps: Option<(u32, u32)>,
+    /// Write a picture of what the detector sees ([`picture`]) for frames
+    /// `from..=to` into this folder.
+    pub pictures: Option<(PathBuf, u32, u32)>,
+}
+
+impl Default for DetectOptions {
+    fn default() -> Self {
+        DetectOptions {
+            foreground: ForegroundRule::default(),
+            body: BodyRule::default(),
+            track: TrackRule::default(),
+            select: SelectRule::default(),
+            keys: KeyRule::default(),
+            quota: Quota::default(),
+            min_object_pixels: 24,
+            occlusion: OcclusionParams {
+                frac: 0.002,
+                ..OcclusionParams::default()
+            },
+            max_occluded: 0.01,
+            fps: None,
+            pictures: None,
+        }
+    }
+}
+
+/// Why detection failed. Every variant names its file.
+#[derive(Debug)]
+pub enum DetectError {
+    /// The video could not be read.
+    Video(VideoError),
+    /// The video has no frames.
+    EmptyVideo(PathBuf),
+}
+
+impl fmt::Display for DetectError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DetectError::Video(e) => write!(f, "{e}"),
+            DetectError::EmptyVideo(p) => write!(f, "{}: the video has no frames", p.display()),
+        }
+    }
+}
+
+impl std::error::Error for DetectError {}
+
+impl DetectError {
+    /// Whether it is the input's fault (exit status 2).
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            DetectError::Video(e) => e.is_bad_input(),
+            DetectError::EmptyVideo(_) => true,
+        }
+    }
+}
+
+impl From<VideoError> for DetectError {
+    fn from(e: VideoError) -> Self {
+        DetectError::Video(e)
+    }
+}
+
+/// One proposed vehicle.
+#[derive(Clone, Debug)]
+pub struct Proposal {
+    /// Its name in the annotations.
+    pub name: String,
+    /// Lane (1-based, left to right).
+    pub lane: usize,
+    /// Kind within its lane.
+    pub kind: Kind,
+    /// The stretch and its quality (working coordinates).
+    pub candidate: Candidate,
+    /// Track number.
+    pub track: u32,
+}
+
+impl Proposal {
+    /// The `# score` comment lines written before the vehicle.
+    pub fn comments(&self) -> Vec<String> {
+        let c = &self.candidate;
+        vec![format!(
+            "{}: score {:.2} (lane {}, {}; clean frames {}-{}, {} of the track's frames; trajectory fit error {:.1} %; mask stability {:.2})",
+            self.name,
+            c.score,
+            self.lane,
+            self.kind.name(),
+            c.first,
+            c.last,
+            format_args!("{:.0} %", 100.0 * c.clean),
+            100.0 * c.fit_error,
+            c.stability
+        )]
+    }
+}
+
+/// Stage times and sizes.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Timing {
+    /// Pass 1 (background), seconds.
+    pub background: f64,
+    /// Pass 2 (detection and tracking), seconds.
+    pub detect: f64,
+    /// Selection and keys, seconds.
+    pub select: f64,
+    /// Of pass 2, seconds spent waiting for decoded frames.
+    pub decode: f64,
+}
+
+/// The detector's result.
+#[derive(Clone, Debug)]
+pub struct Detection {
+    /// The proposed keys (frame pixels), best per lane first.
+    pub annotations: Annotations,
+    /// Per vehicle of `annotations`, same order.
+    pub proposals: Vec<Proposal>,
+    /// Kept tracks left out by the quotas.
+    pub unused: Vec<Proposal>,
+    /// Tracks not kept, and why.
+    pub rejected: Vec<Rejected>,
+    /// Tracks too short-lived to report one by one.
+    pub short_lived: usize,
+    /// All tracks (working coordinates).
+    pub tracks: Vec<Track>,
+    /// Frames, frame size, bin factor.
+    pub frames: usize,
+    /// Frame width.
+    pub width: usize,
+    /// Frame height.
+    pub height: usize,
+    /// Working pixels per frame pixel (the bin factor).
+    pub bin: usize,
+    /// Stage times.
+    pub timing: Timing,
+    /// Bytes of the largest buffers (median, occlusion, tracks).
+    pub state_bytes: usize,
+}
+
+/// Run the detector on `input`.
+pub fn detect(
+    input: &Path,
+    opts: &DetectOptions,
+    progress: &mut dyn Progress,
+) -> Result<Detection, DetectError> {
+    let open_opts = OpenOptions {
+        fps_override: opts.fps,
+        ..OpenOptions::default()
+    };
+    let t0 = Instant::now();
+    // Pass 1: background.
+    let mut src = video::open_with(input, &open_opts)?;
+    let info = src.info();
+    let bin = planes::bin_factor(info.width);
+    progress.start("background (median)", info.frames.map(|n| n as u64));
+    let mut frame = Frame::empty(&info);
+    let mut work = WorkPlanes::default();
+    let mut builder = background::BackgroundBuilder::new(BACKGROUND_FRAMES);
+    let mut frames = 0usize;
+    let mut median_bytes = 0usize;
+    let malformed = |e: String| DetectError::Video(VideoError::malformed(input, e));
+    while src.read_into(&mut frame)? {
+        if builder.wants_next() {
+            work.load(&frame, bin);
+            if !builder.push(&work) {
+                return Err(malformed(format!("frame {frames} changes size")));
+            }
+            median_bytes = builder.memory_bound(&work);
+        } else {
+            builder.push(&WorkPlanes {
+                w: work.w,
+                h: work.h,
+                cw: work.cw,
+                ch: work.ch,
+                ..WorkPlanes::default()
+            });
+        }
+        frames += 1;
+        progress.advance(1);
+    }
+    progress.finish();
+    drop(src);
+    let Some(bgp) = builder.finish() else {
+        return Err(DetectError::EmptyVideo(input.to_path_buf()));
+    };
+    let bg_planes = bgp.planes;
+    let (w, h) = (bg_planes.w, bg_planes.h);
+    let bg = Background::new(bg_planes, &bgp.spread, &opts.foreground);
+    let t1 = Instant::now();
+
+    // Pass 2: detect and track.
+    let mut src = video::open_with(input, &open_opts)?;
+    progress.start("vehicles (detect and track)", Some(frames as u64));
+    let mut occ = OcclusionBuilder::new(&bg.planes.y, w, h, opts.occlusion)
+        .map_err(|e| malformed(e.to_string()))?;
+    let mut tracker = Tracker::new(opts.track, w, h);
+    let mut fg = Vec::new();
+    let mut groups_mask = Vec::new();
+    let mut morph = binary::Scratch::default();
+    let mut labeller = Labeller::default();
+    let mut body_scratch = BodyScratch::default();
+    let mut f = 0u32;
+    let mut decode = 0.0f64;
+    loop {
+        let td = Instant::now();
+        let more = src.read_into(&mut frame)?;
+        decode += td.elapsed().as_secs_f64();
+        if !more {
+            break;
+        }
+        work.load(&frame, bin);
+        if work.w != w || work.h != h {
+            return Err(malformed(format!("frame {f} changes size")));
+        }
+        occ.push(&work.y).map_err(|e| malformed(e.to_string()))?;
+        let noise = foreground::frame_noise(&work, &bg.planes);
+        foreground::foreground(&work, &bg, &noise, &opts.foreground, &mut fg);
+        binary::close(&mut fg, w, h, 1, &mut morph);
+        binary::open(&mut fg, w, h, 1, &mut morph);
+        groups_mask.clear();
+        groups_mask.extend_from_slice(&fg);
+        binary::close(&mut groups_mask, w, h, 2, &mut morph);
+        let comps = labeller.label(&groups_mask, w, h);
+        let objects = comps
+            .iter()
+            .filter(|c| c.pixels >= opts.min_object_pixels)
+            .map(|c| {
+                body::object(
+                    &work,
+                    &bg,
+                    &noise,
+                    &fg,
+                    &labeller,
+                    c,
+                    &opts.body,
+                    &mut body_scratch,
+                )
+            })
+            .filter(|o| o.pixels >= opts.min_object_pixels)
+            .collect();
+        tracker.push(f, objects);
+        if let Some((dir, from, to)) = &opts.pictures {
+            if (*from..=*to).contains(&f) {
+                let dets: Vec<(u32, &tracker::Det)> = tracker.latest().filter(|d| d.1.frame == f).collect();
+                std::fs::create_dir_all(dir).map_err(|e| VideoError::io(dir, e))?;
+                picture::write(&dir.join(format!("{f:06}.png")), &work, &bg, &noise, &opts.body.shadow, &fg, &dets)?;
+            }
+        }
+        f += 1;
+        progress.advance(1);
+    }
+    progress.finish();
+    drop(src);
+    let occ_bytes = 4 * w * h + opts.occlusion.calib_frames * w * h;
+    let statics = occ.finish();
+    let mut tracks = tracker.finish();
+    mark_occluded(&mut tracks, &statics, w, h, opts.max_occluded);
+    let t2 = Instant::now();
+
+    // Selection, lanes, quotas, keys.
+    let (cands, rejected, short_lived) = select::select(&tracks, &opts.select);
+    let lane_kind = lanes::lanes(&cands);
+    let chosen = lanes::choose(&cands, &lane_kind, &opts.quota);
+    let mut counters: std::collections::HashMap<(usize, Kind), usize> = Default::default();
+    let mut proposals = Vec::new();
+    let mut order: Vec<usize> = chosen.clone();
+    order.sort_by_key(|&i| (lane_kind[i].0, cands[i].first));
+    for &i in &order {
+        let (lane, kind) = lane_kind[i];
+        let n = counters.entry((lane, kind)).or_insert(0);
+        *n += 1;
+        proposals.push(Proposal {
+            name: format!("lane{lane}-{}{}", kind.name(), n),
+            lane,
+            kind,
+            candidate: cands[i].clone(),
+            track: tracks[cands[i].track].id,
+        });
+    }
+    let unused = (0..cands.len())
+        .filter(|i| !chosen.contains(i))
+        .map(|i| Proposal {
+            name: String::new(),
+            lane: lane_kind[i].0,
+            kind: lane_kind[i].1,
+            candidate: cands[i].clone(),
+            track: tracks[cands[i].track].id,
+        })
+        .collect();
+    let vehicles: Vec<VehicleAnnotation> = proposals
+        .iter()
+        .map(|p| VehicleAnnotation {
+            name: p.name.clone(),
+            keys: keys::keys(&p.candidate, &tracks[p.candidate.track], bin, &opts.keys),
+        })
+        .collect();
+    let annotations = Annotations { vehicles };
+    let track_bytes: usize = tracks
+        .iter()
+        .map(|t| {
+            t.dets
+                .iter()
+                .map(|d| std::mem::size_of_val(d) + 8 * d.object.body.len())
+                .sum::<usize>()
+        })
+        .sum();
+    let t3 = Instant::now();
+    Ok(Detection {
+        annotations,
+        proposals,
+        unused,
+        rejected,
+        short_lived,
+        tracks,
+        frames,
+        width: info.width,
+        height: info.height,
+        bin,
+        timing: Timing {
+            background: (t1 - t0).as_secs_f64(),
+            detect: (t2 - t1).as_secs_f64(),
+            select: (t3 - t2).as_secs_f64(),
+            decode,
+        },
+        state_bytes: median_bytes + occ_bytes + track_bytes,
+    })
+}
+
+/// Marks the frames whose body polygon lies over static pixels (more than
+/// `max` of its area).
+fn mark_occluded(tracks: &mut [Track], statics: &[bool], w: usize, h: usize, max: f64) {
+    for t in tracks.iter_mut() {
+        for d in t.dets.iter_mut() {
+            if d.object.body.len() < 3 {
+                continue;
+            }
+            let b = d.object.bbox;
+            let (x0, y0) = (b[0].floor().max(0.0) as usize, b[1].floor().max(0.0) as usize);
+            let (x1, y1) = (
+                (b[2].ceil() as usize).min(w),
+                (b[3].ceil() as usize).min(h),
+            );
+            if x1 <= x0 || y1 <= y0 {
+                continue;
+            }
+            let (bw, bh) = (x1 - x0, y1 - y0);
+            let poly: Vec<[f64; 2]> = d
+                .object
+                .body
+                .iter()
+                .map(|p| [f64::from(p[0]) - x0 as f64, f64::from(p[1]) - y0 as f64])
+                .collect();
+            let cover = rasterize_soft(&poly, bw, bh);
+            let (mut hidden, mut area) = (0f64, 0f64);
+            for y in 0..bh {
+                for x in 0..bw {
+                    let c = f64::from(cover[y * bw + x]);
+                    area += c;
+                    if statics[(y0 + y) * w + x0 + x] {
+                        hidden += c;
+                    }
+                }
+            }
+            if area > 0.0 && hidden > max * area {
+                d.flags |= OCCLUDED;
+            }
+        }
+    }
+}
