@@ -2,7 +2,7 @@
 //! alone, written as the annotation TOML (and LabelMe JSON for review).
 
 use super::progress::Bars;
-use crate::analysis::detect::compare::{compare, Comparison};
+use crate::analysis::detect::compare::{compare, direct_mask_iou, Comparison};
 use crate::analysis::detect::keys::to_toml_with_comments;
 use crate::analysis::detect::lanes::Quota;
 use crate::analysis::detect::{detect, DetectError, DetectOptions, Detection};
@@ -51,6 +51,9 @@ pub struct AnnotateArgs {
     /// Pictures of what the detector sees, `DIR:FROM:TO` (frames FROM..=TO).
     #[arg(long, hide = true)]
     pub pictures: Option<String>,
+    /// Detector parameters for tuning, `name=value,...` (see `DetectOptions::set`).
+    #[arg(long, hide = true, value_delimiter = ',')]
+    pub set: Vec<String>,
 }
 
 fn detect_error(e: DetectError) -> CliError {
@@ -122,6 +125,15 @@ fn header(input: &Path, d: &Detection) -> Vec<String> {
 /// Run `annotate`.
 pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
     let mut opts = options(args.min_frames, args.max_vehicles, args.per_lane, &args.fps)?;
+    for kv in &args.set {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| CliError::usage(format!("--set {kv}: expected name=value")))?;
+        let v: f64 = v
+            .parse()
+            .map_err(|_| CliError::usage(format!("--set {kv}: not a number")))?;
+        opts.set(k, v).map_err(CliError::usage)?;
+    }
     if let Some(p) = &args.pictures {
         let mut it = p.rsplitn(3, ':');
         let (to, from, dir) = (it.next(), it.next(), it.next());
@@ -192,6 +204,14 @@ pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
     );
     if let (Some(hand), Some(path)) = (&hand, &args.score_against) {
         print_comparison(path, &compare(&d.annotations, hand), hand.vehicles.len());
+        let direct = direct_mask_iou(&d.tracks, d.bin, hand);
+        let all: Vec<f64> = direct.iter().flatten().flatten().copied().collect();
+        crate::say!(
+            "detector bodies at the hand keys (no key interpolation): mean mask IoU {:.3} over {} keys: {}",
+            all.iter().sum::<f64>() / all.len().max(1) as f64,
+            all.len(),
+            all.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>().join(" ")
+        );
     }
     Ok(())
 }

@@ -14,15 +14,21 @@ use std::path::PathBuf;
 /// Arguments of `inspect`.
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Example:\n  lanesprite inspect --scene scene.lspk --output inspect/\n\nWrites background.png, occlusion.png (when stored), paths.png, and per vehicle\nNAME-sprite.png (mean | mask | shadow map) and NAME-levels.png (K = 0, 1, 2, 5, 10, 20, all)."
+    after_help = "Examples:\n  lanesprite inspect --scene scene.lspk --output inspect/\n  lanesprite inspect --keys keys.toml -i clip.avi          (check sheet into keys-check/)\n\nWith --scene: writes background.png, occlusion.png (when stored), paths.png, and per vehicle\nNAME-sprite.png (mean | mask | shadow map) and NAME-levels.png (K = 0, 1, 2, 5, 10, 20, all).\nWith --keys: per vehicle NAME-keys.png, every key's window (yellow) and mask (green) on its\nreal frame, enlarged."
 )]
 pub struct InspectArgs {
     /// Scene pack to inspect.
+    #[arg(long, short, required_unless_present = "keys")]
+    pub scene: Option<PathBuf>,
+    /// Annotations (TOML or LabelMe) to draw on their frames: a check sheet per vehicle.
+    #[arg(long, short, requires = "input")]
+    pub keys: Option<PathBuf>,
+    /// The video the keys annotate (with --keys).
     #[arg(long, short)]
-    pub scene: PathBuf,
-    /// Folder for the pictures (created if missing).
+    pub input: Option<PathBuf>,
+    /// Folder for the pictures (created if missing; with --keys, default KEYS-check/).
     #[arg(long, short)]
-    pub output: PathBuf,
+    pub output: Option<PathBuf>,
     /// Also render these frames of the replay (every vehicle at its own
     /// times), e.g. `--replay 100,250`, as replay-NNNNNN.png.
     #[arg(long, value_delimiter = ',')]
@@ -31,12 +37,32 @@ pub struct InspectArgs {
 
 /// Run `inspect`.
 pub fn run(args: InspectArgs) -> Result<(), CliError> {
-    let bytes = crate::limits::read_pack_file(&args.scene)
-        .map_err(|e| CliError::bad_input(&args.scene, e))?;
-    let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(&args.scene, e))?;
-    std::fs::create_dir_all(&args.output)
-        .map_err(|e| CliError::failure(format!("{}: {e}", args.output.display())))?;
-    let out = |name: &str| args.output.join(name);
+    if let (Some(keys), Some(input)) = (&args.keys, &args.input) {
+        let ann = crate::annotation::load(keys).map_err(|e| CliError::usage(e.to_string()))?;
+        let dir = args.output.clone().unwrap_or_else(|| {
+            let stem = keys.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            keys.with_file_name(format!("{stem}-check"))
+        });
+        let written = super::check_sheet::write_sheets(input, &Default::default(), &ann, &dir)?;
+        crate::say!("{}: check sheets in {}:", keys.display(), dir.display());
+        for p in &written {
+            crate::say!("  {}", p.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
+        }
+        if args.scene.is_none() {
+            return Ok(());
+        }
+    }
+    let Some(scene) = &args.scene else {
+        return Err(CliError::usage("inspect: give --scene or --keys"));
+    };
+    let Some(output) = &args.output else {
+        return Err(CliError::usage("inspect --scene: give --output DIR"));
+    };
+    let bytes = crate::limits::read_pack_file(scene).map_err(|e| CliError::bad_input(scene, e))?;
+    let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(scene, e))?;
+    std::fs::create_dir_all(output)
+        .map_err(|e| CliError::failure(format!("{}: {e}", output.display())))?;
+    let out = |name: &str| output.join(name);
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let bg = Frame {
         layout,
@@ -140,18 +166,15 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
             written.push(name);
         }
     }
-    crate::say!(
-        "{}: wrote into {}:",
-        args.scene.display(),
-        args.output.display()
-    );
+    crate::say!("{}: wrote into {}:", scene.display(), output.display());
     for wr in written {
         crate::say!("  {wr}");
     }
     Ok(())
 }
 
-fn sanitize(s: &str) -> String {
+/// A name made safe for a file name.
+pub fn sanitize(s: &str) -> String {
     s.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' || c == '_' {

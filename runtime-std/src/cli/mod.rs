@@ -21,6 +21,7 @@ macro_rules! say {
 pub mod analyze;
 pub mod annotate;
 pub mod bench;
+pub mod check_sheet;
 pub mod demo;
 pub mod eval;
 pub mod inspect;

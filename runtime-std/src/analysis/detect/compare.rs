@@ -154,6 +154,48 @@ pub fn polygon_iou(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     }
 }
 
+/// The detector's own body at each hand key (no keys, no interpolation):
+/// per hand key, the IoU of the hand mask with the body of the tracked
+/// object whose box best overlaps the hand window at that frame (`None`
+/// without a hand mask or an overlapping object). A diagnosis of the pixel
+/// rule apart from key placement.
+pub fn direct_mask_iou(
+    tracks: &[super::tracker::Track],
+    bin: usize,
+    hand: &Annotations,
+) -> Vec<Vec<Option<f64>>> {
+    let s = bin as f64;
+    hand.vehicles
+        .iter()
+        .map(|v| {
+            v.keys
+                .iter()
+                .map(|k| {
+                    let hm = k.mask.as_ref()?;
+                    let det = tracks
+                        .iter()
+                        .filter_map(|t| t.dets.iter().find(|d| d.frame == k.frame))
+                        .filter(|d| d.object.body.len() >= 3)
+                        .map(|d| {
+                            let b = d.object.bbox.map(|c| f64::from(c) * s);
+                            (box_iou(b, k.window), d)
+                        })
+                        .filter(|(i, _)| *i > 0.3)
+                        .max_by(|a, b| a.0.total_cmp(&b.0))?;
+                    let body: Vec<[f64; 2]> = det
+                        .1
+                        .object
+                        .body
+                        .iter()
+                        .map(|p| [f64::from(p[0]) * s, f64::from(p[1]) * s])
+                        .collect();
+                    Some(polygon_iou(&body, hm))
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// Compare proposals with hand annotations.
 pub fn compare(auto: &Annotations, hand: &Annotations) -> Comparison {
     let models: Vec<(String, Option<Model>)> = auto

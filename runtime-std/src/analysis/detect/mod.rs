@@ -100,6 +100,67 @@ impl Default for DetectOptions {
     }
 }
 
+impl DetectOptions {
+    /// Sets one numeric parameter by name (`shadow.r_max`, `fg.k_pixel`,
+    /// ...; [`DetectOptions::PARAMETERS`] lists them), for tuning runs.
+    pub fn set(&mut self, key: &str, value: f64) -> Result<(), String> {
+        let u = |v: f64| v.max(0.0).round() as usize;
+        match key {
+            "fg.t_min" => self.foreground.t_min = value,
+            "fg.k" => self.foreground.k = value,
+            "fg.k_pixel" => self.foreground.k_pixel = value,
+            "fg.tc_min" => self.foreground.tc_min = value,
+            "fg.k_chroma" => self.foreground.k_chroma = value,
+            "shadow.r_min" => self.body.shadow.r_min = value,
+            "shadow.r_max" => self.body.shadow.r_max = value,
+            "shadow.chroma_min" => self.body.shadow.chroma_min = value,
+            "shadow.k_chroma" => self.body.shadow.k_chroma = value,
+            "shadow.grad_slack" => self.body.shadow.grad_slack = value,
+            "body.open" => self.body.open = u(value),
+            "body.close" => self.body.close = u(value),
+            "body.max_vertices" => self.body.max_vertices = u(value),
+            "keys.fuse" => self.keys.fuse = u(value) as u32,
+            "keys.max_keys" => self.keys.max_keys = u(value),
+            "keys.frames_per_key" => self.keys.frames_per_key = u(value),
+            "keys.max_vertices" => self.keys.max_vertices = u(value),
+            "select.max_fit_error" => self.select.max_fit_error = value,
+            "select.min_size" => self.select.min_size = value as f32,
+            "min_object_pixels" => self.min_object_pixels = u(value) as u32,
+            _ => {
+                return Err(format!(
+                    "unknown parameter {key} (known: {})",
+                    Self::PARAMETERS.join(", ")
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    /// The names [`DetectOptions::set`] knows.
+    pub const PARAMETERS: &'static [&'static str] = &[
+        "fg.t_min",
+        "fg.k",
+        "fg.k_pixel",
+        "fg.tc_min",
+        "fg.k_chroma",
+        "shadow.r_min",
+        "shadow.r_max",
+        "shadow.chroma_min",
+        "shadow.k_chroma",
+        "shadow.grad_slack",
+        "body.open",
+        "body.close",
+        "body.max_vertices",
+        "keys.fuse",
+        "keys.max_keys",
+        "keys.frames_per_key",
+        "keys.max_vertices",
+        "select.max_fit_error",
+        "select.min_size",
+        "min_object_pixels",
+    ];
+}
+
 /// Why detection failed. Every variant names its file.
 #[derive(Debug)]
 pub enum DetectError {
