@@ -169,11 +169,11 @@ impl OcclusionBuilder {
     }
 
     fn count(&mut self, frame: &[u8], t: f64) {
+        // An integer difference exceeds t exactly when it exceeds floor(t).
+        let ti = t.floor().clamp(-1.0, 255.0) as i16;
         for ((c, &f), &b) in self.counts.iter_mut().zip(frame).zip(&self.bg) {
-            let d = (i16::from(f) - i16::from(b)).unsigned_abs();
-            if f64::from(d) > t {
-                *c = c.saturating_add(1);
-            }
+            let d = (i16::from(f) - i16::from(b)).abs();
+            *c = c.saturating_add(u32::from(d > ti));
         }
     }
 }

@@ -39,19 +39,26 @@ fn filter(m: &mut [u8], w: usize, h: usize, r: usize, s: &mut Scratch, min: bool
         return;
     }
     s.tmp.resize(w * h, 0);
-    // Rows.
+    // Rows: combine the row with itself shifted by -r..=r (each shift a
+    // whole-slice operation, which vectorises); out-of-row pixels ignored.
     for y in 0..h {
         let src = &m[y * w..(y + 1) * w];
         let dst = &mut s.tmp[y * w..(y + 1) * w];
-        for x in 0..w {
-            let lo = x.saturating_sub(r);
-            let hi = (x + r + 1).min(w);
-            let win = &src[lo..hi];
-            dst[x] = if min {
-                win.iter().fold(1, |a, &b| a & b)
+        dst.copy_from_slice(src);
+        for k in 1..=r.min(w - 1) {
+            // dst[x] op= src[x + k] for x < w - k; dst[x] op= src[x - k] for x >= k.
+            let (head, tail) = (&mut dst[..w - k], &src[k..]);
+            if min {
+                head.iter_mut().zip(tail).for_each(|(d, &v)| *d &= v);
             } else {
-                win.iter().fold(0, |a, &b| a | b)
-            };
+                head.iter_mut().zip(tail).for_each(|(d, &v)| *d |= v);
+            }
+            let (head, tail) = (&mut dst[k..], &src[..w - k]);
+            if min {
+                head.iter_mut().zip(tail).for_each(|(d, &v)| *d &= v);
+            } else {
+                head.iter_mut().zip(tail).for_each(|(d, &v)| *d |= v);
+            }
         }
     }
     // Columns: combine whole rows at once (vectorises).

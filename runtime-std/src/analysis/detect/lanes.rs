@@ -3,9 +3,11 @@
 //! per lane and per kind, not every car in the clip).
 //!
 //! Two tracks share a lane when they move the same way and the bottom
-//! centre of one's window runs along the other's path: the median distance
-//! from one's path points to the other's path, where the two overlap, is
-//! under [`SAME_LANE`] of the vehicle's window width (single linkage).
+//! centre of each one's window runs along the other's path: the median
+//! distance from one's path points to the other's path, where the two
+//! overlap, is at most [`SAME_LANE`] of the vehicle's window width, both
+//! ways (where both are defined); lanes are the groups this links (single
+//! linkage).
 //! Lanes are numbered left to right by the mean x of their paths. A
 //! vehicle is *large* when its window, at the lane's middle row, is more
 //! than [`LARGE`] times the lane's median width.
@@ -13,7 +15,7 @@
 use super::select::Candidate;
 
 /// Most distance between paths of one lane, in window widths.
-pub const SAME_LANE: f64 = 0.5;
+pub const SAME_LANE: f64 = 0.3;
 /// Least width ratio of a large vehicle.
 pub const LARGE: f64 = 1.3;
 
@@ -121,8 +123,8 @@ pub fn lanes(cands: &[Candidate]) -> Vec<(usize, Kind)> {
                 one_sided(&paths[i], &paths[j]),
                 one_sided(&paths[j], &paths[i]),
             ];
-            let close = d.iter().flatten().fold(f64::INFINITY, |a, &b| a.min(b));
-            if close <= SAME_LANE {
+            let far = d.iter().flatten().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+            if far.is_finite() && far <= SAME_LANE {
                 let (a, b) = (find(&mut parent, i), find(&mut parent, j));
                 parent[a.max(b)] = a.min(b);
             }

@@ -105,6 +105,12 @@ fn bin_clamped(
 ) {
     let (pw, ph) = f.plane_size(1);
     out.resize(w * h, 0);
+    if s == 1 && w <= pw && h <= ph {
+        for y in 0..h {
+            out[y * w..(y + 1) * w].copy_from_slice(&src[y * stride..y * stride + w]);
+        }
+        return;
+    }
     for y in 0..h {
         for x in 0..w {
             let mut sum = 0u32;
