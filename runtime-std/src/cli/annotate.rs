@@ -51,6 +51,9 @@ pub struct AnnotateArgs {
     /// Pictures of what the detector sees, `DIR:FROM:TO` (frames FROM..=TO).
     #[arg(long, hide = true)]
     pub pictures: Option<String>,
+    /// With --score-against: also write the proposals at the hand keys' frames (hand names) here.
+    #[arg(long, hide = true, requires = "score_against")]
+    pub write_matched: Option<PathBuf>,
     /// Detector parameters for tuning, `name=value,...` (see `DetectOptions::set`).
     #[arg(long, hide = true, value_delimiter = ',')]
     pub set: Vec<String>,
@@ -203,7 +206,24 @@ pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
             .unwrap_or_else(|| "unknown".into())
     );
     if let (Some(hand), Some(path)) = (&hand, &args.score_against) {
-        print_comparison(path, &compare(&d.annotations, hand), hand.vehicles.len());
+        let cmp = compare(&d.annotations, hand);
+        print_comparison(path, &cmp, hand.vehicles.len());
+        if let Some(out) = &args.write_matched {
+            let matched = annotation::Annotations {
+                vehicles: cmp
+                    .matches
+                    .iter()
+                    .filter(|m| !m.proposed.is_empty())
+                    .map(|m| annotation::VehicleAnnotation {
+                        name: m.hand.clone(),
+                        keys: m.proposed.clone(),
+                    })
+                    .collect(),
+            };
+            atomic_write(out, |w: &mut dyn Write| {
+                w.write_all(matched.to_toml_string().as_bytes())
+            })?;
+        }
         let direct = direct_mask_iou(&d.tracks, d.bin, hand);
         let all: Vec<f64> = direct.iter().flatten().flatten().copied().collect();
         crate::say!(

@@ -114,8 +114,8 @@ fn line(img: &mut Frame, a: [f64; 2], b: [f64; 2], c: [u8; 3]) {
 }
 
 /// One key's tile: the crop around its window, enlarged, with window and
-/// mask drawn.
-fn tile(frame: &Frame, key: &Key) -> Frame {
+/// mask drawn (and `other`'s in magenta).
+fn tile(frame: &Frame, key: &Key, other: Option<&Key>) -> Frame {
     let rgb = convert(frame, Layout::Rgb);
     let w = key.window;
     let side = (w[2] - w[0]).max(w[3] - w[1]).max(4.0);
@@ -167,10 +167,22 @@ fn tile(frame: &Frame, key: &Key) -> Frame {
     for i in 0..n {
         line(&mut out, poly[i], poly[(i + 1) % n], MASK);
     }
-    let (a, b) = (to_tile([w[0], w[1]]), to_tile([w[2], w[3]]));
-    let corners = [a, [b[0] - 1.0, a[1]], [b[0] - 1.0, b[1] - 1.0], [a[0], b[1] - 1.0]];
-    for i in 0..4 {
-        line(&mut out, corners[i], corners[(i + 1) % 4], WINDOW);
+    let rect = |out: &mut Frame, w: [f64; 4], c: [u8; 3]| {
+        let (a, b) = (to_tile([w[0], w[1]]), to_tile([w[2], w[3]]));
+        let corners = [a, [b[0] - 1.0, a[1]], [b[0] - 1.0, b[1] - 1.0], [a[0], b[1] - 1.0]];
+        for i in 0..4 {
+            line(out, corners[i], corners[(i + 1) % 4], c);
+        }
+    };
+    rect(&mut out, w, WINDOW);
+    if let Some(o) = other {
+        rect(&mut out, o.window, [255, 60, 255]);
+        if let Some(m) = &o.mask {
+            let p: Vec<[f64; 2]> = m.iter().map(|&q| to_tile(q)).collect();
+            for i in 0..p.len() {
+                line(&mut out, p[i], p[(i + 1) % p.len()], [255, 60, 255]);
+            }
+        }
     }
     text(&mut out, 3, 2, &format!("frame {}", key.frame), [230, 230, 230]);
     out
@@ -203,6 +215,7 @@ pub fn write_sheets(
     input: &Path,
     options: &OpenOptions,
     ann: &Annotations,
+    against: Option<&Annotations>,
     dir: &Path,
 ) -> Result<Vec<PathBuf>, CliError> {
     std::fs::create_dir_all(dir).map_err(|e| CliError::failure(format!("{}: {e}", dir.display())))?;
@@ -216,7 +229,10 @@ pub fn write_sheets(
         for (vi, v) in ann.vehicles.iter().enumerate() {
             for (ki, k) in v.keys.iter().enumerate() {
                 if k.frame == f {
-                    tiles.insert((vi, ki), tile(frame, k));
+                    let other = against
+                        .and_then(|a| a.vehicle(&v.name))
+                        .and_then(|o| o.keys.iter().find(|ok| ok.frame == f));
+                    tiles.insert((vi, ki), tile(frame, k, other));
                 }
             }
         }

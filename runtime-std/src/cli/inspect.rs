@@ -23,6 +23,9 @@ pub struct InspectArgs {
     /// Annotations (TOML or LabelMe) to draw on their frames: a check sheet per vehicle.
     #[arg(long, short, requires = "input")]
     pub keys: Option<PathBuf>,
+    /// With --keys: draw these annotations too (magenta), where a vehicle of the same name has a key at the same frame.
+    #[arg(long, hide = true, requires = "keys")]
+    pub against: Option<PathBuf>,
     /// The video the keys annotate (with --keys).
     #[arg(long, short)]
     pub input: Option<PathBuf>,
@@ -43,7 +46,11 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
             let stem = keys.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
             keys.with_file_name(format!("{stem}-check"))
         });
-        let written = super::check_sheet::write_sheets(input, &Default::default(), &ann, &dir)?;
+        let against = match &args.against {
+            Some(p) => Some(crate::annotation::load(p).map_err(|e| CliError::usage(e.to_string()))?),
+            None => None,
+        };
+        let written = super::check_sheet::write_sheets(input, &Default::default(), &ann, against.as_ref(), &dir)?;
         crate::say!("{}: check sheets in {}:", keys.display(), dir.display());
         for p in &written {
             crate::say!("  {}", p.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());

@@ -12,7 +12,7 @@
 use crate::analysis::mask::rasterize_soft;
 use crate::analysis::polygon::{correspond, denormalize, interpolate, normalize};
 use crate::analysis::trajectory_fit::{fit_joint, Key as FitKey, TrajectoryFit};
-use crate::annotation::{Annotations, VehicleAnnotation};
+use crate::annotation::{Annotations, Key, VehicleAnnotation};
 
 /// Least window IoU, at every hand key, for a hand vehicle to be found.
 pub const FOUND_IOU: f64 = 0.7;
@@ -26,6 +26,8 @@ pub struct Match {
     pub auto: Option<String>,
     /// Per hand key: frame, window IoU, mask IoU (when both have masks).
     pub keys: Vec<(u32, f64, Option<f64>)>,
+    /// The proposed vehicle's window and mask at the hand keys' frames.
+    pub proposed: Vec<Key>,
 }
 
 impl Match {
@@ -205,10 +207,12 @@ pub fn compare(auto: &Annotations, hand: &Annotations) -> Comparison {
         .collect();
     let mut matches = Vec::new();
     for hv in &hand.vehicles {
-        let mut best: Option<(f64, &str, Vec<(u32, f64, Option<f64>)>)> = None;
+        type Best<'a> = (f64, &'a str, Vec<(u32, f64, Option<f64>)>, Vec<Key>);
+        let mut best: Option<Best<'_>> = None;
         for (name, m) in &models {
             let Some(m) = m else { continue };
             let mut keys = Vec::new();
+            let mut proposed = Vec::new();
             for k in &hv.keys {
                 let t = f64::from(k.frame);
                 let Some(win) = m.fit.window(t) else {
@@ -216,30 +220,35 @@ pub fn compare(auto: &Annotations, hand: &Annotations) -> Comparison {
                     continue;
                 };
                 let wi = box_iou(win, k.window);
-                let mi = match (&k.mask, m.masks.is_empty()) {
-                    (Some(hm), false) => {
-                        let am = denormalize(&interpolate(&m.masks, t), win);
-                        Some(polygon_iou(&am, hm))
-                    }
+                let am = (!m.masks.is_empty()).then(|| denormalize(&interpolate(&m.masks, t), win));
+                let mi = match (&k.mask, &am) {
+                    (Some(hm), Some(am)) => Some(polygon_iou(am, hm)),
                     _ => None,
                 };
                 keys.push((k.frame, wi, mi));
+                proposed.push(Key {
+                    frame: k.frame,
+                    window: win,
+                    mask: am,
+                });
             }
             let least = keys.iter().map(|k| k.1).fold(f64::INFINITY, f64::min);
             if least > 0.0 && best.as_ref().is_none_or(|b| least > b.0) {
-                best = Some((least, name, keys));
+                best = Some((least, name, keys, proposed));
             }
         }
         matches.push(match best {
-            Some((_, name, keys)) => Match {
+            Some((_, name, keys, proposed)) => Match {
                 hand: hv.name.clone(),
                 auto: Some(name.to_string()),
                 keys,
+                proposed,
             },
             None => Match {
                 hand: hv.name.clone(),
                 auto: None,
                 keys: hv.keys.iter().map(|k| (k.frame, 0.0, None)).collect(),
+                proposed: Vec::new(),
             },
         });
     }
@@ -252,7 +261,6 @@ pub fn compare(auto: &Annotations, hand: &Annotations) -> Comparison {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::annotation::Key;
 
     fn veh(name: &str, dx: f64) -> VehicleAnnotation {
         VehicleAnnotation {
