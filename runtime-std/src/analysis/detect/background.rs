@@ -176,12 +176,12 @@ mod tests {
     #[test]
     fn median_and_spread() {
         let mut b = BackgroundBuilder::new(1000);
-        // Pixel 0 alternates 90/110 (spread 1.4826 * 10), pixel 1 is still.
-        for i in 0..101 {
-            b.push(&plane(if i % 2 == 0 { 90 } else { 110 }));
+        // Pixel 0 cycles 90/100/110 (median 100, MAD 10), pixel 1 is still.
+        for i in 0..99 {
+            b.push(&plane(90 + 10 * (i % 3) as u8));
         }
         let bg = b.finish().unwrap();
-        assert_eq!(bg.planes.y, vec![90, 100]);
+        assert_eq!(bg.planes.y, vec![100, 100]);
         assert!((bg.spread[0] - 14.826).abs() < 1e-3);
         assert_eq!(bg.spread[1], 0.0);
     }

@@ -174,6 +174,53 @@ pub fn convex_hull(pts: &mut [[i32; 2]]) -> Vec<[i32; 2]> {
     hull
 }
 
+/// The convex polygon `poly` (positive shoelace area) with every edge moved
+/// inwards by `d` pixels; `poly` itself when that would collapse it.
+pub fn shrink_convex(poly: &[[f32; 2]], d: f32) -> Vec<[f32; 2]> {
+    let n = poly.len();
+    if n < 3 || d <= 0.0 {
+        return poly.to_vec();
+    }
+    // Offset line of edge i: point and direction.
+    let lines: Vec<([f32; 2], [f32; 2])> = (0..n)
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            let dir = [b[0] - a[0], b[1] - a[1]];
+            let len = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-6);
+            let nrm = [-dir[1] / len, dir[0] / len];
+            ([a[0] + nrm[0] * d, a[1] + nrm[1] * d], dir)
+        })
+        .collect();
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let (p, u) = lines[(i + n - 1) % n];
+        let (q, v) = lines[i];
+        let den = u[0] * v[1] - u[1] * v[0];
+        if den.abs() < 1e-9 {
+            out.push(q);
+            continue;
+        }
+        let t = ((q[0] - p[0]) * v[1] - (q[1] - p[1]) * v[0]) / den;
+        out.push([p[0] + u[0] * t, p[1] + u[1] * t]);
+    }
+    let area = |p: &[[f32; 2]]| -> f32 {
+        (0..p.len())
+            .map(|i| {
+                let (a, b) = (p[i], p[(i + 1) % p.len()]);
+                a[0] * b[1] - b[0] * a[1]
+            })
+            .sum::<f32>()
+            * 0.5
+    };
+    // Collapsed or turned inside out: keep the original.
+    let a0 = area(poly);
+    let a1 = area(&out);
+    if a1 <= 0.25 * a0 || out.iter().flatten().any(|v| !v.is_finite()) {
+        return poly.to_vec();
+    }
+    out
+}
+
 /// Drops the vertex cutting off the smallest triangle while more than
 /// `max` vertices remain or that triangle is under `min_area` px² (at least
 /// three vertices stay). On a convex polygon this only shrinks it.
@@ -214,6 +261,18 @@ mod tests {
         let f: Vec<[f64; 2]> = h.iter().map(|p| [p[0] as f64, p[1] as f64]).collect();
         assert!((signed_area(&f) - 7.0).abs() < 1e-9, "{h:?}");
         assert_eq!(h.len(), 8);
+    }
+
+    #[test]
+    fn shrink_moves_edges_in() {
+        let sq: Vec<[f32; 2]> = vec![[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]];
+        let s = shrink_convex(&sq, 1.0);
+        let want = [[1.0, 1.0], [9.0, 1.0], [9.0, 9.0], [1.0, 9.0]];
+        for (a, b) in s.iter().zip(want) {
+            assert!((a[0] - b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-5, "{s:?}");
+        }
+        // Too much: unchanged.
+        assert_eq!(shrink_convex(&sq, 6.0), sq);
     }
 
     #[test]

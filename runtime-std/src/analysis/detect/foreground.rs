@@ -15,8 +15,9 @@
 //! - *of the road's chromaticity*: both chroma differences at most
 //!   `max(chroma_min, k_chroma * sigma_c)`;
 //! - *of the road's texture*: its gradient magnitude at most `r` times the
-//!   background's plus `grad_slack * sigma` (a shadow scales the road's
-//!   texture; a vehicle brings edges of its own).
+//!   background's plus `grad_slack * sigma_g` (a shadow scales the road's
+//!   texture; a vehicle brings edges of its own), `sigma_g` the frame's
+//!   texture noise (spread of the gradient difference to the background).
 //!
 //! What is left of an object once its shadow is taken off is its body
 //! (see `body.rs`).
@@ -61,8 +62,12 @@ pub struct ShadowRule {
     pub chroma_min: f64,
     /// Chroma tolerance in chroma noise sigmas.
     pub k_chroma: f64,
-    /// Texture tolerance in luma noise sigmas.
+    /// Texture tolerance in texture noise sigmas.
     pub grad_slack: f64,
+    /// When positive, the tolerance falls linearly to zero as the ratio
+    /// rises to this (deep shadow keeps noise; light shadow must keep the
+    /// road's texture exactly).
+    pub grad_knee: f64,
 }
 
 impl Default for ShadowRule {
@@ -72,7 +77,8 @@ impl Default for ShadowRule {
             r_max: 0.92,
             chroma_min: 4.0,
             k_chroma: 3.0,
-            grad_slack: 3.0,
+            grad_slack: 8.0,
+            grad_knee: 0.45,
         }
     }
 }
@@ -141,6 +147,9 @@ pub struct FrameNoise {
     pub sigma: f64,
     /// Chroma noise sigma (at least 0.5; 0 without chroma).
     pub sigma_c: f64,
+    /// Texture noise: `1.4826 *` median of `|sobel8(frame) - sobel8(bg)|`
+    /// (in [`sobel8`] units, at least 1).
+    pub sigma_g: f64,
 }
 
 /// Median and `1.4826 * MAD` of a 511-bin histogram of differences
@@ -180,6 +189,24 @@ pub fn frame_noise(f: &WorkPlanes, bg: &WorkPlanes) -> FrameNoise {
         }
     }
     let (offset, sigma) = median_mad(&hist);
+    // Texture noise, on the same grid (interior pixels).
+    let mut ghist = vec![0u32; 1024];
+    for y in (1..f.h.saturating_sub(1)).step_by(3) {
+        for x in (1..f.w.saturating_sub(1)).step_by(3) {
+            let d = i32::from(sobel8(&f.y, f.w, x, y)) - i32::from(sobel8(&bg.y, f.w, x, y));
+            ghist[(d.unsigned_abs() as usize).min(1023)] += 1;
+        }
+    }
+    let total: u64 = ghist.iter().map(|&c| u64::from(c)).sum();
+    let mut acc = 0u64;
+    let mut gmed = 0usize;
+    for (i, &c) in ghist.iter().enumerate() {
+        acc += u64::from(c);
+        if total > 0 && acc * 2 > total {
+            gmed = i;
+            break;
+        }
+    }
     let sigma_c = if f.has_chroma() {
         let mut hist = [0u32; 511];
         for (a, b) in [(&f.u, &bg.u), (&f.v, &bg.v)] {
@@ -195,6 +222,7 @@ pub fn frame_noise(f: &WorkPlanes, bg: &WorkPlanes) -> FrameNoise {
         offset,
         sigma: sigma.max(1.0),
         sigma_c,
+        sigma_g: (1.4826 * gmed as f64).max(1.0),
     }
 }
 
@@ -268,7 +296,12 @@ pub fn is_shadow(
     if x > 0 && y > 0 && x + 1 < w && y + 1 < f.h {
         let g = f64::from(sobel8(&f.y, w, x, y));
         let gb = f64::from(bg.grad[i]);
-        if g > r * gb + 8.0 * rule.grad_slack * noise.sigma {
+        let slack = if rule.grad_knee > 0.0 {
+            rule.grad_slack * ((rule.grad_knee - r) / rule.grad_knee).max(0.0)
+        } else {
+            rule.grad_slack
+        };
+        if g > r * gb + slack * noise.sigma_g {
             return false;
         }
     }
@@ -319,6 +352,7 @@ mod tests {
             offset: 0,
             sigma: 2.0,
             sigma_c: 0.5,
+            sigma_g: 8.0,
         };
         // Uniformly darkened: a shadow.
         let f = planes(12, 12, 60, 128);

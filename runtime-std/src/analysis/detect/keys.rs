@@ -15,7 +15,7 @@
 //!   coordinates, averaged, thresholded at one half, convex hull,
 //!   simplified to at most `max_vertices`.
 
-use super::body::{row_hull, simplify_convex};
+use super::body::{row_hull, shrink_convex, simplify_convex};
 use super::select::Candidate;
 use super::tracker::{Det, Track, FRAGMENTS};
 use crate::analysis::mask::rasterize_soft;
@@ -34,6 +34,10 @@ pub struct KeyRule {
     pub fuse: u32,
     /// Most mask vertices.
     pub max_vertices: usize,
+    /// The mask's edges are moved inwards by this many working pixels (the
+    /// foreground blob is wider than the body by the blur and ringing of
+    /// its edge).
+    pub shrink: f32,
 }
 
 impl Default for KeyRule {
@@ -44,6 +48,7 @@ impl Default for KeyRule {
             search: 2,
             fuse: 2,
             max_vertices: 12,
+            shrink: 1.0,
         }
     }
 }
@@ -162,6 +167,7 @@ pub fn keys(c: &Candidate, t: &Track, bin: usize, rule: &KeyRule) -> Vec<Key> {
                 .map(|p| [(window[0] + p[0] * sx) as f32, (window[1] + p[1] * sy) as f32])
                 .collect();
             let simple = simplify_convex(&px, rule.max_vertices, 0.5 * s as f32);
+            let simple = shrink_convex(&simple, rule.shrink * s as f32);
             let mask = (simple.len() >= 3).then(|| {
                 simple
                     .iter()

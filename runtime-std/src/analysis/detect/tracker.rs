@@ -94,8 +94,8 @@ pub struct Track {
     pub id: u32,
     /// Frames where it was seen (or carried through a merge), in order.
     pub dets: Vec<Det>,
-    /// Frames since it was last seen.
-    lost: u32,
+    /// Frames since it was last seen (while tracking).
+    pub lost: u32,
     /// Started as the split-off part of another track.
     pub split_from: Option<u32>,
 }
