@@ -7,8 +7,8 @@
 //! minute.
 
 use crate::annotation::{Annotations, Key};
-use crate::error::CliError;
-use crate::video::{convert, grab_frames, write_png, Frame, Layout, OpenOptions};
+use crate::cli::error::CliError;
+use crate::io::{convert, grab_frames, write_png, Frame, Layout, OpenOptions};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 

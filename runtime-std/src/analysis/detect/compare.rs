@@ -11,7 +11,7 @@
 
 use crate::analysis::mask::rasterize_soft;
 use crate::analysis::polygon::{correspond, denormalize, interpolate, normalize};
-use crate::analysis::trajectory_fit::{fit_joint, Key as FitKey, TrajectoryFit};
+use crate::analysis::trajectory_fit::{fit_joint, TimedWindow as FitKey, TrajectoryFit};
 use crate::annotation::{Annotations, Key, VehicleAnnotation};
 
 /// Least window IoU, at every hand key, for a hand vehicle to be found.

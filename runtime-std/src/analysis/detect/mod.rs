@@ -33,8 +33,8 @@ pub mod tracker;
 use crate::analysis::mask::rasterize_soft;
 use crate::analysis::occlusion::{OcclusionBuilder, OcclusionParams};
 use crate::annotation::{Annotations, VehicleAnnotation};
-use crate::pipeline::Progress;
-use crate::video::{self, Frame, OpenOptions, VideoError};
+use crate::analysis::Progress;
+use crate::io::{Frame, OpenOptions, VideoError};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -289,7 +289,7 @@ pub fn detect(
     };
     let t0 = Instant::now();
     // Pass 1: background.
-    let mut src = video::open_with(input, &open_opts)?;
+    let mut src = crate::io::open_with(input, &open_opts)?;
     let info = src.info();
     let bin = planes::bin_factor(info.width);
     progress.start("background (median)", info.frames.map(|n| n as u64));
@@ -329,7 +329,7 @@ pub fn detect(
     let t1 = Instant::now();
 
     // Pass 2: detect and track.
-    let mut src = video::open_with(input, &open_opts)?;
+    let mut src = crate::io::open_with(input, &open_opts)?;
     progress.start("vehicles (detect and track)", Some(frames as u64));
     let mut occ = OcclusionBuilder::new(&bg.planes.y, w, h, opts.occlusion)
         .map_err(|e| malformed(e.to_string()))?;

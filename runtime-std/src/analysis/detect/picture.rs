@@ -5,7 +5,7 @@
 use super::foreground::{is_shadow, Background, FrameNoise, ShadowRule};
 use super::planes::WorkPlanes;
 use super::tracker::{Det, MERGED};
-use crate::video::{write_png, Frame, Layout, VideoError};
+use crate::io::{write_png, Frame, Layout, VideoError};
 use std::path::Path;
 
 /// A colour per track number.

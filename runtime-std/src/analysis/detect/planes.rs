@@ -3,7 +3,7 @@
 //! factor. Detection at this size is fast and its noise lower; positions
 //! are scaled back to the frame by the bin factor.
 
-use crate::video::{convert, Frame, Layout};
+use crate::io::{convert, Frame, Layout};
 
 /// Frames wider than this are binned by an integer factor for detection.
 pub const MAX_WORK_WIDTH: usize = 480;

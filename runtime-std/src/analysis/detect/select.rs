@@ -11,7 +11,7 @@
 
 use super::tracker::{Det, Track, EDGE, FRAGMENTS, MERGED, OCCLUDED};
 use crate::analysis::mask::rasterize_soft;
-use crate::analysis::trajectory_fit::{fit_joint, Key, TrajectoryFit};
+use crate::analysis::trajectory_fit::{fit_joint, TimedWindow as Key, TrajectoryFit};
 use std::fmt;
 
 /// Selection thresholds.
