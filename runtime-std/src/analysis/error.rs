@@ -37,6 +37,13 @@ pub enum AnalyzeError {
     },
     /// The video is empty.
     EmptyVideo(PathBuf),
+    /// The key source found no vehicle to model (a detector, on this video).
+    NoKeys {
+        /// The video (or the key source's file).
+        file: PathBuf,
+        /// Why, on one line.
+        why: String,
+    },
 }
 
 impl fmt::Display for AnalyzeError {
@@ -54,6 +61,7 @@ impl fmt::Display for AnalyzeError {
             ),
             AnalyzeError::OcclusionMap { file, fault } => write!(f, "{}: {fault}", file.display()),
             AnalyzeError::EmptyVideo(p) => write!(f, "{}: the video has no frames", p.display()),
+            AnalyzeError::NoKeys { file, why } => write!(f, "{}: {why}", file.display()),
         }
     }
 }

@@ -1,8 +1,10 @@
-//! `lanesprite analyze`: a video plus key-frame annotations → a scene pack.
+//! `lanesprite analyze`: a video plus key-frame annotations → a scene pack;
+//! without annotations, the keys the detector proposes (`annotate`).
 
 use super::progress::Bars;
 use crate::analysis::ar::ArMethod;
-use crate::analysis::{analyze, AnalyzeOptions, FitKind};
+use crate::analysis::detect::source::DetectedKeys;
+use crate::analysis::{analyze, analyze_with, AnalyzeOptions, FitKind};
 use crate::cli::error::CliError;
 use crate::io::{atomic_write, write_gray_png};
 use crate::scene::writer::{pack_bytes, Precision};
@@ -17,14 +19,28 @@ use std::time::Instant;
 #[command(after_help = "Examples:
   lanesprite analyze --input clip.y4m --annotations cars.toml --output scene.lspk
   lanesprite analyze -i highway.avi -a fixtures/annotations/cdnet-highway.toml -o hw.lspk --fps 30
-  lanesprite analyze -i frames/ -a labelme/ -o scene.lspk --occlusion-map edited.png")]
+  lanesprite analyze -i frames/ -a labelme/ -o scene.lspk --occlusion-map edited.png
+  lanesprite analyze -i highway.avi -o hw.lspk --save-keys keys.toml   (keys found automatically)")]
 pub struct AnalyzeArgs {
     /// Input video: .y4m, a folder of numbered PNG/PGM frames, or anything ffmpeg reads.
     #[arg(long, short)]
     pub input: PathBuf,
-    /// Key-frame annotations (TOML, a LabelMe JSON file or a folder of them).
+    /// Key-frame annotations (TOML, a LabelMe JSON file or a folder of them);
+    /// without them the vehicles are found, tracked and keyed automatically.
     #[arg(long, short)]
-    pub annotations: PathBuf,
+    pub annotations: Option<PathBuf>,
+    /// Without --annotations: also write the keys found (annotation TOML, for review and reuse).
+    #[arg(long, conflicts_with = "annotations")]
+    pub save_keys: Option<PathBuf>,
+    /// Without --annotations: model at most this many vehicles.
+    #[arg(long, conflicts_with = "annotations")]
+    pub max_vehicles: Option<usize>,
+    /// Without --annotations: at most this many vehicles per lane and kind.
+    #[arg(long, conflicts_with = "annotations")]
+    pub per_lane: Option<usize>,
+    /// Without --annotations: least frames in a row a vehicle is seen whole and on its own.
+    #[arg(long, default_value_t = 15, conflicts_with = "annotations")]
+    pub min_frames: usize,
     /// Scene pack to write (atomically: complete or absent).
     #[arg(long, short)]
     pub output: PathBuf,
@@ -208,13 +224,40 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     let opts = args.options()?;
     let started = Instant::now();
     let mut bars = Bars::default();
-    let a = analyze(&args.input, &args.annotations, &opts, &mut bars)?;
+    let (a, origin) = match &args.annotations {
+        Some(p) => (analyze(&args.input, p, &opts, &mut bars)?, p.clone()),
+        None => {
+            let origin = args.save_keys.clone().unwrap_or_else(|| args.input.clone());
+            let dopts = super::annotate::options(
+                args.min_frames,
+                args.max_vehicles,
+                args.per_lane,
+                &args.fps,
+            )?;
+            let mut keys = DetectedKeys::new(dopts, &origin, Box::new(Bars::default()));
+            let result = analyze_with(&args.input, &mut keys, &opts, &mut bars);
+            // The keys are worth keeping even when the analysis then fails.
+            if let Some(d) = &keys.detection {
+                crate::say!(
+                    "keys found automatically: {} vehicles ({} tracks, {} rejected); `lanesprite annotate` says which and why",
+                    d.proposals.len(),
+                    d.tracks.len(),
+                    d.rejected.len()
+                );
+                if let Some(path) = &args.save_keys {
+                    let text = super::annotate::keys_toml(&args.input, d);
+                    atomic_write(path, |w: &mut dyn Write| w.write_all(text.as_bytes()))?;
+                    crate::say!("keys saved to {}", path.display());
+                }
+            }
+            (result?, origin)
+        }
+    };
     let precision = match args.precision {
         PrecisionArg::I16 => Precision::I16,
         PrecisionArg::I8 => Precision::I8,
     };
-    let bytes =
-        pack_bytes(&a.model, precision).map_err(|e| CliError::bad_input(&args.annotations, e))?;
+    let bytes = pack_bytes(&a.model, precision).map_err(|e| CliError::bad_input(&origin, e))?;
     // Check what we wrote reads back before it replaces anything.
     lanesprite_core::pack::ScenePack::parse(&bytes)
         .map_err(|e| CliError::failure(format!("internal: pack does not parse: {e}")))?;

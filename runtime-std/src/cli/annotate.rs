@@ -125,6 +125,19 @@ fn header(input: &Path, d: &Detection) -> Vec<String> {
     ]
 }
 
+/// The annotation TOML of a detection: a header, then per vehicle its
+/// `# score` comment and keys.
+pub fn keys_toml(input: &Path, d: &Detection) -> String {
+    let vehicles: Vec<_> = d
+        .annotations
+        .vehicles
+        .iter()
+        .cloned()
+        .zip(d.proposals.iter().map(|p| p.comments()))
+        .collect();
+    to_toml_with_comments(&header(input, d), &vehicles)
+}
+
 /// Run `annotate`.
 pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
     let mut opts = options(args.min_frames, args.max_vehicles, args.per_lane, &args.fps)?;
@@ -143,7 +156,11 @@ pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
         let parse = |s: Option<&str>| s.and_then(|s| s.parse::<u32>().ok());
         match (dir, parse(from), parse(to)) {
             (Some(d), Some(a), Some(b)) => opts.pictures = Some((PathBuf::from(d), a, b)),
-            _ => return Err(CliError::usage(format!("--pictures {p}: expected DIR:FROM:TO"))),
+            _ => {
+                return Err(CliError::usage(format!(
+                    "--pictures {p}: expected DIR:FROM:TO"
+                )))
+            }
         }
     }
     // Read the hand file first: a broken one should not cost a detection.
@@ -165,19 +182,14 @@ pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
             ),
         ));
     }
-    let vehicles: Vec<_> = d
-        .annotations
-        .vehicles
-        .iter()
-        .cloned()
-        .zip(d.proposals.iter().map(|p| p.comments()))
-        .collect();
-    let text = to_toml_with_comments(&header(&args.input, &d), &vehicles);
+    let text = keys_toml(&args.input, &d);
     // What we write must load with the annotation reader, against the video.
     annotation::from_toml_str(&text, &args.output)
         .and_then(|a| a.check_against_video(d.frames, d.width, d.height))
         .map_err(|e| CliError::failure(format!("internal: proposed keys do not load: {e}")))?;
-    atomic_write(&args.output, |w: &mut dyn Write| w.write_all(text.as_bytes()))?;
+    atomic_write(&args.output, |w: &mut dyn Write| {
+        w.write_all(text.as_bytes())
+    })?;
     if let Some(dir) = &args.labelme {
         write_labelme(&args.input, &opts, &d, dir)?;
     }
@@ -185,7 +197,11 @@ pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
         "wrote {} ({} vehicles, {} keys){}",
         args.output.display(),
         d.annotations.vehicles.len(),
-        d.annotations.vehicles.iter().map(|v| v.keys.len()).sum::<usize>(),
+        d.annotations
+            .vehicles
+            .iter()
+            .map(|v| v.keys.len())
+            .sum::<usize>(),
         args.labelme
             .as_ref()
             .map(|p| format!(" and LabelMe files in {}", p.display()))
@@ -352,7 +368,10 @@ fn write_labelme(
         ..OpenOptions::default()
     };
     grab_frames(input, &open, &frames, |f, frame| {
-        write_png(&dir.join(format!("{f:06}.png")), &convert(frame, Layout::Rgb))
+        write_png(
+            &dir.join(format!("{f:06}.png")),
+            &convert(frame, Layout::Rgb),
+        )
     })?
     .map(|_| ())
     .map_err(CliError::from)

@@ -148,12 +148,13 @@ fn tile(frame: &Frame, key: &Key, other: Option<&Key>) -> Frame {
         for tx in 0..tw {
             let sx = x0 as i64 + (tx as f64 / z) as i64;
             let sy = y0 as i64 + (ty as f64 / z) as i64;
-            let mut c = if sx >= 0 && sy >= 0 && (sx as usize) < rgb.width && (sy as usize) < rgb.height {
-                let i = sy as usize * rgb.width + sx as usize;
-                [rgb.planes[0][i], rgb.planes[1][i], rgb.planes[2][i]]
-            } else {
-                [0, 0, 64]
-            };
+            let mut c =
+                if sx >= 0 && sy >= 0 && (sx as usize) < rgb.width && (sy as usize) < rgb.height {
+                    let i = sy as usize * rgb.width + sx as usize;
+                    [rgb.planes[0][i], rgb.planes[1][i], rgb.planes[2][i]]
+                } else {
+                    [0, 0, 64]
+                };
             if !poly.is_empty() && inside(tx as f64 + 0.5, (ty + LABEL_H) as f64 + 0.5) {
                 c = [c[0] / 2 + 10, (c[1] / 2).saturating_add(90), c[2] / 2 + 10];
             }
@@ -169,7 +170,12 @@ fn tile(frame: &Frame, key: &Key, other: Option<&Key>) -> Frame {
     }
     let rect = |out: &mut Frame, w: [f64; 4], c: [u8; 3]| {
         let (a, b) = (to_tile([w[0], w[1]]), to_tile([w[2], w[3]]));
-        let corners = [a, [b[0] - 1.0, a[1]], [b[0] - 1.0, b[1] - 1.0], [a[0], b[1] - 1.0]];
+        let corners = [
+            a,
+            [b[0] - 1.0, a[1]],
+            [b[0] - 1.0, b[1] - 1.0],
+            [a[0], b[1] - 1.0],
+        ];
         for i in 0..4 {
             line(out, corners[i], corners[(i + 1) % 4], c);
         }
@@ -184,13 +190,23 @@ fn tile(frame: &Frame, key: &Key, other: Option<&Key>) -> Frame {
             }
         }
     }
-    text(&mut out, 3, 2, &format!("frame {}", key.frame), [230, 230, 230]);
+    text(
+        &mut out,
+        3,
+        2,
+        &format!("frame {}", key.frame),
+        [230, 230, 230],
+    );
     out
 }
 
 /// Side by side, top-aligned, 6 px apart, a title row above.
 fn row(title: &str, tiles: &[Frame]) -> Frame {
-    let w = tiles.iter().map(|t| t.width + 6).sum::<usize>().max(8 * title.len() + 6);
+    let w = tiles
+        .iter()
+        .map(|t| t.width + 6)
+        .sum::<usize>()
+        .max(8 * title.len() + 6);
     let h = tiles.iter().map(|t| t.height).max().unwrap_or(0) + LABEL_H + 4;
     let mut out = Frame::filled(Layout::Rgb, w, h, [0, 0, 0]);
     text(&mut out, 3, 2, title, [255, 255, 255]);
@@ -218,7 +234,8 @@ pub fn write_sheets(
     against: Option<&Annotations>,
     dir: &Path,
 ) -> Result<Vec<PathBuf>, CliError> {
-    std::fs::create_dir_all(dir).map_err(|e| CliError::failure(format!("{}: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| CliError::failure(format!("{}: {e}", dir.display())))?;
     let wanted: Vec<u32> = ann
         .vehicles
         .iter()

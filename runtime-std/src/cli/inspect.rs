@@ -43,17 +43,33 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
     if let (Some(keys), Some(input)) = (&args.keys, &args.input) {
         let ann = crate::annotation::load(keys).map_err(|e| CliError::usage(e.to_string()))?;
         let dir = args.output.clone().unwrap_or_else(|| {
-            let stem = keys.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let stem = keys
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
             keys.with_file_name(format!("{stem}-check"))
         });
         let against = match &args.against {
-            Some(p) => Some(crate::annotation::load(p).map_err(|e| CliError::usage(e.to_string()))?),
+            Some(p) => {
+                Some(crate::annotation::load(p).map_err(|e| CliError::usage(e.to_string()))?)
+            }
             None => None,
         };
-        let written = super::check_sheet::write_sheets(input, &Default::default(), &ann, against.as_ref(), &dir)?;
+        let written = super::check_sheet::write_sheets(
+            input,
+            &Default::default(),
+            &ann,
+            against.as_ref(),
+            &dir,
+        )?;
         crate::say!("{}: check sheets in {}:", keys.display(), dir.display());
         for p in &written {
-            crate::say!("  {}", p.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
+            crate::say!(
+                "  {}",
+                p.file_name()
+                    .map(|n| n.to_string_lossy())
+                    .unwrap_or_default()
+            );
         }
         if args.scene.is_none() {
             return Ok(());

@@ -103,7 +103,10 @@ pub fn object(
     let (sel, body_pixels): (Box<dyn Fn(usize, usize) -> bool>, u32) = match best {
         Some(b) if b.pixels >= 4 => {
             let labels = &s.labels.labels;
-            (Box::new(move |x, y| labels[y * bw + x] == b.label), b.pixels)
+            (
+                Box::new(move |x, y| labels[y * bw + x] == b.label),
+                b.pixels,
+            )
         }
         _ => (
             Box::new(|x, y| {
@@ -269,7 +272,10 @@ mod tests {
         let s = shrink_convex(&sq, 1.0);
         let want = [[1.0, 1.0], [9.0, 1.0], [9.0, 9.0], [1.0, 9.0]];
         for (a, b) in s.iter().zip(want) {
-            assert!((a[0] - b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-5, "{s:?}");
+            assert!(
+                (a[0] - b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-5,
+                "{s:?}"
+            );
         }
         // Too much: unchanged.
         assert_eq!(shrink_convex(&sq, 6.0), sq);
@@ -277,7 +283,13 @@ mod tests {
 
     #[test]
     fn simplify_keeps_the_bound() {
-        let sq: Vec<[f32; 2]> = vec![[0.0, 0.0], [5.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]];
+        let sq: Vec<[f32; 2]> = vec![
+            [0.0, 0.0],
+            [5.0, 0.0],
+            [10.0, 0.0],
+            [10.0, 10.0],
+            [0.0, 10.0],
+        ];
         let s = simplify_convex(&sq, 16, 1.0);
         assert_eq!(s.len(), 4, "collinear vertex dropped: {s:?}");
         let oct = simplify_convex(&sq, 3, 0.0);

@@ -142,8 +142,12 @@ pub fn polygon_iou(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     if w * h > 1 << 24 {
         return 0.0;
     }
-    let shift = |p: &[[f64; 2]]| -> Vec<[f64; 2]> { p.iter().map(|q| [q[0] - x0, q[1] - y0]).collect() };
-    let (ra, rb) = (rasterize_soft(&shift(a), w, h), rasterize_soft(&shift(b), w, h));
+    let shift =
+        |p: &[[f64; 2]]| -> Vec<[f64; 2]> { p.iter().map(|q| [q[0] - x0, q[1] - y0]).collect() };
+    let (ra, rb) = (
+        rasterize_soft(&shift(a), w, h),
+        rasterize_soft(&shift(b), w, h),
+    );
     let (mut i, mut u) = (0f64, 0f64);
     for (x, y) in ra.iter().zip(&rb) {
         i += f64::from(x.min(*y));
@@ -271,7 +275,12 @@ mod tests {
                     Key {
                         frame: 10 * i,
                         window: [x, 10.0, x + 20.0, 30.0],
-                        mask: Some(vec![[x + 2.0, 12.0], [x + 18.0, 12.0], [x + 18.0, 26.0], [x + 2.0, 26.0]]),
+                        mask: Some(vec![
+                            [x + 2.0, 12.0],
+                            [x + 18.0, 12.0],
+                            [x + 18.0, 26.0],
+                            [x + 2.0, 26.0],
+                        ]),
                     }
                 })
                 .collect(),
@@ -283,12 +292,22 @@ mod tests {
         let hand = Annotations {
             vehicles: vec![veh("h", 0.0)],
         };
-        let same = compare(&Annotations { vehicles: vec![veh("a", 0.0), veh("b", 15.0)] }, &hand);
+        let same = compare(
+            &Annotations {
+                vehicles: vec![veh("a", 0.0), veh("b", 15.0)],
+            },
+            &hand,
+        );
         assert_eq!(same.found(), 1);
         assert_eq!(same.matches[0].auto.as_deref(), Some("a"));
         assert!((same.mean_mask_iou().unwrap() - 1.0).abs() < 1e-6);
         // Shifted by 4 px of 20: IoU 16/24 = 0.667 < 0.7: not found.
-        let off = compare(&Annotations { vehicles: vec![veh("a", 4.0)] }, &hand);
+        let off = compare(
+            &Annotations {
+                vehicles: vec![veh("a", 4.0)],
+            },
+            &hand,
+        );
         assert_eq!(off.found(), 0);
         assert!((off.matches[0].min_window_iou() - 16.0 / 24.0).abs() < 1e-6);
     }

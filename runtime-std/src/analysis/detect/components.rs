@@ -169,6 +169,10 @@ mod tests {
         let c = l.label(&m, w, h);
         assert_eq!(c.len(), 1);
         assert_eq!(c[0].pixels, 7);
-        assert!(l.labels.iter().enumerate().all(|(i, &v)| (v == 1) == (m[i] == 1)));
+        assert!(l
+            .labels
+            .iter()
+            .enumerate()
+            .all(|(i, &v)| (v == 1) == (m[i] == 1)));
     }
 }

@@ -339,7 +339,13 @@ mod tests {
         // A chroma change alone is foreground too (its 2x2 luma block).
         let mut f2 = planes(12, 12, 100, 128);
         f2.u[2 * 6 + 2] = 150;
-        foreground(&f2, &bg, &frame_noise(&f2, &bg.planes), &ForegroundRule::default(), &mut m);
+        foreground(
+            &f2,
+            &bg,
+            &frame_noise(&f2, &bg.planes),
+            &ForegroundRule::default(),
+            &mut m,
+        );
         assert_eq!(m.iter().filter(|&&v| v == 1).count(), 4);
         assert_eq!(m[4 * 12 + 4], 1);
     }
@@ -368,7 +374,21 @@ mod tests {
         }
         assert!(!is_shadow(&e, &bg, &noise, &rule, 5, 5));
         // Brighter: not a shadow; nearly black: not a shadow.
-        assert!(!is_shadow(&planes(12, 12, 200, 128), &bg, &noise, &rule, 5, 5));
-        assert!(!is_shadow(&planes(12, 12, 5, 128), &bg, &noise, &rule, 5, 5));
+        assert!(!is_shadow(
+            &planes(12, 12, 200, 128),
+            &bg,
+            &noise,
+            &rule,
+            5,
+            5
+        ));
+        assert!(!is_shadow(
+            &planes(12, 12, 5, 128),
+            &bg,
+            &noise,
+            &rule,
+            5,
+            5
+        ));
     }
 }

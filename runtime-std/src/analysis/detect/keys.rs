@@ -70,14 +70,17 @@ pub fn key_frames(c: &Candidate, t: &Track, rule: &KeyRule) -> Vec<u32> {
     let n = (MIN_KEYS + len / rule.frames_per_key.max(1))
         .min(rule.max_keys.max(MIN_KEYS))
         .min(len);
-    let win = |d: &Det| c.fit.window(f64::from(d.frame)).unwrap_or([0.0, 0.0, 1.0, 1.0]);
+    let win = |d: &Det| {
+        c.fit
+            .window(f64::from(d.frame))
+            .unwrap_or([0.0, 0.0, 1.0, 1.0])
+    };
     let mut fills: Vec<f64> = dets.iter().map(|d| fill(d, win(d))).collect();
     fills.sort_by(f64::total_cmp);
     let median = fills.get(fills.len() / 2).copied().unwrap_or(0.0);
     let mut out: Vec<u32> = Vec::with_capacity(n);
     for k in 0..n {
-        let target =
-            c.first as f64 + (c.last - c.first) as f64 * k as f64 / (n - 1).max(1) as f64;
+        let target = c.first as f64 + (c.last - c.first) as f64 * k as f64 / (n - 1).max(1) as f64;
         let target = target.round() as u32;
         let lo = target.saturating_sub(rule.search).max(c.first);
         let hi = (target + rule.search).min(c.last);
@@ -164,7 +167,12 @@ pub fn keys(c: &Candidate, t: &Track, bin: usize, rule: &KeyRule) -> Vec<Key> {
             let (sx, sy) = (window[2] - window[0], window[3] - window[1]);
             let px: Vec<[f32; 2]> = norm
                 .iter()
-                .map(|p| [(window[0] + p[0] * sx) as f32, (window[1] + p[1] * sy) as f32])
+                .map(|p| {
+                    [
+                        (window[0] + p[0] * sx) as f32,
+                        (window[1] + p[1] * sy) as f32,
+                    ]
+                })
                 .collect();
             let simple = simplify_convex(&px, rule.max_vertices, 0.5 * s as f32);
             let simple = shrink_convex(&simple, rule.shrink * s as f32);
@@ -190,7 +198,10 @@ pub fn keys(c: &Candidate, t: &Track, bin: usize, rule: &KeyRule) -> Vec<Key> {
 
 /// The annotation TOML of `vehicles` with a comment block before each
 /// (`comments[i]`, one `# ` line per entry) and a header.
-pub fn to_toml_with_comments(header: &[String], vehicles: &[(VehicleAnnotation, Vec<String>)]) -> String {
+pub fn to_toml_with_comments(
+    header: &[String],
+    vehicles: &[(VehicleAnnotation, Vec<String>)],
+) -> String {
     let mut s = String::new();
     for h in header {
         s.push_str(&format!("# {h}\n"));

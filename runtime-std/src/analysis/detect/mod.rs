@@ -16,6 +16,8 @@
 //! each track's longest clean stretch is kept or rejected with a reason
 //! ([`select`]); lanes and kinds, quotas ([`lanes`]); keys, windows and
 //! masks ([`keys`]). Windows include the cast shadow; masks do not.
+//! [`source::DetectedKeys`] offers the result to the analysis as its
+//! [`KeySource`](crate::analysis::KeySource).
 
 pub mod background;
 pub mod binary;
@@ -28,12 +30,13 @@ pub mod lanes;
 pub mod picture;
 pub mod planes;
 pub mod select;
+pub mod source;
 pub mod tracker;
 
 use crate::analysis::mask::rasterize_soft;
 use crate::analysis::occlusion::{OcclusionBuilder, OcclusionParams};
-use crate::annotation::{Annotations, VehicleAnnotation};
 use crate::analysis::Progress;
+use crate::annotation::{Annotations, VehicleAnnotation};
 use crate::io::{Frame, OpenOptions, VideoError};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -381,9 +384,18 @@ pub fn detect(
         tracker.push(f, objects);
         if let Some((dir, from, to)) = &opts.pictures {
             if (*from..=*to).contains(&f) {
-                let dets: Vec<(u32, &tracker::Det)> = tracker.latest().filter(|d| d.1.frame == f).collect();
+                let dets: Vec<(u32, &tracker::Det)> =
+                    tracker.latest().filter(|d| d.1.frame == f).collect();
                 std::fs::create_dir_all(dir).map_err(|e| VideoError::io(dir, e))?;
-                picture::write(&dir.join(format!("{f:06}.png")), &work, &bg, &noise, &opts.body.shadow, &fg, &dets)?;
+                picture::write(
+                    &dir.join(format!("{f:06}.png")),
+                    &work,
+                    &bg,
+                    &noise,
+                    &opts.body.shadow,
+                    &fg,
+                    &dets,
+                )?;
             }
         }
         f += 1;
@@ -475,11 +487,11 @@ fn mark_occluded(tracks: &mut [Track], statics: &[bool], w: usize, h: usize, max
                 continue;
             }
             let b = d.object.bbox;
-            let (x0, y0) = (b[0].floor().max(0.0) as usize, b[1].floor().max(0.0) as usize);
-            let (x1, y1) = (
-                (b[2].ceil() as usize).min(w),
-                (b[3].ceil() as usize).min(h),
+            let (x0, y0) = (
+                b[0].floor().max(0.0) as usize,
+                b[1].floor().max(0.0) as usize,
             );
+            let (x1, y1) = ((b[2].ceil() as usize).min(w), (b[3].ceil() as usize).min(h));
             if x1 <= x0 || y1 <= y0 {
                 continue;
             }

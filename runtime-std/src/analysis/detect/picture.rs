@@ -72,14 +72,28 @@ pub fn write(
     for (id, d) in dets {
         let c = colour(*id);
         let b = d.object.bbox;
-        let dim = if d.flags & MERGED != 0 { [c[0] / 2, c[1] / 2, c[2] / 2] } else { c };
-        let corners = [[b[0], b[1]], [b[2] - 1.0, b[1]], [b[2] - 1.0, b[3] - 1.0], [b[0], b[3] - 1.0]];
+        let dim = if d.flags & MERGED != 0 {
+            [c[0] / 2, c[1] / 2, c[2] / 2]
+        } else {
+            c
+        };
+        let corners = [
+            [b[0], b[1]],
+            [b[2] - 1.0, b[1]],
+            [b[2] - 1.0, b[3] - 1.0],
+            [b[0], b[3] - 1.0],
+        ];
         for k in 0..4 {
             line(&mut img, corners[k], corners[(k + 1) % 4], dim);
         }
         let n = d.object.body.len();
         for k in 0..n {
-            line(&mut img, d.object.body[k], d.object.body[(k + 1) % n], [255, 255, 255]);
+            line(
+                &mut img,
+                d.object.body[k],
+                d.object.body[(k + 1) % n],
+                [255, 255, 255],
+            );
         }
     }
     // Twice the size, for eyes.

@@ -445,9 +445,13 @@ mod tests {
     #[test]
     fn says_why() {
         let rule = SelectRule::default();
-        let edge: Vec<Det> = (0..40).map(|f| det(f, 2.0 * f as f32, 0.0, 12.0, EDGE)).collect();
+        let edge: Vec<Det> = (0..40)
+            .map(|f| det(f, 2.0 * f as f32, 0.0, 12.0, EDGE))
+            .collect();
         let still: Vec<Det> = (0..40).map(|f| det(f, 50.0, 50.0, 12.0, 0)).collect();
-        let tiny: Vec<Det> = (0..40).map(|f| det(f, 2.0 * f as f32, 50.0, 4.0, 0)).collect();
+        let tiny: Vec<Det> = (0..40)
+            .map(|f| det(f, 2.0 * f as f32, 50.0, 4.0, 0))
+            .collect();
         // A path that bends through a right angle: no rational fit.
         let turn: Vec<Det> = (0..60)
             .map(|f| {
@@ -464,15 +468,25 @@ mod tests {
             &rule,
         );
         let reasons: Vec<&Reason> = r.iter().map(|x| &x.reason).collect();
-        assert!(matches!(reasons[0], Reason::NoCleanStretch { edge: 40, .. }), "{reasons:?}");
-        assert!(matches!(reasons[1], Reason::NotMoving { .. }), "{reasons:?}");
+        assert!(
+            matches!(reasons[0], Reason::NoCleanStretch { edge: 40, .. }),
+            "{reasons:?}"
+        );
+        assert!(
+            matches!(reasons[1], Reason::NotMoving { .. }),
+            "{reasons:?}"
+        );
         assert!(matches!(reasons[2], Reason::TooSmall { .. }), "{reasons:?}");
         // The turning track is either rejected or cut to one straight leg.
         match reasons.get(3) {
             Some(Reason::Turns { .. }) => assert!(k.is_empty()),
             _ => {
                 assert_eq!(k.len(), 1);
-                assert!(k[0].last < 32 || k[0].first > 28, "{:?}", (k[0].first, k[0].last));
+                assert!(
+                    k[0].last < 32 || k[0].first > 28,
+                    "{:?}",
+                    (k[0].first, k[0].last)
+                );
             }
         }
         assert!(reasons[0].to_string().contains("frame edge"));

@@ -203,7 +203,11 @@ fn join(objs: &[&Object]) -> Object {
         body_pixels += o.body_pixels;
         shadow += o.shadow_pixels;
         // Body vertices lie on the integer pixel grid (hull of pixel corners).
-        pts.extend(o.body.iter().map(|p| [p[0].round() as i32, p[1].round() as i32]));
+        pts.extend(
+            o.body
+                .iter()
+                .map(|p| [p[0].round() as i32, p[1].round() as i32]),
+        );
     }
     let body = convex_hull(&mut pts)
         .into_iter()
@@ -347,16 +351,19 @@ impl Tracker {
                     let ti = ts[0];
                     let t = self.live[ti];
                     let p = preds[ti];
-                    let parts: Vec<&Object> = os.iter().filter_map(|&o| objects[o].as_ref()).collect();
+                    let parts: Vec<&Object> =
+                        os.iter().filter_map(|&o| objects[o].as_ref()).collect();
                     let joined = join(&parts);
                     let (best, best_iou) = os
                         .iter()
                         .map(|&o| (o, objects[o].as_ref().map_or(0.0, |ob| iou(&p, &ob.bbox))))
                         .fold((os[0], -1.0f32), |a, b| if b.1 > a.1 { b } else { a });
                     let side = (p[2] - p[0]).min(p[3] - p[1]).max(1.0);
-                    let close = parts
-                        .iter()
-                        .all(|a| parts.iter().any(|b| !std::ptr::eq(*a, *b) && gap(&a.bbox, &b.bbox) <= r.fragment_gap * side));
+                    let close = parts.iter().all(|a| {
+                        parts.iter().any(|b| {
+                            !std::ptr::eq(*a, *b) && gap(&a.bbox, &b.bbox) <= r.fragment_gap * side
+                        })
+                    });
                     let grows = area(&joined.bbox) > 1.6 * area(&p);
                     if close && !grows && iou(&p, &joined.bbox) >= best_iou {
                         for &o in &os {
@@ -528,7 +535,12 @@ mod tests {
         }
         let tr = t.finish();
         let long: Vec<&Track> = tr.iter().filter(|t| t.dets.len() >= 20).collect();
-        assert_eq!(long.len(), 2, "{:?}", tr.iter().map(|t| t.dets.len()).collect::<Vec<_>>());
+        assert_eq!(
+            long.len(),
+            2,
+            "{:?}",
+            tr.iter().map(|t| t.dets.len()).collect::<Vec<_>>()
+        );
         for t in long {
             let merged = t.dets.iter().filter(|d| d.flags & MERGED != 0).count();
             assert!(merged >= 2, "merged frames {merged}");
