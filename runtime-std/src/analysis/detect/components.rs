@@ -64,7 +64,7 @@ impl Labeller {
                 // 8-connected: runs of the row above touching [x0-1, x].
                 for j in prev_start..row_start {
                     let r = self.runs[j];
-                    if r.x1 + 1 <= x0 as u32 {
+                    if r.x1 < x0 as u32 {
                         continue;
                     }
                     if r.x0 > x as u32 {

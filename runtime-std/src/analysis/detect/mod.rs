@@ -12,7 +12,9 @@
 //!    body polygon ([`body`]); tracking with merges and splits
 //!    ([`tracker`]); the occlusion map (static pixels) on the side.
 //!
-//! Then: frames whose body lies over static pixels are marked occluded;
+//! Then: frames whose body lies over static pixels, or whose box touches
+//! an occluder (static pixels inside the region vehicles sweep, see
+//! [`occluders`]), are marked occluded;
 //! each track's longest clean stretch is kept or rejected with a reason
 //! ([`select`]); lanes and kinds, quotas ([`lanes`]); keys, windows and
 //! masks ([`keys`]). Windows include the cast shadow; masks do not.
@@ -35,6 +37,7 @@ pub mod tracker;
 
 use crate::analysis::mask::rasterize_soft;
 use crate::analysis::occlusion::{OcclusionBuilder, OcclusionParams};
+use crate::analysis::trajectory_fit::{fit_joint, TimedWindow, TrajectoryFit};
 use crate::analysis::Progress;
 use crate::annotation::{Annotations, VehicleAnnotation};
 use crate::io::{Frame, OpenOptions, VideoError};
@@ -404,9 +407,10 @@ pub fn detect(
     progress.finish();
     drop(src);
     let occ_bytes = 4 * w * h + opts.occlusion.calib_frames * w * h;
-    let statics = occ.finish();
+    let statics = occluder_candidates(&occ.finish(), w, h);
     let mut tracks = tracker.finish();
     mark_occluded(&mut tracks, &statics, w, h, opts.max_occluded);
+    let tracks = tracker::stitch(tracks, opts.track.stitch_gap);
     let t2 = Instant::now();
 
     // Selection, lanes, quotas, keys.
@@ -478,44 +482,202 @@ pub fn detect(
     })
 }
 
-/// Marks the frames whose body polygon lies over static pixels (more than
-/// `max` of its area).
+/// Marks the frames where the vehicle is partly hidden by a static
+/// occluder: its body polygon lies over static pixels (more than `max` of
+/// its area), or the middle of its window as its track's trajectory fit
+/// predicts it ([`middle`]) holds an occluder pixel ([`occluder_map`]). A vehicle behind a
+/// pole or a gantry shows only the part in front, whose own body need not
+/// touch the occluder; the trajectory knows where the rest is.
 fn mark_occluded(tracks: &mut [Track], statics: &[bool], w: usize, h: usize, max: f64) {
-    for t in tracks.iter_mut() {
+    let fits: Vec<Option<TrajectoryFit>> = tracks.iter().map(track_fit).collect();
+    let occluder = occluder_map(tracks, &fits, statics, w, h);
+    for (t, fit) in tracks.iter_mut().zip(&fits) {
+        mark_body_over_static(t, statics, w, h, max);
+        let Some(fit) = fit else { continue };
         for d in t.dets.iter_mut() {
-            if d.object.body.len() < 3 {
-                continue;
-            }
-            let b = d.object.bbox;
-            let (x0, y0) = (
-                b[0].floor().max(0.0) as usize,
-                b[1].floor().max(0.0) as usize,
-            );
-            let (x1, y1) = ((b[2].ceil() as usize).min(w), (b[3].ceil() as usize).min(h));
-            if x1 <= x0 || y1 <= y0 {
-                continue;
-            }
-            let (bw, bh) = (x1 - x0, y1 - y0);
-            let poly: Vec<[f64; 2]> = d
-                .object
-                .body
-                .iter()
-                .map(|p| [f64::from(p[0]) - x0 as f64, f64::from(p[1]) - y0 as f64])
-                .collect();
-            let cover = rasterize_soft(&poly, bw, bh);
-            let (mut hidden, mut area) = (0f64, 0f64);
-            for y in 0..bh {
-                for x in 0..bw {
-                    let c = f64::from(cover[y * bw + x]);
-                    area += c;
-                    if statics[(y0 + y) * w + x0 + x] {
-                        hidden += c;
-                    }
+            if let Some(r) = fit.window(f64::from(d.frame)).and_then(|p| middle(p, w, h)) {
+                if pixels(r, w).any(|i| occluder[i]) {
+                    d.flags |= OCCLUDED;
                 }
-            }
-            if area > 0.0 && hidden > max * area {
-                d.flags |= OCCLUDED;
             }
         }
     }
 }
+
+/// The static pixels that may hide a vehicle: static parts at least
+/// `2 * OCCLUDER_OPEN + 1` working pixels wide (an opening). A thinner
+/// static line is a lane marking that a vehicle of the same colour passed
+/// over without departing from the background, not something in front.
+fn occluder_candidates(statics: &[bool], w: usize, h: usize) -> Vec<bool> {
+    let mut m: Vec<u8> = statics.iter().map(|&s| u8::from(s)).collect();
+    binary::open(&mut m, w, h, OCCLUDER_OPEN, &mut binary::Scratch::default());
+    m.into_iter().map(|v| v != 0).collect()
+}
+
+/// Radius of the opening in [`occluder_candidates`].
+pub const OCCLUDER_OPEN: usize = 1;
+
+/// The trajectory fit (METHOD.md "Trajectory") of a track's boxes over its
+/// frames seen whole and alone, when there are at least [`FIT_FRAMES`] and
+/// the fit is good (RMS residual at most 5 % of the box size) once the
+/// boxes it fits worst are dropped (a tenth at a time, at most three
+/// times: a vehicle going behind an occluder shrinks on screen): where the
+/// track says the vehicle is, occluded or not.
+fn track_fit(t: &Track) -> Option<TrajectoryFit> {
+    let mut keys: Vec<TimedWindow> = t
+        .dets
+        .iter()
+        .filter(|d| d.flags & (tracker::EDGE | tracker::MERGED) == 0 && d.object.body.len() >= 3)
+        .map(|d| TimedWindow {
+            t: f64::from(d.frame),
+            window: d.object.bbox.map(f64::from),
+        })
+        .collect();
+    let (a, b) = (
+        f64::from(t.dets.first()?.frame),
+        f64::from(t.dets.last()?.frame),
+    );
+    for round in 0..4 {
+        if keys.len() < FIT_FRAMES {
+            return None;
+        }
+        let fit = fit_joint(&keys, (a, b), 3).ok()?;
+        let size = keys
+            .iter()
+            .map(|k| 0.5 * (k.window[2] - k.window[0] + k.window[3] - k.window[1]))
+            .sum::<f64>()
+            / keys.len() as f64;
+        if fit.rms_residual <= 0.05 * size {
+            return Some(fit);
+        }
+        if round == 3 {
+            break;
+        }
+        let err = |k: &TimedWindow| {
+            fit.window(k.t).map_or(f64::INFINITY, |p| {
+                (0..4).map(|c| (p[c] - k.window[c]).powi(2)).sum()
+            })
+        };
+        let mut errs: Vec<f64> = keys.iter().map(err).collect();
+        errs.sort_by(f64::total_cmp);
+        let cut = errs[errs.len() - 1 - errs.len() / 10];
+        keys.retain(|k| err(k) < cut);
+    }
+    None
+}
+
+/// Least frames a track's trajectory fit needs for the occluder test.
+pub const FIT_FRAMES: usize = 8;
+
+/// Of a window, the part [`middle`] keeps: all but this fraction of its
+/// width and height at each side (the corners and margins a vehicle and
+/// its shadow do not fill).
+pub const INSET: f64 = 0.15;
+
+/// The middle of a window (less [`INSET`] of its size at each side) as a
+/// pixel range `[x0, y0, x1, y1]` inside the picture, if not empty.
+fn middle(p: [f64; 4], w: usize, h: usize) -> Option<[usize; 4]> {
+    let (bw, bh) = (p[2] - p[0], p[3] - p[1]);
+    let r = [
+        (p[0] + INSET * bw).max(0.0) as usize,
+        (p[1] + INSET * bh).max(0.0) as usize,
+        ((p[2] - INSET * bw).max(0.0) as usize).min(w),
+        ((p[3] - INSET * bh).max(0.0) as usize).min(h),
+    ];
+    (r[2] > r[0] && r[3] > r[1]).then_some(r)
+}
+
+/// The pixel indices of a range.
+fn pixels(r: [usize; 4], w: usize) -> impl Iterator<Item = usize> {
+    (r[1]..r[3]).flat_map(move |y| (r[0]..r[2]).map(move |x| y * w + x))
+}
+
+/// Occluder pixels: static pixels (never departing from the background)
+/// in the middle of some well-fitted track's predicted window at some
+/// frame of the track. Only a vehicle's own trajectory says a static pixel
+/// is in front of it; a static pixel no vehicle's middle ever passes over
+/// (a verge, an unvisited lane) is not an occluder.
+fn occluder_map(
+    tracks: &[Track],
+    fits: &[Option<TrajectoryFit>],
+    statics: &[bool],
+    w: usize,
+    h: usize,
+) -> Vec<bool> {
+    let mut occ = vec![false; w * h];
+    for (t, fit) in tracks.iter().zip(fits) {
+        let Some(fit) = fit else { continue };
+        for d in &t.dets {
+            if let Some(r) = fit.window(f64::from(d.frame)).and_then(|p| middle(p, w, h)) {
+                for i in pixels(r, w) {
+                    occ[i] |= statics[i];
+                }
+            }
+        }
+    }
+    occ
+}
+
+/// Marks the frames whose body polygon lies over static pixels (more than
+/// `max` of its area).
+fn mark_body_over_static(t: &mut Track, statics: &[bool], w: usize, h: usize, max: f64) {
+    for d in t.dets.iter_mut() {
+        if d.object.body.len() >= 3
+            && static_fraction(&d.object.body, d.object.bbox, statics, w, h) > max
+        {
+            d.flags |= OCCLUDED;
+        }
+    }
+}
+
+/// The fraction of polygon `poly`'s inner part (working pixels, inside
+/// `bbox`; the pixels at least half covered, less a [`BODY_RIM`]-pixel
+/// rim) that lies over static pixels. The rim is left out: a body outline
+/// is good to a pixel, and the road next to a small car is static.
+fn static_fraction(poly: &[[f32; 2]], bbox: [f32; 4], statics: &[bool], w: usize, h: usize) -> f64 {
+    let b = bbox;
+    let (x0, y0) = (
+        b[0].floor().max(0.0) as usize,
+        b[1].floor().max(0.0) as usize,
+    );
+    let (x1, y1) = (
+        (b[2].ceil().max(0.0) as usize).min(w),
+        (b[3].ceil().max(0.0) as usize).min(h),
+    );
+    if x1 <= x0 || y1 <= y0 || poly.len() < 3 {
+        return 0.0;
+    }
+    let (bw, bh) = (x1 - x0, y1 - y0);
+    let local: Vec<[f64; 2]> = poly
+        .iter()
+        .map(|p| [f64::from(p[0]) - x0 as f64, f64::from(p[1]) - y0 as f64])
+        .collect();
+    let mut inner: Vec<u8> = rasterize_soft(&local, bw, bh)
+        .iter()
+        .map(|&c| u8::from(c >= 0.5))
+        .collect();
+    binary::erode(
+        &mut inner,
+        bw,
+        bh,
+        BODY_RIM,
+        &mut binary::Scratch::default(),
+    );
+    let (mut hidden, mut area) = (0usize, 0usize);
+    for y in 0..bh {
+        for x in 0..bw {
+            if inner[y * bw + x] != 0 {
+                area += 1;
+                hidden += usize::from(statics[(y0 + y) * w + x0 + x]);
+            }
+        }
+    }
+    if area > 0 {
+        hidden as f64 / area as f64
+    } else {
+        0.0
+    }
+}
+
+/// Width (working pixels) of the body rim [`static_fraction`] leaves out.
+pub const BODY_RIM: usize = 1;

@@ -3,7 +3,8 @@
 //! A track is kept for its longest **clean stretch**: consecutive frames
 //! where it was seen on its own (not [`MERGED`]), its window inside the
 //! picture (not [`EDGE`]) and its body clear of static occluder pixels (not
-//! [`OCCLUDED`]). The stretch must be at least [`SelectRule::min_frames`]
+//! [`OCCLUDED`]), and [`OCCLUDER_MARGIN`] frames away from frames behind an
+//! occluder. The stretch must be at least [`SelectRule::min_frames`]
 //! long, the body big enough to model, the vehicle moving, and its windows
 //! must follow the method's trajectory model (the rational fit of
 //! METHOD.md "Trajectory"): a vehicle that turns or changes lane does not,
@@ -13,6 +14,9 @@ use super::tracker::{Det, Track, EDGE, FRAGMENTS, MERGED, OCCLUDED};
 use crate::analysis::mask::rasterize_soft;
 use crate::analysis::trajectory_fit::{fit_joint, TimedWindow as Key, TrajectoryFit};
 use std::fmt;
+
+/// Frames a clean stretch keeps away from frames behind an occluder.
+pub const OCCLUDER_MARGIN: usize = 3;
 
 /// Selection thresholds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -301,6 +305,15 @@ pub fn select(tracks: &[Track], rule: &SelectRule) -> (Vec<Candidate>, Vec<Rejec
             if i + 1 - s > best.1 - best.0 {
                 best = (s, i + 1);
             }
+        }
+        // Next to an occluder the first frames of a cut are missed (it
+        // shows only once a tenth of the body is hidden): keep away from it.
+        let occluded = |i: usize| t.dets.get(i).is_some_and(|d| d.flags & OCCLUDED != 0);
+        if best.1 > best.0 && occluded(best.1) {
+            best.1 = best.1.saturating_sub(OCCLUDER_MARGIN).max(best.0);
+        }
+        if best.0 > 0 && best.1 > best.0 && occluded(best.0 - 1) {
+            best.0 = (best.0 + OCCLUDER_MARGIN).min(best.1);
         }
         let count = |flag: u8| t.dets.iter().filter(|d| d.flags & flag != 0).count();
         let longest = best.1 - best.0;

@@ -38,6 +38,11 @@ pub const FRAGMENTS: u8 = 4;
 /// The body lies over static (occluder) pixels (set after tracking).
 pub const OCCLUDED: u8 = 8;
 
+/// Least IoU of the predicted and the found box for joining two tracks.
+pub const STITCH_IOU: f32 = 0.3;
+/// Clear frames at the start of the later track compared with the prediction.
+const STITCH_LOOK: usize = 8;
+
 /// Frames a track must have been seen to be [`Track::established`].
 pub const ESTABLISHED: usize = 3;
 
@@ -60,6 +65,8 @@ pub struct TrackRule {
     /// Largest gap between parts of one vehicle, as a fraction of the
     /// predicted box's smaller side.
     pub fragment_gap: f32,
+    /// Most frames between two pieces of one vehicle's track.
+    pub stitch_gap: u32,
 }
 
 impl Default for TrackRule {
@@ -72,6 +79,7 @@ impl Default for TrackRule {
             split_fraction: 0.3,
             margin: 1.0,
             fragment_gap: 0.25,
+            stitch_gap: 30,
         }
     }
 }
@@ -163,6 +171,32 @@ impl Track {
             let slope = if stt > 0.0 { stc / stt } else { 0.0 };
             mc + slope * (frame as f32 - mt)
         })
+    }
+
+    /// Its box at a later `frame`, from the trajectory model (METHOD.md's
+    /// rational fit) of its last observed frames: a vehicle coming nearer
+    /// speeds up and grows on screen, which a straight line misses over a
+    /// gap of many frames.
+    fn extrapolate(&self, frame: u32) -> Option<[f32; 4]> {
+        use crate::analysis::trajectory_fit::{fit_joint, TimedWindow};
+        let keys: Vec<TimedWindow> = self
+            .dets
+            .iter()
+            .rev()
+            .filter(|d| d.flags & (MERGED | EDGE | OCCLUDED) == 0)
+            .take(30)
+            .map(|d| TimedWindow {
+                t: f64::from(d.frame),
+                window: d.object.bbox.map(f64::from),
+            })
+            .collect();
+        if keys.len() < ESTABLISHED {
+            return None;
+        }
+        let (a, b) = (keys[keys.len() - 1].t, f64::from(frame));
+        let fit = fit_joint(&keys, (a, b), 3).ok()?;
+        let w = fit.window(f64::from(frame))?;
+        Some(w.map(|v| v as f32))
     }
 
     /// Seen in at least [`ESTABLISHED`] frames: a track that can claim a
@@ -484,10 +518,79 @@ impl Tracker {
             .filter_map(|&t| self.tracks[t].dets.last().map(|d| (self.tracks[t].id, d)))
     }
 
-    /// All tracks, in order of appearance.
+    /// All tracks, in order of appearance (join the pieces of one vehicle
+    /// with [`stitch`] once occluded frames are marked).
     pub fn finish(self) -> Vec<Track> {
         self.tracks
     }
+}
+
+/// Joins tracks that are one vehicle seen again after a gap (see the
+/// module docs); the result is in order of first frame, numbered afresh.
+pub fn stitch(mut tracks: Vec<Track>, max_gap: u32) -> Vec<Track> {
+    let n = tracks.len();
+    // Candidate links (earlier, later, IoU), best first.
+    let mut links: Vec<(usize, usize, f32)> = Vec::new();
+    for a in 0..n {
+        let Some(end) = tracks[a].dets.last().map(|d| d.frame) else {
+            continue;
+        };
+        if tracks[a].dets.len() < ESTABLISHED {
+            continue;
+        }
+        for b in 0..n {
+            let Some(first) = tracks[b].dets.first() else {
+                continue;
+            };
+            if b == a || first.frame <= end || first.frame > end + max_gap {
+                continue;
+            }
+            // A vehicle coming out from behind an occluder shows a sliver
+            // first: the best of its first frames decides.
+            let u = tracks[b]
+                .dets
+                .iter()
+                .filter(|d| d.flags & (MERGED | EDGE | OCCLUDED) == 0)
+                .take(STITCH_LOOK)
+                .filter_map(|d| {
+                    tracks[a]
+                        .extrapolate(d.frame)
+                        .map(|p| iou(&p, &d.object.bbox))
+                })
+                .fold(0.0f32, f32::max);
+            if u >= STITCH_IOU {
+                links.push((a, b, u));
+            }
+        }
+    }
+    links.sort_by(|x, y| y.2.total_cmp(&x.2));
+    let mut next: Vec<Option<usize>> = vec![None; n];
+    let mut has_prev = vec![false; n];
+    for (a, b, _) in links {
+        if next[a].is_none() && !has_prev[b] {
+            next[a] = Some(b);
+            has_prev[b] = true;
+        }
+    }
+    let mut out = Vec::new();
+    for start in 0..n {
+        if has_prev[start] || tracks[start].dets.is_empty() {
+            continue;
+        }
+        let mut t = std::mem::take(&mut tracks[start]);
+        let mut cur = start;
+        while let Some(b) = next[cur] {
+            let more = std::mem::take(&mut tracks[b].dets);
+            t.dets.extend(more);
+            cur = b;
+        }
+        out.push(t);
+    }
+    out.sort_by_key(|t| t.dets.first().map_or(0, |d| d.frame));
+    for (i, t) in out.iter_mut().enumerate() {
+        t.id = i as u32;
+    }
+    out
 }
 
 #[cfg(test)]
@@ -584,6 +687,40 @@ mod tests {
         assert_eq!(tr.len(), 1, "{tr:?}");
         assert_eq!(tr[0].dets.len(), 12);
         assert!(tr[0].dets[2].flags & FRAGMENTS != 0);
+    }
+
+    #[test]
+    fn a_vehicle_lost_behind_an_occluder_is_one_track() {
+        let mut t = tracker();
+        for f in 0..40u32 {
+            let o = obj(10.0 + 3.0 * f as f32, 40.0, 12.0, 10.0);
+            // Hidden for frames 15..25.
+            t.push(
+                f,
+                if (15..25).contains(&f) {
+                    vec![]
+                } else {
+                    vec![o]
+                },
+            );
+        }
+        let tr = stitch(t.finish(), 30);
+        assert_eq!(
+            tr.len(),
+            1,
+            "{:?}",
+            tr.iter().map(|t| t.dets.len()).collect::<Vec<_>>()
+        );
+        assert_eq!(tr[0].dets.len(), 30);
+        // A different vehicle appearing elsewhere is not joined.
+        let mut t = tracker();
+        for f in 0..10u32 {
+            t.push(f, vec![obj(10.0 + 3.0 * f as f32, 40.0, 12.0, 10.0)]);
+        }
+        for f in 20..30u32 {
+            t.push(f, vec![obj(150.0, 10.0 + 2.0 * f as f32, 12.0, 10.0)]);
+        }
+        assert_eq!(stitch(t.finish(), 30).len(), 2);
     }
 
     #[test]
