@@ -67,6 +67,9 @@ pub enum Reason {
         edge: usize,
         /// Frames behind an occluder.
         occluded: usize,
+        /// Frames between its first and last in which it was not found
+        /// (lost in the background or split into parts too small to keep).
+        missed: usize,
     },
     /// Too small to model.
     TooSmall {
@@ -99,6 +102,7 @@ impl fmt::Display for Reason {
                 merged,
                 edge,
                 occluded,
+                missed,
             } => {
                 let mut causes = Vec::new();
                 if *merged > 0 {
@@ -109,6 +113,9 @@ impl fmt::Display for Reason {
                 }
                 if *occluded > 0 {
                     causes.push(format!("cut by an occluder in {occluded}"));
+                }
+                if *missed > 0 {
+                    causes.push(format!("not found in {missed} more"));
                 }
                 write!(
                     f,
@@ -324,6 +331,7 @@ pub fn select(tracks: &[Track], rule: &SelectRule) -> (Vec<Candidate>, Vec<Rejec
                 merged: count(MERGED),
                 edge: count(EDGE),
                 occluded: count(OCCLUDED),
+                missed: ((last.frame - first.frame + 1) as usize).saturating_sub(n),
             }));
             continue;
         }
@@ -453,6 +461,35 @@ mod tests {
         assert_eq!((k[0].first, k[0].last), (25, 59));
         assert!(k[0].fit_error < 0.01);
         assert!(k[0].stability > 0.99);
+    }
+
+    #[test]
+    fn a_track_with_gaps_says_so() {
+        // Seen every other 10 frames (lost in between): 30 frames seen, no
+        // 15 of them in a row.
+        let dets = (0..60)
+            .filter(|f| (f / 10) % 2 == 0)
+            .map(|f| det(f, 10.0 + 2.0 * f as f32, 30.0, 12.0, 0))
+            .collect();
+        let (k, r, _) = select(&[track(dets)], &SelectRule::default());
+        assert!(k.is_empty());
+        assert!(
+            matches!(
+                r[0].reason,
+                Reason::NoCleanStretch {
+                    longest: 10,
+                    seen: 30,
+                    missed: 20,
+                    ..
+                }
+            ),
+            "{r:?}"
+        );
+        assert!(
+            r[0].reason.to_string().ends_with("not found in 20 more"),
+            "{}",
+            r[0].reason
+        );
     }
 
     #[test]
