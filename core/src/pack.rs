@@ -6,9 +6,18 @@
 //! that, every accessor is infallible and in bounds, so rendering a parsed
 //! pack has no data-dependent failure.
 //!
-//! # Layout, version 1
+//! # Layout, version 3
 //!
-//! All integers little-endian. Offsets are from the start of the pack.
+//! Versions: 1 is the base layout; 2 adds the road section (header flag bit
+//! 1: lanes and ground plane); 3 adds, each optional and flagged, the
+//! camera's exposure per input frame (header flag bit 2: a replay is drawn at
+//! its source frame's exposure) and each vehicle's registration corrections
+//! (vehicle flag bit 2: an array after its coefficient track, added to the
+//! trajectory's window where the model is drawn). All three are read; a
+//! field is only valid in the version that introduced it or later.
+//!
+//! All integers little-endian. Offsets are from the start of the pack. The
+//! offsets below are named in [`layout`]; code uses those names.
 //!
 //! Header, [`HEADER_BYTES`] = 64 bytes:
 //!
@@ -21,14 +30,17 @@
 //! | 12 | `u32` | CRC-32 of the whole pack with this field read as 0 |
 //! | 16 | `u16`,`u16` | frame width, height |
 //! | 20 | `u8` | layout ([`Layout::code`]) |
-//! | 21 | `u8` | flags: bit 0 occlusion map present |
+//! | 21 | `u8` | flags: bit 0 occlusion map present, bit 1 road section present, bit 2 exposure track present |
 //! | 22 | `u16` | vehicle count |
 //! | 24 | `u32`,`u32` | frame rate numerator, denominator |
 //! | 32 | `u32` | frames in the analysed input |
 //! | 36 | `u32` | background offset (`Layout::frame_bytes(w, h)` bytes, planes packed) |
 //! | 40 | `u32` | occlusion map offset (0 when absent): `ceil(w/8) · h` bytes, one bit a luma pixel, LSB first, 1 = static (drawn on top) |
 //! | 44 | `u32` | vehicle table offset: count × (`u32` record offset, `u32` record bytes) |
-//! | 48 | 16 bytes | reserved, zero |
+//! | 48 | `u32` | road section offset (version ≥ 2, flag bit 1; else 0): see [`crate::road`] |
+//! | 52 | `u32` | road section bytes (0 when absent) |
+//! | 56 | `u32` | exposure track offset (version 3, flag bit 2; else 0): `source_frames × i16`, per input frame the camera's gain against the background, Q2.13 (1.0 = 8192), not negative |
+//! | 60 | 4 bytes | reserved, zero |
 //!
 //! Vehicle record, [`VEHICLE_HEADER_BYTES`] = 128 bytes, then its arrays:
 //!
@@ -38,7 +50,7 @@
 //! | 24 | `u16`,`u16` | common sprite width `W`, height `H` |
 //! | 28 | `u16` | polygon vertex count `nv` |
 //! | 30 | `u16` | stored components `K` |
-//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`) |
+//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`), bit 2 corrections present |
 //! | 34 | `u16` | reserved |
 //! | 36 | `i32` | `t_ref`: the input frame at trajectory time 0 |
 //! | 40 | 4 × (`i32` p Q15.16, `i32` q Q15.16, `i32` r Q1.30) | trajectory of x0, y0, x1, y1 |
@@ -52,6 +64,7 @@
 //! | … | `K × f32` | basis scale (real value = stored × scale), for tools |
 //! | … | `K × f32` | eigenvalues, descending, for tools |
 //! | … | `len × K × i16` | coefficient track: per frame the weights `w_k` |
+//! | … | `len × 4 × i16` | when flagged, corrections: per track frame the registration's shift of the window's edges `x0, y0, x1, y1`, luma pixels Q7.8 ([`CORRECTION_BITS`]), linear between frames like the weights |
 //!
 //! The appearance vector of `V` elements is, in order: the polygon (`2·nv`
 //! values `u0, v0, u1, v1, …`, window-normalised, Q2.13), the sprite planes of
@@ -64,17 +77,20 @@ use crate::fixed::{Time, FRAME};
 use crate::frame::Layout;
 use crate::trajectory::{Rational, Trajectory};
 use core::fmt;
+use layout::{header as hd, rational as rt, table as tb, vehicle as vh};
+
+pub mod layout;
 
 /// Magic bytes at the start of every pack.
 pub const MAGIC: [u8; 4] = *b"LSPK";
 /// The pack version this reader understands.
-pub const VERSION: u16 = 1;
-/// Bytes of the pack header.
-pub const HEADER_BYTES: usize = 64;
-/// Bytes of a vehicle record's fixed header.
-pub const VEHICLE_HEADER_BYTES: usize = 128;
-/// Bytes of a vehicle name field.
-pub const NAME_BYTES: usize = 24;
+pub const VERSION: u16 = 3;
+/// Bytes of the pack header ([`layout::header::BYTES`]).
+pub const HEADER_BYTES: usize = hd::BYTES;
+/// Bytes of a vehicle record's fixed header ([`layout::vehicle::ARRAYS`]).
+pub const VEHICLE_HEADER_BYTES: usize = vh::ARRAYS;
+/// Bytes of a vehicle name field ([`layout::vehicle::NAME_BYTES`]).
+pub const NAME_BYTES: usize = vh::NAME_BYTES;
 /// Largest frame width or height a pack may declare.
 pub const MAX_FRAME_DIM: usize = 8192;
 /// Largest common sprite width or height.
@@ -83,8 +99,10 @@ pub const MAX_COMMON_DIM: usize = 1024;
 pub const MAX_VEHICLES: usize = 1024;
 /// Most polygon vertices of one vehicle.
 pub const MAX_VERTICES: usize = 64;
-/// Most PCA components of one vehicle.
-pub const MAX_COMPONENTS: usize = 64;
+/// Most PCA components of one vehicle: a full-rank model of a track of up
+/// to 513 frames (the renderer keeps one weight per component on the stack,
+/// 1 KiB).
+pub const MAX_COMPONENTS: usize = 512;
 /// Longest coefficient track, in frames.
 pub const MAX_TRACK: usize = 1 << 20;
 /// Largest absolute input frame number (paths, `t_ref`), so times stay far
@@ -96,10 +114,18 @@ pub const MIN_DENOMINATOR: i64 = 1 << 20;
 
 /// Header flag: an occlusion map is present.
 pub const FLAG_OCCLUSION: u8 = 1;
+/// Header flag: a road section (lanes, ground plane) is present (version ≥ 2).
+pub const FLAG_ROAD: u8 = 2;
+/// Header flag: an exposure track is present (version 3).
+pub const FLAG_EXPOSURE: u8 = 4;
+/// Fraction bits of a stored window correction (Q7.8 luma pixels).
+pub const CORRECTION_BITS: u32 = 8;
 /// Vehicle flag: the appearance has a shadow part.
 pub const VFLAG_SHADOW: u16 = 1;
 /// Vehicle flag: the basis is stored as `i8` (else `i16`).
 pub const VFLAG_BASIS_I8: u16 = 2;
+/// Vehicle flag: window corrections follow the coefficient track.
+pub const VFLAG_CORRECTIONS: u16 = 4;
 
 /// What is wrong with a pack. The CLI prints it after the file name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -212,7 +238,11 @@ pub struct ScenePack<'a> {
     source_frames: u32,
     background: usize,
     occlusion: Option<usize>,
+    exposure: Option<usize>,
+    /// Format version read (1 to [`VERSION`]): which flags are valid.
+    version: u16,
     table: usize,
+    road: Option<(usize, usize)>,
     max_common_width: usize,
 }
 
@@ -244,6 +274,97 @@ fn limit(what: &'static str, value: usize, max: usize) -> Result<(), PackError> 
     }
 }
 
+/// Bytes of the NUL-padded name at the start of record `r`.
+fn name_len(r: &[u8]) -> usize {
+    r[vh::NAME..vh::NAME + NAME_BYTES]
+        .iter()
+        .position(|&b| b == 0)
+        .unwrap_or(NAME_BYTES)
+}
+
+/// The four trajectory coordinates of record `r`.
+fn trajectory_of(r: &[u8]) -> Trajectory {
+    let mut coords = [Rational { p: 0, q: 0, r: 0 }; 4];
+    for (c, rat) in coords.iter_mut().enumerate() {
+        let o = vh::TRAJECTORY + c * rt::BYTES;
+        *rat = Rational {
+            p: i32_at(r, o + rt::P),
+            q: i32_at(r, o + rt::Q),
+            r: i32_at(r, o + rt::R),
+        };
+    }
+    Trajectory {
+        t_ref: i32_at(r, vh::T_REF) as i64 * FRAME,
+        coords,
+    }
+}
+
+/// Where a vehicle record's arrays sit (offsets from the record's start)
+/// and how long the record is, from its header fields.
+struct Arrays {
+    plane_len: [usize; 3],
+    elements: usize,
+    mean: usize,
+    basis: usize,
+    scale: usize,
+    eigen: usize,
+    track: usize,
+    /// Offset of the window corrections, when the vehicle flags them.
+    corrections: Option<usize>,
+    /// Bytes of the whole record, in `u64`: compared with the record's
+    /// length before any offset is used.
+    total: u64,
+}
+
+impl Arrays {
+    /// Called only after the limits are checked (`W, H ≤ 1024`, `nv ≤ 64`,
+    /// `K ≤ 512`, track `≤ 2^20`). Bound: `V ≤ 128 + 3·2^20`, so the basis is
+    /// at most `512 · V · 2 < 2^32` bytes and the track `2 · 2^20 · 512 =
+    /// 2^30`: the sums are made in `u64`, which cannot overflow. The `usize`
+    /// offsets are only used once `total` has matched the record's length,
+    /// so they fit the platform's `usize`.
+    fn of(
+        layout: Layout,
+        (width, height): (usize, usize),
+        vertices: usize,
+        components: usize,
+        vflags: u16,
+        track_len: usize,
+    ) -> Arrays {
+        let mut plane_len = [0usize; 3];
+        let mut elements = 2 * vertices as u64;
+        for (p, pl) in plane_len.iter_mut().enumerate().take(layout.planes()) {
+            let (w, h) = layout.plane_size(p, width, height);
+            *pl = w * h;
+            elements += (w * h) as u64;
+        }
+        if vflags & VFLAG_SHADOW != 0 {
+            elements += (width * height) as u64;
+        }
+        let es = if vflags & VFLAG_BASIS_I8 != 0 { 1 } else { 2 };
+        let (k, len) = (components as u64, track_len as u64);
+        let mean = VEHICLE_HEADER_BYTES as u64;
+        let basis = mean + 2 * elements;
+        let scale = basis + es * k * elements;
+        let eigen = scale + 4 * k;
+        let track = eigen + 4 * k;
+        let after_track = track + 2 * len * k;
+        let corrected = vflags & VFLAG_CORRECTIONS != 0;
+        let total = after_track + if corrected { 8 * len } else { 0 };
+        Arrays {
+            plane_len,
+            elements: elements as usize,
+            mean: mean as usize,
+            basis: basis as usize,
+            scale: scale as usize,
+            eigen: eigen as usize,
+            track: track as usize,
+            corrections: corrected.then_some(after_track as usize),
+            total,
+        }
+    }
+}
+
 impl<'a> ScenePack<'a> {
     /// Validate `data` as a scene pack: magic, version, length, checksum, then
     /// every section's bounds and every field's range.
@@ -259,37 +380,37 @@ impl<'a> ScenePack<'a> {
                 have,
             });
         }
-        if data[..4] != MAGIC {
+        if data[hd::MAGIC..hd::MAGIC + 4] != MAGIC {
             return Err(PackError::BadMagic);
         }
-        let version = u16_at(data, 4);
-        if version != VERSION {
+        let version = u16_at(data, hd::VERSION);
+        if version == 0 || version > VERSION {
             return Err(PackError::Version(version));
         }
         section(data, "header", 0, HEADER_BYTES as u64)?;
-        let header = u16_at(data, 6) as usize;
+        let header = u16_at(data, hd::HEADER_BYTES) as usize;
         if header != HEADER_BYTES {
             return Err(PackError::Invalid {
                 field: "header size",
                 value: header as i64,
             });
         }
-        let declared = u32_at(data, 8) as u64;
+        let declared = u32_at(data, hd::TOTAL_BYTES) as u64;
         if declared != have {
             return Err(PackError::Length { declared, have });
         }
-        let stored = u32_at(data, 12);
+        let stored = u32_at(data, hd::CRC);
         let mut crc = Crc32::new();
-        crc.update(&data[..12]);
+        crc.update(&data[..hd::CRC]);
         crc.update(&[0; 4]);
-        crc.update(&data[16..]);
+        crc.update(&data[hd::CRC + 4..]);
         let computed = crc.finish();
         if stored != computed {
             return Err(PackError::Checksum { stored, computed });
         }
 
-        let width = u16_at(data, 16) as usize;
-        let height = u16_at(data, 18) as usize;
+        let width = u16_at(data, hd::WIDTH) as usize;
+        let height = u16_at(data, hd::HEIGHT) as usize;
         if width == 0 {
             return Err(PackError::Invalid {
                 field: "frame width",
@@ -304,36 +425,41 @@ impl<'a> ScenePack<'a> {
         }
         limit("frame width", width, MAX_FRAME_DIM)?;
         limit("frame height", height, MAX_FRAME_DIM)?;
-        let layout = Layout::from_code(data[20]).ok_or(PackError::Invalid {
+        let layout = Layout::from_code(data[hd::LAYOUT]).ok_or(PackError::Invalid {
             field: "layout",
-            value: data[20] as i64,
+            value: data[hd::LAYOUT] as i64,
         })?;
-        let flags = data[21];
-        if flags & !FLAG_OCCLUSION != 0 {
+        let flags = data[hd::FLAGS];
+        let allowed = match version {
+            1 => FLAG_OCCLUSION,
+            2 => FLAG_OCCLUSION | FLAG_ROAD,
+            _ => FLAG_OCCLUSION | FLAG_ROAD | FLAG_EXPOSURE,
+        };
+        if flags & !allowed != 0 {
             return Err(PackError::Invalid {
                 field: "pack flags",
                 value: flags as i64,
             });
         }
-        let vehicles = u16_at(data, 22) as usize;
+        let vehicles = u16_at(data, hd::VEHICLES) as usize;
         limit("vehicle count", vehicles, MAX_VEHICLES)?;
-        let fps = (u32_at(data, 24), u32_at(data, 28));
+        let fps = (u32_at(data, hd::FPS_NUM), u32_at(data, hd::FPS_DEN));
         if fps.0 == 0 || fps.1 == 0 {
             return Err(PackError::Invalid {
                 field: "frame rate",
                 value: fps.0 as i64,
             });
         }
-        let source_frames = u32_at(data, 32);
+        let source_frames = u32_at(data, hd::SOURCE_FRAMES);
 
-        let background = u32_at(data, 36) as usize;
+        let background = u32_at(data, hd::BACKGROUND) as usize;
         section(
             data,
             "background",
             background as u64,
             layout.frame_bytes(width, height) as u64,
         )?;
-        let occ_off = u32_at(data, 40) as usize;
+        let occ_off = u32_at(data, hd::OCCLUSION) as usize;
         let occlusion = if flags & FLAG_OCCLUSION != 0 {
             section(
                 data,
@@ -350,8 +476,62 @@ impl<'a> ScenePack<'a> {
         } else {
             None
         };
-        let table = u32_at(data, 44) as usize;
-        section(data, "vehicle table", table as u64, vehicles as u64 * 8)?;
+        let table = u32_at(data, hd::TABLE) as usize;
+        section(
+            data,
+            "vehicle table",
+            table as u64,
+            (vehicles * tb::BYTES) as u64,
+        )?;
+        let (road_off, road_len) = (
+            u32_at(data, hd::ROAD) as usize,
+            u32_at(data, hd::ROAD_BYTES) as usize,
+        );
+        let road = if flags & FLAG_ROAD != 0 {
+            section(data, "road", road_off as u64, road_len as u64)?;
+            crate::road::validate(&data[road_off..road_off + road_len], vehicles)?;
+            Some((road_off, road_len))
+        } else if road_off != 0 || road_len != 0 {
+            return Err(PackError::Invalid {
+                field: "road offset",
+                value: road_off as i64,
+            });
+        } else {
+            None
+        };
+        let exp_off = u32_at(data, hd::EXPOSURE) as usize;
+        let exposure = if flags & FLAG_EXPOSURE != 0 {
+            if exp_off < HEADER_BYTES {
+                return Err(PackError::Invalid {
+                    field: "exposure offset",
+                    value: exp_off as i64,
+                });
+            }
+            section(
+                data,
+                "exposure track",
+                exp_off as u64,
+                2 * source_frames as u64,
+            )?;
+            let track = &data[exp_off..exp_off + 2 * source_frames as usize];
+            for (f, g) in track.chunks_exact(2).enumerate() {
+                let g = i16::from_le_bytes([g[0], g[1]]);
+                if g < 0 {
+                    return Err(PackError::Invalid {
+                        field: "exposure gain",
+                        value: f as i64,
+                    });
+                }
+            }
+            Some(exp_off)
+        } else if exp_off != 0 {
+            return Err(PackError::Invalid {
+                field: "exposure offset",
+                value: exp_off as i64,
+            });
+        } else {
+            None
+        };
 
         let mut pack = ScenePack {
             data,
@@ -363,20 +543,33 @@ impl<'a> ScenePack<'a> {
             source_frames,
             background,
             occlusion,
+            exposure,
+            version,
             table,
+            road,
             max_common_width: 0,
         };
         for v in 0..vehicles {
-            let model = pack.validate_vehicle(v)?;
-            pack.max_common_width = pack.max_common_width.max(model.width);
+            let width = pack.check_vehicle(v)?;
+            pack.max_common_width = pack.max_common_width.max(width);
         }
         Ok(pack)
     }
 
-    fn validate_vehicle(&self, v: usize) -> Result<VehicleModel<'a>, PackError> {
+    /// Where vehicle `v`'s record is: `(offset, bytes)` from its table entry.
+    fn record_span(&self, v: usize) -> (usize, usize) {
+        let e = self.table + v * tb::BYTES;
+        (
+            u32_at(self.data, e + tb::RECORD) as usize,
+            u32_at(self.data, e + tb::RECORD_BYTES) as usize,
+        )
+    }
+
+    /// Validate vehicle `v`'s record (bounds, every field, its arrays'
+    /// size, the trajectory's poles); its common width on success.
+    fn check_vehicle(&self, v: usize) -> Result<usize, PackError> {
         let d = self.data;
-        let off = u32_at(d, self.table + 8 * v) as usize;
-        let len = u32_at(d, self.table + 8 * v + 4) as usize;
+        let (off, len) = self.record_span(v);
         section(d, "vehicle record", off as u64, len as u64)?;
         if len < VEHICLE_HEADER_BYTES {
             return Err(PackError::Truncated {
@@ -386,24 +579,24 @@ impl<'a> ScenePack<'a> {
             });
         }
         let r = &d[off..off + len];
-        let name_end = r[..NAME_BYTES]
-            .iter()
-            .position(|&b| b == 0)
-            .unwrap_or(NAME_BYTES);
-        if name_end == 0 || core::str::from_utf8(&r[..name_end]).is_err() {
+        let name_end = name_len(r);
+        if name_end == 0 || core::str::from_utf8(&r[vh::NAME..vh::NAME + name_end]).is_err() {
             return Err(PackError::Invalid {
                 field: "vehicle name",
                 value: v as i64,
             });
         }
-        if r[name_end..NAME_BYTES].iter().any(|&b| b != 0) {
+        if r[vh::NAME + name_end..vh::NAME + NAME_BYTES]
+            .iter()
+            .any(|&b| b != 0)
+        {
             return Err(PackError::Invalid {
                 field: "vehicle name padding",
                 value: v as i64,
             });
         }
-        let width = u16_at(r, 24) as usize;
-        let height = u16_at(r, 26) as usize;
+        let width = u16_at(r, vh::COMMON_WIDTH) as usize;
+        let height = u16_at(r, vh::COMMON_HEIGHT) as usize;
         if width == 0 || height == 0 {
             return Err(PackError::Invalid {
                 field: "common size",
@@ -412,7 +605,7 @@ impl<'a> ScenePack<'a> {
         }
         limit("common width", width, MAX_COMMON_DIM)?;
         limit("common height", height, MAX_COMMON_DIM)?;
-        let vertices = u16_at(r, 28) as usize;
+        let vertices = u16_at(r, vh::VERTICES) as usize;
         if vertices < 3 {
             return Err(PackError::Invalid {
                 field: "polygon vertex count",
@@ -420,16 +613,21 @@ impl<'a> ScenePack<'a> {
             });
         }
         limit("polygon vertex count", vertices, MAX_VERTICES)?;
-        let components = u16_at(r, 30) as usize;
+        let components = u16_at(r, vh::COMPONENTS) as usize;
         limit("component count", components, MAX_COMPONENTS)?;
-        let vflags = u16_at(r, 32);
-        if vflags & !(VFLAG_SHADOW | VFLAG_BASIS_I8) != 0 {
+        let vflags = u16_at(r, vh::FLAGS);
+        let allowed = if self.version >= 3 {
+            VFLAG_SHADOW | VFLAG_BASIS_I8 | VFLAG_CORRECTIONS
+        } else {
+            VFLAG_SHADOW | VFLAG_BASIS_I8
+        };
+        if vflags & !allowed != 0 {
             return Err(PackError::Invalid {
                 field: "vehicle flags",
                 value: vflags as i64,
             });
         }
-        let t_ref = i32_at(r, 36) as i64;
+        let t_ref = i32_at(r, vh::T_REF) as i64;
         let frame_field = |field: &'static str, at: usize| -> Result<i64, PackError> {
             let x = i32_at(r, at) as i64;
             if x.abs() > MAX_FRAME_NUMBER {
@@ -438,14 +636,17 @@ impl<'a> ScenePack<'a> {
                 Ok(x)
             }
         };
-        frame_field("t_ref", 36)?;
-        let path = (frame_field("path start", 88)?, frame_field("path end", 92)?);
-        let observed = (
-            frame_field("observed start", 96)?,
-            frame_field("observed end", 100)?,
+        frame_field("t_ref", vh::T_REF)?;
+        let path = (
+            frame_field("path start", vh::PATH_START)?,
+            frame_field("path end", vh::PATH_END)?,
         );
-        let track_first = frame_field("track start", 104)?;
-        let track_len = u32_at(r, 108) as usize;
+        let observed = (
+            frame_field("observed start", vh::OBSERVED_START)?,
+            frame_field("observed end", vh::OBSERVED_END)?,
+        );
+        frame_field("track start", vh::TRACK_START)?;
+        let track_len = u32_at(r, vh::TRACK_LEN) as usize;
         if path.1 < path.0 {
             return Err(PackError::Invalid {
                 field: "path end",
@@ -466,24 +667,15 @@ impl<'a> ScenePack<'a> {
         }
         limit("track length", track_len, MAX_TRACK)?;
 
-        let shadow = vflags & VFLAG_SHADOW != 0;
-        let basis_i8 = vflags & VFLAG_BASIS_I8 != 0;
-        let mut plane_len = [0usize; 3];
-        let mut elements = 2 * vertices;
-        for (p, pl) in plane_len.iter_mut().enumerate().take(self.layout.planes()) {
-            let (w, h) = self.layout.plane_size(p, width, height);
-            *pl = w * h;
-            elements += w * h;
-        }
-        if shadow {
-            elements += width * height;
-        }
-        let basis_bytes = components * elements * if basis_i8 { 1 } else { 2 };
-        let need = VEHICLE_HEADER_BYTES as u64
-            + 2 * elements as u64
-            + basis_bytes as u64
-            + 8 * components as u64
-            + 2 * (track_len as u64) * components as u64;
+        let arrays = Arrays::of(
+            self.layout,
+            (width, height),
+            vertices,
+            components,
+            vflags,
+            track_len,
+        );
+        let need = arrays.total;
         if need != len as u64 {
             return Err(PackError::Truncated {
                 section: "vehicle arrays",
@@ -491,26 +683,8 @@ impl<'a> ScenePack<'a> {
                 have: off as u64 + len as u64,
             });
         }
-        let mean = VEHICLE_HEADER_BYTES;
-        let basis = mean + 2 * elements;
-        let scale = basis + basis_bytes;
-        let eigen = scale + 4 * components;
-        let track = eigen + 4 * components;
-
-        let mut coords = [Rational { p: 0, q: 0, r: 0 }; 4];
-        for (c, rat) in coords.iter_mut().enumerate() {
-            let o = 40 + 12 * c;
-            *rat = Rational {
-                p: i32_at(r, o),
-                q: i32_at(r, o + 4),
-                r: i32_at(r, o + 8),
-            };
-        }
-        let trajectory = Trajectory {
-            t_ref: t_ref * FRAME,
-            coords,
-        };
-        for (c, rat) in coords.iter().enumerate() {
+        let trajectory = trajectory_of(r);
+        for (c, rat) in trajectory.coords.iter().enumerate() {
             for end in [path.0, path.1] {
                 if rat.denominator((end - t_ref) * FRAME) < MIN_DENOMINATOR {
                     return Err(PackError::PoleInPath {
@@ -520,30 +694,55 @@ impl<'a> ScenePack<'a> {
                 }
             }
         }
-        Ok(VehicleModel {
+        Ok(width)
+    }
+
+    /// The view of vehicle `v` (`v` < the count): its record read without
+    /// checks, which [`ScenePack::parse`] made once. Cheap: a few header
+    /// fields and offset sums.
+    fn view(&self, v: usize) -> VehicleModel<'a> {
+        let (off, len) = self.record_span(v);
+        let r = &self.data[off..off + len];
+        let width = u16_at(r, vh::COMMON_WIDTH) as usize;
+        let height = u16_at(r, vh::COMMON_HEIGHT) as usize;
+        let vertices = u16_at(r, vh::VERTICES) as usize;
+        let components = u16_at(r, vh::COMPONENTS) as usize;
+        let vflags = u16_at(r, vh::FLAGS);
+        let track_len = u32_at(r, vh::TRACK_LEN) as usize;
+        let arrays = Arrays::of(
+            self.layout,
+            (width, height),
+            vertices,
+            components,
+            vflags,
+            track_len,
+        );
+        let frame_at = |at: usize| i32_at(r, at) as i64;
+        VehicleModel {
             record: r,
             index: v,
-            name_len: name_end,
+            name_len: name_len(r),
             width,
             height,
             vertices,
             components,
-            shadow,
-            basis_i8,
-            elements,
-            plane_len,
+            shadow: vflags & VFLAG_SHADOW != 0,
+            basis_i8: vflags & VFLAG_BASIS_I8 != 0,
+            elements: arrays.elements,
+            plane_len: arrays.plane_len,
             layout: self.layout,
-            trajectory,
-            path,
-            observed,
-            track_first,
+            trajectory: trajectory_of(r),
+            path: (frame_at(vh::PATH_START), frame_at(vh::PATH_END)),
+            observed: (frame_at(vh::OBSERVED_START), frame_at(vh::OBSERVED_END)),
+            track_first: frame_at(vh::TRACK_START),
             track_len,
-            mean,
-            basis,
-            scale,
-            eigen,
-            track,
-        })
+            mean: arrays.mean,
+            basis: arrays.basis,
+            scale: arrays.scale,
+            eigen: arrays.eigen,
+            track: arrays.track,
+            corrections: arrays.corrections,
+        }
     }
 
     /// Pixel layout of frames and sprites.
@@ -566,6 +765,11 @@ impl<'a> ScenePack<'a> {
     pub fn source_frames(&self) -> u32 {
         self.source_frames
     }
+    /// The road section (lanes and ground plane), when analysis found one.
+    pub fn road(&self) -> Option<crate::road::RoadSection<'a>> {
+        self.road
+            .map(|(o, n)| crate::road::RoadSection::new(&self.data[o..o + n]))
+    }
     /// Number of vehicle models.
     pub fn vehicle_count(&self) -> usize {
         self.vehicles
@@ -576,7 +780,7 @@ impl<'a> ScenePack<'a> {
     }
     /// The pack's stored CRC-32: identifies its contents (caches key on it).
     pub fn checksum(&self) -> u32 {
-        u32_at(self.data, 12)
+        u32_at(self.data, hd::CRC)
     }
     /// The pack's bytes.
     pub fn bytes(&self) -> &'a [u8] {
@@ -595,6 +799,18 @@ impl<'a> ScenePack<'a> {
             return &[];
         }
         &self.data[off..off + w * h]
+    }
+
+    /// The camera's exposure gain at input frame `f` (Q2.13, 1.0 = 8192,
+    /// not negative), or `None` when no exposure track is stored or `f` is
+    /// past the analysed input.
+    pub fn exposure(&self, f: u64) -> Option<i16> {
+        let off = self.exposure?;
+        if f >= u64::from(self.source_frames) {
+            return None;
+        }
+        let o = off + 2 * f as usize;
+        Some(i16::from_le_bytes([self.data[o], self.data[o + 1]]))
     }
 
     /// Whether an occlusion map is stored.
@@ -625,14 +841,14 @@ impl<'a> ScenePack<'a> {
         Some(&self.data[off + y * stride..off + (y + 1) * stride])
     }
 
-    /// Vehicle model `v`, or `None` past the count.
+    /// Vehicle model `v`, or `None` past the count. Validated once in
+    /// [`ScenePack::parse`]; this only reads the record's header (the pack
+    /// stays `Copy`, without a table of views).
     pub fn vehicle(&self, v: usize) -> Option<VehicleModel<'a>> {
         if v >= self.vehicles {
             return None;
         }
-        // Validated in `parse`; re-deriving the view is cheap and keeps the
-        // pack `Copy` without a table of views.
-        self.validate_vehicle(v).ok()
+        Some(self.view(v))
     }
 
     /// The index of the vehicle named `name`.
@@ -666,6 +882,7 @@ pub struct VehicleModel<'a> {
     scale: usize,
     eigen: usize,
     track: usize,
+    corrections: Option<usize>,
 }
 
 /// A contiguous part of the appearance vector.
@@ -815,5 +1032,276 @@ impl<'a> VehicleModel<'a> {
     pub fn weight(&self, i: usize, k: usize) -> i16 {
         let o = self.track + 2 * (i * self.components + k);
         i16::from_le_bytes([self.record[o], self.record[o + 1]])
+    }
+
+    /// Whether window corrections are stored.
+    pub fn has_corrections(&self) -> bool {
+        self.corrections.is_some()
+    }
+
+    /// Stored correction of window edge `c` (0 x0, 1 y0, 2 x1, 3 y1) at
+    /// track frame index `i` (`0..len`), Q7.8 luma pixels; 0 without
+    /// corrections.
+    #[inline]
+    pub fn correction(&self, i: usize, c: usize) -> i16 {
+        match self.corrections {
+            Some(off) if i < self.track_len && c < 4 => {
+                let o = off + 2 * (4 * i + c);
+                i16::from_le_bytes([self.record[o], self.record[o + 1]])
+            }
+            _ => 0,
+        }
+    }
+
+    /// The window correction at source time `t` (Q47.16 on the model's own
+    /// track), Q15.16 luma pixels per edge: linear between stored frames,
+    /// held at the ends, as [`crate::appearance::Weights::at`] interpolates
+    /// the weights; all zero without corrections. Bound: a stored value is
+    /// below `2^15` in Q7.8, `2^23` in Q15.16, and a difference of two times
+    /// a Q0.16 fraction stays below `2^40` in `i64`.
+    pub fn correction_at(&self, t: Time) -> [i32; 4] {
+        if self.corrections.is_none() {
+            return [0; 4];
+        }
+        let len = self.track_len;
+        let last = (len as i64 - 1) * FRAME;
+        let rel = t
+            .saturating_sub(self.track_first.saturating_mul(FRAME))
+            .clamp(0, last);
+        let i = (rel >> 16) as usize;
+        let frac = rel & 0xFFFF;
+        let up = 16 - CORRECTION_BITS;
+        core::array::from_fn(|c| {
+            let a = (self.correction(i, c) as i64) << up;
+            if frac == 0 || i + 1 >= len {
+                return a as i32;
+            }
+            let b = (self.correction(i + 1, c) as i64) << up;
+            (a + (((b - a) * frac + (1 << 15)) >> 16)) as i32
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testpack::{build, scene, Built, VEHICLES};
+
+    fn yuv() -> Built {
+        build(&scene(Layout::Yuv420))
+    }
+
+    fn err(b: &Built) -> PackError {
+        ScenePack::parse(b.bytes()).expect_err("must not parse")
+    }
+
+    #[test]
+    fn a_good_pack_reads_back_its_fields() {
+        for layout in [Layout::Mono, Layout::Yuv420, Layout::Rgb] {
+            let b = build(&scene(layout));
+            let pack = b.pack();
+            assert_eq!(pack.layout(), layout);
+            assert_eq!((pack.width(), pack.height()), (40, 30));
+            assert_eq!(pack.fps(), (25, 1));
+            assert_eq!(pack.vehicle_count(), VEHICLES.len());
+            assert!(pack.has_occlusion());
+            assert!(pack.is_static(4, 12) && pack.is_static(29, 14));
+            assert!(!pack.is_static(5, 11) && !pack.is_static(5, 15));
+            assert!(!pack.is_static(3, 12) && !pack.is_static(30, 14));
+            assert!(!pack.is_static(40, 12), "outside the frame");
+            let widest = VEHICLES.iter().map(|v| v.common.0).max();
+            assert_eq!(Some(pack.max_common_width()), widest);
+            for (i, spec) in VEHICLES.iter().enumerate() {
+                let m = pack.vehicle(i).expect("vehicle");
+                assert_eq!(m.index(), i);
+                assert_eq!(m.name(), spec.name);
+                assert_eq!(pack.find(spec.name), Some(i));
+                assert_eq!(m.common_size(), spec.common);
+                assert_eq!(m.vertices(), spec.vertices);
+                assert_eq!(m.components(), spec.components);
+                assert_eq!(m.has_shadow(), spec.shadow);
+                assert_eq!(m.basis_is_i8(), spec.basis_i8);
+                assert_eq!(m.path(), (spec.path.0 as i64, spec.path.1 as i64));
+                assert_eq!(m.track_range(), (spec.path.0 as i64, spec.track_len));
+                let win = m.trajectory().window(0).expect("window at 0");
+                assert_eq!(win.x0, (spec.window.0 * 65536.0) as i32);
+                assert_eq!(win.y1, (spec.window.3 * 65536.0) as i32);
+                // The parts tile the appearance vector.
+                let mut next = m.polygon_part().width;
+                for p in 0..layout.planes() {
+                    let part = m.plane_part(p);
+                    assert_eq!(part.start, next);
+                    next += part.width * part.height;
+                }
+                if let Some(s) = m.shadow_part() {
+                    assert_eq!(s.start, next);
+                    next += s.width * s.height;
+                }
+                assert_eq!(next, m.elements());
+            }
+            assert!(pack.vehicle(VEHICLES.len()).is_none());
+            assert!(pack.find("nobody").is_none());
+        }
+    }
+
+    #[test]
+    fn every_truncation_and_a_flipped_bit_are_errors() {
+        let b = yuv();
+        for n in 0..b.len {
+            assert!(ScenePack::parse(&b.bytes()[..n]).is_err(), "{n} bytes");
+        }
+        let mut flipped = Built {
+            buf: b.buf,
+            len: b.len,
+        };
+        flipped.buf[b.len / 2] ^= 0x10;
+        assert!(matches!(err(&flipped), PackError::Checksum { .. }));
+        let mut longer = Built {
+            buf: b.buf,
+            len: b.len + 1,
+        };
+        longer.buf[b.len] = 0;
+        assert!(matches!(err(&longer), PackError::Length { .. }));
+    }
+
+    #[test]
+    fn broken_header_fields_are_named() {
+        let b = yuv();
+        let magic = b.patched(|d| d[hd::MAGIC] = b'X');
+        assert_eq!(err(&magic), PackError::BadMagic);
+        let version = b.patched(|d| d[hd::VERSION] = 99);
+        assert_eq!(err(&version), PackError::Version(99));
+        type Patch = fn(&mut [u8]);
+        let cases: [(&str, Patch, &str); 8] = [
+            (
+                "width 0",
+                |d| d[hd::WIDTH..hd::WIDTH + 2].fill(0),
+                "frame width",
+            ),
+            ("layout 9", |d| d[hd::LAYOUT] = 9, "layout"),
+            ("flag bit 3", |d| d[hd::FLAGS] |= 8, "pack flags"),
+            (
+                "exposure flag in version 2",
+                |d| {
+                    d[hd::FLAGS] |= FLAG_EXPOSURE;
+                    d[hd::VERSION..hd::VERSION + 2].copy_from_slice(&2u16.to_le_bytes());
+                },
+                "pack flags",
+            ),
+            (
+                "road flag in version 1",
+                |d| {
+                    d[hd::FLAGS] |= FLAG_ROAD;
+                    d[hd::VERSION..hd::VERSION + 2].copy_from_slice(&1u16.to_le_bytes());
+                },
+                "pack flags",
+            ),
+            (
+                "fps 0",
+                |d| d[hd::FPS_DEN..hd::FPS_DEN + 4].fill(0),
+                "frame rate",
+            ),
+            ("header bytes", |d| d[hd::HEADER_BYTES] = 60, "header size"),
+            (
+                "occlusion offset without the flag",
+                |d| d[hd::FLAGS] = 0,
+                "occlusion offset",
+            ),
+        ];
+        for (what, f, field) in cases {
+            match err(&b.patched(f)) {
+                PackError::Invalid { field: got, .. } => assert_eq!(got, field, "{what}"),
+                e => panic!("{what}: {e:?}"),
+            }
+        }
+        let many = b
+            .patched(|d| d[hd::VEHICLES..hd::VEHICLES + 2].copy_from_slice(&2000u16.to_le_bytes()));
+        assert!(matches!(
+            err(&many),
+            PackError::TooLarge {
+                what: "vehicle count",
+                ..
+            }
+        ));
+        let table =
+            b.patched(|d| d[hd::TABLE..hd::TABLE + 4].copy_from_slice(&u32::MAX.to_le_bytes()));
+        assert!(matches!(
+            err(&table),
+            PackError::Truncated {
+                section: "vehicle table",
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn broken_vehicle_fields_are_named() {
+        let b = yuv();
+        let r = b.record(0);
+        let field = |f: &dyn Fn(&mut [u8])| match ScenePack::parse(b.patched(f).bytes()) {
+            Err(PackError::Invalid { field, .. }) => field,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(field(&|d| d[r + vh::NAME] = 0), "vehicle name");
+        assert_eq!(
+            field(&|d| d[r + vh::NAME + 20] = b'x'),
+            "vehicle name padding"
+        );
+        assert_eq!(field(&|d| d[r + vh::VERTICES] = 2), "polygon vertex count");
+        assert_eq!(field(&|d| d[r + vh::FLAGS] |= 8), "vehicle flags");
+        // Corrections are a version-3 field: a version-2 pack may not flag them.
+        assert_eq!(
+            field(&|d| {
+                d[r + vh::FLAGS] |= 4;
+                d[hd::VERSION..hd::VERSION + 2].copy_from_slice(&2u16.to_le_bytes());
+            }),
+            "vehicle flags"
+        );
+        assert_eq!(
+            field(&|d| d[r + vh::TRACK_LEN..r + vh::TRACK_LEN + 4].fill(0)),
+            "track length"
+        );
+        assert_eq!(
+            field(&|d| d[r + vh::PATH_END..r + vh::PATH_END + 4]
+                .copy_from_slice(&(-1i32).to_le_bytes())),
+            "path end"
+        );
+        assert_eq!(
+            field(&|d| d[r + vh::T_REF..r + vh::T_REF + 4]
+                .copy_from_slice(&(1i32 << 25).to_le_bytes())),
+            "t_ref"
+        );
+        // More components than the record's arrays hold.
+        let more = b.patched(|d| d[r + vh::COMPONENTS] += 1);
+        assert!(matches!(
+            err(&more),
+            PackError::Truncated {
+                section: "vehicle arrays",
+                ..
+            }
+        ));
+        let huge = b.patched(|d| {
+            d[r + vh::COMPONENTS..r + vh::COMPONENTS + 2]
+                .copy_from_slice(&(MAX_COMPONENTS as u16 + 1).to_le_bytes())
+        });
+        assert!(matches!(
+            err(&huge),
+            PackError::TooLarge {
+                what: "component count",
+                ..
+            }
+        ));
+        // A pole inside the path: 1 + r·t reaches 0 at t = 20 frames.
+        let pole = b.patched(|d| {
+            let o = r + vh::TRAJECTORY + rt::R;
+            d[o..o + 4].copy_from_slice(&(-(1i32 << 30) / 20).to_le_bytes())
+        });
+        assert!(matches!(
+            err(&pole),
+            PackError::PoleInPath {
+                vehicle: 0,
+                coord: 0
+            }
+        ));
     }
 }

@@ -10,6 +10,15 @@
 //!     --resample bilinear --band 0 --frames 10
 //! ```
 //!
+//! `--still 1` holds every instance still at its frame-0 place and renders
+//! through a still cache (one slot each, sized for the largest window); two
+//! warm-up frames outside the measured region fill it, so the figure is the
+//! cached steady state.
+//!
+//! Each frame is planned once (`FramePlan`) and every band rendered from the
+//! plan; `--plan 0` renders through `render_band_with` instead, which plans
+//! again for every band (the API before frame plans).
+//!
 //! `--pack FILE` caches the benchmark pack, `--scenario FILE` writes the same
 //! instances as a scenario file, `--windows FILE` writes the windows drawn at
 //! output frame 0 as `x y w h` lines of luma pixels (used by
@@ -19,9 +28,13 @@
 use lanesprite::fixed::{SourceTime, Q16};
 use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{band_bytes, place, render_band, scratch_words, Band, RenderOptions};
+use lanesprite_core::plan::FramePlan;
+use lanesprite_core::render::{
+    band_bytes, place, render_band_with, render_plan, scratch_words, Band, RenderOptions,
+};
 use lanesprite_core::resample::Resample;
-use lanesprite_core::scenario::Instance;
+use lanesprite_core::scenario::{Instance, TimeMap};
+use lanesprite_core::still::StillCache;
 use lanesprite_testkit::benchscene::{bench_instances, bench_model, BenchSize, BENCH_RUN};
 use std::time::Instant;
 
@@ -33,6 +46,8 @@ struct Args {
     resample: Resample,
     band: usize,
     frames: u64,
+    still: bool,
+    plan: bool,
     pack: Option<String>,
     dump: Option<String>,
     scenario: Option<String>,
@@ -48,6 +63,8 @@ fn parse() -> Result<Args, String> {
         resample: Resample::Bilinear,
         band: 0,
         frames: 10,
+        still: false,
+        plan: true,
         pack: None,
         dump: None,
         scenario: None,
@@ -78,6 +95,8 @@ fn parse() -> Result<Args, String> {
             }
             "--band" => a.band = num(&v)?,
             "--frames" => a.frames = num(&v)? as u64,
+            "--still" => a.still = num(&v)? != 0,
+            "--plan" => a.plan = num(&v)? != 0,
             "--pack" => a.pack = Some(v),
             "--dump" => a.dump = Some(v),
             "--scenario" => a.scenario = Some(v),
@@ -100,24 +119,50 @@ fn render_frames(
     frame: &mut [u8],
     band: &mut [u8],
     scratch: &mut [i32],
+    still: Option<(&mut StillCache, &mut [i16])>,
+    plan: Option<&mut FramePlan>,
+) -> usize {
+    frame_loop(
+        pack, inst, opts, band_rows, frames, frame, band, scratch, still, plan,
+    )
+}
+
+/// Frames `0..frames` (mod the run), whole or in bands.
+#[allow(clippy::too_many_arguments)]
+fn frame_loop(
+    pack: &ScenePack<'_>,
+    inst: &[Instance],
+    opts: &RenderOptions,
+    band_rows: usize,
+    frames: u64,
+    frame: &mut [u8],
+    band: &mut [u8],
+    scratch: &mut [i32],
+    mut still: Option<(&mut StillCache, &mut [i16])>,
+    mut plan: Option<&mut FramePlan>,
 ) -> usize {
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut drawn = 0;
     for f in 0..frames {
         let f = f % BENCH_RUN as u64;
+        if let Some(plan) = plan.as_mut() {
+            plan.update(pack, inst, f).expect("plan");
+        }
+        // One band: from the frame's plan, or planned by the call.
+        let mut render = |band: Band<'_>, still: Option<(&mut StillCache, &mut [i16])>| match &plan
+        {
+            Some(plan) => render_plan(pack, plan, opts, band, scratch, still),
+            None => render_band_with(pack, inst, f, opts, band, scratch, still),
+        };
         if band_rows == 0 {
             let bb = band_bytes(layout, w, h, 0, h);
-            drawn = render_band(
-                pack,
-                inst,
-                f,
-                opts,
+            drawn = render(
                 Band {
                     y0: 0,
                     y1: h,
                     data: &mut frame[..bb],
                 },
-                scratch,
+                still.as_mut().map(|(c, d)| (&mut **c, &mut **d)),
             )
             .expect("render");
         } else {
@@ -134,17 +179,13 @@ fn render_frames(
             while y0 < h {
                 let y1 = (y0 + band_rows).min(h);
                 let n = band_bytes(layout, w, h, y0, y1);
-                drawn = render_band(
-                    pack,
-                    inst,
-                    f,
-                    opts,
+                drawn = render(
                     Band {
                         y0,
                         y1,
                         data: &mut band[..n],
                     },
-                    scratch,
+                    still.as_mut().map(|(c, d)| (&mut **c, &mut **d)),
                 )
                 .expect("render");
                 let mut off = 0;
@@ -161,6 +202,26 @@ fn render_frames(
         }
     }
     drawn
+}
+
+/// Frames rendered before the measured region (not collected by callgrind):
+/// with a still cache, frame 0 marks the keys seen and frame 1 fills slots.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn warm_up(
+    pack: &ScenePack<'_>,
+    inst: &[Instance],
+    opts: &RenderOptions,
+    band_rows: usize,
+    frame: &mut [u8],
+    band: &mut [u8],
+    scratch: &mut [i32],
+    still: Option<(&mut StillCache, &mut [i16])>,
+    plan: Option<&mut FramePlan>,
+) {
+    frame_loop(
+        pack, inst, opts, band_rows, 2, frame, band, scratch, still, plan,
+    );
 }
 
 fn fnv64(bytes: &[u8]) -> u64 {
@@ -193,7 +254,26 @@ fn main() {
         }
     };
     let pack = ScenePack::parse(&bytes).expect("parse");
-    let inst = bench_instances(a.vehicles);
+    let mut inst = bench_instances(a.vehicles);
+    let mut still = None;
+    if a.still {
+        for i in &mut inst {
+            let t0 = i.time.source_time(0).expect("on screen at 0");
+            i.time = TimeMap::new(0, t0, 0, &[]).expect("no events");
+        }
+        // Slots for the largest window on screen: every instance is cached.
+        let (mut sw, mut sh) = (1, 1);
+        for i in &inst {
+            if let Some(p) = place(&pack, i, 0) {
+                sw = sw.max((p.window.width() as usize >> 16) + 2);
+                sh = sh.max((p.window.height() as usize >> 16) + 2);
+            }
+        }
+        let slot = StillCache::slot_words_for(&pack, sw, sh);
+        let c = Box::new(StillCache::new(slot, inst.len()));
+        let words = c.words();
+        still = Some((c, vec![0i16; words]));
+    }
     if let Some(path) = &a.scenario {
         // The same instances as a scenario file, so `lanesprite render` can
         // be timed on exactly this load (scripts/peer-ffmpeg.sh). Times and
@@ -254,6 +334,20 @@ fn main() {
         }
     ];
     let mut scratch = vec![0i32; scratch_words(&pack)];
+    let mut plan = a.plan.then(|| Box::new(FramePlan::new()));
+    if a.still {
+        warm_up(
+            &pack,
+            &inst,
+            &opts,
+            band_rows,
+            &mut frame,
+            &mut band,
+            &mut scratch,
+            still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
+            plan.as_deref_mut(),
+        );
+    }
     let t = Instant::now();
     let drawn = render_frames(
         &pack,
@@ -264,6 +358,8 @@ fn main() {
         &mut frame,
         &mut band,
         &mut scratch,
+        still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
+        plan.as_deref_mut(),
     );
     let dt = t.elapsed().as_secs_f64();
     if let Some(path) = &a.dump {
@@ -272,8 +368,9 @@ fn main() {
         pgm.extend_from_slice(&frame[..w * h]);
         std::fs::write(path, pgm).expect("write dump");
     }
+    let hits = still.as_ref().map_or(0, |(c, _)| c.hits());
     println!(
-        "frames {} drawn {} ms/frame {:.3} fps {:.1} hash {:016x} scratch_bytes {} band_bytes {} pack_bytes {}",
+        "frames {} drawn {} ms/frame {:.3} fps {:.1} hash {:016x} scratch_bytes {} band_bytes {} pack_bytes {} still_rows {hits}",
         a.frames,
         drawn,
         1e3 * dt / a.frames.max(1) as f64,

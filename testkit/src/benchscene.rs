@@ -143,6 +143,7 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
                 basis: vec![],
                 eigenvalues: vec![],
                 coeffs: vec![],
+                corrections: vec![],
             };
             // Near window (s = DEPTH): common size, bottom 3% above the frame edge.
             let near_cx = lanes[m % 4] * wf;
@@ -244,6 +245,8 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
         background,
         occlusion: Some(occlusion),
         vehicles,
+        road: None,
+        exposure: vec![],
     }
 }
 
@@ -271,6 +274,7 @@ pub fn bench_instances(n: usize) -> Vec<Instance> {
                 lane: (i % BENCH_MODELS) as u16,
                 time,
                 offset: (0, 0),
+                placed: None,
             }
         })
         .collect()

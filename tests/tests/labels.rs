@@ -2,9 +2,10 @@
 //! [0, 1] and partly hidden behind the gantry, rows that read back.
 
 use lanesprite::io::Layout;
-use lanesprite::runtime::labels::{Event, Label, Labeller};
+use lanesprite::runtime::labels::{Described, Event, Label, Labeller};
 use lanesprite::scene::writer::{pack_bytes, Precision};
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
 use lanesprite_testkit::toy::toy_scene;
 
 #[test]
@@ -15,8 +16,15 @@ fn replay_labels_have_boxes_inside_and_sane_visibility() {
     let sc = lanesprite::scenario::replay(&pack);
     let mut lab = Labeller::new(&pack, usize::MAX);
     let mut out = Vec::new();
+    let mut plan = FramePlan::<256>::new();
     for f in 0..sc.frames {
-        lab.frame(&pack, &sc.instances, &sc.info, f, f + 1, &mut out);
+        plan.update(&pack, &sc.instances, f).expect("plan");
+        let what = Described {
+            instances: &sc.instances,
+            info: &sc.info,
+            road: None,
+        };
+        lab.frame(&pack, &plan, what, f + 1, &mut out);
     }
     assert!(!out.is_empty());
     for l in &out {

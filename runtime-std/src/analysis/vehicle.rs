@@ -15,10 +15,13 @@
 use crate::analysis::appearance::appearance_vector;
 use crate::analysis::ar::{extrapolate_backward, extrapolate_with};
 use crate::analysis::coverage::usable;
-use crate::analysis::crop::{to_grid, Crop};
+use crate::analysis::crop::{fit_to_window, to_grid, Crop};
 use crate::analysis::mask::propose_mask;
-use crate::analysis::pca::{choose_k, pca, Pca};
+use crate::analysis::mask::rasterize_soft;
+use crate::analysis::morph::dilate;
+use crate::analysis::pca::{choose_k, pca_weighted, Pca};
 use crate::analysis::polygon::{correspond, interpolate, normalize};
+use crate::analysis::register::{register, RegFrame, RegParams};
 use crate::analysis::track::Track;
 use crate::analysis::{AnalyzeError, AnalyzeOptions, VehicleReport};
 use crate::io::{Frame, Layout};
@@ -29,6 +32,22 @@ use std::path::Path;
 /// Key polygons, window-normalised, in correspondence, at their frames.
 pub type TimedPolygons = Vec<(f64, Vec<[f64; 2]>)>;
 
+/// One frame's appearance as it went into the PCA, kept for measurement
+/// ([`AnalyzeOptions::keep_samples`]).
+#[derive(Clone, Debug)]
+pub struct FrameSample {
+    /// Input frame.
+    pub frame: i64,
+    /// The window it was taken from.
+    pub window: [f64; 4],
+    /// The appearance vector (the model's layout: polygon, sprite planes,
+    /// shadow map when modelled), real units.
+    pub vector: Vec<f32>,
+    /// The luma of the window on the common grid (at exposure 1, fitted as
+    /// the sprite is), before the mask's fill.
+    pub luma: Vec<f32>,
+}
+
 /// The model of the vehicle of track `t` and its report.
 pub fn model_vehicle(
     t: &Track,
@@ -37,7 +56,7 @@ pub fn model_vehicle(
     frames: usize,
     opts: &AnalyzeOptions,
     origin: &Path,
-) -> Result<(VehicleModel, VehicleReport), AnalyzeError> {
+) -> Result<(VehicleModel, VehicleReport, Vec<FrameSample>), AnalyzeError> {
     let fault = |fault: String| AnalyzeError::Fit {
         file: origin.to_path_buf(),
         vehicle: t.name.clone(),
@@ -58,11 +77,64 @@ pub fn model_vehicle(
     let n_hold = n_hold.min(usable_frames.len().saturating_sub(1));
     let (fit_frames, held) = usable_frames.split_at(usable_frames.len() - n_hold);
 
+    // Each PCA frame's window, registered against its neighbours'.
+    let reg = if opts.registration {
+        register_windows(t, fit_frames, &timed, (cw, ch))
+    } else {
+        vec![[0.0; 4]; fit_frames.len()]
+    };
+    let windows: Vec<[f64; 4]> = fit_frames
+        .iter()
+        .zip(&reg)
+        .map(|(&i, d)| std::array::from_fn(|c| t.crops[i].window[c] + d[c]))
+        .collect();
     let (samples, has_shadow) =
-        appearance_samples(t, fit_frames, background, &timed, (cw, ch), opts);
-    let weights = pca_weights(samples[0].len(), nv, (cw, ch), has_shadow, opts);
-    let p =
-        pca(&samples, &weights, opts.levels.max(1) * 4).map_err(|e| fault(format!("PCA: {e}")))?;
+        appearance_samples(t, fit_frames, &windows, background, &timed, (cw, ch), opts);
+    let kept_samples = if opts.keep_samples {
+        fit_frames
+            .iter()
+            .zip(&samples)
+            .zip(&windows)
+            .map(|((&i, v), &win)| {
+                let c = &t.crops[i];
+                let l = &c.planes[0];
+                let g = 1.0 / c.exposure.max(1e-3);
+                let mut luma: Vec<f32> = to_grid(l, win, cw, ch, opts.resample)
+                    .iter()
+                    .map(|&x| (x as f64 * g) as f32)
+                    .collect();
+                if let Some(eps) = opts.grid_fit {
+                    let target = |x: usize, y: usize| g * l.at(x as i64, y as i64);
+                    let plane = (l.pw, l.ph);
+                    fit_to_window(&mut luma, cw, ch, win, plane, opts.resample, eps, target);
+                }
+                FrameSample {
+                    frame: c.frame,
+                    window: win,
+                    vector: v.clone(),
+                    luma,
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let weights = pca_weights(
+        &samples,
+        &windows,
+        background,
+        nv,
+        (cw, ch),
+        has_shadow,
+        opts,
+    );
+    // A frame counts by its window's area: its errors show on that many pixels.
+    let area: Vec<f64> = windows
+        .iter()
+        .map(|w| ((w[2] - w[0]) * (w[3] - w[1]) / (cw * ch) as f64).max(1e-3))
+        .collect();
+    let p = pca_weighted(&samples, &weights, Some(&area), opts.levels.max(1) * 4)
+        .map_err(|e| fault(format!("PCA: {e}")))?;
     let k = choose_k(&p.eigenvalues, opts.energy, opts.levels).min(p.basis.len());
     let kept: f64 = p.eigenvalues[..k].iter().sum();
     let energy = if p.total_energy > 0.0 {
@@ -92,6 +164,15 @@ pub fn model_vehicle(
         basis: p.basis[..k].to_vec(),
         eigenvalues: p.eigenvalues[..k].to_vec(),
         coeffs,
+        corrections: correction_track(
+            &fit_frames
+                .iter()
+                .map(|&i| t.crops[i].frame)
+                .collect::<Vec<_>>(),
+            &reg,
+            t.path.0,
+            len,
+        ),
     };
     // The fit's t_ref may be fractional; re-express the rationals about an integer t_ref.
     let vm = rebase(vm, t.fit.t_ref);
@@ -106,7 +187,7 @@ pub fn model_vehicle(
         fit_rms: t.fit.rms_residual,
         shadow: has_shadow,
     };
-    Ok((vm, rep))
+    Ok((vm, rep, kept_samples))
 }
 
 /// The common sprite size: the largest key window, capped at `max_common`,
@@ -204,12 +285,14 @@ fn usable_frames(
         .collect()
 }
 
-/// The appearance vectors of the frames `fit` (indices into `t.crops`), and
-/// whether the vehicle casts a shadow (most frames show one); without one
-/// the shadow part is dropped from every vector.
+/// The appearance vectors of the frames `fit` (indices into `t.crops`) at
+/// their (registered) `windows`, and whether the vehicle casts a shadow
+/// (most frames show one); without one the shadow part is dropped from
+/// every vector.
 fn appearance_samples(
     t: &Track,
     fit: &[usize],
+    windows: &[[f64; 4]],
     background: &Frame,
     timed: &TimedPolygons,
     (cw, ch): (usize, usize),
@@ -217,12 +300,13 @@ fn appearance_samples(
 ) -> (Vec<Vec<f32>>, bool) {
     let mut samples = Vec::new();
     let mut shadow_votes = 0usize;
-    for &i in fit {
+    for (&i, &win) in fit.iter().zip(windows) {
         let c = &t.crops[i];
         let (s, dark) = appearance_vector(
             c.frame as f64,
-            c.window,
+            win,
             &c.planes,
+            c.exposure,
             background,
             timed,
             (cw, ch),
@@ -242,26 +326,183 @@ fn appearance_samples(
     (samples, has_shadow)
 }
 
-/// PCA weight per element of a `v_len` vector: polygon coordinates
-/// `polygon_weight · max(W, H)` (a normalised unit is the window), pixels 1,
-/// shadow ratios `shadow_weight`.
+/// PCA weight per element: how much an error in it shows in the drawn
+/// frame, in grey levels. Polygon coordinates `polygon_weight · max(W, H)`
+/// (a normalised unit is the window). A sprite sample is seen where the
+/// polygon covers a pixel it is read for, a shadow ratio where the frame
+/// shows through, scaled by the background it multiplies: per frame the
+/// coverage `α` (and `1 − α`, times the background) grown by one sample
+/// (what the renderer's taps read from an edge pixel), root mean square
+/// over the frames. Samples never seen (the sprite's fill far outside the
+/// body, the shadow map under it) weigh nothing, and so cost no component.
+#[allow(clippy::too_many_arguments)]
 fn pca_weights(
-    v_len: usize,
+    samples: &[Vec<f32>],
+    windows: &[[f64; 4]],
+    background: &Frame,
     nv: usize,
     (cw, ch): (usize, usize),
     has_shadow: bool,
     opts: &AnalyzeOptions,
 ) -> Vec<f32> {
-    let mut weights = vec![1.0f32; v_len];
+    let layout = background.layout;
+    let (w, h) = (background.width, background.height);
+    let v_len = samples[0].len();
+    let mut acc = vec![0f64; v_len];
+    for (s, &win) in samples.iter().zip(windows) {
+        let poly: Vec<[f64; 2]> = s[..2 * nv]
+            .chunks_exact(2)
+            .map(|q| [q[0] as f64, q[1] as f64])
+            .collect();
+        let mut off = 2 * nv;
+        for p in 0..layout.planes() {
+            let (sw, sh) = layout.plane_size(p, cw, ch);
+            let grid: Vec<[f64; 2]> = poly
+                .iter()
+                .map(|q| [q[0] * sw as f64, q[1] * sh as f64])
+                .collect();
+            let alpha = rasterize_soft(&grid, sw, sh);
+            for (a, v) in acc[off..off + sw * sh]
+                .iter_mut()
+                .zip(max_filter(&alpha, sw, sh, 1))
+            {
+                *a += f64::from(v).powi(2);
+            }
+            off += sw * sh;
+            if p == 0 && has_shadow {
+                let through: Vec<f32> = alpha.iter().map(|a| 1.0 - a).collect();
+                let bgc = Crop::take(&background.planes[0], w, h, win, 3.0);
+                let bg = to_grid(&bgc, win, cw, ch, opts.resample);
+                let start = v_len - cw * ch;
+                for ((a, v), b) in acc[start..]
+                    .iter_mut()
+                    .zip(max_filter(&through, cw, ch, 1))
+                    .zip(bg)
+                {
+                    *a += (f64::from(v) * f64::from(b)).powi(2);
+                }
+            }
+        }
+    }
+    let mut weights: Vec<f32> = acc
+        .iter()
+        .map(|a| (a / samples.len() as f64).sqrt() as f32)
+        .collect();
     for x in weights.iter_mut().take(2 * nv) {
         *x = (opts.polygon_weight * cw.max(ch) as f64) as f32;
     }
-    if has_shadow {
-        for x in weights.iter_mut().skip(v_len - cw * ch) {
-            *x = opts.shadow_weight as f32;
+    weights
+}
+
+/// The registration's corrections ([`register`]) of the frames `fit`
+/// (indices into `t.crops`): each frame's luma against its neighbours', over
+/// the body (the polygon grown by two grid samples, where the edges are), on
+/// the common grid or, when that is large, one of at most [`REG_GRID`]
+/// samples a side (a few thousand samples pin four edges down as well).
+fn register_windows(
+    t: &Track,
+    fit: &[usize],
+    timed: &TimedPolygons,
+    (cw, ch): (usize, usize),
+) -> Vec<[f64; 4]> {
+    let s = (REG_GRID as f64 / cw.max(ch) as f64).min(1.0);
+    let (cw, ch) = (
+        ((cw as f64 * s).round() as usize).max(4),
+        ((ch as f64 * s).round() as usize).max(4),
+    );
+    let lumas: Vec<Box<dyn Fn(f64, f64) -> f64 + '_>> = fit
+        .iter()
+        .map(|&i| {
+            let c = &t.crops[i].planes[0];
+            Box::new(move |x: f64, y: f64| c.sample(x - 0.5, y - 0.5, Resample::Bicubic))
+                as Box<dyn Fn(f64, f64) -> f64 + '_>
+        })
+        .collect();
+    let frames: Vec<RegFrame<'_>> = fit
+        .iter()
+        .zip(&lumas)
+        .map(|(&i, luma)| {
+            let c = &t.crops[i];
+            let grid: Vec<[f64; 2]> = interpolate(timed, c.frame as f64)
+                .iter()
+                .map(|q| [q[0] * cw as f64, q[1] * ch as f64])
+                .collect();
+            let body: Vec<bool> = rasterize_soft(&grid, cw, ch)
+                .iter()
+                .map(|&a| a > 0.0)
+                .collect();
+            RegFrame {
+                luma: luma.as_ref(),
+                window: c.window,
+                weight: dilate(&body, cw, ch, 2)
+                    .iter()
+                    .map(|&b| if b { 1.0 } else { 0.0 })
+                    .collect(),
+            }
+        })
+        .collect();
+    register(
+        &frames,
+        RegParams {
+            grid: (cw, ch),
+            ..RegParams::default()
+        },
+    )
+}
+
+/// Largest side of the grid [`register_windows`] aligns on.
+const REG_GRID: usize = 64;
+
+/// The corrections over the whole track (`len` frames from `first`): as
+/// registered on the PCA frames `frames` (ascending), linear between them,
+/// fading to zero beyond the first and last (× 0.9 a frame: away from the
+/// frames it was measured on, a correction is a guess). Empty when every
+/// correction is zero.
+fn correction_track(frames: &[i64], reg: &[[f64; 4]], first: i64, len: usize) -> Vec<[f32; 4]> {
+    if frames.is_empty() || reg.iter().all(|d| d.iter().all(|&x| x == 0.0)) {
+        return Vec::new();
+    }
+    let at = |f: i64| -> [f64; 4] {
+        let i = frames.partition_point(|&g| g < f);
+        if i < frames.len() && frames[i] == f {
+            return reg[i];
+        }
+        if i == 0 {
+            let fade = 0.9f64.powi((frames[0] - f).min(1000) as i32);
+            return reg[0].map(|x| x * fade);
+        }
+        if i == frames.len() {
+            let fade = 0.9f64.powi((f - frames[i - 1]).min(1000) as i32);
+            return reg[i - 1].map(|x| x * fade);
+        }
+        let (a, b) = (frames[i - 1], frames[i]);
+        let u = (f - a) as f64 / (b - a) as f64;
+        std::array::from_fn(|c| reg[i - 1][c] * (1.0 - u) + reg[i][c] * u)
+    };
+    (0..len as i64)
+        .map(|j| at(first + j).map(|x| x as f32))
+        .collect()
+}
+
+/// The largest value of `a` (`w × h`) in each `(2r+1)²` square (inside the map).
+fn max_filter(a: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
+    let mut tmp = vec![0f32; a.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
+            tmp[y * w + x] = a[y * w + x0..y * w + x1]
+                .iter()
+                .fold(0f32, |m, &v| m.max(v));
         }
     }
-    weights
+    let mut out = vec![0f32; a.len()];
+    for y in 0..h {
+        let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
+        for x in 0..w {
+            out[y * w + x] = (y0..y1).fold(0f32, |m, yy| m.max(tmp[yy * w + x]));
+        }
+    }
+    out
 }
 
 /// The first `k` coefficients over the whole path: the PCA's where fitted,
@@ -328,4 +569,24 @@ fn rebase(mut vm: VehicleModel, fit_ref: f64) -> VehicleModel {
         *c = [p / den, (q + p * d) / den, r / den];
     }
     vm
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn correction_track_interpolates_and_fades() {
+        let reg = [[1.0, 0.0, 0.0, -2.0], [3.0, 0.0, 0.0, 2.0]];
+        let c = correction_track(&[12, 14], &reg, 10, 7);
+        assert_eq!(c.len(), 7);
+        // Frames 10..=16: faded before 12, exact at 12 and 14, linear between, faded after.
+        assert_eq!(c[2], [1.0, 0.0, 0.0, -2.0]);
+        assert_eq!(c[3], [2.0, 0.0, 0.0, 0.0]);
+        assert_eq!(c[4], [3.0, 0.0, 0.0, 2.0]);
+        assert!((c[1][0] - 0.9).abs() < 1e-6 && (c[0][0] - 0.81).abs() < 1e-6);
+        assert!((c[6][3] - 2.0 * 0.81).abs() < 1e-6);
+        assert!(correction_track(&[12, 14], &[[0.0; 4]; 2], 10, 7).is_empty());
+        assert!(correction_track(&[], &[], 10, 7).is_empty());
+    }
 }

@@ -79,6 +79,21 @@ pub const MASK_TOLERANCE: f64 = 2.0;
 pub struct Annotations {
     /// The vehicles in file order.
     pub vehicles: Vec<VehicleAnnotation>,
+    /// What the optional `[road]` table declares about lanes and camera.
+    pub road: RoadHints,
+}
+
+/// The optional `[road]` table: what the road analysis may be told instead
+/// of assuming it (`lane_width_m = 3.5`, `focal_px = 1280.0`,
+/// `principal_y = 360.0`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RoadHints {
+    /// Lane width, metres.
+    pub lane_width_m: Option<f64>,
+    /// Focal length, pixels.
+    pub focal_px: Option<f64>,
+    /// Principal point row, pixels (above the frame for a shift lens).
+    pub principal_y: Option<f64>,
 }
 
 /// One vehicle: its name and its key windows.

@@ -11,6 +11,15 @@ use serde::Deserialize;
 struct RawFile {
     #[serde(default)]
     vehicle: Vec<RawVehicle>,
+    road: Option<Spanned<RawRoad>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRoad {
+    lane_width_m: Option<f64>,
+    focal_px: Option<f64>,
+    principal_y: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -45,6 +54,22 @@ pub(super) fn parse_toml(
         return Err(AnnotationError::NoVehicles { at: at(None) });
     }
     let mut annotations = Annotations::default();
+    if let Some(r) = &raw.road {
+        let (span, r) = (r.span(), r.get_ref());
+        let ok = |v: Option<f64>| v.is_none_or(|v| v.is_finite() && v > 0.0);
+        if !(ok(r.lane_width_m) && ok(r.focal_px) && r.principal_y.is_none_or(f64::is_finite)) {
+            return Err(AnnotationError::Parse {
+                at: at(Some(span.start)),
+                message: "[road]: lane_width_m and focal_px must be positive, principal_y finite"
+                    .into(),
+            });
+        }
+        annotations.road = RoadHints {
+            lane_width_m: r.lane_width_m,
+            focal_px: r.focal_px,
+            principal_y: r.principal_y,
+        };
+    }
     let mut map = SourceMap::default();
     let mut mask_lines = Vec::new();
     for v in raw.vehicle {

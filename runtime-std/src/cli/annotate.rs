@@ -235,6 +235,7 @@ pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
                         keys: m.proposed.clone(),
                     })
                     .collect(),
+                road: hand.road,
             };
             atomic_write(out, |w: &mut dyn Write| {
                 w.write_all(matched.to_toml_string().as_bytes())

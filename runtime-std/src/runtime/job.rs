@@ -6,12 +6,13 @@
 
 use crate::io::{self as video, Frame, FrameSink, FrameSource, VideoError};
 use crate::runtime::engine::Renderer;
-use crate::runtime::labels::{Label, LabelFile, Labeller};
+use crate::runtime::labels::{Described, Label, LabelFile, Labeller};
 use crate::runtime::pacing::{Clock, MonotonicClock, Realtime, Timing, Trigger};
 use crate::runtime::RuntimeError;
 use crate::scenario::Scenario;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
+use lanesprite_core::scenario::Instance;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -102,11 +103,19 @@ pub fn run_job(
     mut each: impl FnMut(u64, &Frame),
 ) -> Result<Summary, RuntimeError> {
     let sc = job.scenario;
-    let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes);
+    // A replay over the pack's background is drawn at each input frame's
+    // exposure; over base frames the base carries its own.
+    let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes)
+        .at_source_exposure(sc.source_exposure && job.base.is_none());
     let mut labeller = labels
         .as_ref()
         .map(|_| Labeller::new(pack, job.opts.levels));
     let mut rows: Vec<Label> = Vec::new();
+    // Engine traffic: stepped once per output frame, placed with the
+    // scenario's own instances in front of the list.
+    let mut traffic = sc.traffic.as_ref().map(|t| t.run());
+    let engine = traffic.is_some();
+    let mut all: Vec<Instance> = Vec::new();
     let clock = MonotonicClock::default();
     let mut realtime = Realtime::new(MonotonicClock::default(), job.fps);
     let mut timing = Timing::default();
@@ -149,7 +158,19 @@ pub fn run_job(
                 dst.copy_from_slice(s);
             }
         }
-        let frame = r.render(&sc.instances, f)?;
+        let road_labels = match traffic.as_mut() {
+            Some(run) => {
+                let (inst, labels) = run.frame(f);
+                all.clear();
+                all.extend_from_slice(&sc.instances);
+                all.extend_from_slice(inst);
+                Some(labels)
+            }
+            None => pack.road().map(|_| &[][..]),
+        };
+        let instances: &[Instance] = if engine { &all } else { &sc.instances };
+        r.render(instances, f)?;
+        let frame = r.frame();
         match job.pace {
             Pace::Free => {}
             Pace::Realtime => {
@@ -182,7 +203,12 @@ pub fn run_job(
         each(sent, frame);
         if let (Some(lf), Some(lab)) = (labels.as_mut(), labeller.as_mut()) {
             rows.clear();
-            lab.frame(pack, &sc.instances, &sc.info, f, sent + 1, &mut rows);
+            let what = Described {
+                instances,
+                info: &sc.info,
+                road: road_labels,
+            };
+            lab.frame(pack, r.plan(), what, sent + 1, &mut rows);
             lf.write(&rows)?;
         }
         sent += 1;

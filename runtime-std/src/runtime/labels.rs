@@ -17,8 +17,8 @@ use crate::io::{TempFile, VideoError};
 use crate::scenario::InstanceInfo;
 use lanesprite_core::fixed::ALPHA_ONE;
 use lanesprite_core::pack::ScenePack;
+use lanesprite_core::plan::FramePlan;
 use lanesprite_core::raster::coverage_row;
-use lanesprite_core::render::{place, polygon};
 use lanesprite_core::scenario::Instance;
 use std::fmt;
 use std::io::{self, BufWriter, Write};
@@ -27,6 +27,39 @@ use std::sync::Arc;
 
 /// The CSV header line (without newline).
 pub const HEADER: &str = "frame,id,x,y,w,h,visibility,model,event";
+
+/// The header of labels on a pack with a road: three more columns.
+pub const HEADER_ROAD: &str = "frame,id,x,y,w,h,visibility,model,event,lane,distance_m,speed_kmh";
+
+/// A CSV field, quoted by RFC 4180 when it holds a comma, quote or line break.
+pub fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\"")).into()
+    } else {
+        s.into()
+    }
+}
+
+/// Splits a CSV line by RFC 4180 (quoted fields, doubled quotes).
+pub fn csv_split(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.trim_end_matches(['\n', '\r']).chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => out.push(std::mem::take(&mut cur)),
+            (c, _) => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
 
 /// What a labelled vehicle is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,12 +106,15 @@ pub struct Label {
     pub model: Arc<str>,
     /// What it is doing.
     pub event: Event,
+    /// On a pack with a road: `(lane, distance_m, speed_kmh)`; the columns
+    /// are empty for vehicles that follow a path rather than the engine.
+    pub road: Option<Option<(u8, f64, f64)>>,
 }
 
 impl Label {
     /// Writes the row (with newline).
     pub fn write(&self, w: &mut dyn Write) -> io::Result<()> {
-        writeln!(
+        write!(
             w,
             "{},{},{:.2},{:.2},{:.2},{:.2},{:.3},{},{}",
             self.frame,
@@ -88,18 +124,32 @@ impl Label {
             self.w,
             self.h,
             self.visibility,
-            self.model,
+            csv_field(&self.model),
             self.event
-        )
+        )?;
+        match self.road {
+            None => writeln!(w),
+            Some(None) => writeln!(w, ",,,"),
+            Some(Some((lane, d, v))) => writeln!(w, ",{lane},{d:.2},{v:.2}"),
+        }
     }
 
     /// Parses a row written by [`Label::write`] (for tests and tools).
     pub fn parse(line: &str) -> Option<Label> {
-        let f: Vec<&str> = line.trim().split(',').collect();
-        if f.len() != 9 {
+        let f = csv_split(line.trim());
+        if f.len() != 9 && f.len() != 12 {
             return None;
         }
-        let event = match f[8] {
+        let road = if f.len() == 12 {
+            Some(if f[9].is_empty() {
+                None
+            } else {
+                Some((f[9].parse().ok()?, f[10].parse().ok()?, f[11].parse().ok()?))
+            })
+        } else {
+            None
+        };
+        let event = match f[8].as_str() {
             "moving" => Event::Moving,
             "stopped" => Event::Stopped,
             "reversing" => Event::Reversing,
@@ -114,10 +164,25 @@ impl Label {
             w: f[4].parse().ok()?,
             h: f[5].parse().ok()?,
             visibility: f[6].parse().ok()?,
-            model: f[7].into(),
+            model: f[7].as_str().into(),
             event,
+            road,
         })
     }
+}
+
+/// What the labels of a frame describe besides its plan: the instances the
+/// plan was made of, what the scenario knows of them, and the engine's road
+/// facts.
+#[derive(Clone, Copy, Debug)]
+pub struct Described<'a> {
+    /// The frame's instances (the plan's indices point here).
+    pub instances: &'a [Instance],
+    /// Per scenario instance, parallel to the first `info.len()` instances.
+    pub info: &'a [InstanceInfo],
+    /// On a pack with a road: the engine's lane, distance and speed of the
+    /// instances after `info`, in order (`Some(&[])` when none are driven).
+    pub road: Option<&'a [crate::scenario::traffic::RoadLabel]>,
 }
 
 /// Computes labels frame by frame, reusing its buffers.
@@ -126,7 +191,6 @@ pub struct Labeller {
     /// Coverage (0..=1) of nearer instances per frame pixel.
     nearer: Vec<f32>,
     row: Vec<i32>,
-    order: Vec<(i32, usize)>,
     names: Vec<Arc<str>>,
 }
 
@@ -137,7 +201,6 @@ impl Labeller {
             levels,
             nearer: vec![0.0; pack.width() * pack.height()],
             row: Vec::new(),
-            order: Vec::new(),
             names: (0..pack.vehicle_count())
                 .map(|v| {
                     pack.vehicle(v)
@@ -147,36 +210,33 @@ impl Labeller {
         }
     }
 
-    /// Appends the labels of output frame `frame` (0-based; written 1-based
-    /// as `label_frame`) to `out`, in id order.
+    /// Appends the labels of the frame `plan` was made for (written 1-based
+    /// as `label_frame`) to `out`, in id order: exactly the instances the
+    /// plan draws, with the windows and polygons it draws them at.
     pub fn frame(
         &mut self,
         pack: &ScenePack<'_>,
-        instances: &[Instance],
-        info: &[InstanceInfo],
-        frame: u64,
+        plan: &FramePlan,
+        what: Described<'_>,
         label_frame: u64,
         out: &mut Vec<Label>,
     ) {
+        let Described {
+            instances,
+            info,
+            road,
+        } = what;
         let (fw, fh) = (pack.width(), pack.height());
-        self.order.clear();
-        for (i, inst) in instances.iter().enumerate() {
-            if let Some(pl) = place(pack, inst, frame) {
-                self.order.push((pl.window.y1, i));
-            }
-        }
-        // The renderer's order: farther (smaller bottom) first, ties by index.
-        self.order.sort_unstable();
+        let frame = plan.frame();
         self.nearer.iter_mut().for_each(|v| *v = 0.0);
         let first = out.len();
         // Nearest first, so `nearer` holds what covers each one.
-        for k in (0..self.order.len()).rev() {
-            let i = self.order[k].1;
-            let inst = &instances[i];
-            let Some(pl) = place(pack, inst, frame) else {
+        for ip in plan.in_draw_order().rev() {
+            let i = ip.index();
+            let Some(inst) = instances.get(i) else {
                 continue;
             };
-            let win = pl.window;
+            let win = ip.window();
             let px = |q: i32| Q16(q).to_f64();
             let (x0, y0) = (px(win.x0).max(0.0), px(win.y0).max(0.0));
             let (x1, y1) = (px(win.x1).min(fw as f64), px(win.y1).min(fh as f64));
@@ -185,7 +245,7 @@ impl Labeller {
             }
             let mut total = 0f64;
             let mut visible = 0f64;
-            if let Some(poly) = polygon(pack, inst, frame, self.levels) {
+            if let Some(poly) = ip.polygon(pack, self.levels) {
                 let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
                 for &(x, y) in poly.iter() {
                     bx0 = bx0.min(x >> 16);
@@ -228,7 +288,17 @@ impl Labeller {
             };
             let speed = inst.time.speed(frame);
             let queued = info.get(i).is_some_and(|inf| inf.is_queued(frame));
-            let event = if queued {
+            // Instances past `info` are the engine's, `road` parallel to them.
+            let engine = road.and_then(|r| i.checked_sub(info.len()).and_then(|k| r.get(k)));
+            let event = if let Some(e) = engine {
+                use lanesprite_traffic::Status;
+                match e.status {
+                    Status::Moving => Event::Moving,
+                    Status::Queued => Event::Queued,
+                    Status::Stopped => Event::Stopped,
+                    Status::WrongWay => Event::Reversing,
+                }
+            } else if queued {
                 Event::Queued
             } else if speed == 0 {
                 Event::Stopped
@@ -239,7 +309,8 @@ impl Labeller {
             };
             out.push(Label {
                 frame: label_frame,
-                id: i + 1,
+                id: engine.map_or(i + 1, |e| info.len() + e.id as usize),
+                road: road.map(|_| engine.map(|e| (e.lane, e.distance_m, e.speed_kmh))),
                 x: x0,
                 y: y0,
                 w: x1 - x0,
@@ -268,10 +339,17 @@ pub struct LabelFile {
 impl LabelFile {
     /// Starts `path` with the CSV header.
     pub fn create(path: &Path) -> Result<LabelFile, VideoError> {
+        LabelFile::create_for(path, false)
+    }
+
+    /// Starts `path` with the CSV header, with the road columns
+    /// (`lane,distance_m,speed_kmh`) when the pack has a road.
+    pub fn create_for(path: &Path, road: bool) -> Result<LabelFile, VideoError> {
         let temp = TempFile::create(path)?;
         let file = temp.try_clone().map_err(|e| VideoError::io(path, e))?;
         let mut out = BufWriter::new(file);
-        writeln!(out, "{HEADER}").map_err(|e| VideoError::io(path, e))?;
+        let header = if road { HEADER_ROAD } else { HEADER };
+        writeln!(out, "{header}").map_err(|e| VideoError::io(path, e))?;
         Ok(LabelFile {
             temp,
             out,

@@ -291,10 +291,12 @@ mod tests {
     fn found_needs_every_key_window() {
         let hand = Annotations {
             vehicles: vec![veh("h", 0.0)],
+            road: Default::default(),
         };
         let same = compare(
             &Annotations {
                 vehicles: vec![veh("a", 0.0), veh("b", 15.0)],
+                road: Default::default(),
             },
             &hand,
         );
@@ -305,6 +307,7 @@ mod tests {
         let off = compare(
             &Annotations {
                 vehicles: vec![veh("a", 4.0)],
+                road: Default::default(),
             },
             &hand,
         );

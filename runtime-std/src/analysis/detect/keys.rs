@@ -213,6 +213,7 @@ pub fn to_toml_with_comments(
         }
         let one = Annotations {
             vehicles: vec![v.clone()],
+            road: Default::default(),
         };
         s.push_str(&one.to_toml_string());
     }

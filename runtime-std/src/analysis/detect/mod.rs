@@ -450,7 +450,10 @@ pub fn detect(
             keys: keys::keys(&p.candidate, &tracks[p.candidate.track], bin, &opts.keys),
         })
         .collect();
-    let annotations = Annotations { vehicles };
+    let annotations = Annotations {
+        vehicles,
+        road: Default::default(),
+    };
     let track_bytes: usize = tracks
         .iter()
         .map(|t| {

@@ -1,0 +1,610 @@
+//! Drawing one plane of one instance inside a band: for each row of the
+//! clipped window, reconstruct the few common-size rows the resampler needs
+//! (cached), rasterise the polygon row to alpha, mark static pixels, sample
+//! the sprite and shadow, composite.
+//!
+//! One row loop ([`DrawPlane::rows`]) serves both kernels' paths: it takes
+//! a row from the still cache or has a [`Sampler`] turn the row's pixels
+//! into composite-ready values (which the still cache stores), then
+//! composites them in one branch-free loop. Two samplers give the same
+//! integers:
+//! - [`Folded`], for common sizes of at least the kernel's support: column
+//!   taps computed once per plane and folded into range
+//!   ([`Taps::folded`]), only the columns some pixel reads reconstructed
+//!   ([`ColCache`]);
+//! - [`Clamped`], the reference, for smaller common sizes: taps clamped per
+//!   pixel, whole rows reconstructed ([`RowCache`]).
+
+use super::occlusion::mark_static;
+use crate::appearance::{reconstruct, reconstruct_row, Weights};
+use crate::composite::{composite_row, SHADOW_MAX};
+use crate::fixed::{ALPHA_ONE, SAMPLE_MAX, UNIT};
+use crate::pack::{Part, ScenePack, VehicleModel};
+use crate::raster::coverage_row;
+use crate::resample::{apply, apply_folded, mapping, Resample, Taps, WEIGHT_BITS};
+use crate::still::{SlotRow, SlotRows};
+
+/// Rows of common-size reconstruction cached per part (the bicubic support).
+pub(crate) const CACHE_ROWS: usize = 4;
+
+/// Most taps of a kernel ([`Resample::Bicubic`]).
+const MAX_TAPS: usize = 4;
+
+/// Words per output column in the precomputed column taps: the first source
+/// column and up to [`MAX_TAPS`] folded Q0.12 weights.
+pub(crate) const COL_STRIDE: usize = 1 + MAX_TAPS;
+
+/// Columns between two stretches to reconstruct that are reconstructed too
+/// rather than starting a new stretch.
+const MERGE_GAP: usize = 8;
+
+/// Pixels per chunk of the uncached per-row composite (a stack buffer of
+/// `3·SPAN` i16).
+const SPAN: usize = 64;
+
+/// `i32` words of scratch for a pack whose widest common width is `wmax`
+/// and frame width `width`. Per part (sprite, shadow): [`CACHE_ROWS`]
+/// cached common-size rows and as many words of per-column row tags; then
+/// one alpha row and the precomputed column taps ([`COL_STRIDE`] words a
+/// column) of the frame width: `16·W_max + 6·width`.
+pub(crate) const fn scratch_words(wmax: usize, width: usize) -> usize {
+    4 * CACHE_ROWS * wmax + (1 + COL_STRIDE) * width
+}
+
+/// The caller's scratch cut into its parts (see [`scratch_words`]).
+pub(crate) struct Scratch<'s> {
+    sprite_rows: &'s mut [i32],
+    shadow_rows: &'s mut [i32],
+    sprite_tags: &'s mut [i32],
+    shadow_tags: &'s mut [i32],
+    alpha: &'s mut [i32],
+    cols: &'s mut [i32],
+}
+
+impl<'s> Scratch<'s> {
+    /// Cut `scratch` (at least [`scratch_words`]`(wmax, width)` words).
+    pub(crate) fn split(scratch: &'s mut [i32], wmax: usize, width: usize) -> Scratch<'s> {
+        let part = CACHE_ROWS * wmax;
+        let (sprite_rows, rest) = scratch.split_at_mut(part);
+        let (shadow_rows, rest) = rest.split_at_mut(part);
+        let (sprite_tags, rest) = rest.split_at_mut(part);
+        let (shadow_tags, rest) = rest.split_at_mut(part);
+        let (alpha, rest) = rest.split_at_mut(width);
+        let cols = &mut rest[..COL_STRIDE * width];
+        Scratch {
+            sprite_rows,
+            shadow_rows,
+            sprite_tags,
+            shadow_tags,
+            alpha,
+            cols,
+        }
+    }
+}
+
+/// One plane's geometry of an instance in a band: the clipped output
+/// rectangle and the window it maps from, in the plane's pixels.
+#[derive(Clone, Copy)]
+pub(crate) struct Region {
+    /// Clipped output columns `cx0..cx1` and rows `cy0..cy1` (plane pixels;
+    /// rows inside the band).
+    pub(crate) cx0: i64,
+    pub(crate) cx1: i64,
+    pub(crate) cy0: i64,
+    pub(crate) cy1: i64,
+    /// Window origin and size, Q16 plane pixels.
+    pub(crate) wx0: i64,
+    pub(crate) wy0: i64,
+    pub(crate) ww: i64,
+    pub(crate) wh: i64,
+}
+
+/// What drawing one plane of one instance needs.
+pub(crate) struct DrawPlane<'p, 'a> {
+    pub(crate) pack: &'p ScenePack<'a>,
+    pub(crate) model: &'p VehicleModel<'a>,
+    pub(crate) weights: &'p Weights,
+    /// The polygon in this plane's Q15.16 pixels.
+    pub(crate) poly: &'p [(i32, i32)],
+    /// Subsampling shift of the plane.
+    pub(crate) s: u32,
+    /// Plane width.
+    pub(crate) pw: usize,
+    /// First plane row of the band.
+    pub(crate) r0: usize,
+    /// Offset of the plane in the band buffer.
+    pub(crate) plane: usize,
+    pub(crate) region: Region,
+    /// The sprite plane at the common size.
+    pub(crate) sprite: Part,
+    /// The shadow map, when it applies to this plane.
+    pub(crate) shadow: Option<Part>,
+}
+
+impl<'a> DrawPlane<'_, 'a> {
+    /// Draw the plane into `band`, storing rows into (or serving them from)
+    /// the instance's still-cache rows when given.
+    pub(crate) fn draw(
+        &self,
+        resample: Resample,
+        band: &mut [u8],
+        scratch: &mut Scratch<'_>,
+        still: Option<SlotRows<'_>>,
+    ) {
+        let (sprite, shadow) = (self.sprite, self.shadow);
+        let sup = resample.support();
+        if sprite.width >= sup && sprite.height >= sup {
+            let sprite_cache = ColCache::new(
+                scratch.sprite_rows,
+                scratch.sprite_tags,
+                sprite,
+                0,
+                SAMPLE_MAX,
+            );
+            let shadow_cache = shadow.map(|sp| {
+                ColCache::new(scratch.shadow_rows, scratch.shadow_tags, sp, 0, SHADOW_MAX)
+            });
+            let (alpha, cols) = (&mut *scratch.alpha, &mut *scratch.cols);
+            match resample {
+                Resample::Nearest => {
+                    let f = Folded::<1>::new(self, resample, cols, sprite_cache, shadow_cache);
+                    self.rows(band, alpha, f, still)
+                }
+                Resample::Bilinear => {
+                    let f = Folded::<2>::new(self, resample, cols, sprite_cache, shadow_cache);
+                    self.rows(band, alpha, f, still)
+                }
+                Resample::Bicubic => {
+                    let f = Folded::<4>::new(self, resample, cols, sprite_cache, shadow_cache);
+                    self.rows(band, alpha, f, still)
+                }
+            }
+        } else {
+            let sprite_cache = RowCache::new(
+                &mut scratch.sprite_rows[..CACHE_ROWS * sprite.width],
+                sprite.width,
+                0,
+                SAMPLE_MAX,
+            );
+            let shadow_cache = shadow.map(|sp| {
+                RowCache::new(
+                    &mut scratch.shadow_rows[..CACHE_ROWS * sp.width],
+                    sp.width,
+                    0,
+                    SHADOW_MAX,
+                )
+            });
+            let c = Clamped::new(self, resample, sprite_cache, shadow_cache);
+            self.rows(band, scratch.alpha, c, still)
+        }
+    }
+
+    /// The row loop both samplers share: per row of the region, the stored
+    /// row from the still cache, or coverage → static pixels → the
+    /// sampler's composite-ready values (stored when the slot wants them) →
+    /// [`composite_row`].
+    #[inline(always)]
+    fn rows<S: Sampler<'a>>(
+        &self,
+        band: &mut [u8],
+        alpha: &mut [i32],
+        mut sampler: S,
+        mut still: Option<SlotRows<'_>>,
+    ) {
+        let c = self.region;
+        let n = (c.cx1 - c.cx0) as usize;
+        let alpha = &mut alpha[..n];
+        for y in c.cy0..c.cy1 {
+            let row = self.plane + (y as usize - self.r0) * self.pw + c.cx0 as usize;
+            let mut rec = None;
+            if let Some(st) = &mut still {
+                match st.row(y as usize) {
+                    SlotRow::Stored(v) => {
+                        composite_row(&mut band[row..row + n], v);
+                        continue;
+                    }
+                    SlotRow::Empty(r) => rec = Some(r),
+                }
+            }
+            coverage_row(self.poly, y, c.cx0, alpha);
+            // Static pixels stay: marked, never sampled.
+            mark_static(self.pack, self.s, y as usize, c.cx0 as usize, alpha);
+            sampler.prepare(self, y, alpha);
+            let out = &mut band[row..row + n];
+            if let Some(mut r) = rec {
+                // Store this row's values in the slot, then composite them.
+                sampler.values(self, 0, alpha, r.values());
+                composite_row(out, r.store());
+                continue;
+            }
+            // In chunks of `SPAN` pixels through a stack buffer.
+            let mut rec = [0i16; 3 * SPAN];
+            for (k, (out, al)) in out.chunks_mut(SPAN).zip(alpha.chunks(SPAN)).enumerate() {
+                let rec = &mut rec[..3 * out.len()];
+                sampler.values(self, k * SPAN, al, rec);
+                composite_row(out, rec);
+            }
+        }
+    }
+}
+
+/// How a path samples a row's sprite and shadow into composite-ready
+/// values: `[alpha × m, sprite × m, shadow × m]`, the sprite (Q8.7, clamped
+/// as `paste` clamps) where alpha > 0, else 0; the shadow (Q2.13, clamped as
+/// `shade` clamps) where the frame shows through, 0 ≤ alpha < 256 (at 256
+/// `paste` does not look underneath), else `UNIT`. Static pixels (alpha
+/// −1) are never sampled. Composited by [`composite_row`], these give the
+/// bytes of shading then pasting pixel by pixel.
+trait Sampler<'a> {
+    /// Ready plane row `y` whose alpha is `alpha` (the region's columns):
+    /// reconstruct what its pixels read.
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]);
+
+    /// The values of the region's pixels `i0..i0 + alpha.len()` into `rec`.
+    fn values(&mut self, dp: &DrawPlane<'_, 'a>, i0: usize, alpha: &[i32], rec: &mut [i16]);
+}
+
+/// The fast sampler, for common sizes of at least the kernel's support
+/// `N`: column taps computed once per plane and folded into range, only the
+/// columns some pixel reads reconstructed.
+struct Folded<'c, const N: usize> {
+    resample: Resample,
+    /// Per region column: the first source column and `N` folded weights.
+    cols: &'c [i32],
+    sprite: ColCache<'c>,
+    shadow: Option<ColCache<'c>>,
+    /// The current row's first source row and folded row weights.
+    ry: usize,
+    wy: [i32; N],
+}
+
+impl<'c, const N: usize> Folded<'c, N> {
+    fn new(
+        dp: &DrawPlane<'_, '_>,
+        resample: Resample,
+        cols: &'c mut [i32],
+        sprite: ColCache<'c>,
+        shadow: Option<ColCache<'c>>,
+    ) -> Self {
+        let c = dp.region;
+        let n = (c.cx1 - c.cx0) as usize;
+        let width = sprite.part.width;
+        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, width);
+        let cols = &mut cols[..n * COL_STRIDE];
+        for (i, col) in cols.chunks_exact_mut(COL_STRIDE).enumerate() {
+            let (fe, w) = resample.taps(sx0 + i as i64 * sx_step).folded::<N>(width);
+            col[0] = fe as i32;
+            col[1..1 + N].copy_from_slice(&w);
+        }
+        Folded {
+            resample,
+            cols,
+            sprite,
+            shadow,
+            ry: 0,
+            wy: [0; N],
+        }
+    }
+}
+
+impl<'a, const N: usize> Sampler<'a> for Folded<'_, N> {
+    #[inline(always)]
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]) {
+        let c = dp.region;
+        let height = self.sprite.part.height;
+        let (sy, _) = mapping(y, c.wy0, c.wh, height);
+        let (ry, wy) = self.resample.taps(sy).folded::<N>(height);
+        (self.ry, self.wy) = (ry, wy);
+        // The sprite is read where alpha > 0; the shadow where the frame
+        // shows through, 0 ≤ alpha < 256.
+        let (m, w, cols) = (dp.model, dp.weights, self.cols);
+        for j in 0..N {
+            self.sprite
+                .ensure::<N>(m, w, ry + j, cols, alpha, |a| a > 0);
+            if let Some(sc) = &mut self.shadow {
+                sc.ensure::<N>(m, w, ry + j, cols, alpha, |a| {
+                    (0..ALPHA_ONE as i32).contains(&a)
+                });
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn values(&mut self, _dp: &DrawPlane<'_, 'a>, i0: usize, alpha: &[i32], rec: &mut [i16]) {
+        let ry = self.ry;
+        let sprite_rows: [&[i32]; N] = core::array::from_fn(|j| self.sprite.row(ry + j));
+        let shadow_rows: Option<[&[i32]; N]> = self
+            .shadow
+            .as_ref()
+            .map(|sc| core::array::from_fn(|j| sc.row(ry + j)));
+        let cols = &self.cols[i0 * COL_STRIDE..];
+        row_samples::<N>(
+            alpha,
+            cols,
+            &sprite_rows,
+            shadow_rows.as_ref(),
+            &self.wy,
+            rec,
+        );
+    }
+}
+
+/// The reference sampler, for common sizes smaller than the kernel's
+/// support: taps clamped per pixel ([`apply`]), whole rows reconstructed.
+struct Clamped<'c> {
+    resample: Resample,
+    sprite: RowCache<'c>,
+    shadow: Option<RowCache<'c>>,
+    /// Source column of the region's first pixel and the step, Q16.
+    sx0: i64,
+    sx_step: i64,
+    /// The current row's taps.
+    ty: Taps,
+}
+
+impl<'c> Clamped<'c> {
+    fn new(
+        dp: &DrawPlane<'_, '_>,
+        resample: Resample,
+        sprite: RowCache<'c>,
+        shadow: Option<RowCache<'c>>,
+    ) -> Self {
+        let c = dp.region;
+        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, dp.sprite.width);
+        Clamped {
+            resample,
+            sprite,
+            shadow,
+            sx0,
+            sx_step,
+            ty: resample.taps(0),
+        }
+    }
+}
+
+impl<'a> Sampler<'a> for Clamped<'_> {
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, _alpha: &[i32]) {
+        let c = dp.region;
+        let (sy, _) = mapping(y, c.wy0, c.wh, dp.sprite.height);
+        self.ty = self.resample.taps(sy);
+    }
+
+    fn values(&mut self, dp: &DrawPlane<'_, 'a>, i0: usize, alpha: &[i32], rec: &mut [i16]) {
+        let m = alpha.len();
+        let (ra, rest) = rec.split_at_mut(m);
+        let (rs, rsh) = rest.split_at_mut(m);
+        let (model, weights, ty) = (dp.model, dp.weights, self.ty);
+        for (i, &a) in alpha.iter().enumerate() {
+            let mut sh = UNIT;
+            let mut sp = 0;
+            let shaded = a >= 0 && a < ALPHA_ONE as i32 && self.shadow.is_some();
+            if shaded || a > 0 {
+                let tx = self
+                    .resample
+                    .taps(self.sx0 + (i0 + i) as i64 * self.sx_step);
+                if let (true, Some(sc), Some(part)) = (shaded, &mut self.shadow, dp.shadow) {
+                    sh = sc
+                        .sample(model, part, weights, &tx, &ty)
+                        .clamp(0, SHADOW_MAX);
+                }
+                if a > 0 {
+                    sp = self
+                        .sprite
+                        .sample(model, dp.sprite, weights, &tx, &ty)
+                        .clamp(0, SAMPLE_MAX);
+                }
+            }
+            ra[i] = a as i16;
+            rs[i] = sp as i16;
+            rsh[i] = sh as i16;
+        }
+    }
+}
+
+/// The composite-ready values of a row of pixels, into `rec` as
+/// `[alpha × m, sprite × m, shadow × m]` (`m = alpha.len()`): the sprite
+/// (Q8.7, clamped as `paste` clamps) where alpha > 0, else 0; the shadow
+/// (Q2.13, clamped as `shade` clamps) where the frame shows through,
+/// 0 ≤ alpha < 256 (at 256 `paste` does not look underneath), else `UNIT`.
+/// Static pixels (alpha −1) are never sampled.
+#[inline(always)]
+fn row_samples<const N: usize>(
+    alpha: &[i32],
+    cols: &[i32],
+    sprite_rows: &[&[i32]; N],
+    shadow_rows: Option<&[&[i32]; N]>,
+    wy: &[i32; N],
+    rec: &mut [i16],
+) {
+    let m = alpha.len();
+    let (ra, rest) = rec.split_at_mut(m);
+    let (rs, rsh) = rest.split_at_mut(m);
+    for (i, (&a, col)) in alpha.iter().zip(cols.chunks_exact(COL_STRIDE)).enumerate() {
+        let mut sh = UNIT;
+        let mut sp = 0;
+        if a >= 0 {
+            if let Some(sr) = shadow_rows {
+                if a < ALPHA_ONE as i32 {
+                    sh = sample::<N>(sr, col, wy).clamp(0, SHADOW_MAX);
+                }
+            }
+            if a > 0 {
+                sp = sample::<N>(sprite_rows, col, wy).clamp(0, SAMPLE_MAX);
+            }
+        }
+        ra[i] = a as i16;
+        rs[i] = sp as i16;
+        rsh[i] = sh as i16;
+    }
+}
+
+/// Horizontal passes on the `N` rows at column taps `col` (`[first, w…]`),
+/// then the vertical pass, rounded: the same integers as
+/// [`RowCache::sample`]. Bound: `|h| < 2^16` after clamping and one pass;
+/// `Σ|wy| ≤ 5120`.
+#[inline(always)]
+fn sample<const N: usize>(rows: &[&[i32]; N], col: &[i32], wy: &[i32; N]) -> i32 {
+    let fe = col[0] as usize;
+    let wx = &col[1..1 + N];
+    let mut acc = 0i32;
+    for j in 0..N {
+        acc += apply_folded::<N>(rows[j], fe, wx) * wy[j];
+    }
+    (acc + (1 << (WEIGHT_BITS - 1))) >> WEIGHT_BITS
+}
+
+/// A few reconstructed common-size rows of one part, tagged by row index.
+struct RowCache<'s> {
+    rows: &'s mut [i32],
+    tags: [i64; CACHE_ROWS],
+    width: usize,
+    lo: i32,
+    hi: i32,
+}
+
+impl<'s> RowCache<'s> {
+    fn new(rows: &'s mut [i32], width: usize, lo: i32, hi: i32) -> Self {
+        RowCache {
+            rows,
+            tags: [-1; CACHE_ROWS],
+            width,
+            lo,
+            hi,
+        }
+    }
+
+    fn row(&mut self, model: &VehicleModel<'_>, part: Part, r: usize, w: &Weights) -> &[i32] {
+        let slot = r % CACHE_ROWS;
+        let buf = &mut self.rows[slot * self.width..(slot + 1) * self.width];
+        if self.tags[slot] != r as i64 {
+            reconstruct_row(model, part, r, w, buf);
+            for v in buf.iter_mut() {
+                *v = (*v).clamp(self.lo, self.hi);
+            }
+            self.tags[slot] = r as i64;
+        }
+        buf
+    }
+
+    /// Sample at column taps `tx`, row taps `ty` (clamped to the part).
+    fn sample(
+        &mut self,
+        model: &VehicleModel<'_>,
+        part: Part,
+        w: &Weights,
+        tx: &Taps,
+        ty: &Taps,
+    ) -> i32 {
+        let last = part.height as i64 - 1;
+        let mut acc = 0i32;
+        for j in 0..ty.n {
+            let r = (ty.first + j as i64).clamp(0, last) as usize;
+            let h = apply(self.row(model, part, r, w), tx);
+            // |h| < 2^16 after clamping and one tap pass; Σ|w| ≤ 5120.
+            acc += h * ty.weights[j];
+        }
+        (acc + (1 << (WEIGHT_BITS - 1))) >> WEIGHT_BITS
+    }
+}
+
+/// Reconstructed common-size rows of one part with a per-column tag: column
+/// `c` of slot `r mod CACHE_ROWS` holds row `r` when `tags[slot·W + c] == r`.
+/// Only the columns some output pixel's taps read are reconstructed, so a
+/// far (small) instance costs in proportion to its window, not its common
+/// size; every value is the one a whole-row reconstruction would give.
+struct ColCache<'s> {
+    rows: &'s mut [i32],
+    tags: &'s mut [i32],
+    part: Part,
+    lo: i32,
+    hi: i32,
+}
+
+impl<'s> ColCache<'s> {
+    fn new(rows: &'s mut [i32], tags: &'s mut [i32], part: Part, lo: i32, hi: i32) -> Self {
+        let n = CACHE_ROWS * part.width;
+        for t in tags[..n].iter_mut() {
+            *t = -1;
+        }
+        ColCache {
+            rows: &mut rows[..n],
+            tags: &mut tags[..n],
+            part,
+            lo,
+            hi,
+        }
+    }
+
+    /// Make columns `fe..fe + N` of row `r` valid for every output column
+    /// `i` with `need(alpha[i])`, `fe` from the column taps.
+    #[allow(clippy::too_many_arguments)]
+    fn ensure<const N: usize>(
+        &mut self,
+        model: &VehicleModel<'_>,
+        w: &Weights,
+        r: usize,
+        cols: &[i32],
+        alpha: &[i32],
+        need: impl Fn(i32) -> bool,
+    ) {
+        let width = self.part.width;
+        let slot = (r % CACHE_ROWS) * width;
+        let tag = r as i32;
+        let start = self.part.start + r * width;
+        // Columns below `next` were looked at already; `run` is the pending
+        // stretch to reconstruct. Valid columns or unneeded ones closer than
+        // `MERGE_GAP` to the run join it (recomputed to the same values):
+        // fewer, longer runs.
+        let mut next = 0usize;
+        let mut run: Option<(usize, usize)> = None;
+        for (i, &a) in alpha.iter().enumerate() {
+            if !need(a) {
+                continue;
+            }
+            let fe = cols[i * COL_STRIDE] as usize;
+            for c in fe.max(next)..fe + N {
+                if self.tags[slot + c] != tag {
+                    run = match run {
+                        Some((c0, c1)) if c <= c1 + MERGE_GAP => Some((c0, c + 1)),
+                        Some((c0, c1)) => {
+                            self.fill(model, w, start, slot, tag, c0, c1);
+                            Some((c, c + 1))
+                        }
+                        None => Some((c, c + 1)),
+                    };
+                }
+            }
+            next = next.max(fe + N);
+        }
+        if let Some((c0, c1)) = run {
+            self.fill(model, w, start, slot, tag, c0, c1);
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn fill(
+        &mut self,
+        model: &VehicleModel<'_>,
+        w: &Weights,
+        start: usize,
+        slot: usize,
+        tag: i32,
+        c0: usize,
+        c1: usize,
+    ) {
+        let buf = &mut self.rows[slot + c0..slot + c1];
+        reconstruct(model, start + c0, w, buf);
+        for v in buf.iter_mut() {
+            *v = (*v).clamp(self.lo, self.hi);
+        }
+        for t in self.tags[slot + c0..slot + c1].iter_mut() {
+            *t = tag;
+        }
+    }
+
+    fn row(&self, r: usize) -> &[i32] {
+        let width = self.part.width;
+        let slot = (r % CACHE_ROWS) * width;
+        &self.rows[slot..slot + width]
+    }
+}
