@@ -23,7 +23,10 @@
 //!   renderer.
 //! - [`cli`]: arguments, printing and exit statuses only.
 //! - [`fixed`]: the Q formats that cross into the core, typed.
-//! - [`text`]: one-line messages and line numbers of spans.
+//! - [`text`]: one-line, terminal-safe messages and line numbers of spans.
+//! - [`interrupt`]: termination signals: stop cleanly, remove temporaries.
+//! - [`memory`]: large buffers allocated fallibly (out of memory is an
+//!   error, not an abort).
 //!
 //! Test scenes (the synthetic scene, the toy pack, the bench scenes) live in
 //! the `lanesprite-testkit` crate, not here.
@@ -34,9 +37,11 @@ pub mod analysis;
 pub mod annotation;
 pub mod cli;
 pub mod fixed;
+pub mod interrupt;
 pub mod io;
 pub mod limits;
 pub mod measure;
+pub mod memory;
 pub mod runtime;
 pub mod scenario;
 pub mod scene;

@@ -68,6 +68,7 @@ fn detect_error(e: DetectError) -> CliError {
             .split_whitespace()
             .collect::<Vec<_>>()
             .join(" "),
+        signal: None,
     }
 }
 

@@ -4,6 +4,7 @@
 //! (the paper's Figures 3, 8 and 9).
 
 use crate::cli::error::CliError;
+use crate::io::Named;
 use crate::io::{convert, write_png, Frame, Layout};
 use clap::Args;
 use lanesprite_core::appearance::{reconstruct, Weights};
@@ -38,6 +39,25 @@ pub struct InspectArgs {
     pub replay: Vec<u64>,
 }
 
+/// Refuses an output folder `dir` that is a file: bad usage (exit status
+/// 2), found before any work.
+pub fn not_a_file(dir: &std::path::Path) -> Result<(), CliError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::bad_input(
+            dir,
+            "exists and is not a folder (the output is a folder)",
+        ));
+    }
+    Ok(())
+}
+
+/// Creates the output folder `dir` (and its parents) if missing, after
+/// [`not_a_file`].
+pub fn output_folder(dir: &std::path::Path) -> Result<(), CliError> {
+    not_a_file(dir)?;
+    std::fs::create_dir_all(dir).map_err(|e| CliError::failure(format!("{}: {e}", dir.display())))
+}
+
 /// Run `inspect`.
 pub fn run(args: InspectArgs) -> Result<(), CliError> {
     if let (Some(keys), Some(input)) = (&args.keys, &args.input) {
@@ -49,6 +69,7 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
                 .unwrap_or_default();
             keys.with_file_name(format!("{stem}-check"))
         });
+        not_a_file(&dir)?;
         let against = match &args.against {
             Some(p) => {
                 Some(crate::annotation::load(p).map_err(|e| CliError::usage(e.to_string()))?)
@@ -81,10 +102,15 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
     let Some(output) = &args.output else {
         return Err(CliError::usage("inspect --scene: give --output DIR"));
     };
-    let bytes = crate::limits::read_pack_file(scene).map_err(|e| CliError::bad_input(scene, e))?;
+    let (scene_name, output_name) = (scene.to_string_lossy(), output.to_string_lossy());
+    crate::io::check_distinct(
+        &[Named::new("--scene", &scene_name)],
+        &[Named::new("--output", &output_name)],
+    )?;
+    not_a_file(output)?;
+    let bytes = crate::io::read_pack(scene)?;
     let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(scene, e))?;
-    std::fs::create_dir_all(output)
-        .map_err(|e| CliError::failure(format!("{}: {e}", output.display())))?;
+    output_folder(output)?;
     let out = |name: &str| output.join(name);
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let bg = Frame {
