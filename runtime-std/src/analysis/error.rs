@@ -37,6 +37,13 @@ pub enum AnalyzeError {
     },
     /// The video is empty.
     EmptyVideo(PathBuf),
+    /// The key source found no vehicle to model (a detector, on this video).
+    NoKeys {
+        /// The video (or the key source's file).
+        file: PathBuf,
+        /// Why, on one line.
+        why: String,
+    },
     /// A termination signal stopped the analysis (nothing was written).
     Interrupted,
     /// A buffer the analysis needs could not be allocated (a memory limit,
@@ -64,6 +71,7 @@ impl fmt::Display for AnalyzeError {
             ),
             AnalyzeError::OcclusionMap { file, fault } => write!(f, "{}: {fault}", file.display()),
             AnalyzeError::EmptyVideo(p) => write!(f, "{}: the video has no frames", p.display()),
+            AnalyzeError::NoKeys { file, why } => write!(f, "{}: {why}", file.display()),
             AnalyzeError::Interrupted => write!(f, "stopped by a signal; nothing written"),
             AnalyzeError::OutOfMemory { what, bytes } => write!(
                 f,

@@ -11,6 +11,7 @@ pub mod appearance;
 pub mod ar;
 pub mod coverage;
 pub mod crop;
+pub mod detect;
 pub mod driver;
 pub mod error;
 pub mod exposure;

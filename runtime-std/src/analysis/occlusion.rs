@@ -229,9 +229,7 @@ impl OcclusionBuilder {
         let px = self.counts.iter_mut().zip(&self.limits);
         for ((c, &l), (&f, &b)) in px.zip(frame.iter().zip(&self.bg)) {
             let d = (i16::from(f) - i16::from(b)).unsigned_abs();
-            if d > l {
-                *c = c.saturating_add(1);
-            }
+            *c = c.saturating_add(u32::from(d > l));
         }
     }
 }

@@ -15,15 +15,24 @@ use std::path::PathBuf;
 /// Arguments of `inspect`.
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Example:\n  lanesprite inspect --scene scene.lspk --output inspect/\n\nWrites background.png, occlusion.png (when stored), paths.png, lanes.png (when the\npack has a road), and per vehicle NAME-sprite.png (mean | mask | shadow map) and NAME-levels.png (K = 0, 1, 2, 5, 10, 20, all)."
+    after_help = "Examples:\n  lanesprite inspect --scene scene.lspk --output inspect/\n  lanesprite inspect --keys keys.toml -i clip.avi          (check sheet into keys-check/)\n\nWith --scene: writes background.png, occlusion.png (when stored), paths.png, lanes.png (when\nthe pack has a road), and per vehicle NAME-sprite.png (mean | mask | shadow map) and\nNAME-levels.png (K = 0, 1, 2, 5, 10, 20, all).\nWith --keys: per vehicle NAME-keys.png, every key's window (yellow) and mask (green) on its\nreal frame, enlarged."
 )]
 pub struct InspectArgs {
     /// Scene pack to inspect.
+    #[arg(long, short, required_unless_present = "keys")]
+    pub scene: Option<PathBuf>,
+    /// Annotations (TOML or LabelMe) to draw on their frames: a check sheet per vehicle.
+    #[arg(long, short, requires = "input")]
+    pub keys: Option<PathBuf>,
+    /// With --keys: draw these annotations too (magenta), where a vehicle of the same name has a key at the same frame.
+    #[arg(long, hide = true, requires = "keys")]
+    pub against: Option<PathBuf>,
+    /// The video the keys annotate (with --keys).
     #[arg(long, short)]
-    pub scene: PathBuf,
-    /// Folder for the pictures (created if missing).
+    pub input: Option<PathBuf>,
+    /// Folder for the pictures (created if missing; with --keys, default KEYS-check/).
     #[arg(long, short)]
-    pub output: PathBuf,
+    pub output: Option<PathBuf>,
     /// Also render these frames of the replay (every vehicle at its own
     /// times), e.g. `--replay 100,250`, as replay-NNNNNN.png.
     #[arg(long, value_delimiter = ',')]
@@ -51,17 +60,58 @@ pub fn output_folder(dir: &std::path::Path) -> Result<(), CliError> {
 
 /// Run `inspect`.
 pub fn run(args: InspectArgs) -> Result<(), CliError> {
-    let scene = args.scene.to_string_lossy();
-    let output = args.output.to_string_lossy();
+    if let (Some(keys), Some(input)) = (&args.keys, &args.input) {
+        let ann = crate::annotation::load(keys).map_err(|e| CliError::usage(e.to_string()))?;
+        let dir = args.output.clone().unwrap_or_else(|| {
+            let stem = keys
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            keys.with_file_name(format!("{stem}-check"))
+        });
+        not_a_file(&dir)?;
+        let against = match &args.against {
+            Some(p) => {
+                Some(crate::annotation::load(p).map_err(|e| CliError::usage(e.to_string()))?)
+            }
+            None => None,
+        };
+        let written = super::check_sheet::write_sheets(
+            input,
+            &Default::default(),
+            &ann,
+            against.as_ref(),
+            &dir,
+        )?;
+        crate::say!("{}: check sheets in {}:", keys.display(), dir.display());
+        for p in &written {
+            crate::say!(
+                "  {}",
+                p.file_name()
+                    .map(|n| n.to_string_lossy())
+                    .unwrap_or_default()
+            );
+        }
+        if args.scene.is_none() {
+            return Ok(());
+        }
+    }
+    let Some(scene) = &args.scene else {
+        return Err(CliError::usage("inspect: give --scene or --keys"));
+    };
+    let Some(output) = &args.output else {
+        return Err(CliError::usage("inspect --scene: give --output DIR"));
+    };
+    let (scene_name, output_name) = (scene.to_string_lossy(), output.to_string_lossy());
     crate::io::check_distinct(
-        &[Named::new("--scene", &scene)],
-        &[Named::new("--output", &output)],
+        &[Named::new("--scene", &scene_name)],
+        &[Named::new("--output", &output_name)],
     )?;
-    not_a_file(&args.output)?;
-    let bytes = crate::io::read_pack(&args.scene)?;
-    let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(&args.scene, e))?;
-    output_folder(&args.output)?;
-    let out = |name: &str| args.output.join(name);
+    not_a_file(output)?;
+    let bytes = crate::io::read_pack(scene)?;
+    let pack = ScenePack::parse(&bytes).map_err(|e| CliError::bad_input(scene, e))?;
+    output_folder(output)?;
+    let out = |name: &str| output.join(name);
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let bg = Frame {
         layout,
@@ -172,18 +222,15 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
             written.push(name);
         }
     }
-    crate::say!(
-        "{}: wrote into {}:",
-        args.scene.display(),
-        args.output.display()
-    );
+    crate::say!("{}: wrote into {}:", scene.display(), output.display());
     for wr in written {
         crate::say!("  {wr}");
     }
     Ok(())
 }
 
-fn sanitize(s: &str) -> String {
+/// A name made safe for a file name.
+pub fn sanitize(s: &str) -> String {
     s.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' || c == '_' {

@@ -19,7 +19,9 @@ macro_rules! say {
 }
 
 pub mod analyze;
+pub mod annotate;
 pub mod bench;
+pub mod check_sheet;
 pub mod demo;
 pub mod error;
 pub mod eval;
@@ -41,6 +43,8 @@ pub struct Cli {
 pub enum Command {
     /// Analyse a video plus key-frame annotations into a scene pack.
     Analyze(analyze::AnalyzeArgs),
+    /// Propose key windows and masks from the video alone (no hand annotation).
+    Annotate(annotate::AnnotateArgs),
     /// Analyse a clip in memory and score replays against its real frames.
     Eval(eval::EvalArgs),
     /// Write the pictures a user checks an analysis by.
@@ -57,6 +61,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Analyze(a) => analyze::run(a),
+        Command::Annotate(a) => annotate::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Render(a) => render::run(a),
