@@ -3,20 +3,35 @@
 //! Element `e` of the appearance vector is rebuilt as
 //!
 //! ```text
-//! value_e = mean_e + Σ_{k < K} round(w_k · b_ke / 2^S)      S = 15 (i16 basis) or 7 (i8)
+//! value_e = mean_e + round(Σ_{k < K} w_k · b_ke / 2^S)      S = 15 (i16 basis) or 7 (i8)
 //! ```
 //!
-//! in the element's own unit (Q2.13 polygon and shadow, Q8.7 sprite). The
-//! weights `w_k` (`i16`) are the coefficient track interpolated at the source
-//! time; each already carries its component's scale, so the inner loop is an
-//! integer multiply-add. Overflow bound: `|w_k · b_ke| ≤ 2^15 · 2^15 = 2^30`
-//! fits `i32` before the shift; after it each term is at most `2^15` in
-//! magnitude, and with `K ≤ 64` components plus the mean the sum stays below
-//! `65 · 2^15 < 2^22`.
+//! in the element's own unit (Q2.13 polygon and shadow, Q8.7 sprite), with
+//! one rounding per element: `(Σ + 2^(S−1)) >> S`, at most ½ LSB from the
+//! exact sum. The weights `w_k` (`i16`) are the coefficient track
+//! interpolated at the source time; each already carries its component's
+//! scale, so the inner loop is an integer multiply-add.
+//!
+//! Overflow bound: the sum is accumulated in `i32`. For an `i8` basis every
+//! term is at most `2^15 · 2^7 = 2^22`, and `K ≤ 64` terms stay below
+//! `2^28`. For an `i16` basis the format alone would allow `K · 2^30`, so
+//! [`crate::pack::ScenePack::parse`] refuses a vehicle whose
+//! [`accumulator_bound`] — `max_e Σ_k W_k·|b_ke| + 2^14`, `W_k` the largest
+//! `|w_k|` on its track (interpolated weights lie between two stored ones) —
+//! exceeds `i32::MAX`; then no partial sum can overflow either. Real packs
+//! stay near 0.37 of `i32::MAX`. The pack writer computes the same bound and
+//! refuses to write a pack that breaks it. The mean is added after the
+//! shift (`|value| < 2^15 + 2^16`).
+//!
+//! Two paths give the same integers: [`reconstruct_scalar`], portable, and
+//! on x86/x86-64 with SSE2 an explicit SIMD path (`safe_arch`, safe code):
+//! two components at a time, their basis rows interleaved so that one
+//! `pmaddwd` does two multiply-adds per element. Integer sums are exact and
+//! the scalar path wraps like the vector one, so the two agree on every
+//! input (a property test checks it).
 
 use crate::fixed::{Time, FRAME};
 use crate::pack::{Part, VehicleModel, MAX_COMPONENTS};
-
 /// Per-instance weights `w_0..w_{K-1}` for one frame.
 #[derive(Clone, Copy, Debug)]
 pub struct Weights {
@@ -89,128 +104,265 @@ pub fn reconstruct_row(
     reconstruct(model, start, w, &mut out[..n]);
 }
 
-/// Elements per chunk of [`reconstruct`]: the chunk's accumulators stay in
-/// registers across all `K` components, and a full chunk is a fixed-length
-/// loop the compiler unrolls and vectorises.
-const CHUNK: usize = 16;
-
-/// Rebuild elements `start..start + out.len()` into `out`.
-///
-/// Chunk by chunk of 16 elements: accumulators start at the mean and
-/// take every component's rounded term in turn, in the same order as a
-/// component-outer loop would, so the sums are the same integers.
+/// Rebuild elements `start..start + out.len()` of `model`'s appearance
+/// vector into `out` (see the module docs): the SIMD path where the target
+/// has SSE2, else [`reconstruct_scalar`]; the same integers either way.
+#[inline]
 pub fn reconstruct(model: &VehicleModel<'_>, start: usize, w: &Weights, out: &mut [i32]) {
+    dispatch(&Raw::of(model), start, w.as_slice(), out);
+}
+
+/// [`reconstruct`] on raw arrays.
+#[inline]
+fn dispatch(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
+    #[cfg(all(
+        any(target_arch = "x86", target_arch = "x86_64"),
+        target_feature = "sse2"
+    ))]
+    {
+        if !raw.i8_basis {
+            simd::reconstruct_i16(raw, start, ws, out);
+            return;
+        }
+    }
+    scalar(raw, start, ws, out);
+}
+
+/// The portable reconstruction: one element at a time, the sum in wrapping
+/// `i32` (exact within [`accumulator_bound`]), rounded once.
+pub fn reconstruct_scalar(model: &VehicleModel<'_>, start: usize, w: &Weights, out: &mut [i32]) {
+    let raw = Raw::of(model);
+    scalar(&raw, start, w.as_slice(), out);
+}
+
+/// A model's arrays as the reconstruction reads them.
+#[derive(Clone, Copy)]
+struct Raw<'a> {
+    /// `V` mean values, `i16` little-endian.
+    mean: &'a [u8],
+    /// `K × V` basis values, component-major, `i16` LE or `i8`.
+    basis: &'a [u8],
+    i8_basis: bool,
+    /// `V`.
+    elements: usize,
+}
+
+impl<'a> Raw<'a> {
+    fn of(model: &VehicleModel<'a>) -> Raw<'a> {
+        Raw {
+            mean: model.mean_bytes(0, model.elements()),
+            basis: model.basis_all(),
+            i8_basis: model.basis_is_i8(),
+            elements: model.elements(),
+        }
+    }
+}
+
+/// [`reconstruct_scalar`] on raw arrays.
+fn scalar(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
     let n = out.len();
-    let mean = model.mean_bytes(start, n);
-    let ws = w.as_slice();
-    let v = model.elements();
-    let basis = model.basis_all();
-    let i8_basis = model.basis_is_i8();
+    let mean = &raw.mean[2 * start..2 * (start + n)];
+    let (v, basis, i8_basis) = (raw.elements, raw.basis, raw.i8_basis);
+    let shift = if i8_basis { 7 } else { 15 };
+    let half = 1i32 << (shift - 1);
     for (c, (o, m)) in out
         .chunks_mut(CHUNK)
         .zip(mean.chunks(2 * CHUNK))
         .enumerate()
     {
         let at = start + c * CHUNK;
-        // A partial chunk is computed whole when the full chunk's elements
-        // exist (`at + CHUNK ≤ V`; then every component's are in the basis
-        // too), and only its first elements stored: the fixed-length loop is
-        // cheaper than a variable one, and an element's value does not depend
-        // on its neighbours.
-        let whole = at + CHUNK <= v;
-        if o.len() == CHUNK {
-            chunk::<CHUNK>(o, m, basis, v, at, ws, i8_basis);
-        } else if whole {
-            let mut tmp = [0i32; CHUNK];
-            chunk::<CHUNK>(
-                &mut tmp,
-                model.mean_bytes(at, CHUNK),
-                basis,
-                v,
-                at,
-                ws,
-                i8_basis,
-            );
-            let k = o.len();
-            o.copy_from_slice(&tmp[..k]);
+        let k = o.len();
+        let mut acc = [half; CHUNK];
+        let acc = &mut acc[..k];
+        for (j, &wk) in ws.iter().enumerate() {
+            let wk = wk as i32;
+            let row = j * v + at;
+            if i8_basis {
+                for (a, &b) in acc.iter_mut().zip(&basis[row..row + k]) {
+                    *a = a.wrapping_add(wk.wrapping_mul(b as i8 as i32));
+                }
+            } else {
+                let b = &basis[2 * row..2 * (row + k)];
+                for (a, b) in acc.iter_mut().zip(b.chunks_exact(2)) {
+                    let b = i16::from_le_bytes([b[0], b[1]]) as i32;
+                    *a = a.wrapping_add(wk.wrapping_mul(b));
+                }
+            }
+        }
+        for ((o, a), m) in o.iter_mut().zip(acc.iter()).zip(m.chunks_exact(2)) {
+            *o = i16::from_le_bytes([m[0], m[1]]) as i32 + (a >> shift);
+        }
+    }
+}
+
+/// Elements per chunk of [`reconstruct_scalar`]: the chunk's accumulators
+/// stay in registers across all `K` components.
+const CHUNK: usize = 16;
+
+/// `max_e Σ_k W_k·|b_ke| + 2^(S−1)` for a basis of `components` rows of
+/// `elements` values (`i16` little-endian pairs, or `i8` bytes), `W_k` =
+/// `wmax[k]`: the largest magnitude the reconstruction sum of one element
+/// can reach with weights `|w_k| ≤ W_k`, and of every partial sum on the
+/// way. Reconstruction is exact when it is at most `i32::MAX`. `u64`:
+/// `64 · 2^15 · 2^15 + 2^14 < 2^37`.
+pub fn accumulator_bound(
+    basis: &[u8],
+    i8_basis: bool,
+    components: usize,
+    elements: usize,
+    wmax: &[u32],
+) -> u64 {
+    let es = if i8_basis { 1 } else { 2 };
+    let mut worst = 0u64;
+    // In chunks of elements, so the running sums stay in a small buffer.
+    let mut sums = [0u64; 256];
+    let mut e0 = 0;
+    while e0 < elements {
+        let n = (elements - e0).min(sums.len());
+        let sums = &mut sums[..n];
+        sums.fill(0);
+        for (k, &wk) in wmax.iter().enumerate().take(components) {
+            let row = &basis[es * (k * elements + e0)..es * (k * elements + e0 + n)];
+            let wk = wk as u64;
+            if i8_basis {
+                for (s, &b) in sums.iter_mut().zip(row) {
+                    *s += wk * (b as i8).unsigned_abs() as u64;
+                }
+            } else {
+                for (s, b) in sums.iter_mut().zip(row.chunks_exact(2)) {
+                    *s += wk * i16::from_le_bytes([b[0], b[1]]).unsigned_abs() as u64;
+                }
+            }
+        }
+        worst = sums.iter().fold(worst, |w, &s| w.max(s));
+        e0 += n;
+    }
+    let half = if i8_basis { 1u64 << 6 } else { 1u64 << 14 };
+    worst + half
+}
+
+/// The explicit SIMD path (SSE2 through `safe_arch`, no `unsafe`).
+#[cfg(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2"
+))]
+mod simd {
+    use super::{scalar, Raw};
+    use safe_arch::{
+        add_i32_m128i, load_unaligned_m128i, m128i, mul_i16_horizontal_add_m128i,
+        set_splat_i32_m128i, shr_imm_i32_m128i, unpack_high_i16_m128i, unpack_low_i16_m128i,
+        zeroed_m128i,
+    };
+
+    /// Elements per block: two registers of four `i32` sums.
+    const BLOCK: usize = 8;
+
+    /// 16 bytes from `b[at..]` as a register.
+    #[inline(always)]
+    fn reg(b: &[u8], at: usize) -> m128i {
+        let mut r = [0u8; 16];
+        r.copy_from_slice(&b[at..at + 16]);
+        load_unaligned_m128i(&r)
+    }
+
+    /// The sums `(Σ_k w_k·b_k + 2^14) >> 15` of `M` blocks of 8 elements
+    /// (`B = 16·M` bytes of each basis row) from byte `at` of component 0's
+    /// row; `row` = bytes from one component's row to the next. Components
+    /// two at a time: their 8 values interleaved, one `pmaddwd` against the
+    /// `(w_k, w_k+1)` pair gives both terms of 4 elements.
+    #[inline(always)]
+    fn tile<const M: usize, const B: usize>(
+        basis: &[u8],
+        row: usize,
+        at: usize,
+        pairs: &[m128i],
+        k: usize,
+    ) -> [[m128i; 2]; M] {
+        let half = set_splat_i32_m128i(1 << 14);
+        let mut acc = [[half; 2]; M];
+        let z = [0u8; B];
+        let mut o = at;
+        for (p, &wv) in pairs.iter().enumerate() {
+            let r0 = basis[o..].first_chunk::<B>().unwrap_or(&z);
+            // An odd last component's partner has weight 0: zeros.
+            let r1 = if 2 * p + 1 < k {
+                basis[o + row..].first_chunk::<B>().unwrap_or(&z)
+            } else {
+                &z
+            };
+            for (m, acc) in acc.iter_mut().enumerate() {
+                let b0 = reg(r0, 16 * m);
+                let b1 = reg(r1, 16 * m);
+                let lo = mul_i16_horizontal_add_m128i(unpack_low_i16_m128i(b0, b1), wv);
+                let hi = mul_i16_horizontal_add_m128i(unpack_high_i16_m128i(b0, b1), wv);
+                acc[0] = add_i32_m128i(acc[0], lo);
+                acc[1] = add_i32_m128i(acc[1], hi);
+            }
+            o += 2 * row;
+        }
+        acc
+    }
+
+    /// Mean (`16·M` bytes from `mean`) plus the shifted sums, into `out`
+    /// (at most `8·M` values; a shorter `out` takes the first ones).
+    #[inline(always)]
+    fn finish<const M: usize>(acc: [[m128i; 2]; M], mean: &[u8], out: &mut [i32]) {
+        let mut all = [0i32; 64];
+        for (m, a) in acc.iter().enumerate() {
+            let mv = reg(mean, 16 * m);
+            // Sign-extend the mean's i16 lanes to i32: (m << 16) >> 16.
+            let mlo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(mv, mv));
+            let mhi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(mv, mv));
+            let lo: [i32; 4] = add_i32_m128i(mlo, shr_imm_i32_m128i::<15>(a[0])).into();
+            let hi: [i32; 4] = add_i32_m128i(mhi, shr_imm_i32_m128i::<15>(a[1])).into();
+            all[8 * m..8 * m + 4].copy_from_slice(&lo);
+            all[8 * m + 4..8 * m + 8].copy_from_slice(&hi);
+        }
+        let n = out.len().min(8 * M);
+        out[..n].copy_from_slice(&all[..n]);
+    }
+
+    /// [`super::reconstruct`] for an `i16` basis: tiles of 4 blocks of 8
+    /// elements, then single blocks. A last partial block is computed whole
+    /// when its elements exist (an element's value does not depend on its
+    /// neighbours), else by the scalar path. Wrapping `i32` sums, as the
+    /// scalar path.
+    pub(super) fn reconstruct_i16(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
+        let n = out.len();
+        let k = ws.len().min(64);
+        let v = raw.elements;
+        let whole = n.div_ceil(BLOCK) * BLOCK;
+        let len = if start + whole <= v {
+            whole
         } else {
-            chunk_var(o, m, basis, v, at, ws, i8_basis);
+            n / BLOCK * BLOCK
+        };
+        let mut pairs = [zeroed_m128i(); 32];
+        let np = k.div_ceil(2);
+        for (p, wv) in pairs.iter_mut().enumerate().take(np) {
+            let lo = ws[2 * p] as u16 as u32;
+            let hi = ws.get(2 * p + 1).map_or(0, |&x| x as u16 as u32);
+            *wv = set_splat_i32_m128i((lo | (hi << 16)) as i32);
+        }
+        let pairs = &pairs[..np];
+        let (basis, mean) = (raw.basis, raw.mean);
+        let mut i = 0;
+        while i + 4 * BLOCK <= len {
+            let e = start + i;
+            let acc = tile::<4, 64>(basis, 2 * v, 2 * e, pairs, k);
+            finish::<4>(acc, &mean[2 * e..2 * e + 64], &mut out[i..]);
+            i += 4 * BLOCK;
+        }
+        while i < len {
+            let e = start + i;
+            let acc = tile::<1, 16>(basis, 2 * v, 2 * e, pairs, k);
+            finish::<1>(acc, &mean[2 * e..2 * e + 16], &mut out[i..]);
+            i += BLOCK;
+        }
+        if len < n {
+            scalar(raw, start + len, ws, &mut out[len..]);
         }
     }
-}
-
-/// One full chunk, `M` elements from element `at`.
-#[inline(always)]
-fn chunk<const M: usize>(
-    out: &mut [i32],
-    mean: &[u8],
-    basis: &[u8],
-    v: usize,
-    at: usize,
-    ws: &[i16],
-    i8_basis: bool,
-) {
-    let mut acc = [0i32; M];
-    for (a, m) in acc.iter_mut().zip(mean[..2 * M].chunks_exact(2)) {
-        *a = i16::from_le_bytes([m[0], m[1]]) as i32;
-    }
-    if i8_basis {
-        for (k, &wk) in ws.iter().enumerate() {
-            let wk = wk as i32;
-            let o = k * v + at;
-            for (a, &bv) in acc.iter_mut().zip(basis[o..o + M].iter()) {
-                *a += (wk * (bv as i8 as i32) + (1 << 6)) >> 7;
-            }
-        }
-    } else {
-        for (k, &wk) in ws.iter().enumerate() {
-            let wk = wk as i32;
-            let o = 2 * (k * v + at);
-            for (a, bv) in acc.iter_mut().zip(basis[o..o + 2 * M].chunks_exact(2)) {
-                let bv = i16::from_le_bytes([bv[0], bv[1]]) as i32;
-                *a += (wk * bv + (1 << 14)) >> 15;
-            }
-        }
-    }
-    out[..M].copy_from_slice(&acc);
-}
-
-/// A partial chunk (fewer than [`CHUNK`] elements).
-#[inline(never)]
-fn chunk_var(
-    out: &mut [i32],
-    mean: &[u8],
-    basis: &[u8],
-    v: usize,
-    at: usize,
-    ws: &[i16],
-    i8_basis: bool,
-) {
-    let n = out.len().min(CHUNK);
-    let mut acc = [0i32; CHUNK];
-    let acc = &mut acc[..n];
-    for (a, m) in acc.iter_mut().zip(mean.chunks_exact(2)) {
-        *a = i16::from_le_bytes([m[0], m[1]]) as i32;
-    }
-    if i8_basis {
-        for (k, &wk) in ws.iter().enumerate() {
-            let wk = wk as i32;
-            let o = k * v + at;
-            for (a, &bv) in acc.iter_mut().zip(basis[o..o + n].iter()) {
-                *a += (wk * (bv as i8 as i32) + (1 << 6)) >> 7;
-            }
-        }
-    } else {
-        for (k, &wk) in ws.iter().enumerate() {
-            let wk = wk as i32;
-            let o = 2 * (k * v + at);
-            for (a, bv) in acc.iter_mut().zip(basis[o..o + 2 * n].chunks_exact(2)) {
-                let bv = i16::from_le_bytes([bv[0], bv[1]]) as i32;
-                *a += (wk * bv + (1 << 14)) >> 15;
-            }
-        }
-    }
-    out[..n].copy_from_slice(acc);
 }
 
 #[cfg(test)]
@@ -220,14 +372,142 @@ mod tests {
     use crate::frame::Layout;
     use crate::testpack::{build, scene};
 
-    /// Element `e` by the formula in the module docs, one term at a time.
+    /// Element `e` by the formula in the module docs: the exact sum in
+    /// `i64`, rounded once.
     fn naive(model: &VehicleModel<'_>, e: usize, w: &Weights) -> i32 {
         let shift = if model.basis_is_i8() { 7 } else { 15 };
-        let mut v = model.mean(e) as i32;
+        let mut sum = 1i64 << (shift - 1);
         for (k, &wk) in w.as_slice().iter().enumerate() {
-            v += (wk as i32 * model.basis(k, e) as i32 + (1 << (shift - 1))) >> shift;
+            sum += wk as i64 * model.basis(k, e) as i64;
         }
-        v
+        model.mean(e) as i32 + (sum >> shift) as i32
+    }
+
+    /// A deterministic pseudo-random stream (64-bit LCG, high bits).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> u32 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 32) as u32
+        }
+
+        /// An `i16`, often one of the extremes.
+        fn i16(&mut self) -> i16 {
+            match self.next() % 8 {
+                0 => i16::MIN,
+                1 => i16::MAX,
+                2 => 0,
+                _ => self.next() as i16,
+            }
+        }
+    }
+
+    /// The dispatched path (SIMD where the target has it) and the scalar
+    /// one give the same integers for random arrays, every K up to 64,
+    /// every start and length, extreme values included — also where the
+    /// sum wraps (which a parsed pack rules out), since both wrap alike.
+    #[test]
+    fn simd_and_scalar_agree_on_every_input() {
+        const V: usize = 67;
+        let mut rng = Lcg(0x5eed);
+        let mut mean = [0u8; 2 * V];
+        let mut basis = [0u8; 2 * MAX_COMPONENTS * V];
+        let mut basis8 = [0u8; MAX_COMPONENTS * V];
+        for round in 0..40 {
+            for b in mean.chunks_exact_mut(2) {
+                b.copy_from_slice(&rng.i16().to_le_bytes());
+            }
+            for b in basis.chunks_exact_mut(2) {
+                b.copy_from_slice(&rng.i16().to_le_bytes());
+            }
+            for b in basis8.iter_mut() {
+                *b = rng.next() as u8;
+            }
+            let k = [0, 1, 2, 3, 20, 21, 63, 64][round % 8];
+            let mut w = [0i16; MAX_COMPONENTS];
+            for x in w.iter_mut().take(k) {
+                *x = rng.i16();
+            }
+            let ws = &w[..k];
+            for i8_basis in [false, true] {
+                let raw = Raw {
+                    mean: &mean,
+                    basis: if i8_basis {
+                        &basis8[..k * V]
+                    } else {
+                        &basis[..2 * k * V]
+                    },
+                    i8_basis,
+                    elements: V,
+                };
+                for (start, len) in [
+                    (0, V),
+                    (0, 1),
+                    (3, 16),
+                    (5, 24),
+                    (V - 17, 17),
+                    (V - 1, 1),
+                    (1, 8),
+                ] {
+                    let mut a = [0i32; V];
+                    let mut b = [0i32; V];
+                    scalar(&raw, start, ws, &mut a[..len]);
+                    dispatch(&raw, start, ws, &mut b[..len]);
+                    assert_eq!(
+                        a[..len],
+                        b[..len],
+                        "K {k} i8 {i8_basis} start {start} len {len}"
+                    );
+                    // Within the bound the scalar path is the exact formula.
+                    for (i, &got) in a[..len].iter().enumerate() {
+                        let e = start + i;
+                        let shift = if i8_basis { 7 } else { 15 };
+                        let mut sum = 1i64 << (shift - 1);
+                        for (c, &wc) in ws.iter().enumerate() {
+                            let bv = if i8_basis {
+                                basis8[c * V + e] as i8 as i64
+                            } else {
+                                let o = 2 * (c * V + e);
+                                i16::from_le_bytes([basis[o], basis[o + 1]]) as i64
+                            };
+                            sum += wc as i64 * bv;
+                        }
+                        let m = i16::from_le_bytes([mean[2 * e], mean[2 * e + 1]]) as i64;
+                        if sum.abs() < i32::MAX as i64 {
+                            assert_eq!(got as i64, m + (sum >> shift), "element {e}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_accumulator_bound_is_the_largest_sum_of_magnitudes() {
+        // Two components, three elements: |b| = (1, 2, -3), (32767, -32768, 0).
+        let mut basis = [0u8; 12];
+        for (i, v) in [1i16, 2, -3, 32767, -32768, 0].iter().enumerate() {
+            basis[2 * i..2 * i + 2].copy_from_slice(&v.to_le_bytes());
+        }
+        let b = accumulator_bound(&basis, false, 2, 3, &[10, 2]);
+        // Element 1: 10·2 + 2·32768.
+        assert_eq!(b, 20 + 65536 + (1 << 14));
+        let full = accumulator_bound(&basis, false, 2, 3, &[32768, 32768]);
+        assert_eq!(full, 32768 * 2 + 32768 * 32768 + (1 << 14));
+        assert!(full < i32::MAX as u64, "one full-scale term fits");
+        // Two full-scale terms on one element pass i32::MAX.
+        let mut worst = [0u8; 4];
+        worst[..2].copy_from_slice(&i16::MIN.to_le_bytes());
+        worst[2..].copy_from_slice(&i16::MIN.to_le_bytes());
+        let two = accumulator_bound(&worst, false, 2, 1, &[32768, 32768]);
+        assert_eq!(two, (1 << 31) + (1 << 14));
+        assert!(two > i32::MAX as u64);
+        let i8b = [0x80u8, 1, 2, 0x7f];
+        assert_eq!(accumulator_bound(&i8b, true, 2, 2, &[1, 1]), 128 + 2 + 64);
     }
 
     #[test]

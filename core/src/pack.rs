@@ -159,6 +159,14 @@ pub enum PackError {
         /// The limit.
         limit: u64,
     },
+    /// A vehicle's reconstruction sum could overflow `i32`: its
+    /// [`crate::appearance::accumulator_bound`] exceeds `i32::MAX`.
+    AccumulatorBound {
+        /// Vehicle index.
+        vehicle: u16,
+        /// The bound.
+        bound: u64,
+    },
     /// A vehicle's trajectory has its pole on its drawable path.
     PoleInPath {
         /// Vehicle index.
@@ -189,6 +197,11 @@ impl fmt::Display for PackError {
             PackError::TooLarge { what, value, limit } => {
                 write!(f, "{what} {value} exceeds the limit {limit}")
             }
+            PackError::AccumulatorBound { vehicle, bound } => write!(
+                f,
+                "vehicle {vehicle}: its basis and weights could overflow the reconstruction sum (bound {bound} > {})",
+                i32::MAX
+            ),
             PackError::PoleInPath { vehicle, coord } => write!(
                 f,
                 "vehicle {vehicle}: trajectory coordinate {coord} has its pole on the drawable path"
@@ -335,6 +348,26 @@ impl Arrays {
             total,
         }
     }
+}
+
+/// The reconstruction bound of record `r` (arrays at `a`): the largest
+/// stored `|w_k|` per component over the track, then
+/// [`crate::appearance::accumulator_bound`] over its `i16` basis.
+fn accumulator_bound_of(r: &[u8], a: &Arrays, components: usize, track_len: usize) -> u64 {
+    let mut wmax = [0u32; MAX_COMPONENTS];
+    let track = &r[a.track..a.track + 2 * track_len * components];
+    for frame in track.chunks_exact(2 * components.max(1)) {
+        for (m, w) in wmax.iter_mut().zip(frame.chunks_exact(2)) {
+            *m = (*m).max(i16::from_le_bytes([w[0], w[1]]).unsigned_abs() as u32);
+        }
+    }
+    crate::appearance::accumulator_bound(
+        &r[a.basis..a.scale],
+        false,
+        components,
+        a.elements,
+        &wmax[..components],
+    )
 }
 
 impl<'a> ScenePack<'a> {
@@ -609,6 +642,16 @@ impl<'a> ScenePack<'a> {
                 need: off as u64 + need,
                 have: off as u64 + len as u64,
             });
+        }
+        if vflags & VFLAG_BASIS_I8 == 0 {
+            // An i8 basis cannot overflow (appearance.rs); an i16 one can.
+            let bound = accumulator_bound_of(r, &arrays, components, track_len);
+            if bound > i32::MAX as u64 {
+                return Err(PackError::AccumulatorBound {
+                    vehicle: v as u16,
+                    bound,
+                });
+            }
         }
         let trajectory = trajectory_of(r);
         for (c, rat) in trajectory.coords.iter().enumerate() {
@@ -1035,8 +1078,8 @@ mod tests {
         let b = yuv();
         let magic = b.patched(|d| d[hd::MAGIC] = b'X');
         assert_eq!(err(&magic), PackError::BadMagic);
-        let version = b.patched(|d| d[hd::VERSION] = 2);
-        assert_eq!(err(&version), PackError::Version(2));
+        let version = b.patched(|d| d[hd::VERSION] = 3);
+        assert_eq!(err(&version), PackError::Version(3));
         type Patch = fn(&mut [u8]);
         let cases: [(&str, Patch, &str); 6] = [
             (
@@ -1130,6 +1173,42 @@ mod tests {
                 ..
             }
         ));
+        // Full-scale basis and weights: K = 3 terms of 2^30 overflow i32.
+        let m = b.pack().vehicle(0).expect("vehicle");
+        let (v_, k) = (m.elements(), m.components());
+        let basis = r + VEHICLE_HEADER_BYTES + 2 * v_;
+        let track = basis + 2 * k * v_ + 8 * k;
+        let len = m.track_range().1;
+        let hostile = b.patched(|d| {
+            for c in 0..k {
+                let o = basis + 2 * (c * v_ + 5);
+                d[o..o + 2].copy_from_slice(&i16::MIN.to_le_bytes());
+            }
+            let o = track + 2 * (len - 1) * k;
+            for c in 0..k {
+                d[o + 2 * c..o + 2 * c + 2].copy_from_slice(&i16::MIN.to_le_bytes());
+            }
+        });
+        assert_eq!(
+            err(&hostile),
+            PackError::AccumulatorBound {
+                vehicle: 0,
+                bound: 3 * (1 << 30) + (1 << 14)
+            }
+        );
+        // One full-scale term (the others from the small test weights) fits.
+        let fits = b.patched(|d| {
+            for c in 0..k {
+                let o = basis + 2 * (c * v_ + 5);
+                d[o..o + 2].copy_from_slice(&i16::MIN.to_le_bytes());
+            }
+            let o = track + 2 * (len - 1) * k;
+            d[o..o + 2].copy_from_slice(&i16::MIN.to_le_bytes());
+        });
+        assert!(
+            ScenePack::parse(fits.bytes()).is_ok(),
+            "one full-scale term fits"
+        );
         // A pole inside the path: 1 + r·t reaches 0 at t = 20 frames.
         let pole = b.patched(|d| {
             let o = r + vh::TRAJECTORY + rt::R;

@@ -177,6 +177,8 @@ mod tests {
                 (header::BACKGROUND, 4),
                 (header::OCCLUSION, 4),
                 (header::TABLE, 4),
+                (header::ROAD, 4),
+                (header::ROAD_BYTES, 4),
                 (header::RESERVED, header::RESERVED_BYTES),
             ],
             "table" => &[(table::RECORD, 4), (table::RECORD_BYTES, 4)],

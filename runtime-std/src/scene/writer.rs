@@ -6,9 +6,14 @@
 //! element uses the full stored range (`β_k = max |b_k| / 32767`, or `/ 127`
 //! for `i8`); the per-frame weight is `w_k = round(c_k · β_k · 2^S)`
 //! (`S` = 15 or 7), saturated to `i16`, so the core's `round(w_k · b / 2^S)`
-//! gives back `c_k · b_k`. Trajectory `p`, `q` round to Q15.16, `r` to Q1.30.
+//! gives back `c_k · b_k`. The core sums `Σ w_k · b` in `i32` and rounds
+//! once, so the writer computes the largest sum the stored weights can reach
+//! (`lanesprite_core::appearance::accumulator_bound`) and refuses a model
+//! that could overflow it, as the core's parser would. Trajectory `p`, `q`
+//! round to Q15.16, `r` to Q1.30.
 
 use crate::scene::model::{PartKind, SceneModel};
+use lanesprite_core::appearance::accumulator_bound;
 use lanesprite_core::checksum::Crc32;
 use lanesprite_core::fixed::PIXEL;
 use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
@@ -341,9 +346,26 @@ fn vehicle_record(
         r.extend_from_slice(&(e as f32).to_bits().to_le_bytes());
     }
     let gain = (1u32 << shift) as f64;
+    let mut wmax = vec![0u32; k];
     for c in &v.coeffs {
         for (kk, &ck) in c.iter().enumerate() {
-            r.extend_from_slice(&sat16(ck as f64 * scales[kk] * gain).to_le_bytes());
+            let w = sat16(ck as f64 * scales[kk] * gain);
+            wmax[kk] = wmax[kk].max(w.unsigned_abs() as u32);
+            r.extend_from_slice(&w.to_le_bytes());
+        }
+    }
+    // The reconstruction sums in i32 with one rounding (core appearance.rs):
+    // the largest sum these weights can reach must fit, or the core refuses
+    // the pack. Real models stay far below (about 0.37 of i32::MAX).
+    if precision == Precision::I16 {
+        let basis = VEHICLE_HEADER_BYTES + 2 * n;
+        let bound = accumulator_bound(&r[basis..basis + 2 * k * n], false, k, n, &wmax);
+        if bound > i32::MAX as u64 {
+            return Err(PackWriteError::OutOfRange {
+                vehicle: name.into(),
+                what: "reconstruction sum bound (basis × largest weights)",
+                value: bound as f64,
+            });
         }
     }
     Ok(r)
