@@ -131,10 +131,9 @@ impl Default for RenderOptions {
 }
 
 /// `i32` words of scratch the renderer needs for `pack`. Per part (sprite,
-/// shadow): 4 cached common-size rows at the widest common width
-/// and as many words of per-column row tags; then one alpha row and the
-/// precomputed column taps (5 words a column) of the frame
-/// width: `16·W_max + 6·width`.
+/// shadow): 4 cached common-size rows at the widest common width; then one
+/// alpha row and the precomputed column taps (5 words a column) of the
+/// frame width: `8·W_max + 6·width`.
 pub fn scratch_words(pack: &ScenePack<'_>) -> usize {
     plane::scratch_words(pack.max_common_width(), pack.width())
 }

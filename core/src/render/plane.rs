@@ -10,8 +10,12 @@
 //! integers:
 //! - [`Folded`], for common sizes of at least the kernel's support: column
 //!   taps computed once per plane and folded into range
-//!   ([`Taps::folded`]), only the columns some pixel reads reconstructed
-//!   ([`ColCache`]);
+//!   ([`Taps::folded`]); per output row the spans of pixels that read the
+//!   sprite (alpha > 0) and the shadow (0 ≤ alpha < 256), and per cached
+//!   source row one valid column interval ([`SpanCache`]): only the
+//!   columns under those spans are reconstructed; inside a span every
+//!   pixel is sampled and the value kept or dropped by its alpha without a
+//!   branch;
 //! - [`Clamped`], the reference, for smaller common sizes: taps clamped per
 //!   pixel, whole rows reconstructed ([`RowCache`]).
 
@@ -34,8 +38,8 @@ const MAX_TAPS: usize = 4;
 /// column and up to [`MAX_TAPS`] folded Q0.12 weights.
 pub(crate) const COL_STRIDE: usize = 1 + MAX_TAPS;
 
-/// Columns between two stretches to reconstruct that are reconstructed too
-/// rather than starting a new stretch.
+/// Columns between a cached row's valid interval and a new one that are
+/// reconstructed too (one interval) rather than starting the row anew.
 const MERGE_GAP: usize = 8;
 
 /// Pixels per chunk of the uncached per-row composite (a stack buffer of
@@ -44,19 +48,17 @@ const SPAN: usize = 64;
 
 /// `i32` words of scratch for a pack whose widest common width is `wmax`
 /// and frame width `width`. Per part (sprite, shadow): [`CACHE_ROWS`]
-/// cached common-size rows and as many words of per-column row tags; then
-/// one alpha row and the precomputed column taps ([`COL_STRIDE`] words a
-/// column) of the frame width: `16·W_max + 6·width`.
+/// cached common-size rows; then one alpha row and the precomputed column
+/// taps ([`COL_STRIDE`] words a column) of the frame width:
+/// `8·W_max + 6·width`.
 pub(crate) const fn scratch_words(wmax: usize, width: usize) -> usize {
-    4 * CACHE_ROWS * wmax + (1 + COL_STRIDE) * width
+    2 * CACHE_ROWS * wmax + (1 + COL_STRIDE) * width
 }
 
 /// The caller's scratch cut into its parts (see [`scratch_words`]).
 pub(crate) struct Scratch<'s> {
     sprite_rows: &'s mut [i32],
     shadow_rows: &'s mut [i32],
-    sprite_tags: &'s mut [i32],
-    shadow_tags: &'s mut [i32],
     alpha: &'s mut [i32],
     cols: &'s mut [i32],
 }
@@ -67,15 +69,11 @@ impl<'s> Scratch<'s> {
         let part = CACHE_ROWS * wmax;
         let (sprite_rows, rest) = scratch.split_at_mut(part);
         let (shadow_rows, rest) = rest.split_at_mut(part);
-        let (sprite_tags, rest) = rest.split_at_mut(part);
-        let (shadow_tags, rest) = rest.split_at_mut(part);
         let (alpha, rest) = rest.split_at_mut(width);
         let cols = &mut rest[..COL_STRIDE * width];
         Scratch {
             sprite_rows,
             shadow_rows,
-            sprite_tags,
-            shadow_tags,
             alpha,
             cols,
         }
@@ -134,16 +132,9 @@ impl<'a> DrawPlane<'_, 'a> {
         let (sprite, shadow) = (self.sprite, self.shadow);
         let sup = resample.support();
         if sprite.width >= sup && sprite.height >= sup {
-            let sprite_cache = ColCache::new(
-                scratch.sprite_rows,
-                scratch.sprite_tags,
-                sprite,
-                0,
-                SAMPLE_MAX,
-            );
-            let shadow_cache = shadow.map(|sp| {
-                ColCache::new(scratch.shadow_rows, scratch.shadow_tags, sp, 0, SHADOW_MAX)
-            });
+            let sprite_cache = SpanCache::new(scratch.sprite_rows, sprite, 0, SAMPLE_MAX);
+            let shadow_cache =
+                shadow.map(|sp| SpanCache::new(scratch.shadow_rows, sp, 0, SHADOW_MAX));
             let (alpha, cols) = (&mut *scratch.alpha, &mut *scratch.cols);
             match resample {
                 Resample::Nearest => {
@@ -209,7 +200,7 @@ impl<'a> DrawPlane<'_, 'a> {
             coverage_row(self.poly, y, c.cx0, alpha);
             // Static pixels stay: marked, never sampled.
             mark_static(self.pack, self.s, y as usize, c.cx0 as usize, alpha);
-            sampler.prepare(self, y, alpha);
+            let (u0, u1) = sampler.prepare(self, y, alpha);
             let out = &mut band[row..row + n];
             if let Some(mut r) = rec {
                 // Store this row's values in the slot, then composite them.
@@ -217,11 +208,13 @@ impl<'a> DrawPlane<'_, 'a> {
                 composite_row(out, r.store());
                 continue;
             }
-            // In chunks of `SPAN` pixels through a stack buffer.
+            // Outside `u0..u1` no pixel changes. In chunks of `SPAN` pixels
+            // through a stack buffer.
             let mut rec = [0i16; 3 * SPAN];
+            let (out, alpha) = (&mut out[u0..u1], &alpha[u0..u1]);
             for (k, (out, al)) in out.chunks_mut(SPAN).zip(alpha.chunks(SPAN)).enumerate() {
                 let rec = &mut rec[..3 * out.len()];
-                sampler.values(self, k * SPAN, al, rec);
+                sampler.values(self, u0 + k * SPAN, al, rec);
                 composite_row(out, rec);
             }
         }
@@ -237,25 +230,31 @@ impl<'a> DrawPlane<'_, 'a> {
 /// bytes of shading then pasting pixel by pixel.
 trait Sampler<'a> {
     /// Ready plane row `y` whose alpha is `alpha` (the region's columns):
-    /// reconstruct what its pixels read.
-    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]);
+    /// reconstruct what its pixels read. Returns the pixels `u0..u1` that
+    /// can change (outside them alpha is −1, or 0 where no shadow applies).
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]) -> (usize, usize);
 
     /// The values of the region's pixels `i0..i0 + alpha.len()` into `rec`.
     fn values(&mut self, dp: &DrawPlane<'_, 'a>, i0: usize, alpha: &[i32], rec: &mut [i16]);
 }
 
 /// The fast sampler, for common sizes of at least the kernel's support
-/// `N`: column taps computed once per plane and folded into range, only the
-/// columns some pixel reads reconstructed.
+/// `N`: column taps computed once per plane and folded into range; per row
+/// the sprite and shadow spans, and only the source columns under them
+/// reconstructed.
 struct Folded<'c, const N: usize> {
     resample: Resample,
     /// Per region column: the first source column and `N` folded weights.
     cols: &'c [i32],
-    sprite: ColCache<'c>,
-    shadow: Option<ColCache<'c>>,
+    sprite: SpanCache<'c>,
+    shadow: Option<SpanCache<'c>>,
     /// The current row's first source row and folded row weights.
     ry: usize,
     wy: [i32; N],
+    /// The current row's sprite span (alpha > 0) and shadow span
+    /// (0 ≤ alpha < 256; empty without a shadow), region pixels.
+    sprite_span: (usize, usize),
+    shadow_span: (usize, usize),
 }
 
 impl<'c, const N: usize> Folded<'c, N> {
@@ -263,8 +262,8 @@ impl<'c, const N: usize> Folded<'c, N> {
         dp: &DrawPlane<'_, '_>,
         resample: Resample,
         cols: &'c mut [i32],
-        sprite: ColCache<'c>,
-        shadow: Option<ColCache<'c>>,
+        sprite: SpanCache<'c>,
+        shadow: Option<SpanCache<'c>>,
     ) -> Self {
         let c = dp.region;
         let n = (c.cx1 - c.cx0) as usize;
@@ -283,13 +282,38 @@ impl<'c, const N: usize> Folded<'c, N> {
             shadow,
             ry: 0,
             wy: [0; N],
+            sprite_span: (0, 0),
+            shadow_span: (0, 0),
         }
+    }
+
+    /// Source columns `fe(i0)..fe(i1 − 1) + N` the pixels `i0..i1` read
+    /// (`fe` is non-decreasing in the pixel).
+    fn columns(&self, (i0, i1): (usize, usize)) -> (usize, usize) {
+        let fe = |i: usize| self.cols[i * COL_STRIDE] as usize;
+        (fe(i0), fe(i1 - 1) + N)
+    }
+}
+
+/// The first and one past the last index of `alpha` with `keep(a)`;
+/// `(0, 0)` when none.
+#[inline(always)]
+fn span(alpha: &[i32], keep: impl Fn(i32) -> bool) -> (usize, usize) {
+    match alpha.iter().position(|&a| keep(a)) {
+        Some(i0) => {
+            let i1 = alpha
+                .iter()
+                .rposition(|&a| keep(a))
+                .map_or(i0 + 1, |i| i + 1);
+            (i0, i1)
+        }
+        None => (0, 0),
     }
 }
 
 impl<'a, const N: usize> Sampler<'a> for Folded<'_, N> {
     #[inline(always)]
-    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]) {
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]) -> (usize, usize) {
         let c = dp.region;
         let height = self.sprite.part.height;
         let (sy, _) = mapping(y, c.wy0, c.wh, height);
@@ -297,15 +321,33 @@ impl<'a, const N: usize> Sampler<'a> for Folded<'_, N> {
         (self.ry, self.wy) = (ry, wy);
         // The sprite is read where alpha > 0; the shadow where the frame
         // shows through, 0 ≤ alpha < 256.
-        let (m, w, cols) = (dp.model, dp.weights, self.cols);
-        for j in 0..N {
-            self.sprite
-                .ensure::<N>(m, w, ry + j, cols, alpha, |a| a > 0);
-            if let Some(sc) = &mut self.shadow {
-                sc.ensure::<N>(m, w, ry + j, cols, alpha, |a| {
-                    (0..ALPHA_ONE as i32).contains(&a)
-                });
+        self.sprite_span = span(alpha, |a| a > 0);
+        self.shadow_span = if self.shadow.is_some() {
+            span(alpha, |a| (0..ALPHA_ONE as i32).contains(&a))
+        } else {
+            (0, 0)
+        };
+        let (m, w) = (dp.model, dp.weights);
+        if self.sprite_span.0 < self.sprite_span.1 {
+            let (c0, c1) = self.columns(self.sprite_span);
+            for j in 0..N {
+                self.sprite.ensure(m, w, ry + j, c0, c1);
             }
+        }
+        if self.shadow_span.0 < self.shadow_span.1 {
+            let (c0, c1) = self.columns(self.shadow_span);
+            if let Some(sc) = &mut self.shadow {
+                for j in 0..N {
+                    sc.ensure(m, w, ry + j, c0, c1);
+                }
+            }
+        }
+        let (s, h) = (self.sprite_span, self.shadow_span);
+        match (s.0 < s.1, h.0 < h.1) {
+            (true, true) => (s.0.min(h.0), s.1.max(h.1)),
+            (true, false) => s,
+            (false, true) => h,
+            (false, false) => (0, 0),
         }
     }
 
@@ -317,12 +359,12 @@ impl<'a, const N: usize> Sampler<'a> for Folded<'_, N> {
             .shadow
             .as_ref()
             .map(|sc| core::array::from_fn(|j| sc.row(ry + j)));
-        let cols = &self.cols[i0 * COL_STRIDE..];
         row_samples::<N>(
+            i0,
             alpha,
-            cols,
-            &sprite_rows,
-            shadow_rows.as_ref(),
+            self.cols,
+            (&sprite_rows, self.sprite_span),
+            shadow_rows.as_ref().map(|r| (r, self.shadow_span)),
             &self.wy,
             rec,
         );
@@ -363,10 +405,11 @@ impl<'c> Clamped<'c> {
 }
 
 impl<'a> Sampler<'a> for Clamped<'_> {
-    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, _alpha: &[i32]) {
+    fn prepare(&mut self, dp: &DrawPlane<'_, 'a>, y: i64, alpha: &[i32]) -> (usize, usize) {
         let c = dp.region;
         let (sy, _) = mapping(y, c.wy0, c.wh, dp.sprite.height);
         self.ty = self.resample.taps(sy);
+        (0, alpha.len())
     }
 
     fn values(&mut self, dp: &DrawPlane<'_, 'a>, i0: usize, alpha: &[i32], rec: &mut [i16]) {
@@ -401,40 +444,65 @@ impl<'a> Sampler<'a> for Clamped<'_> {
     }
 }
 
-/// The composite-ready values of a row of pixels, into `rec` as
-/// `[alpha × m, sprite × m, shadow × m]` (`m = alpha.len()`): the sprite
-/// (Q8.7, clamped as `paste` clamps) where alpha > 0, else 0; the shadow
-/// (Q2.13, clamped as `shade` clamps) where the frame shows through,
-/// 0 ≤ alpha < 256 (at 256 `paste` does not look underneath), else `UNIT`.
-/// Static pixels (alpha −1) are never sampled.
+/// A part's `N` cached source rows and the span of region pixels to sample
+/// from them.
+type PartRows<'r, const N: usize> = (&'r [&'r [i32]; N], (usize, usize));
+
+/// The composite-ready values of the region's pixels `i0..i0 + m`
+/// (`m = alpha.len()`), into `rec` as `[alpha × m, sprite × m, shadow × m]`:
+/// the sprite (Q8.7, clamped as `paste` clamps) where alpha > 0, else 0;
+/// the shadow (Q2.13, clamped as `shade` clamps) where the frame shows
+/// through, 0 ≤ alpha < 256 (at 256 `paste` does not look underneath), else
+/// `UNIT`. Each part is sampled at every pixel of its span (whose source
+/// columns are valid) and kept by a select on alpha; static pixels
+/// (alpha −1) are never kept.
 #[inline(always)]
 fn row_samples<const N: usize>(
+    i0: usize,
     alpha: &[i32],
     cols: &[i32],
-    sprite_rows: &[&[i32]; N],
-    shadow_rows: Option<&[&[i32]; N]>,
+    sprite: PartRows<'_, N>,
+    shadow: Option<PartRows<'_, N>>,
     wy: &[i32; N],
     rec: &mut [i16],
 ) {
     let m = alpha.len();
     let (ra, rest) = rec.split_at_mut(m);
     let (rs, rsh) = rest.split_at_mut(m);
-    for (i, (&a, col)) in alpha.iter().zip(cols.chunks_exact(COL_STRIDE)).enumerate() {
-        let mut sh = UNIT;
-        let mut sp = 0;
-        if a >= 0 {
-            if let Some(sr) = shadow_rows {
-                if a < ALPHA_ONE as i32 {
-                    sh = sample::<N>(sr, col, wy).clamp(0, SHADOW_MAX);
-                }
-            }
-            if a > 0 {
-                sp = sample::<N>(sprite_rows, col, wy).clamp(0, SAMPLE_MAX);
+    for (r, &a) in ra.iter_mut().zip(alpha) {
+        *r = a as i16;
+    }
+    // Pixels `lo..hi` of this chunk inside the span `(s0, s1)`.
+    let part = |(s0, s1): (usize, usize)| {
+        let lo = s0.clamp(i0, i0 + m) - i0;
+        let hi = s1.clamp(i0, i0 + m) - i0;
+        (lo, hi.max(lo))
+    };
+    let (rows, sspan) = sprite;
+    let (lo, hi) = part(sspan);
+    rs[..lo].fill(0);
+    rs[hi..].fill(0);
+    for (i, (o, &a)) in rs[lo..hi].iter_mut().zip(&alpha[lo..hi]).enumerate() {
+        let col = &cols[(i0 + lo + i) * COL_STRIDE..];
+        let v = sample::<N>(rows, col, wy).clamp(0, SAMPLE_MAX);
+        *o = if a > 0 { v as i16 } else { 0 };
+    }
+    match shadow {
+        Some((rows, hspan)) => {
+            let (lo, hi) = part(hspan);
+            rsh[..lo].fill(UNIT as i16);
+            rsh[hi..].fill(UNIT as i16);
+            for (i, (o, &a)) in rsh[lo..hi].iter_mut().zip(&alpha[lo..hi]).enumerate() {
+                let col = &cols[(i0 + lo + i) * COL_STRIDE..];
+                let v = sample::<N>(rows, col, wy).clamp(0, SHADOW_MAX);
+                *o = if (0..ALPHA_ONE as i32).contains(&a) {
+                    v as i16
+                } else {
+                    UNIT as i16
+                };
             }
         }
-        ra[i] = a as i16;
-        rs[i] = sp as i16;
-        rsh[i] = sh as i16;
+        None => rsh.fill(UNIT as i16),
     }
 }
 
@@ -507,98 +575,63 @@ impl<'s> RowCache<'s> {
     }
 }
 
-/// Reconstructed common-size rows of one part with a per-column tag: column
-/// `c` of slot `r mod CACHE_ROWS` holds row `r` when `tags[slot·W + c] == r`.
-/// Only the columns some output pixel's taps read are reconstructed, so a
-/// far (small) instance costs in proportion to its window, not its common
-/// size; every value is the one a whole-row reconstruction would give.
-struct ColCache<'s> {
+/// Reconstructed common-size rows of one part, [`CACHE_ROWS`] slots: slot
+/// `r mod CACHE_ROWS` holds row `r`'s columns `c0..c1` (one valid interval
+/// per slot) when its tag is `r`. Only the columns under the rows' pixel
+/// spans are reconstructed, so a far (small) instance costs about in
+/// proportion to its window, not its common size; every value is the one a
+/// whole-row reconstruction would give.
+struct SpanCache<'s> {
     rows: &'s mut [i32],
-    tags: &'s mut [i32],
+    tags: [i64; CACHE_ROWS],
+    valid: [(usize, usize); CACHE_ROWS],
     part: Part,
     lo: i32,
     hi: i32,
 }
 
-impl<'s> ColCache<'s> {
-    fn new(rows: &'s mut [i32], tags: &'s mut [i32], part: Part, lo: i32, hi: i32) -> Self {
+impl<'s> SpanCache<'s> {
+    fn new(rows: &'s mut [i32], part: Part, lo: i32, hi: i32) -> Self {
         let n = CACHE_ROWS * part.width;
-        for t in tags[..n].iter_mut() {
-            *t = -1;
-        }
-        ColCache {
+        SpanCache {
             rows: &mut rows[..n],
-            tags: &mut tags[..n],
+            tags: [-1; CACHE_ROWS],
+            valid: [(0, 0); CACHE_ROWS],
             part,
             lo,
             hi,
         }
     }
 
-    /// Make columns `fe..fe + N` of row `r` valid for every output column
-    /// `i` with `need(alpha[i])`, `fe` from the column taps.
-    #[allow(clippy::too_many_arguments)]
-    fn ensure<const N: usize>(
-        &mut self,
-        model: &VehicleModel<'_>,
-        w: &Weights,
-        r: usize,
-        cols: &[i32],
-        alpha: &[i32],
-        need: impl Fn(i32) -> bool,
-    ) {
-        let width = self.part.width;
-        let slot = (r % CACHE_ROWS) * width;
-        let tag = r as i32;
-        let start = self.part.start + r * width;
-        // Columns below `next` were looked at already; `run` is the pending
-        // stretch to reconstruct. Valid columns or unneeded ones closer than
-        // `MERGE_GAP` to the run join it (recomputed to the same values):
-        // fewer, longer runs.
-        let mut next = 0usize;
-        let mut run: Option<(usize, usize)> = None;
-        for (i, &a) in alpha.iter().enumerate() {
-            if !need(a) {
-                continue;
-            }
-            let fe = cols[i * COL_STRIDE] as usize;
-            for c in fe.max(next)..fe + N {
-                if self.tags[slot + c] != tag {
-                    run = match run {
-                        Some((c0, c1)) if c <= c1 + MERGE_GAP => Some((c0, c + 1)),
-                        Some((c0, c1)) => {
-                            self.fill(model, w, start, slot, tag, c0, c1);
-                            Some((c, c + 1))
-                        }
-                        None => Some((c, c + 1)),
-                    };
-                }
-            }
-            next = next.max(fe + N);
+    /// Make columns `c0..c1` of row `r` valid: nothing when they are,
+    /// else the missing columns (and a gap of at most [`MERGE_GAP`] to the
+    /// valid interval) reconstructed, or the slot started anew.
+    fn ensure(&mut self, model: &VehicleModel<'_>, w: &Weights, r: usize, c0: usize, c1: usize) {
+        let slot = r % CACHE_ROWS;
+        let (v0, v1) = self.valid[slot];
+        if self.tags[slot] != r as i64 || c1 + MERGE_GAP < v0 || c0 > v1 + MERGE_GAP {
+            self.fill(model, w, r, c0, c1);
+            self.tags[slot] = r as i64;
+            self.valid[slot] = (c0, c1);
+            return;
         }
-        if let Some((c0, c1)) = run {
-            self.fill(model, w, start, slot, tag, c0, c1);
+        if c0 < v0 {
+            self.fill(model, w, r, c0, v0);
         }
+        if c1 > v1 {
+            self.fill(model, w, r, v1, c1);
+        }
+        self.valid[slot] = (v0.min(c0), v1.max(c1));
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn fill(
-        &mut self,
-        model: &VehicleModel<'_>,
-        w: &Weights,
-        start: usize,
-        slot: usize,
-        tag: i32,
-        c0: usize,
-        c1: usize,
-    ) {
+    /// Reconstruct columns `c0..c1` of row `r` into its slot, clamped.
+    fn fill(&mut self, model: &VehicleModel<'_>, w: &Weights, r: usize, c0: usize, c1: usize) {
+        let width = self.part.width;
+        let slot = (r % CACHE_ROWS) * width;
         let buf = &mut self.rows[slot + c0..slot + c1];
-        reconstruct(model, start + c0, w, buf);
+        reconstruct(model, self.part.start + r * width + c0, w, buf);
         for v in buf.iter_mut() {
             *v = (*v).clamp(self.lo, self.hi);
-        }
-        for t in self.tags[slot + c0..slot + c1].iter_mut() {
-            *t = tag;
         }
     }
 
