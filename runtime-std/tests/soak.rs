@@ -77,6 +77,7 @@ fn a_million_frames_do_not_drift_or_grow() {
         scenario: &sc,
         opts: RenderOptions::default(),
         band: 0,
+        threads: 1,
         start: 0,
         count: Some(1_000_001),
         looping: true,

@@ -119,6 +119,7 @@ fn run_loop(dir: &std::path::Path, base: &std::path::Path, frames: u64) -> usize
             ..Default::default()
         },
         band: 16,
+        threads: 1,
         start: 0,
         count: Some(frames),
         looping: true,

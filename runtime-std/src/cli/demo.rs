@@ -121,6 +121,7 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
             scenario: &sc,
             opts: RenderOptions::default(),
             band: pack.height(),
+            threads: 1,
             start: 0,
             count: Some(sc.frames),
             looping: false,

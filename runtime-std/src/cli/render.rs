@@ -10,7 +10,7 @@
 use crate::cli::error::CliError;
 use crate::io::{self as video, VideoError, VideoInfo};
 use crate::runtime::pacing::Trigger;
-use crate::runtime::{open_base, run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
+use crate::runtime::{open_base, run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB, MAX_THREADS};
 
 use crate::scenario;
 use clap::{Args, ValueEnum};
@@ -102,6 +102,10 @@ pub struct RenderArgs {
     /// Render in bands of this many rows (same bytes as whole frames).
     #[arg(long)]
     pub band: Option<usize>,
+    /// Threads rendering each frame in parallel, in stripes of rows cut to
+    /// about equal work (same bytes for any number).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
     /// MiB of memory for the still cache (stopped vehicles are composited
     /// from it instead of being rebuilt each frame; same bytes). 0: off.
     #[arg(long, default_value_t = DEFAULT_STILL_MIB)]
@@ -143,6 +147,11 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         return Err(CliError::usage(format!(
             "--start {} is past the scenario's {} frames",
             args.start, sc.frames
+        )));
+    }
+    if args.threads == 0 || args.threads > MAX_THREADS {
+        return Err(CliError::usage(format!(
+            "--threads must be 1 to {MAX_THREADS}"
         )));
     }
     if args.band == Some(0) {
@@ -210,6 +219,7 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         scenario: &sc,
         opts,
         band: args.band.unwrap_or(pack.height()),
+        threads: args.threads,
         start: args.start,
         count,
         looping: args.looping,

@@ -73,6 +73,8 @@ pub struct Job<'a> {
     pub opts: RenderOptions,
     /// Band rows.
     pub band: usize,
+    /// Threads rendering stripes of each frame in parallel (same bytes).
+    pub threads: usize,
     /// First scenario frame.
     pub start: u64,
     /// Frames to send (`None`: until the end of input, triggers or reader).
@@ -103,7 +105,7 @@ pub fn run_job(
     mut each: impl FnMut(u64, &Frame),
 ) -> Result<Summary, RuntimeError> {
     let sc = job.scenario;
-    let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes);
+    let mut r = Renderer::new(*pack, job.opts, job.band, job.threads, job.still_bytes);
     let mut labeller = labels
         .as_ref()
         .map(|_| Labeller::new(pack, job.opts.levels));

@@ -13,7 +13,7 @@ pub mod job;
 pub mod labels;
 pub mod pacing;
 
-pub use engine::{Renderer, DEFAULT_STILL_MIB};
+pub use engine::{Renderer, DEFAULT_STILL_MIB, MAX_THREADS};
 pub use error::RuntimeError;
 pub use job::{open_base, run_job, Job, Pace, Summary};
 pub use labels::LabelFile;
