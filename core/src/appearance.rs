@@ -12,11 +12,12 @@
 //! interpolated at the source time; each already carries its component's
 //! scale, so the inner loop is an integer multiply-add.
 //!
-//! Overflow bound: the sum is accumulated in `i32`. For an `i8` basis every
-//! term is at most `2^15 · 2^7 = 2^22`, and `K ≤ 64` terms stay below
-//! `2^28`. For an `i16` basis the format alone would allow `K · 2^30`, so
-//! [`crate::pack::ScenePack::parse`] refuses a vehicle whose
-//! [`accumulator_bound`] — `max_e Σ_k W_k·|b_ke| + 2^14`, `W_k` the largest
+//! Overflow bound: the sum is accumulated in `i32`. A term is at most
+//! `2^15 · 2^15 = 2^30` (`i16` basis) or `2^15 · 2^7 = 2^22` (`i8`), so with
+//! up to `K = 512` components ([`MAX_COMPONENTS`]) the format alone would
+//! allow `K · 2^30` or `2^31`: [`crate::pack::ScenePack::parse`] refuses a
+//! vehicle (of either precision) whose
+//! [`accumulator_bound`] — `max_e Σ_k W_k·|b_ke| + 2^(S−1)`, `W_k` the largest
 //! `|w_k|` on its track (interpolated weights lie between two stored ones) —
 //! exceeds `i32::MAX`; then no partial sum can overflow either. Real packs
 //! stay near 0.37 of `i32::MAX`. The pack writer computes the same bound and
@@ -204,7 +205,7 @@ const CHUNK: usize = 16;
 /// `wmax[k]`: the largest magnitude the reconstruction sum of one element
 /// can reach with weights `|w_k| ≤ W_k`, and of every partial sum on the
 /// way. Reconstruction is exact when it is at most `i32::MAX`. `u64`:
-/// `64 · 2^15 · 2^15 + 2^14 < 2^37`.
+/// `512 · 2^15 · 2^15 + 2^14 < 2^40`.
 pub fn accumulator_bound(
     basis: &[u8],
     i8_basis: bool,

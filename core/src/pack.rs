@@ -6,7 +6,15 @@
 //! that, every accessor is infallible and in bounds, so rendering a parsed
 //! pack has no data-dependent failure.
 //!
-//! # Layout, version 2
+//! # Layout, version 3
+//!
+//! Versions: 1 is the base layout; 2 adds the road section (header flag bit
+//! 1: lanes and ground plane); 3 adds, each optional and flagged, the
+//! camera's exposure per input frame (header flag bit 2: a replay is drawn at
+//! its source frame's exposure) and each vehicle's registration corrections
+//! (vehicle flag bit 2: an array after its coefficient track, added to the
+//! trajectory's window where the model is drawn). All three are read; a
+//! field is only valid in the version that introduced it or later.
 //!
 //! All integers little-endian. Offsets are from the start of the pack. The
 //! offsets below are named in [`layout`]; code uses those names.
@@ -22,18 +30,17 @@
 //! | 12 | `u32` | CRC-32 of the whole pack with this field read as 0 |
 //! | 16 | `u16`,`u16` | frame width, height |
 //! | 20 | `u8` | layout ([`Layout::code`]) |
-//! | 21 | `u8` | flags: bit 0 occlusion map present |
+//! | 21 | `u8` | flags: bit 0 occlusion map present, bit 1 road section present, bit 2 exposure track present |
 //! | 22 | `u16` | vehicle count |
 //! | 24 | `u32`,`u32` | frame rate numerator, denominator |
 //! | 32 | `u32` | frames in the analysed input |
 //! | 36 | `u32` | background offset (`Layout::frame_bytes(w, h)` bytes, planes packed) |
 //! | 40 | `u32` | occlusion map offset (0 when absent): `ceil(w/8) · h` bytes, one bit a luma pixel, LSB first, 1 = static (drawn on top) |
 //! | 44 | `u32` | vehicle table offset: count × (`u32` record offset, `u32` record bytes) |
-//! | 48 | `u32` | road section offset (version 2, flag bit 1; else 0): see [`crate::road`] |
+//! | 48 | `u32` | road section offset (version ≥ 2, flag bit 1; else 0): see [`crate::road`] |
 //! | 52 | `u32` | road section bytes (0 when absent) |
-//! | 56 | 8 bytes | reserved, zero |
-//!
-//! Version 1 packs (no road section: offset and bytes zero) are read too.
+//! | 56 | `u32` | exposure track offset (version 3, flag bit 2; else 0): `source_frames × i16`, per input frame the camera's gain against the background, Q2.13 (1.0 = 8192), not negative |
+//! | 60 | 4 bytes | reserved, zero |
 //!
 //! Vehicle record, [`VEHICLE_HEADER_BYTES`] = 128 bytes, then its arrays:
 //!
@@ -43,7 +50,7 @@
 //! | 24 | `u16`,`u16` | common sprite width `W`, height `H` |
 //! | 28 | `u16` | polygon vertex count `nv` |
 //! | 30 | `u16` | stored components `K` |
-//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`) |
+//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`), bit 2 corrections present |
 //! | 34 | `u16` | reserved |
 //! | 36 | `i32` | `t_ref`: the input frame at trajectory time 0 |
 //! | 40 | 4 × (`i32` p Q15.16, `i32` q Q15.16, `i32` r Q1.30) | trajectory of x0, y0, x1, y1 |
@@ -57,6 +64,7 @@
 //! | … | `K × f32` | basis scale (real value = stored × scale), for tools |
 //! | … | `K × f32` | eigenvalues, descending, for tools |
 //! | … | `len × K × i16` | coefficient track: per frame the weights `w_k` |
+//! | … | `len × 4 × i16` | when flagged, corrections: per track frame the registration's shift of the window's edges `x0, y0, x1, y1`, luma pixels Q7.8 ([`CORRECTION_BITS`]), linear between frames like the weights |
 //!
 //! The appearance vector of `V` elements is, in order: the polygon (`2·nv`
 //! values `u0, v0, u1, v1, …`, window-normalised, Q2.13), the sprite planes of
@@ -76,7 +84,7 @@ pub mod layout;
 /// Magic bytes at the start of every pack.
 pub const MAGIC: [u8; 4] = *b"LSPK";
 /// The pack version this reader understands.
-pub const VERSION: u16 = 2;
+pub const VERSION: u16 = 3;
 /// Bytes of the pack header ([`layout::header::BYTES`]).
 pub const HEADER_BYTES: usize = hd::BYTES;
 /// Bytes of a vehicle record's fixed header ([`layout::vehicle::ARRAYS`]).
@@ -91,8 +99,10 @@ pub const MAX_COMMON_DIM: usize = 1024;
 pub const MAX_VEHICLES: usize = 1024;
 /// Most polygon vertices of one vehicle.
 pub const MAX_VERTICES: usize = 64;
-/// Most PCA components of one vehicle.
-pub const MAX_COMPONENTS: usize = 64;
+/// Most PCA components of one vehicle: a full-rank model of a track of up
+/// to 513 frames (the renderer keeps one weight per component on the stack,
+/// 1 KiB).
+pub const MAX_COMPONENTS: usize = 512;
 /// Longest coefficient track, in frames.
 pub const MAX_TRACK: usize = 1 << 20;
 /// Largest absolute input frame number (paths, `t_ref`), so times stay far
@@ -104,12 +114,18 @@ pub const MIN_DENOMINATOR: i64 = 1 << 20;
 
 /// Header flag: an occlusion map is present.
 pub const FLAG_OCCLUSION: u8 = 1;
-/// Header flag: a road section (lanes, ground plane) is present (version 2).
+/// Header flag: a road section (lanes, ground plane) is present (version ≥ 2).
 pub const FLAG_ROAD: u8 = 2;
+/// Header flag: an exposure track is present (version 3).
+pub const FLAG_EXPOSURE: u8 = 4;
+/// Fraction bits of a stored window correction (Q7.8 luma pixels).
+pub const CORRECTION_BITS: u32 = 8;
 /// Vehicle flag: the appearance has a shadow part.
 pub const VFLAG_SHADOW: u16 = 1;
 /// Vehicle flag: the basis is stored as `i8` (else `i16`).
 pub const VFLAG_BASIS_I8: u16 = 2;
+/// Vehicle flag: window corrections follow the coefficient track.
+pub const VFLAG_CORRECTIONS: u16 = 4;
 
 /// What is wrong with a pack. The CLI prints it after the file name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -235,6 +251,9 @@ pub struct ScenePack<'a> {
     source_frames: u32,
     background: usize,
     occlusion: Option<usize>,
+    exposure: Option<usize>,
+    /// Format version read (1 to [`VERSION`]): which flags are valid.
+    version: u16,
     table: usize,
     road: Option<(usize, usize)>,
     max_common_width: usize,
@@ -303,15 +322,20 @@ struct Arrays {
     scale: usize,
     eigen: usize,
     track: usize,
-    total: usize,
+    /// Offset of the window corrections, when the vehicle flags them.
+    corrections: Option<usize>,
+    /// Bytes of the whole record, in `u64`: compared with the record's
+    /// length before any offset is used.
+    total: u64,
 }
 
 impl Arrays {
     /// Called only after the limits are checked (`W, H ≤ 1024`, `nv ≤ 64`,
-    /// `K ≤ 64`, track `≤ 2^20`). Bound: `V ≤ 128 + 4·2^20`, so the basis is
-    /// at most `64 · V · 2 < 2^30` bytes, the track `2 · 2^20 · 64 = 2^27`,
-    /// and the total stays below `2^31`: no overflow even in a 32-bit
-    /// `usize`.
+    /// `K ≤ 512`, track `≤ 2^20`). Bound: `V ≤ 128 + 3·2^20`, so the basis is
+    /// at most `512 · V · 2 < 2^32` bytes and the track `2 · 2^20 · 512 =
+    /// 2^30`: the sums are made in `u64`, which cannot overflow. The `usize`
+    /// offsets are only used once `total` has matched the record's length,
+    /// so they fit the platform's `usize`.
     fn of(
         layout: Layout,
         (width, height): (usize, usize),
@@ -321,30 +345,34 @@ impl Arrays {
         track_len: usize,
     ) -> Arrays {
         let mut plane_len = [0usize; 3];
-        let mut elements = 2 * vertices;
+        let mut elements = 2 * vertices as u64;
         for (p, pl) in plane_len.iter_mut().enumerate().take(layout.planes()) {
             let (w, h) = layout.plane_size(p, width, height);
             *pl = w * h;
-            elements += w * h;
+            elements += (w * h) as u64;
         }
         if vflags & VFLAG_SHADOW != 0 {
-            elements += width * height;
+            elements += (width * height) as u64;
         }
         let es = if vflags & VFLAG_BASIS_I8 != 0 { 1 } else { 2 };
-        let mean = VEHICLE_HEADER_BYTES;
+        let (k, len) = (components as u64, track_len as u64);
+        let mean = VEHICLE_HEADER_BYTES as u64;
         let basis = mean + 2 * elements;
-        let scale = basis + es * components * elements;
-        let eigen = scale + 4 * components;
-        let track = eigen + 4 * components;
-        let total = track + 2 * track_len * components;
+        let scale = basis + es * k * elements;
+        let eigen = scale + 4 * k;
+        let track = eigen + 4 * k;
+        let after_track = track + 2 * len * k;
+        let corrected = vflags & VFLAG_CORRECTIONS != 0;
+        let total = after_track + if corrected { 8 * len } else { 0 };
         Arrays {
             plane_len,
-            elements,
-            mean,
-            basis,
-            scale,
-            eigen,
-            track,
+            elements: elements as usize,
+            mean: mean as usize,
+            basis: basis as usize,
+            scale: scale as usize,
+            eigen: eigen as usize,
+            track: track as usize,
+            corrections: corrected.then_some(after_track as usize),
             total,
         }
     }
@@ -352,8 +380,14 @@ impl Arrays {
 
 /// The reconstruction bound of record `r` (arrays at `a`): the largest
 /// stored `|w_k|` per component over the track, then
-/// [`crate::appearance::accumulator_bound`] over its `i16` basis.
-fn accumulator_bound_of(r: &[u8], a: &Arrays, components: usize, track_len: usize) -> u64 {
+/// [`crate::appearance::accumulator_bound`] over its basis.
+fn accumulator_bound_of(
+    r: &[u8],
+    a: &Arrays,
+    i8_basis: bool,
+    components: usize,
+    track_len: usize,
+) -> u64 {
     let mut wmax = [0u32; MAX_COMPONENTS];
     let track = &r[a.track..a.track + 2 * track_len * components];
     for frame in track.chunks_exact(2 * components.max(1)) {
@@ -363,7 +397,7 @@ fn accumulator_bound_of(r: &[u8], a: &Arrays, components: usize, track_len: usiz
     }
     crate::appearance::accumulator_bound(
         &r[a.basis..a.scale],
-        false,
+        i8_basis,
         components,
         a.elements,
         &wmax[..components],
@@ -389,7 +423,7 @@ impl<'a> ScenePack<'a> {
             return Err(PackError::BadMagic);
         }
         let version = u16_at(data, hd::VERSION);
-        if version != VERSION && version != 1 {
+        if version == 0 || version > VERSION {
             return Err(PackError::Version(version));
         }
         section(data, "header", 0, HEADER_BYTES as u64)?;
@@ -435,7 +469,12 @@ impl<'a> ScenePack<'a> {
             value: data[hd::LAYOUT] as i64,
         })?;
         let flags = data[hd::FLAGS];
-        if flags & !(FLAG_OCCLUSION | FLAG_ROAD) != 0 || (version == 1 && flags & FLAG_ROAD != 0) {
+        let allowed = match version {
+            1 => FLAG_OCCLUSION,
+            2 => FLAG_OCCLUSION | FLAG_ROAD,
+            _ => FLAG_OCCLUSION | FLAG_ROAD | FLAG_EXPOSURE,
+        };
+        if flags & !allowed != 0 {
             return Err(PackError::Invalid {
                 field: "pack flags",
                 value: flags as i64,
@@ -499,6 +538,39 @@ impl<'a> ScenePack<'a> {
         } else {
             None
         };
+        let exp_off = u32_at(data, hd::EXPOSURE) as usize;
+        let exposure = if flags & FLAG_EXPOSURE != 0 {
+            if exp_off < HEADER_BYTES {
+                return Err(PackError::Invalid {
+                    field: "exposure offset",
+                    value: exp_off as i64,
+                });
+            }
+            section(
+                data,
+                "exposure track",
+                exp_off as u64,
+                2 * source_frames as u64,
+            )?;
+            let track = &data[exp_off..exp_off + 2 * source_frames as usize];
+            for (f, g) in track.chunks_exact(2).enumerate() {
+                let g = i16::from_le_bytes([g[0], g[1]]);
+                if g < 0 {
+                    return Err(PackError::Invalid {
+                        field: "exposure gain",
+                        value: f as i64,
+                    });
+                }
+            }
+            Some(exp_off)
+        } else if exp_off != 0 {
+            return Err(PackError::Invalid {
+                field: "exposure offset",
+                value: exp_off as i64,
+            });
+        } else {
+            None
+        };
 
         let mut pack = ScenePack {
             data,
@@ -510,6 +582,8 @@ impl<'a> ScenePack<'a> {
             source_frames,
             background,
             occlusion,
+            exposure,
+            version,
             table,
             road,
             max_common_width: 0,
@@ -581,7 +655,12 @@ impl<'a> ScenePack<'a> {
         let components = u16_at(r, vh::COMPONENTS) as usize;
         limit("component count", components, MAX_COMPONENTS)?;
         let vflags = u16_at(r, vh::FLAGS);
-        if vflags & !(VFLAG_SHADOW | VFLAG_BASIS_I8) != 0 {
+        let allowed = if self.version >= 3 {
+            VFLAG_SHADOW | VFLAG_BASIS_I8 | VFLAG_CORRECTIONS
+        } else {
+            VFLAG_SHADOW | VFLAG_BASIS_I8
+        };
+        if vflags & !allowed != 0 {
             return Err(PackError::Invalid {
                 field: "vehicle flags",
                 value: vflags as i64,
@@ -635,7 +714,7 @@ impl<'a> ScenePack<'a> {
             vflags,
             track_len,
         );
-        let need = arrays.total as u64;
+        let need = arrays.total;
         if need != len as u64 {
             return Err(PackError::Truncated {
                 section: "vehicle arrays",
@@ -643,15 +722,15 @@ impl<'a> ScenePack<'a> {
                 have: off as u64 + len as u64,
             });
         }
-        if vflags & VFLAG_BASIS_I8 == 0 {
-            // An i8 basis cannot overflow (appearance.rs); an i16 one can.
-            let bound = accumulator_bound_of(r, &arrays, components, track_len);
-            if bound > i32::MAX as u64 {
-                return Err(PackError::AccumulatorBound {
-                    vehicle: v as u16,
-                    bound,
-                });
-            }
+        // Either precision can overflow the i32 sum at K ≤ 512
+        // (appearance.rs).
+        let i8_basis = vflags & VFLAG_BASIS_I8 != 0;
+        let bound = accumulator_bound_of(r, &arrays, i8_basis, components, track_len);
+        if bound > i32::MAX as u64 {
+            return Err(PackError::AccumulatorBound {
+                vehicle: v as u16,
+                bound,
+            });
         }
         let trajectory = trajectory_of(r);
         for (c, rat) in trajectory.coords.iter().enumerate() {
@@ -711,6 +790,7 @@ impl<'a> ScenePack<'a> {
             scale: arrays.scale,
             eigen: arrays.eigen,
             track: arrays.track,
+            corrections: arrays.corrections,
         }
     }
 
@@ -768,6 +848,18 @@ impl<'a> ScenePack<'a> {
             return &[];
         }
         &self.data[off..off + w * h]
+    }
+
+    /// The camera's exposure gain at input frame `f` (Q2.13, 1.0 = 8192,
+    /// not negative), or `None` when no exposure track is stored or `f` is
+    /// past the analysed input.
+    pub fn exposure(&self, f: u64) -> Option<i16> {
+        let off = self.exposure?;
+        if f >= u64::from(self.source_frames) {
+            return None;
+        }
+        let o = off + 2 * f as usize;
+        Some(i16::from_le_bytes([self.data[o], self.data[o + 1]]))
     }
 
     /// Whether an occlusion map is stored.
@@ -839,6 +931,7 @@ pub struct VehicleModel<'a> {
     scale: usize,
     eigen: usize,
     track: usize,
+    corrections: Option<usize>,
 }
 
 /// A contiguous part of the appearance vector.
@@ -989,6 +1082,53 @@ impl<'a> VehicleModel<'a> {
         let o = self.track + 2 * (i * self.components + k);
         i16::from_le_bytes([self.record[o], self.record[o + 1]])
     }
+
+    /// Whether window corrections are stored.
+    pub fn has_corrections(&self) -> bool {
+        self.corrections.is_some()
+    }
+
+    /// Stored correction of window edge `c` (0 x0, 1 y0, 2 x1, 3 y1) at
+    /// track frame index `i` (`0..len`), Q7.8 luma pixels; 0 without
+    /// corrections.
+    #[inline]
+    pub fn correction(&self, i: usize, c: usize) -> i16 {
+        match self.corrections {
+            Some(off) if i < self.track_len && c < 4 => {
+                let o = off + 2 * (4 * i + c);
+                i16::from_le_bytes([self.record[o], self.record[o + 1]])
+            }
+            _ => 0,
+        }
+    }
+
+    /// The window correction at source time `t` (Q47.16 on the model's own
+    /// track), Q15.16 luma pixels per edge: linear between stored frames,
+    /// held at the ends, as [`crate::appearance::Weights::at`] interpolates
+    /// the weights; all zero without corrections. Bound: a stored value is
+    /// below `2^15` in Q7.8, `2^23` in Q15.16, and a difference of two times
+    /// a Q0.16 fraction stays below `2^40` in `i64`.
+    pub fn correction_at(&self, t: Time) -> [i32; 4] {
+        if self.corrections.is_none() {
+            return [0; 4];
+        }
+        let len = self.track_len;
+        let last = (len as i64 - 1) * FRAME;
+        let rel = t
+            .saturating_sub(self.track_first.saturating_mul(FRAME))
+            .clamp(0, last);
+        let i = (rel >> 16) as usize;
+        let frac = rel & 0xFFFF;
+        let up = 16 - CORRECTION_BITS;
+        core::array::from_fn(|c| {
+            let a = (self.correction(i, c) as i64) << up;
+            if frac == 0 || i + 1 >= len {
+                return a as i32;
+            }
+            let b = (self.correction(i + 1, c) as i64) << up;
+            (a + (((b - a) * frac + (1 << 15)) >> 16)) as i32
+        })
+    }
 }
 
 #[cfg(test)]
@@ -1078,10 +1218,10 @@ mod tests {
         let b = yuv();
         let magic = b.patched(|d| d[hd::MAGIC] = b'X');
         assert_eq!(err(&magic), PackError::BadMagic);
-        let version = b.patched(|d| d[hd::VERSION] = 3);
-        assert_eq!(err(&version), PackError::Version(3));
+        let version = b.patched(|d| d[hd::VERSION] = 99);
+        assert_eq!(err(&version), PackError::Version(99));
         type Patch = fn(&mut [u8]);
-        let cases: [(&str, Patch, &str); 6] = [
+        let cases: [(&str, Patch, &str); 8] = [
             (
                 "width 0",
                 |d| d[hd::WIDTH..hd::WIDTH + 2].fill(0),
@@ -1089,6 +1229,22 @@ mod tests {
             ),
             ("layout 9", |d| d[hd::LAYOUT] = 9, "layout"),
             ("flag bit 3", |d| d[hd::FLAGS] |= 8, "pack flags"),
+            (
+                "exposure flag in version 2",
+                |d| {
+                    d[hd::FLAGS] |= FLAG_EXPOSURE;
+                    d[hd::VERSION..hd::VERSION + 2].copy_from_slice(&2u16.to_le_bytes());
+                },
+                "pack flags",
+            ),
+            (
+                "road flag in version 1",
+                |d| {
+                    d[hd::FLAGS] |= FLAG_ROAD;
+                    d[hd::VERSION..hd::VERSION + 2].copy_from_slice(&1u16.to_le_bytes());
+                },
+                "pack flags",
+            ),
             (
                 "fps 0",
                 |d| d[hd::FPS_DEN..hd::FPS_DEN + 4].fill(0),
@@ -1141,7 +1297,15 @@ mod tests {
             "vehicle name padding"
         );
         assert_eq!(field(&|d| d[r + vh::VERTICES] = 2), "polygon vertex count");
-        assert_eq!(field(&|d| d[r + vh::FLAGS] |= 4), "vehicle flags");
+        assert_eq!(field(&|d| d[r + vh::FLAGS] |= 8), "vehicle flags");
+        // Corrections are a version-3 field: a version-2 pack may not flag them.
+        assert_eq!(
+            field(&|d| {
+                d[r + vh::FLAGS] |= 4;
+                d[hd::VERSION..hd::VERSION + 2].copy_from_slice(&2u16.to_le_bytes());
+            }),
+            "vehicle flags"
+        );
         assert_eq!(
             field(&|d| d[r + vh::TRACK_LEN..r + vh::TRACK_LEN + 4].fill(0)),
             "track length"
@@ -1165,7 +1329,10 @@ mod tests {
                 ..
             }
         ));
-        let huge = b.patched(|d| d[r + vh::COMPONENTS] = 100);
+        let huge = b.patched(|d| {
+            d[r + vh::COMPONENTS..r + vh::COMPONENTS + 2]
+                .copy_from_slice(&(MAX_COMPONENTS as u16 + 1).to_le_bytes())
+        });
         assert!(matches!(
             err(&huge),
             PackError::TooLarge {

@@ -44,13 +44,13 @@ put("packs/header-only.lspk", toy[:40])  # a cut inside the header
 flip = bytearray(toy)
 flip[len(toy) // 2] ^= 0x10
 put("packs/bit-flipped.lspk", bytes(flip))
-put("packs/wrong-version.lspk", patched("<H", L.HEADER_VERSION, 2))
+put("packs/wrong-version.lspk", patched("<H", L.HEADER_VERSION, 99))  # a version from the future
 put("packs/bad-magic.lspk", b"LSPX" + toy[L.HEADER_MAGIC + 4:])
 put("packs/oversized-frame.lspk", patched("<H", L.HEADER_WIDTH, 9000))
 put("packs/too-many-vehicles.lspk", patched("<H", L.HEADER_VEHICLES, 2000))
 table = struct.unpack_from("<I", toy, L.HEADER_TABLE)[0]
 rec = struct.unpack_from("<I", toy, table + L.TABLE_RECORD)[0]
-put("packs/too-many-components.lspk", patched("<H", rec + L.VEHICLE_COMPONENTS, 100))
+put("packs/too-many-components.lspk", patched("<H", rec + L.VEHICLE_COMPONENTS, 1000))
 put("packs/appended-garbage.lspk", toy + b"\0" * 16)
 put("packs/not-a-pack.lspk", b"P5\n8 6\n255\n" + bytes(48))
 

@@ -5,19 +5,29 @@
 use lanesprite::io::Layout;
 use lanesprite::scene::writer::Precision;
 use lanesprite_core::checksum::crc32;
+use lanesprite_core::pack::layout::{header as hd, table as tb, vehicle as vh};
 use lanesprite_core::pack::{PackError, ScenePack};
 use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
 use lanesprite_testkit::toy::toy_scene;
 use lanesprite_testkit::{pack_of, replay};
 
+/// A small toy pack with every optional section: an exposure track and one
+/// vehicle's window corrections.
 fn small_pack() -> Vec<u8> {
-    pack_of(&toy_scene(Layout::Yuv420, 16, 12, 2, 2, 3), Precision::I16)
+    let mut m = toy_scene(Layout::Yuv420, 16, 12, 2, 2, 3);
+    m.source_frames = 12;
+    m.exposure = (0..12).map(|f| 0.9 + 0.02 * f as f32).collect();
+    let v = &mut m.vehicles[0];
+    v.corrections = (0..v.coeffs.len())
+        .map(|f| [0.5, -0.25, (f % 3) as f32, 1.0])
+        .collect();
+    pack_of(&m, Precision::I16)
 }
 
 fn reseal(bytes: &mut [u8]) {
-    bytes[12..16].fill(0);
+    bytes[hd::CRC..hd::CRC + 4].fill(0);
     let c = crc32(bytes);
-    bytes[12..16].copy_from_slice(&c.to_le_bytes());
+    bytes[hd::CRC..hd::CRC + 4].copy_from_slice(&c.to_le_bytes());
 }
 
 /// Parse, and render one frame of whatever parses.
@@ -38,6 +48,61 @@ fn exercise(bytes: &[u8]) -> Result<(), PackError> {
         .expect("valid pack renders");
     }
     Ok(())
+}
+
+/// A negative exposure gain, an exposure offset without its flag, and an
+/// unknown vehicle flag are refused, checksum or not.
+#[test]
+fn new_fields_are_checked() {
+    let bytes = small_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    assert!(pack.exposure(0).is_some() && pack.vehicle(0).unwrap().has_corrections());
+    let exp =
+        u32::from_le_bytes(bytes[hd::EXPOSURE..hd::EXPOSURE + 4].try_into().unwrap()) as usize;
+    let mut neg = bytes.clone();
+    neg[exp + 3] = 0x80;
+    reseal(&mut neg);
+    assert!(matches!(
+        ScenePack::parse(&neg),
+        Err(PackError::Invalid {
+            field: "exposure gain",
+            value: 1
+        })
+    ));
+    let mut unflagged = bytes.clone();
+    unflagged[hd::FLAGS] &= !lanesprite_core::pack::FLAG_EXPOSURE;
+    reseal(&mut unflagged);
+    assert!(matches!(
+        ScenePack::parse(&unflagged),
+        Err(PackError::Invalid {
+            field: "exposure offset",
+            ..
+        })
+    ));
+    let table = u32::from_le_bytes(bytes[hd::TABLE..hd::TABLE + 4].try_into().unwrap()) as usize;
+    let rec = table + tb::RECORD;
+    let rec = u32::from_le_bytes(bytes[rec..rec + 4].try_into().unwrap()) as usize;
+    let mut flag = bytes.clone();
+    flag[rec + vh::FLAGS] |= 8;
+    reseal(&mut flag);
+    assert!(matches!(
+        ScenePack::parse(&flag),
+        Err(PackError::Invalid {
+            field: "vehicle flags",
+            ..
+        })
+    ));
+    // Corrections flagged off: the record is 8 bytes a track frame too long.
+    let mut off = bytes.clone();
+    off[rec + vh::FLAGS] &= !(lanesprite_core::pack::VFLAG_CORRECTIONS as u8);
+    reseal(&mut off);
+    assert!(matches!(
+        ScenePack::parse(&off),
+        Err(PackError::Truncated {
+            section: "vehicle arrays",
+            ..
+        })
+    ));
 }
 
 #[test]
@@ -151,8 +216,9 @@ fn absurd_fields_are_named() {
         }
     ));
     // The first vehicle record: absurd common size and component count.
-    let table = u32::from_le_bytes(bytes[44..48].try_into().unwrap()) as usize;
-    let rec = u32::from_le_bytes(bytes[table..table + 4].try_into().unwrap()) as usize;
+    let table = u32::from_le_bytes(bytes[hd::TABLE..hd::TABLE + 4].try_into().unwrap()) as usize;
+    let rec = table + tb::RECORD;
+    let rec = u32::from_le_bytes(bytes[rec..rec + 4].try_into().unwrap()) as usize;
     assert!(matches!(
         set(rec + 24, &u16::MAX.to_le_bytes()),
         PackError::TooLarge {

@@ -1,9 +1,11 @@
-//! The per-frame renderer of the std runtime: one band buffer, one scratch
-//! slice, an optional still cache and one output [`Frame`], reused for every
-//! frame, so nothing is allocated per frame once they have grown.
+//! The per-frame renderer of the std runtime: per thread one band buffer,
+//! one scratch slice and an optional still cache, and one output [`Frame`],
+//! reused for every frame, so nothing is allocated per frame once they have
+//! grown (on one thread; several threads are spawned per frame).
 
 use crate::io::Frame;
 use crate::runtime::RuntimeError;
+use lanesprite_core::exposure::expose_band;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
 use lanesprite_core::render::{
@@ -31,6 +33,8 @@ pub struct Renderer<'p> {
     /// instance on screen, computed once and read by every band and by the
     /// labels.
     plan: Box<FramePlan>,
+    /// Draw frame `f` at the pack's exposure of input frame `f` (a replay).
+    source_exposure: bool,
 }
 
 /// What one thread renders with: a band buffer, scratch and its own still
@@ -85,7 +89,16 @@ impl<'p> Renderer<'p> {
             row_cost: vec![0; h + 1],
             frame: Frame::filled(l, w, h, [0; 3]),
             plan: Box::default(),
+            source_exposure: false,
         }
+    }
+
+    /// Draw scenario frame `f` at the camera's exposure of input frame `f`
+    /// (the pack's exposure track; nothing when it has none): right for a
+    /// replay, whose frame `f` is input frame `f`.
+    pub fn at_source_exposure(mut self, on: bool) -> Renderer<'p> {
+        self.source_exposure = on;
+        self
     }
 
     /// The frame buffer: load a base frame into it before [`Renderer::render`]
@@ -102,6 +115,11 @@ impl<'p> Renderer<'p> {
     pub fn render(&mut self, instances: &[Instance], f: u64) -> Result<(), RuntimeError> {
         let h = self.pack.height();
         self.plan.update(&self.pack, instances, f)?;
+        let gain = self
+            .pack
+            .exposure(f)
+            .filter(|_| self.source_exposure)
+            .map(i32::from);
         let n = self.workers.len();
         let mut cuts = [h; MAX_THREADS + 1];
         cuts[0] = 0;
@@ -118,17 +136,27 @@ impl<'p> Renderer<'p> {
         let mut stripes = split_frame(&mut self.frame, &cuts[..=n]);
         if n == 1 {
             let stripe = stripes.next().expect("one stripe");
-            return render_stripe(pack, plan, opts, band_rows, stripe, &mut self.workers[0]);
+            return render_stripe(
+                pack,
+                plan,
+                opts,
+                band_rows,
+                gain,
+                stripe,
+                &mut self.workers[0],
+            );
         }
         std::thread::scope(|s| {
             let mut work = stripes.zip(self.workers.iter_mut());
             let (first, first_worker) = work.next().expect("one stripe");
             let others: Vec<_> = work
                 .map(|(stripe, worker)| {
-                    s.spawn(move || render_stripe(pack, plan, opts, band_rows, stripe, worker))
+                    s.spawn(move || {
+                        render_stripe(pack, plan, opts, band_rows, gain, stripe, worker)
+                    })
                 })
                 .collect();
-            let mut result = render_stripe(pack, plan, opts, band_rows, first, first_worker);
+            let mut result = render_stripe(pack, plan, opts, band_rows, gain, first, first_worker);
             for t in others {
                 let r = t.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
                 result = result.and(r);
@@ -242,7 +270,8 @@ fn split_frame<'f, 'c>(
     })
 }
 
-/// Renders `stripe` band by band with `worker`'s buffers. Never inlined:
+/// Renders `stripe` band by band with `worker`'s buffers, each band then
+/// brought to the exposure `gain` (Q2.13) when given. Never inlined:
 /// callgrind counts one thread's work inside it (docs/performance.md).
 #[inline(never)]
 fn render_stripe(
@@ -250,6 +279,7 @@ fn render_stripe(
     plan: &FramePlan,
     opts: &RenderOptions,
     band_rows: usize,
+    gain: Option<i32>,
     mut stripe: Stripe<'_>,
     worker: &mut Worker,
 ) -> Result<(), RuntimeError> {
@@ -274,6 +304,10 @@ fn render_stripe(
             &mut worker.scratch,
             worker.still.as_mut().map(|(c, d)| (&mut **c, &mut d[..])),
         )?;
+        if let Some(g) = gain {
+            let data = &mut *band;
+            expose_band(pack, Band { y0, y1, data }, g);
+        }
         copy_rows(pack, &mut stripe, y0, y1, band, true);
         y0 = y1;
     }
