@@ -59,6 +59,7 @@ pub mod composite;
 pub mod exposure;
 pub mod fixed;
 pub mod frame;
+pub mod lod;
 pub mod pack;
 pub mod plan;
 pub mod raster;

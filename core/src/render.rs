@@ -23,6 +23,7 @@ pub use crate::band::{band_bytes, plane_rows, Band};
 pub use crate::plan::{place, polygon, Placement, MAX_INSTANCES};
 
 use crate::band::{band_planes, BandPlane};
+use crate::lod::Lod;
 use crate::pack::{ScenePack, VehicleModel, MAX_VERTICES};
 use crate::plan::{normalised_polygon, window_polygon, FramePlan, InstancePlan, PlaneClip};
 use crate::resample::Resample;
@@ -118,6 +119,9 @@ pub struct RenderOptions {
     /// Fill the band with the pack's background first (else composite onto
     /// what the band holds: an incoming camera frame).
     pub fill_background: bool,
+    /// Level of detail: per instance, drop the components its window is
+    /// too small to show ([`Lod`]); `None` (the default) draws `levels`.
+    pub lod: Option<Lod>,
 }
 
 impl Default for RenderOptions {
@@ -126,6 +130,7 @@ impl Default for RenderOptions {
             levels: usize::MAX,
             resample: Resample::Bicubic,
             fill_background: true,
+            lod: None,
         }
     }
 }
@@ -376,7 +381,10 @@ fn draw_instance(
     still: Option<(&mut StillCache, &mut [i16])>,
 ) {
     let layout = pack.layout();
-    let levels = opts.levels.min(model.components());
+    let levels = match opts.lod {
+        Some(lod) => lod.levels(model, &ip.window(), opts.levels),
+        None => opts.levels.min(model.components()),
+    };
     let mut clips = [PlaneClip::default(); 3];
     for (p, c) in clips.iter_mut().enumerate() {
         *c = ip.clip(p);

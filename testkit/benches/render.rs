@@ -63,6 +63,7 @@ impl<'a> Renderer<'a> {
                 levels,
                 resample,
                 fill_background: true,
+                lod: None,
             },
             band,
             buf: vec![0u8; band_bytes(layout, w, h, 0, rows)],

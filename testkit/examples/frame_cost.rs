@@ -27,6 +27,7 @@
 
 use lanesprite::fixed::{SourceTime, Q16};
 use lanesprite::scene::writer::{pack_bytes, Precision};
+use lanesprite_core::lod::Lod;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
 use lanesprite_core::render::{
@@ -52,6 +53,7 @@ struct Args {
     dump: Option<String>,
     scenario: Option<String>,
     windows: Option<String>,
+    lod: Option<Lod>,
 }
 
 fn parse() -> Result<Args, String> {
@@ -69,6 +71,7 @@ fn parse() -> Result<Args, String> {
         dump: None,
         scenario: None,
         windows: None,
+        lod: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
@@ -78,6 +81,10 @@ fn parse() -> Result<Args, String> {
             "--scene" => a.scene = BenchSize::parse(&v).ok_or("--scene pal|qvga")?,
             "--vehicles" => a.vehicles = num(&v)?,
             "--levels" => a.levels = num(&v)?,
+            "--lod" => {
+                let t = v.parse::<f32>().map_err(|e| format!("{k} {v}: {e}"))?;
+                a.lod = Some(Lod::new(t).ok_or("--lod must be positive")?);
+            }
             "--precision" => {
                 a.precision = match v.as_str() {
                     "i16" => Precision::I16,
@@ -321,6 +328,7 @@ fn main() {
         levels: a.levels,
         resample: a.resample,
         fill_background: true,
+        lod: a.lod,
     };
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut frame = vec![0u8; layout.frame_bytes(w, h)];

@@ -473,7 +473,7 @@ proptest! {
                 })
             })
             .collect();
-        let opts = RenderOptions { levels, resample: resample_of(resample), fill_background: fill };
+        let opts = RenderOptions { levels, resample: resample_of(resample), fill_background: fill, lod: None };
         let mut buf = vec![77u8; pack.layout().frame_bytes(w, h)];
         let before = buf.clone();
         let mut scratch = vec![0i32; scratch_words(&pack)];

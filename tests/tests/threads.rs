@@ -74,6 +74,7 @@ fn threads_keep_a_base_frame_outside_the_vehicles() {
         levels: 5,
         resample: Resample::Bicubic,
         fill_background: false,
+        ..Default::default()
     };
     let mut got = Vec::new();
     for threads in [1, 4] {

@@ -173,6 +173,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                 levels: set.levels,
                 resample: set.resample,
                 fill_background: true,
+                lod: None,
             };
             // Speed: three passes over the sample frames, the median.
             let mut times = Vec::new();

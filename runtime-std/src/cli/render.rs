@@ -11,6 +11,7 @@ use crate::cli::error::CliError;
 use crate::io::{self as video, VideoError, VideoInfo};
 use crate::runtime::pacing::Trigger;
 use crate::runtime::{open_base, run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB, MAX_THREADS};
+use lanesprite_core::lod::Lod;
 
 use crate::scenario;
 use clap::{Args, ValueEnum};
@@ -75,6 +76,10 @@ pub struct RenderArgs {
     /// PCA levels used per vehicle (default: all stored).
     #[arg(long)]
     pub levels: Option<usize>,
+    /// Level of detail: per vehicle, drop the components whose eigenvalue ×
+    /// window area / common area is below this (changes bytes; default off).
+    #[arg(long)]
+    pub lod: Option<f32>,
     /// Frames to render (default: the scenario's, from --start; endless with --loop).
     #[arg(long)]
     pub frames: Option<u64>,
@@ -154,6 +159,13 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
             "--threads must be 1 to {MAX_THREADS}"
         )));
     }
+    let lod = match args.lod {
+        Some(t) => Some(
+            Lod::new(t)
+                .ok_or_else(|| CliError::usage(format!("--lod {t}: must be a positive number")))?,
+        ),
+        None => None,
+    };
     if args.band == Some(0) {
         return Err(CliError::usage("--band must be at least 1 row"));
     }
@@ -191,6 +203,7 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         levels: args.levels.unwrap_or(usize::MAX),
         resample: args.resample.into(),
         fill_background: base.is_none(),
+        lod,
     };
     let info = VideoInfo {
         layout: pack.layout(),

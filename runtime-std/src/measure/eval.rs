@@ -114,6 +114,7 @@ pub fn evaluate(
                     levels: set.levels,
                     resample: set.resample,
                     fill_background: true,
+                    lod: None,
                 };
                 if render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch).is_err() {
                     continue;

@@ -155,6 +155,7 @@ pub fn stage_scores(
                             levels: k,
                             resample: Resample::Bicubic,
                             fill_background: true,
+                            lod: None,
                         };
                         if render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch)
                             .is_err()
