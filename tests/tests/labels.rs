@@ -16,12 +16,16 @@ fn replay_labels_have_boxes_inside_and_sane_visibility() {
     let sc = lanesprite::scenario::replay(&pack);
     let mut lab = Labeller::new(&pack, usize::MAX);
     let mut out = Vec::new();
+    let mut timeline = sc.timeline();
     let mut plan = FramePlan::<256>::new();
     for f in 0..sc.frames {
-        plan.update(&pack, &sc.instances, f).expect("plan");
+        let view = timeline.frame(f);
+        plan.update(&pack, view.instances, f).expect("plan");
         let what = Described {
-            instances: &sc.instances,
-            info: &sc.info,
+            instances: view.instances,
+            ids: view.ids,
+            queued: view.queued,
+            engine_ids_from: sc.len(),
             road: None,
         };
         lab.frame(&pack, &plan, what, f + 1, &mut out);

@@ -11,10 +11,21 @@
 //!   instance (one drawn later in the renderer's back-to-front order).
 //! - `event` is `stopped` (speed 0), `reversing` (speed < 0), `queued` (held
 //!   up by the jam's car-following model), else `moving`.
+//! - `model` is the vehicle's name, quoted by RFC 4180 when it holds a
+//!   comma, a quote or a line break (a quote doubled inside). A name that
+//!   starts with `=`, `+`, `-` or `@` (which a spreadsheet would run as a
+//!   formula) is written quoted with a `'` in front, `"'=SUM(A1)"`, as
+//!   spreadsheets themselves mark text; [`Label::parse`] removes it again.
+//!   Names with control characters are refused when annotated.
+//!
+//! A label file is written one of two ways ([`LabelFile`]): atomically
+//! (complete or absent, committed with a `.y4m` file or a PNG folder), or
+//! streamed beside a stream output (stdout, V4L2, a device), flushed after
+//! every frame, so it always holds the labels of exactly the frames sent
+//! so far, however the run ends.
 
 use crate::fixed::Q16;
 use crate::io::{TempFile, VideoError};
-use crate::scenario::InstanceInfo;
 use lanesprite_core::fixed::ALPHA_ONE;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
@@ -30,36 +41,6 @@ pub const HEADER: &str = "frame,id,x,y,w,h,visibility,model,event";
 
 /// The header of labels on a pack with a road: three more columns.
 pub const HEADER_ROAD: &str = "frame,id,x,y,w,h,visibility,model,event,lane,distance_m,speed_kmh";
-
-/// A CSV field, quoted by RFC 4180 when it holds a comma, quote or line break.
-pub fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\"")).into()
-    } else {
-        s.into()
-    }
-}
-
-/// Splits a CSV line by RFC 4180 (quoted fields, doubled quotes).
-pub fn csv_split(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.trim_end_matches(['\n', '\r']).chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            (c, _) => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
 
 /// What a labelled vehicle is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -111,6 +92,66 @@ pub struct Label {
     pub road: Option<Option<(u8, f64, f64)>>,
 }
 
+/// Characters a spreadsheet takes as the start of a formula.
+const FORMULA_START: [char; 4] = ['=', '+', '-', '@'];
+
+/// `field` as one CSV field: RFC 4180 quoting where needed, and a `'` in
+/// front of a leading formula character (inside quotes).
+pub fn csv_field(field: &str) -> std::borrow::Cow<'_, str> {
+    let formula = field.starts_with(FORMULA_START);
+    let special = field.contains([',', '"', '\r', '\n']);
+    if !formula && !special {
+        return field.into();
+    }
+    let mut s = String::with_capacity(field.len() + 4);
+    s.push('"');
+    if formula {
+        s.push('\'');
+    }
+    s.push_str(&field.replace('"', "\"\""));
+    s.push('"');
+    s.into()
+}
+
+/// Splits one CSV row into fields (RFC 4180 quotes), undoing
+/// [`csv_field`]'s formula mark; `None` for an unterminated quote.
+pub fn csv_fields(line: &str) -> Option<Vec<String>> {
+    let mut fields = Vec::new();
+    let mut chars = line.chars().peekable();
+    loop {
+        let mut f = String::new();
+        if chars.peek() == Some(&'"') {
+            chars.next();
+            loop {
+                match chars.next()? {
+                    '"' if chars.peek() == Some(&'"') => {
+                        chars.next();
+                        f.push('"');
+                    }
+                    '"' => break,
+                    c => f.push(c),
+                }
+            }
+            if f.starts_with('\'') && f[1..].starts_with(FORMULA_START) {
+                f.remove(0);
+            }
+        }
+        // Up to the next comma.
+        let mut more = false;
+        for c in chars.by_ref() {
+            if c == ',' {
+                more = true;
+                break;
+            }
+            f.push(c);
+        }
+        fields.push(f);
+        if !more {
+            return Some(fields);
+        }
+    }
+}
+
 impl Label {
     /// Writes the row (with newline).
     pub fn write(&self, w: &mut dyn Write) -> io::Result<()> {
@@ -136,7 +177,7 @@ impl Label {
 
     /// Parses a row written by [`Label::write`] (for tests and tools).
     pub fn parse(line: &str) -> Option<Label> {
-        let f = csv_split(line.trim());
+        let f = csv_fields(line.trim_end_matches(['\r', '\n']))?;
         if f.len() != 9 && f.len() != 12 {
             return None;
         }
@@ -172,16 +213,24 @@ impl Label {
 }
 
 /// What the labels of a frame describe besides its plan: the instances the
-/// plan was made of, what the scenario knows of them, and the engine's road
-/// facts.
+/// plan was made of, what the scenario knows of those on their paths, and
+/// the engine's road facts of the rest.
 #[derive(Clone, Copy, Debug)]
 pub struct Described<'a> {
-    /// The frame's instances (the plan's indices point here).
+    /// The frame's instances (the plan's indices point here): the
+    /// scenario's on their paths first (`ids.len()` of them), then the
+    /// engine's.
     pub instances: &'a [Instance],
-    /// Per scenario instance, parallel to the first `info.len()` instances.
-    pub info: &'a [InstanceInfo],
+    /// Label ids (1-based) of the scenario's instances, parallel to the
+    /// first `ids.len()` instances.
+    pub ids: &'a [usize],
+    /// Whether each of those is queued at this frame, parallel to `ids`.
+    pub queued: &'a [bool],
+    /// Engine vehicle `n` is labelled with id `engine_ids_from + n` (the
+    /// scenario's own ids end at `engine_ids_from`).
+    pub engine_ids_from: usize,
     /// On a pack with a road: the engine's lane, distance and speed of the
-    /// instances after `info`, in order (`Some(&[])` when none are driven).
+    /// instances after `ids`, in order (`Some(&[])` when none are driven).
     pub road: Option<&'a [crate::scenario::traffic::RoadLabel]>,
 }
 
@@ -223,7 +272,9 @@ impl Labeller {
     ) {
         let Described {
             instances,
-            info,
+            ids,
+            queued,
+            engine_ids_from,
             road,
         } = what;
         let (fw, fh) = (pack.width(), pack.height());
@@ -287,9 +338,9 @@ impl Labeller {
                 0.0
             };
             let speed = inst.time.speed(frame);
-            let queued = info.get(i).is_some_and(|inf| inf.is_queued(frame));
-            // Instances past `info` are the engine's, `road` parallel to them.
-            let engine = road.and_then(|r| i.checked_sub(info.len()).and_then(|k| r.get(k)));
+            let is_queued = queued.get(i).copied().unwrap_or(false);
+            // Instances past `ids` are the engine's, `road` parallel to them.
+            let engine = road.and_then(|r| i.checked_sub(ids.len()).and_then(|k| r.get(k)));
             let event = if let Some(e) = engine {
                 use lanesprite_traffic::Status;
                 match e.status {
@@ -298,7 +349,7 @@ impl Labeller {
                     Status::Stopped => Event::Stopped,
                     Status::WrongWay => Event::Reversing,
                 }
-            } else if queued {
+            } else if is_queued {
                 Event::Queued
             } else if speed == 0 {
                 Event::Stopped
@@ -309,7 +360,10 @@ impl Labeller {
             };
             out.push(Label {
                 frame: label_frame,
-                id: engine.map_or(i + 1, |e| info.len() + e.id as usize),
+                id: match engine {
+                    Some(e) => engine_ids_from + e.id as usize,
+                    None => ids.get(i).copied().unwrap_or(i + 1),
+                },
                 road: road.map(|_| engine.map(|e| (e.lane, e.distance_m, e.speed_kmh))),
                 x: x0,
                 y: y0,
@@ -328,16 +382,19 @@ impl Labeller {
     }
 }
 
-/// Labels streamed to a temporary file beside the target, renamed into place
-/// at the end (complete or absent).
+/// A labels CSV being written: atomically (a temporary beside the target,
+/// renamed into place by [`LabelFile::commit`]: complete or absent) or
+/// streamed (the target itself, flushed at every [`LabelFile::end_frame`]:
+/// always the labels of exactly the frames sent).
 pub struct LabelFile {
-    temp: TempFile,
+    /// The temporary, when written atomically.
+    temp: Option<TempFile>,
     out: BufWriter<std::fs::File>,
     path: PathBuf,
 }
 
 impl LabelFile {
-    /// Starts `path` with the CSV header.
+    /// Starts `path` atomically with the CSV header.
     pub fn create(path: &Path) -> Result<LabelFile, VideoError> {
         LabelFile::create_for(path, false)
     }
@@ -347,6 +404,38 @@ impl LabelFile {
     pub fn create_for(path: &Path, road: bool) -> Result<LabelFile, VideoError> {
         let temp = TempFile::create(path)?;
         let file = temp.try_clone().map_err(|e| VideoError::io(path, e))?;
+        LabelFile::start(Some(temp), file, path, road)
+    }
+
+    /// Starts `path` itself (replacing what it held) with the CSV header
+    /// (road columns when `road`), for the labels of a stream.
+    pub fn streamed(path: &Path, road: bool) -> Result<LabelFile, VideoError> {
+        if path.is_dir() {
+            return Err(VideoError::BadOutput {
+                path: path.to_path_buf(),
+                what: "is a folder, not a file".into(),
+            });
+        }
+        let file = std::fs::File::create(path).map_err(|e| {
+            if e.kind() == io::ErrorKind::NotFound {
+                VideoError::NoOutputFolder {
+                    dir: crate::io::parent_dir(path),
+                }
+            } else {
+                VideoError::io(path, e)
+            }
+        })?;
+        let mut lf = LabelFile::start(None, file, path, road)?;
+        lf.end_frame()?;
+        Ok(lf)
+    }
+
+    fn start(
+        temp: Option<TempFile>,
+        file: std::fs::File,
+        path: &Path,
+        road: bool,
+    ) -> Result<LabelFile, VideoError> {
         let mut out = BufWriter::new(file);
         let header = if road { HEADER_ROAD } else { HEADER };
         writeln!(out, "{header}").map_err(|e| VideoError::io(path, e))?;
@@ -366,15 +455,98 @@ impl LabelFile {
         Ok(())
     }
 
-    /// Flushes and renames into place.
-    pub fn commit(self) -> Result<(), VideoError> {
-        let LabelFile {
-            temp,
-            mut out,
-            path,
-        } = self;
-        out.flush().map_err(|e| VideoError::io(&path, e))?;
+    /// A frame's rows are all written: a streamed file is flushed, so it
+    /// ends on a whole frame whenever the run stops.
+    pub fn end_frame(&mut self) -> Result<(), VideoError> {
+        if self.temp.is_none() {
+            self.out
+                .flush()
+                .map_err(|e| VideoError::io(&self.path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Flushes and fsyncs (an atomic file's temporary): a full disk or an
+    /// I/O error shows here, before the video it goes with is committed.
+    pub fn sync(&mut self) -> Result<(), VideoError> {
+        self.out
+            .flush()
+            .map_err(|e| VideoError::io(&self.path, e))?;
+        match self.temp.as_mut() {
+            Some(t) => t.sync(),
+            None => Ok(()),
+        }
+    }
+
+    /// Flushes, fsyncs and (written atomically) renames into place.
+    pub fn commit(mut self) -> Result<(), VideoError> {
+        self.sync()?;
+        let LabelFile { temp, out, .. } = self;
         drop(out);
-        temp.commit()
+        match temp {
+            Some(t) => t.commit(),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn label(model: &str) -> Label {
+        Label {
+            frame: 3,
+            id: 7,
+            x: 1.0,
+            y: 2.5,
+            w: 10.0,
+            h: 4.25,
+            visibility: 0.5,
+            model: model.into(),
+            event: Event::Moving,
+            road: None,
+        }
+    }
+
+    fn row(model: &str) -> String {
+        let mut v = Vec::new();
+        label(model).write(&mut v).unwrap();
+        String::from_utf8(v).unwrap()
+    }
+
+    #[test]
+    fn names_are_quoted_by_rfc_4180_and_formulas_neutralised() {
+        assert_eq!(
+            row("car-1"),
+            "3,7,1.00,2.50,10.00,4.25,0.500,car-1,moving\n"
+        );
+        assert_eq!(
+            row("a,b \"c\""),
+            "3,7,1.00,2.50,10.00,4.25,0.500,\"a,b \"\"c\"\"\",moving\n"
+        );
+        for f in ["=SUM(A1)", "+1", "-2", "@cmd"] {
+            let r = row(f);
+            assert!(r.contains(&format!(",\"'{f}\",")), "{r}");
+        }
+        assert!(row("line\nbreak").contains("\"line\nbreak\""));
+        for name in [
+            "car-1",
+            "a,b \"c\"",
+            "=SUM(A1)",
+            "'quoted",
+            "",
+            "x,",
+            "\"",
+            "-",
+        ] {
+            let back = Label::parse(&row(name)).unwrap_or_else(|| panic!("{name:?}"));
+            assert_eq!(back, label(name), "{name:?}");
+        }
+        assert_eq!(
+            csv_fields("a,,\"b,c\","),
+            Some(vec!["a".into(), "".into(), "b,c".into(), "".into()])
+        );
+        assert_eq!(csv_fields("\"open"), None);
     }
 }
