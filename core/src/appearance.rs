@@ -15,13 +15,14 @@
 //! Overflow bound: the sum is accumulated in `i32`. A term is at most
 //! `2^15 · 2^15 = 2^30` (`i16` basis) or `2^15 · 2^7 = 2^22` (`i8`), so with
 //! up to `K = 512` components ([`MAX_COMPONENTS`]) the format alone would
-//! allow `K · 2^30` or `2^31`: [`crate::pack::ScenePack::parse`] refuses a
-//! vehicle (of either precision) whose
-//! [`accumulator_bound`] — `max_e Σ_k W_k·|b_ke| + 2^(S−1)`, `W_k` the largest
-//! `|w_k|` on its track (interpolated weights lie between two stored ones) —
-//! exceeds `i32::MAX`; then no partial sum can overflow either. Real packs
-//! stay near 0.37 of `i32::MAX`. The pack writer computes the same bound and
-//! refuses to write a pack that breaks it. The mean is added after the
+//! allow `K · 2^30` or `2^31`. [`crate::pack::ScenePack::parse`] computes
+//! each vehicle's [`accumulator_bound`] — `max_e Σ_k W_k·|b_ke| + 2^(S−1)`,
+//! `W_k` the largest `|w_k|` on its track (interpolated weights lie between
+//! two stored ones) — and where it is at most `i32::MAX` no partial sum can
+//! overflow the `i32` paths. A vehicle over it (a full-rank model of a long
+//! track can be: the bound adds every component's worst case at once) is
+//! summed in `i64` by [`reconstruct`], same formula, same integers: at most
+//! `512 · 2^30 + 2^14 < 2^40`. The mean is added after the
 //! shift (`|value| < 2^15 + 2^16`).
 //!
 //! Two paths give the same integers: [`reconstruct_scalar`], portable, and
@@ -121,12 +122,16 @@ fn dispatch(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
         target_feature = "sse2"
     ))]
     {
-        if !raw.i8_basis {
+        if !raw.i8_basis && !raw.wide {
             simd::reconstruct_i16(raw, start, ws, out);
             return;
         }
     }
-    scalar(raw, start, ws, out);
+    if raw.wide {
+        scalar_wide(raw, start, ws, out);
+    } else {
+        scalar(raw, start, ws, out);
+    }
 }
 
 /// The portable reconstruction: one element at a time, the sum in wrapping
@@ -144,6 +149,8 @@ struct Raw<'a> {
     /// `K × V` basis values, component-major, `i16` LE or `i8`.
     basis: &'a [u8],
     i8_basis: bool,
+    /// Sum in `i64` ([`VehicleModel::wide_sum`]).
+    wide: bool,
     /// `V`.
     elements: usize,
 }
@@ -154,6 +161,7 @@ impl<'a> Raw<'a> {
             mean: model.mean_bytes(0, model.elements()),
             basis: model.basis_all(),
             i8_basis: model.basis_is_i8(),
+            wide: model.wide_sum(),
             elements: model.elements(),
         }
     }
@@ -193,6 +201,30 @@ fn scalar(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
         for ((o, a), m) in o.iter_mut().zip(acc.iter()).zip(m.chunks_exact(2)) {
             *o = i16::from_le_bytes([m[0], m[1]]) as i32 + (a >> shift);
         }
+    }
+}
+
+/// [`scalar`] with `i64` sums, for a vehicle whose bound passes `i32`
+/// (at most `2^40`, see the module docs): the same value wherever the `i32`
+/// sum would not overflow.
+fn scalar_wide(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
+    let (v, basis, i8_basis) = (raw.elements, raw.basis, raw.i8_basis);
+    let shift = if i8_basis { 7 } else { 15 };
+    let half = 1i64 << (shift - 1);
+    for (i, o) in out.iter_mut().enumerate() {
+        let e = start + i;
+        let mut acc = half;
+        for (j, &wk) in ws.iter().enumerate() {
+            let b = if i8_basis {
+                basis[j * v + e] as i8 as i64
+            } else {
+                i16::from_le_bytes([basis[2 * (j * v + e)], basis[2 * (j * v + e) + 1]]) as i64
+            };
+            acc += wk as i64 * b;
+        }
+        let m = i16::from_le_bytes([raw.mean[2 * e], raw.mean[2 * e + 1]]) as i64;
+        // |m| < 2^15 and |acc >> S| < 2^40 / 2^7: saturate into i32.
+        *o = (m + (acc >> shift)).clamp(i32::MIN as i64, i32::MAX as i64) as i32;
     }
 }
 
@@ -443,8 +475,10 @@ mod tests {
                         &basis[..2 * k * V]
                     },
                     i8_basis,
+                    wide: false,
                     elements: V,
                 };
+                let wide_raw = Raw { wide: true, ..raw };
                 for (start, len) in [
                     (0, V),
                     (0, 1),
@@ -456,8 +490,10 @@ mod tests {
                 ] {
                     let mut a = [0i32; V];
                     let mut b = [0i32; V];
+                    let mut c = [0i32; V];
                     scalar(&raw, start, ws, &mut a[..len]);
                     dispatch(&raw, start, ws, &mut b[..len]);
+                    dispatch(&wide_raw, start, ws, &mut c[..len]);
                     assert_eq!(
                         a[..len],
                         b[..len],
@@ -481,6 +517,8 @@ mod tests {
                         if sum.abs() < i32::MAX as i64 {
                             assert_eq!(got as i64, m + (sum >> shift), "element {e}");
                         }
+                        // The i64 path is the exact formula on every input.
+                        assert_eq!(c[i] as i64, m + (sum >> shift), "wide, element {e}");
                     }
                 }
             }

@@ -175,14 +175,6 @@ pub enum PackError {
         /// The limit.
         limit: u64,
     },
-    /// A vehicle's reconstruction sum could overflow `i32`: its
-    /// [`crate::appearance::accumulator_bound`] exceeds `i32::MAX`.
-    AccumulatorBound {
-        /// Vehicle index.
-        vehicle: u16,
-        /// The bound.
-        bound: u64,
-    },
     /// A vehicle's trajectory has its pole on its drawable path.
     PoleInPath {
         /// Vehicle index.
@@ -213,11 +205,6 @@ impl fmt::Display for PackError {
             PackError::TooLarge { what, value, limit } => {
                 write!(f, "{what} {value} exceeds the limit {limit}")
             }
-            PackError::AccumulatorBound { vehicle, bound } => write!(
-                f,
-                "vehicle {vehicle}: its basis and weights could overflow the reconstruction sum (bound {bound} > {})",
-                i32::MAX
-            ),
             PackError::PoleInPath { vehicle, coord } => write!(
                 f,
                 "vehicle {vehicle}: trajectory coordinate {coord} has its pole on the drawable path"
@@ -257,6 +244,10 @@ pub struct ScenePack<'a> {
     table: usize,
     road: Option<(usize, usize)>,
     max_common_width: usize,
+    /// Bit `v`: vehicle `v`'s reconstruction sum could pass `i32` (its
+    /// [`crate::appearance::accumulator_bound`] does), so it is summed in
+    /// `i64`.
+    wide: [u64; MAX_VEHICLES / 64],
 }
 
 fn section(data: &[u8], name: &'static str, off: u64, len: u64) -> Result<(), PackError> {
@@ -587,9 +578,13 @@ impl<'a> ScenePack<'a> {
             table,
             road,
             max_common_width: 0,
+            wide: [0; MAX_VEHICLES / 64],
         };
         for v in 0..vehicles {
-            let width = pack.check_vehicle(v)?;
+            let (width, wide) = pack.check_vehicle(v)?;
+            if wide {
+                pack.wide[v / 64] |= 1 << (v % 64);
+            }
             pack.max_common_width = pack.max_common_width.max(width);
         }
         Ok(pack)
@@ -605,8 +600,9 @@ impl<'a> ScenePack<'a> {
     }
 
     /// Validate vehicle `v`'s record (bounds, every field, its arrays'
-    /// size, the trajectory's poles); its common width on success.
-    fn check_vehicle(&self, v: usize) -> Result<usize, PackError> {
+    /// size, the trajectory's poles); its common width on success, and
+    /// whether its reconstruction sum needs `i64`.
+    fn check_vehicle(&self, v: usize) -> Result<(usize, bool), PackError> {
         let d = self.data;
         let (off, len) = self.record_span(v);
         section(d, "vehicle record", off as u64, len as u64)?;
@@ -722,16 +718,12 @@ impl<'a> ScenePack<'a> {
                 have: off as u64 + len as u64,
             });
         }
-        // Either precision can overflow the i32 sum at K ≤ 512
-        // (appearance.rs).
+        // Either precision can pass the i32 sum at K ≤ 512 (appearance.rs):
+        // such a vehicle is summed in i64, exactly (a full-rank model of a
+        // long track on real footage does pass the worst-case bound).
         let i8_basis = vflags & VFLAG_BASIS_I8 != 0;
-        let bound = accumulator_bound_of(r, &arrays, i8_basis, components, track_len);
-        if bound > i32::MAX as u64 {
-            return Err(PackError::AccumulatorBound {
-                vehicle: v as u16,
-                bound,
-            });
-        }
+        let wide =
+            accumulator_bound_of(r, &arrays, i8_basis, components, track_len) > i32::MAX as u64;
         let trajectory = trajectory_of(r);
         for (c, rat) in trajectory.coords.iter().enumerate() {
             for end in [path.0, path.1] {
@@ -743,7 +735,7 @@ impl<'a> ScenePack<'a> {
                 }
             }
         }
-        Ok(width)
+        Ok((width, wide))
     }
 
     /// The view of vehicle `v` (`v` < the count): its record read without
@@ -777,6 +769,7 @@ impl<'a> ScenePack<'a> {
             components,
             shadow: vflags & VFLAG_SHADOW != 0,
             basis_i8: vflags & VFLAG_BASIS_I8 != 0,
+            wide: self.wide[v / 64] & (1 << (v % 64)) != 0,
             elements: arrays.elements,
             plane_len: arrays.plane_len,
             layout: self.layout,
@@ -918,6 +911,8 @@ pub struct VehicleModel<'a> {
     components: usize,
     shadow: bool,
     basis_i8: bool,
+    /// Summed in `i64`: its reconstruction bound passes `i32::MAX`.
+    wide: bool,
     elements: usize,
     plane_len: [usize; 3],
     layout: Layout,
@@ -973,6 +968,11 @@ impl<'a> VehicleModel<'a> {
     /// Whether the basis is stored as `i8`.
     pub fn basis_is_i8(&self) -> bool {
         self.basis_i8
+    }
+    /// Whether its reconstruction sum is made in `i64` (its
+    /// [`crate::appearance::accumulator_bound`] passes `i32::MAX`).
+    pub fn wide_sum(&self) -> bool {
+        self.wide
     }
     /// Appearance vector length `V`.
     pub fn elements(&self) -> usize {
@@ -1356,13 +1356,20 @@ mod tests {
                 d[o + 2 * c..o + 2 * c + 2].copy_from_slice(&i16::MIN.to_le_bytes());
             }
         });
-        assert_eq!(
-            err(&hostile),
-            PackError::AccumulatorBound {
-                vehicle: 0,
-                bound: 3 * (1 << 30) + (1 << 14)
-            }
-        );
+        let wide = ScenePack::parse(hostile.bytes()).expect("a wide vehicle parses");
+        let wm = wide.vehicle(0).expect("vehicle");
+        assert!(wm.wide_sum());
+        // Its element 5 at the last track frame: k full-scale terms of 2^30,
+        // summed exactly (an i32 sum would wrap).
+        let (first, len) = wm.track_range();
+        let w = crate::appearance::Weights::at(&wm, (first + len as i64 - 1) * FRAME, usize::MAX);
+        let mut out = [0i32; 1];
+        crate::appearance::reconstruct(&wm, 5, &w, &mut out);
+        let mb = wm.mean_bytes(5, 1);
+        let mean = i16::from_le_bytes([mb[0], mb[1]]) as i64;
+        let exact = mean + ((k as i64 * (1 << 30) + (1 << 14)) >> 15);
+        assert_eq!(out[0] as i64, exact);
+        assert!(!b.pack().vehicle(0).expect("vehicle").wide_sum());
         // One full-scale term (the others from the small test weights) fits.
         let fits = b.patched(|d| {
             for c in 0..k {

@@ -7,15 +7,14 @@
 //! for `i8`); the per-frame weight is `w_k = round(c_k · β_k · 2^S)`
 //! (`S` = 15 or 7), saturated to `i16`, so the core's `round(w_k · b / 2^S)`
 //! gives back `c_k · b_k`. The core sums `Σ w_k · b` in `i32` and rounds
-//! once, so the writer computes the largest sum the stored weights can reach
-//! (`lanesprite_core::appearance::accumulator_bound`) and refuses a model
-//! that could overflow it, as the core's parser would. Trajectory `p`, `q`
-//! round to Q15.16, `r` to Q1.30. Window corrections round to Q7.8 pixels
+//! once; a vehicle whose worst-case sum
+//! (`lanesprite_core::appearance::accumulator_bound`) passes `i32` is summed
+//! in `i64` by the core, so the writer has nothing to refuse. Trajectory `p`,
+//! `q` round to Q15.16, `r` to Q1.30. Window corrections round to Q7.8 pixels
 //! and exposure gains to Q2.13, both saturated to `i16` (gains at 0 from
 //! below).
 
 use crate::scene::model::{PartKind, SceneModel};
-use lanesprite_core::appearance::accumulator_bound;
 use lanesprite_core::checksum::Crc32;
 use lanesprite_core::fixed::PIXEL;
 use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
@@ -382,28 +381,10 @@ fn vehicle_record(
         r.extend_from_slice(&(e as f32).to_bits().to_le_bytes());
     }
     let gain = (1u32 << shift) as f64;
-    let mut wmax = vec![0u32; k];
     for c in &v.coeffs {
         for (kk, &ck) in c.iter().enumerate() {
-            let w = sat16(ck as f64 * scales[kk] * gain);
-            wmax[kk] = wmax[kk].max(w.unsigned_abs() as u32);
-            r.extend_from_slice(&w.to_le_bytes());
+            r.extend_from_slice(&sat16(ck as f64 * scales[kk] * gain).to_le_bytes());
         }
-    }
-    // The reconstruction sums in i32 with one rounding (core appearance.rs):
-    // the largest sum these weights can reach must fit, or the core refuses
-    // the pack. Real models stay far below (about 0.37 of i32::MAX).
-    // Both precisions: at K up to 512 an i8 basis can overflow too.
-    let i8_basis = precision == Precision::I8;
-    let es = if i8_basis { 1 } else { 2 };
-    let basis = VEHICLE_HEADER_BYTES + 2 * n;
-    let bound = accumulator_bound(&r[basis..basis + es * k * n], i8_basis, k, n, &wmax);
-    if bound > i32::MAX as u64 {
-        return Err(PackWriteError::OutOfRange {
-            vehicle: name.into(),
-            what: "reconstruction sum bound (basis × largest weights)",
-            value: bound as f64,
-        });
     }
     let unit = (1u32 << CORRECTION_BITS) as f64;
     for c in &v.corrections {
