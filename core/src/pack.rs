@@ -244,6 +244,10 @@ pub struct ScenePack<'a> {
     table: usize,
     road: Option<(usize, usize)>,
     max_common_width: usize,
+    /// Bit `v`: vehicle `v`'s reconstruction sum could pass `i32` (its
+    /// [`crate::appearance::accumulator_bound`] does), so it is summed in
+    /// `i64`.
+    wide: [u64; MAX_VEHICLES / 64],
 }
 
 fn section(data: &[u8], name: &'static str, off: u64, len: u64) -> Result<(), PackError> {
@@ -363,6 +367,32 @@ impl Arrays {
             total,
         }
     }
+}
+
+/// The reconstruction bound of record `r` (arrays at `a`): the largest
+/// stored `|w_k|` per component over the track, then
+/// [`crate::appearance::accumulator_bound`] over its basis.
+fn accumulator_bound_of(
+    r: &[u8],
+    a: &Arrays,
+    i8_basis: bool,
+    components: usize,
+    track_len: usize,
+) -> u64 {
+    let mut wmax = [0u32; MAX_COMPONENTS];
+    let track = &r[a.track..a.track + 2 * track_len * components];
+    for frame in track.chunks_exact(2 * components.max(1)) {
+        for (m, w) in wmax.iter_mut().zip(frame.chunks_exact(2)) {
+            *m = (*m).max(i16::from_le_bytes([w[0], w[1]]).unsigned_abs() as u32);
+        }
+    }
+    crate::appearance::accumulator_bound(
+        &r[a.basis..a.scale],
+        i8_basis,
+        components,
+        a.elements,
+        &wmax[..components],
+    )
 }
 
 impl<'a> ScenePack<'a> {
@@ -548,9 +578,13 @@ impl<'a> ScenePack<'a> {
             table,
             road,
             max_common_width: 0,
+            wide: [0; MAX_VEHICLES / 64],
         };
         for v in 0..vehicles {
-            let width = pack.check_vehicle(v)?;
+            let (width, wide) = pack.check_vehicle(v)?;
+            if wide {
+                pack.wide[v / 64] |= 1 << (v % 64);
+            }
             pack.max_common_width = pack.max_common_width.max(width);
         }
         Ok(pack)
@@ -566,8 +600,9 @@ impl<'a> ScenePack<'a> {
     }
 
     /// Validate vehicle `v`'s record (bounds, every field, its arrays'
-    /// size, the trajectory's poles); its common width on success.
-    fn check_vehicle(&self, v: usize) -> Result<usize, PackError> {
+    /// size, the trajectory's poles); its common width on success, and
+    /// whether its reconstruction sum needs `i64`.
+    fn check_vehicle(&self, v: usize) -> Result<(usize, bool), PackError> {
         let d = self.data;
         let (off, len) = self.record_span(v);
         section(d, "vehicle record", off as u64, len as u64)?;
@@ -683,6 +718,12 @@ impl<'a> ScenePack<'a> {
                 have: off as u64 + len as u64,
             });
         }
+        // Either precision can pass the i32 sum at K ≤ 512 (appearance.rs):
+        // such a vehicle is summed in i64, exactly (a full-rank model of a
+        // long track on real footage does pass the worst-case bound).
+        let i8_basis = vflags & VFLAG_BASIS_I8 != 0;
+        let wide =
+            accumulator_bound_of(r, &arrays, i8_basis, components, track_len) > i32::MAX as u64;
         let trajectory = trajectory_of(r);
         for (c, rat) in trajectory.coords.iter().enumerate() {
             for end in [path.0, path.1] {
@@ -694,7 +735,7 @@ impl<'a> ScenePack<'a> {
                 }
             }
         }
-        Ok(width)
+        Ok((width, wide))
     }
 
     /// The view of vehicle `v` (`v` < the count): its record read without
@@ -728,6 +769,7 @@ impl<'a> ScenePack<'a> {
             components,
             shadow: vflags & VFLAG_SHADOW != 0,
             basis_i8: vflags & VFLAG_BASIS_I8 != 0,
+            wide: self.wide[v / 64] & (1 << (v % 64)) != 0,
             elements: arrays.elements,
             plane_len: arrays.plane_len,
             layout: self.layout,
@@ -869,6 +911,8 @@ pub struct VehicleModel<'a> {
     components: usize,
     shadow: bool,
     basis_i8: bool,
+    /// Summed in `i64`: its reconstruction bound passes `i32::MAX`.
+    wide: bool,
     elements: usize,
     plane_len: [usize; 3],
     layout: Layout,
@@ -924,6 +968,11 @@ impl<'a> VehicleModel<'a> {
     /// Whether the basis is stored as `i8`.
     pub fn basis_is_i8(&self) -> bool {
         self.basis_i8
+    }
+    /// Whether its reconstruction sum is made in `i64` (its
+    /// [`crate::appearance::accumulator_bound`] passes `i32::MAX`).
+    pub fn wide_sum(&self) -> bool {
+        self.wide
     }
     /// Appearance vector length `V`.
     pub fn elements(&self) -> usize {
@@ -1291,6 +1340,49 @@ mod tests {
                 ..
             }
         ));
+        // Full-scale basis and weights: K = 3 terms of 2^30 overflow i32.
+        let m = b.pack().vehicle(0).expect("vehicle");
+        let (v_, k) = (m.elements(), m.components());
+        let basis = r + VEHICLE_HEADER_BYTES + 2 * v_;
+        let track = basis + 2 * k * v_ + 8 * k;
+        let len = m.track_range().1;
+        let hostile = b.patched(|d| {
+            for c in 0..k {
+                let o = basis + 2 * (c * v_ + 5);
+                d[o..o + 2].copy_from_slice(&i16::MIN.to_le_bytes());
+            }
+            let o = track + 2 * (len - 1) * k;
+            for c in 0..k {
+                d[o + 2 * c..o + 2 * c + 2].copy_from_slice(&i16::MIN.to_le_bytes());
+            }
+        });
+        let wide = ScenePack::parse(hostile.bytes()).expect("a wide vehicle parses");
+        let wm = wide.vehicle(0).expect("vehicle");
+        assert!(wm.wide_sum());
+        // Its element 5 at the last track frame: k full-scale terms of 2^30,
+        // summed exactly (an i32 sum would wrap).
+        let (first, len) = wm.track_range();
+        let w = crate::appearance::Weights::at(&wm, (first + len as i64 - 1) * FRAME, usize::MAX);
+        let mut out = [0i32; 1];
+        crate::appearance::reconstruct(&wm, 5, &w, &mut out);
+        let mb = wm.mean_bytes(5, 1);
+        let mean = i16::from_le_bytes([mb[0], mb[1]]) as i64;
+        let exact = mean + ((k as i64 * (1 << 30) + (1 << 14)) >> 15);
+        assert_eq!(out[0] as i64, exact);
+        assert!(!b.pack().vehicle(0).expect("vehicle").wide_sum());
+        // One full-scale term (the others from the small test weights) fits.
+        let fits = b.patched(|d| {
+            for c in 0..k {
+                let o = basis + 2 * (c * v_ + 5);
+                d[o..o + 2].copy_from_slice(&i16::MIN.to_le_bytes());
+            }
+            let o = track + 2 * (len - 1) * k;
+            d[o..o + 2].copy_from_slice(&i16::MIN.to_le_bytes());
+        });
+        assert!(
+            ScenePack::parse(fits.bytes()).is_ok(),
+            "one full-scale term fits"
+        );
         // A pole inside the path: 1 + r·t reaches 0 at t = 20 frames.
         let pole = b.patched(|d| {
             let o = r + vh::TRAJECTORY + rt::R;

@@ -11,7 +11,8 @@ use crate::cli::error::CliError;
 use crate::io::{self as video, Named, Output, VideoError, VideoInfo};
 use crate::limits::MAX_SCENARIO_FRAMES;
 use crate::runtime::pacing::Trigger;
-use crate::runtime::{open_base, run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB};
+use crate::runtime::{open_base, run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB, MAX_THREADS};
+use lanesprite_core::lod::Lod;
 
 use crate::scenario;
 use clap::{Args, ValueEnum};
@@ -76,6 +77,10 @@ pub struct RenderArgs {
     /// PCA levels used per vehicle (default: all stored).
     #[arg(long)]
     pub levels: Option<usize>,
+    /// Level of detail: per vehicle, drop the components whose eigenvalue ×
+    /// window area / common area is below this (changes bytes; default off).
+    #[arg(long)]
+    pub lod: Option<f32>,
     /// Frames to render (default: the scenario's, from --start; endless with --loop).
     #[arg(long)]
     pub frames: Option<u64>,
@@ -103,6 +108,10 @@ pub struct RenderArgs {
     /// Render in bands of this many rows (same bytes as whole frames).
     #[arg(long)]
     pub band: Option<usize>,
+    /// Threads rendering each frame in parallel, in stripes of rows cut to
+    /// about equal work (same bytes for any number).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
     /// MiB of memory for the still cache (stopped vehicles are composited
     /// from it instead of being rebuilt each frame; same bytes). 0: off.
     #[arg(long, default_value_t = DEFAULT_STILL_MIB)]
@@ -168,6 +177,18 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
             args.start, sc.frames
         )));
     }
+    if args.threads == 0 || args.threads > MAX_THREADS {
+        return Err(CliError::usage(format!(
+            "--threads must be 1 to {MAX_THREADS}"
+        )));
+    }
+    let lod = match args.lod {
+        Some(t) => Some(
+            Lod::new(t)
+                .ok_or_else(|| CliError::usage(format!("--lod {t}: must be a positive number")))?,
+        ),
+        None => None,
+    };
     if args.band == Some(0) {
         return Err(CliError::usage("--band must be at least 1 row"));
     }
@@ -217,6 +238,7 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         levels: args.levels.unwrap_or(usize::MAX),
         resample: args.resample.into(),
         fill_background: base.is_none(),
+        lod,
     };
     let info = VideoInfo {
         layout: pack.layout(),
@@ -249,6 +271,7 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         scenario: &sc,
         opts,
         band: args.band.unwrap_or(pack.height()),
+        threads: args.threads,
         start: args.start,
         count,
         looping: args.looping,

@@ -82,6 +82,8 @@ pub struct Job<'a> {
     pub opts: RenderOptions,
     /// Band rows.
     pub band: usize,
+    /// Threads rendering stripes of each frame in parallel (same bytes).
+    pub threads: usize,
     /// First scenario frame.
     pub start: u64,
     /// Frames to send (`None`: until the end of input, triggers or reader).
@@ -115,7 +117,7 @@ pub fn run_job(
     let mut timeline = sc.timeline();
     // A replay over the pack's background is drawn at each input frame's
     // exposure; over base frames the base carries its own.
-    let mut r = Renderer::new(*pack, job.opts, job.band, job.still_bytes)
+    let mut r = Renderer::new(*pack, job.opts, job.band, job.threads, job.still_bytes)
         .at_source_exposure(sc.source_exposure && job.base.is_none());
     let mut labeller = labels
         .as_ref()

@@ -6,9 +6,13 @@
 //! element uses the full stored range (`β_k = max |b_k| / 32767`, or `/ 127`
 //! for `i8`); the per-frame weight is `w_k = round(c_k · β_k · 2^S)`
 //! (`S` = 15 or 7), saturated to `i16`, so the core's `round(w_k · b / 2^S)`
-//! gives back `c_k · b_k`. Trajectory `p`, `q` round to Q15.16, `r` to Q1.30.
-//! Window corrections round to Q7.8 pixels and exposure gains to Q2.13,
-//! both saturated to `i16` (gains at 0 from below).
+//! gives back `c_k · b_k`. The core sums `Σ w_k · b` in `i32` and rounds
+//! once; a vehicle whose worst-case sum
+//! (`lanesprite_core::appearance::accumulator_bound`) passes `i32` is summed
+//! in `i64` by the core, so the writer has nothing to refuse. Trajectory `p`,
+//! `q` round to Q15.16, `r` to Q1.30. Window corrections round to Q7.8 pixels
+//! and exposure gains to Q2.13, both saturated to `i16` (gains at 0 from
+//! below).
 
 use crate::scene::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
