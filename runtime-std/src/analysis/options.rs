@@ -7,23 +7,27 @@ use crate::analysis::occlusion::OcclusionParams;
 use lanesprite_core::resample::Resample;
 use std::path::PathBuf;
 
-/// Which trajectory fit to use.
+/// Which trajectory fit to use. Joint is the default: on the footage the
+/// independent fit that [`FitKind::Auto`] takes where joint misses a key by
+/// over 1 px passes 3 hand keys exactly but follows their noise, and lost
+/// 0.9 / 2.3 dB on held-back extrapolated frames (cdnet / uk) for +0.13 /
+/// −0.05 dB inside the keys; analyze names every key joint misses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum FitKind {
     /// The joint fit where it passes within [`KEY_TOLERANCE`] of every key,
     /// else the independent fit where that does, else whichever passes
     /// nearer its worst key (and analyze names that key).
-    #[default]
     Auto,
     /// One denominator for the four coordinates (a point moving uniformly
     /// in 3-D seen by a pinhole camera): the physically right model.
+    #[default]
     Joint,
     /// The paper's independent fit per coordinate.
     Independent,
 }
 
 /// How far (pixels) a fitted window edge may pass from a key's before
-/// [`FitKind::Auto`] tries another fit and analyze warns.
+/// analyze warns (and [`FitKind::Auto`] tries another fit).
 pub const KEY_TOLERANCE: f64 = 1.0;
 
 impl FitKind {
@@ -101,7 +105,7 @@ impl Default for AnalyzeOptions {
         AnalyzeOptions {
             levels: 20,
             energy: 0.9999,
-            fit: FitKind::Auto,
+            fit: FitKind::Joint,
             resample: Resample::Bicubic,
             extrapolation: ArMethod::Validated,
             occlusion: OcclusionParams {

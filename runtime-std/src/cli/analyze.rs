@@ -53,10 +53,11 @@ pub struct AnalyzeArgs {
     /// Basis precision in the pack.
     #[arg(long, value_enum, default_value_t = PrecisionArg::I16)]
     pub precision: PrecisionArg,
-    /// Trajectory fit: auto (joint where it passes within 1 px of every key,
-    /// else independent where that does, else the nearer), one shared
-    /// denominator (joint) or the paper's per coordinate (independent).
-    #[arg(long, value_enum, default_value_t = FitArg::Auto)]
+    /// Trajectory fit: one shared denominator (joint, the default; a key it
+    /// misses by over 1 px is named), auto (joint where it passes within 1 px
+    /// of every key, else independent where that does, else the nearer) or
+    /// the paper's per coordinate (independent).
+    #[arg(long, value_enum, default_value_t = FitArg::Joint)]
     pub fit: FitArg,
     /// Resampler from window to common size.
     #[arg(long, value_enum, default_value_t = ResampleArg::Bicubic)]
@@ -473,7 +474,16 @@ pub fn fit_note(r: &crate::analysis::VehicleReport) -> Option<String> {
             )
         })
         .collect();
-    if r.worst_key.distance > crate::analysis::KEY_TOLERANCE {
+    if r.worst_key.distance > crate::analysis::KEY_TOLERANCE && r.fits_tried.len() == 1 {
+        Some(format!(
+            "warning: {}: the {} fit is {:.2} px from the key at frame {} (over {} px; --fit auto takes a fit that passes nearer)",
+            r.name,
+            r.fit.name(),
+            r.worst_key.distance,
+            r.worst_key.t,
+            crate::analysis::KEY_TOLERANCE,
+        ))
+    } else if r.worst_key.distance > crate::analysis::KEY_TOLERANCE {
         Some(format!(
             "warning: {}: no fit passes within {} px of every key ({}); kept {}",
             r.name,
