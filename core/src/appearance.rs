@@ -33,7 +33,7 @@
 //! input (a property test checks it).
 
 use crate::fixed::{Time, FRAME};
-use crate::pack::{Part, VehicleModel, MAX_COMPONENTS};
+use crate::pack::{Part, VehicleView, MAX_COMPONENTS};
 /// Per-instance weights `w_0..w_{K-1}` for one frame.
 #[derive(Clone, Copy, Debug)]
 pub struct Weights {
@@ -45,7 +45,7 @@ impl Weights {
     /// Weights of `model` at source time `t` (Q47.16, on the model's own
     /// track), linearly interpolated between stored frames, held at the ends,
     /// truncated to `levels` components (at most what the pack stores).
-    pub fn at(model: &VehicleModel<'_>, t: Time, levels: usize) -> Weights {
+    pub fn at(model: &VehicleView<'_>, t: Time, levels: usize) -> Weights {
         let k = levels.min(model.components());
         let (first, len) = model.track_range();
         let last = (len as i64 - 1) * FRAME;
@@ -95,7 +95,7 @@ impl Weights {
 /// Rebuild `out.len()` elements of `part` starting at row `row`, column 0,
 /// into `out` (element units, unclamped).
 pub fn reconstruct_row(
-    model: &VehicleModel<'_>,
+    model: &VehicleView<'_>,
     part: Part,
     row: usize,
     w: &Weights,
@@ -110,7 +110,7 @@ pub fn reconstruct_row(
 /// vector into `out` (see the module docs): the SIMD path where the target
 /// has SSE2, else [`reconstruct_scalar`]; the same integers either way.
 #[inline]
-pub fn reconstruct(model: &VehicleModel<'_>, start: usize, w: &Weights, out: &mut [i32]) {
+pub fn reconstruct(model: &VehicleView<'_>, start: usize, w: &Weights, out: &mut [i32]) {
     dispatch(&Raw::of(model), start, w.as_slice(), out);
 }
 
@@ -136,7 +136,7 @@ fn dispatch(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
 
 /// The portable reconstruction: one element at a time, the sum in wrapping
 /// `i32` (exact within [`accumulator_bound`]), rounded once.
-pub fn reconstruct_scalar(model: &VehicleModel<'_>, start: usize, w: &Weights, out: &mut [i32]) {
+pub fn reconstruct_scalar(model: &VehicleView<'_>, start: usize, w: &Weights, out: &mut [i32]) {
     let raw = Raw::of(model);
     scalar(&raw, start, w.as_slice(), out);
 }
@@ -149,14 +149,14 @@ struct Raw<'a> {
     /// `K × V` basis values, component-major, `i16` LE or `i8`.
     basis: &'a [u8],
     i8_basis: bool,
-    /// Sum in `i64` ([`VehicleModel::wide_sum`]).
+    /// Sum in `i64` ([`VehicleView::wide_sum`]).
     wide: bool,
     /// `V`.
     elements: usize,
 }
 
 impl<'a> Raw<'a> {
-    fn of(model: &VehicleModel<'a>) -> Raw<'a> {
+    fn of(model: &VehicleView<'a>) -> Raw<'a> {
         Raw {
             mean: model.mean_bytes(0, model.elements()),
             basis: model.basis_all(),
@@ -407,7 +407,7 @@ mod tests {
 
     /// Element `e` by the formula in the module docs: the exact sum in
     /// `i64`, rounded once.
-    fn naive(model: &VehicleModel<'_>, e: usize, w: &Weights) -> i32 {
+    fn naive(model: &VehicleView<'_>, e: usize, w: &Weights) -> i32 {
         let shift = if model.basis_is_i8() { 7 } else { 15 };
         let mut sum = 1i64 << (shift - 1);
         for (k, &wk) in w.as_slice().iter().enumerate() {

@@ -5,7 +5,7 @@
 //! dropped, with every later one (eigenvalues are stored descending). Off
 //! unless asked for: it changes bytes.
 
-use crate::pack::VehicleModel;
+use crate::pack::VehicleView;
 use crate::trajectory::Window;
 
 /// A level-of-detail threshold in the pack's eigenvalue unit, kept as the
@@ -30,7 +30,7 @@ impl Lod {
     /// whole luma pixels (Q15.16 sizes truncated, at least 1) and `A_common`
     /// the common size's area. `f32` products, IEEE-rounded: the same
     /// result on every target.
-    pub fn levels(self, model: &VehicleModel<'_>, win: &Window, levels: usize) -> usize {
+    pub fn levels(self, model: &VehicleView<'_>, win: &Window, levels: usize) -> usize {
         let (cw, ch) = model.common_size();
         let area = ((win.width() >> 16).max(1) as f32) * ((win.height() >> 16).max(1) as f32);
         let need = self.threshold() * (cw * ch) as f32;

@@ -741,7 +741,7 @@ impl<'a> ScenePack<'a> {
     /// The view of vehicle `v` (`v` < the count): its record read without
     /// checks, which [`ScenePack::parse`] made once. Cheap: a few header
     /// fields and offset sums.
-    fn view(&self, v: usize) -> VehicleModel<'a> {
+    fn view(&self, v: usize) -> VehicleView<'a> {
         let (off, len) = self.record_span(v);
         let r = &self.data[off..off + len];
         let width = u16_at(r, vh::COMMON_WIDTH) as usize;
@@ -759,7 +759,7 @@ impl<'a> ScenePack<'a> {
             track_len,
         );
         let frame_at = |at: usize| i32_at(r, at) as i64;
-        VehicleModel {
+        VehicleView {
             record: r,
             index: v,
             name_len: name_len(r),
@@ -886,7 +886,7 @@ impl<'a> ScenePack<'a> {
     /// Vehicle model `v`, or `None` past the count. Validated once in
     /// [`ScenePack::parse`]; this only reads the record's header (the pack
     /// stays `Copy`, without a table of views).
-    pub fn vehicle(&self, v: usize) -> Option<VehicleModel<'a>> {
+    pub fn vehicle(&self, v: usize) -> Option<VehicleView<'a>> {
         if v >= self.vehicles {
             return None;
         }
@@ -901,7 +901,7 @@ impl<'a> ScenePack<'a> {
 
 /// A validated vehicle model inside a pack.
 #[derive(Clone, Copy, Debug)]
-pub struct VehicleModel<'a> {
+pub struct VehicleView<'a> {
     record: &'a [u8],
     index: usize,
     name_len: usize,
@@ -940,7 +940,7 @@ pub struct Part {
     pub height: usize,
 }
 
-impl<'a> VehicleModel<'a> {
+impl<'a> VehicleView<'a> {
     /// Index in the pack.
     pub fn index(&self) -> usize {
         self.index

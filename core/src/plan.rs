@@ -16,7 +16,7 @@
 
 use crate::appearance::{reconstruct, Weights};
 use crate::fixed::{Time, UNIT_BITS};
-use crate::pack::{ScenePack, VehicleModel, MAX_VERTICES};
+use crate::pack::{ScenePack, VehicleView, MAX_VERTICES};
 use crate::render::RenderError;
 use crate::scenario::Instance;
 use crate::trajectory::Window;
@@ -49,8 +49,8 @@ pub fn place(pack: &ScenePack<'_>, inst: &Instance, frame: u64) -> Option<Placem
 /// [`place`] with the lane's and model's views at hand.
 fn place_models(
     pack: &ScenePack<'_>,
-    lane: &VehicleModel<'_>,
-    model: &VehicleModel<'_>,
+    lane: &VehicleView<'_>,
+    model: &VehicleView<'_>,
     inst: &Instance,
     frame: u64,
 ) -> Option<Placement> {
@@ -121,7 +121,7 @@ pub fn polygon(
 /// The window-normalised polygon (Q2.13 pairs `u, v`) of `model` with
 /// `weights`, into `buf`; the filled part is returned.
 pub(crate) fn normalised_polygon<'b>(
-    model: &VehicleModel<'_>,
+    model: &VehicleView<'_>,
     weights: &Weights,
     buf: &'b mut [i32; 2 * MAX_VERTICES],
 ) -> &'b [i32] {

@@ -24,7 +24,7 @@ pub use crate::plan::{place, polygon, Placement, MAX_INSTANCES};
 
 use crate::band::{band_planes, BandPlane};
 use crate::lod::Lod;
-use crate::pack::{ScenePack, VehicleModel, MAX_VERTICES};
+use crate::pack::{ScenePack, VehicleView, MAX_VERTICES};
 use crate::plan::{normalised_polygon, window_polygon, FramePlan, InstancePlan, PlaneClip};
 use crate::resample::Resample;
 use crate::scenario::Instance;
@@ -371,7 +371,7 @@ fn draw_band<const N: usize>(
 #[allow(clippy::too_many_arguments)]
 fn draw_instance(
     pack: &ScenePack<'_>,
-    model: &VehicleModel<'_>,
+    model: &VehicleView<'_>,
     ip: &InstancePlan,
     opts: &RenderOptions,
     frame: u64,

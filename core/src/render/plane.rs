@@ -23,7 +23,7 @@ use super::occlusion::mark_static;
 use crate::appearance::{reconstruct, reconstruct_row, Weights};
 use crate::composite::{composite_row, SHADOW_MAX};
 use crate::fixed::{ALPHA_ONE, SAMPLE_MAX, UNIT};
-use crate::pack::{Part, ScenePack, VehicleModel};
+use crate::pack::{Part, ScenePack, VehicleView};
 use crate::raster::coverage_row;
 use crate::resample::{apply, apply_folded, mapping, Resample, Taps, WEIGHT_BITS};
 use crate::still::{SlotRow, SlotRows};
@@ -100,7 +100,7 @@ pub(crate) struct Region {
 /// What drawing one plane of one instance needs.
 pub(crate) struct DrawPlane<'p, 'a> {
     pub(crate) pack: &'p ScenePack<'a>,
-    pub(crate) model: &'p VehicleModel<'a>,
+    pub(crate) model: &'p VehicleView<'a>,
     pub(crate) weights: &'p Weights,
     /// The polygon in this plane's Q15.16 pixels.
     pub(crate) poly: &'p [(i32, i32)],
@@ -541,7 +541,7 @@ impl<'s> RowCache<'s> {
         }
     }
 
-    fn row(&mut self, model: &VehicleModel<'_>, part: Part, r: usize, w: &Weights) -> &[i32] {
+    fn row(&mut self, model: &VehicleView<'_>, part: Part, r: usize, w: &Weights) -> &[i32] {
         let slot = r % CACHE_ROWS;
         let buf = &mut self.rows[slot * self.width..(slot + 1) * self.width];
         if self.tags[slot] != r as i64 {
@@ -557,7 +557,7 @@ impl<'s> RowCache<'s> {
     /// Sample at column taps `tx`, row taps `ty` (clamped to the part).
     fn sample(
         &mut self,
-        model: &VehicleModel<'_>,
+        model: &VehicleView<'_>,
         part: Part,
         w: &Weights,
         tx: &Taps,
@@ -606,7 +606,7 @@ impl<'s> SpanCache<'s> {
     /// Make columns `c0..c1` of row `r` valid: nothing when they are,
     /// else the missing columns (and a gap of at most [`MERGE_GAP`] to the
     /// valid interval) reconstructed, or the slot started anew.
-    fn ensure(&mut self, model: &VehicleModel<'_>, w: &Weights, r: usize, c0: usize, c1: usize) {
+    fn ensure(&mut self, model: &VehicleView<'_>, w: &Weights, r: usize, c0: usize, c1: usize) {
         let slot = r % CACHE_ROWS;
         let (v0, v1) = self.valid[slot];
         if self.tags[slot] != r as i64 || c1 + MERGE_GAP < v0 || c0 > v1 + MERGE_GAP {
@@ -625,7 +625,7 @@ impl<'s> SpanCache<'s> {
     }
 
     /// Reconstruct columns `c0..c1` of row `r` into its slot, clamped.
-    fn fill(&mut self, model: &VehicleModel<'_>, w: &Weights, r: usize, c0: usize, c1: usize) {
+    fn fill(&mut self, model: &VehicleView<'_>, w: &Weights, r: usize, c0: usize, c1: usize) {
         let width = self.part.width;
         let slot = (r % CACHE_ROWS) * width;
         let buf = &mut self.rows[slot + c0..slot + c1];

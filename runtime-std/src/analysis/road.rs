@@ -62,7 +62,7 @@ pub fn body_anchor(v: &VehicleModel) -> [f64; 2] {
 
 /// [`body_anchor`] of a pack vehicle, plus the body's width as a fraction
 /// of the window: `[x, y, width]`.
-pub fn body_anchor_core(m: &lanesprite_core::pack::VehicleModel<'_>) -> [f64; 3] {
+pub fn body_anchor_core(m: &lanesprite_core::pack::VehicleView<'_>) -> [f64; 3] {
     let n = m.vertices();
     let (mut x0, mut x1, mut y1) = (f64::MAX, f64::MIN, f64::MIN);
     for k in 0..n {

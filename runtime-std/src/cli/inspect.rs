@@ -9,7 +9,7 @@ use crate::io::{convert, write_png, Frame, Layout};
 use clap::Args;
 use lanesprite_core::appearance::{reconstruct, Weights};
 use lanesprite_core::fixed::{FRAME, SAMPLE_BITS, UNIT};
-use lanesprite_core::pack::{ScenePack, VehicleModel};
+use lanesprite_core::pack::{ScenePack, VehicleView};
 use std::path::PathBuf;
 
 /// Arguments of `inspect`.
@@ -358,7 +358,7 @@ fn rect(img: &mut Frame, x0: i32, y0: i32, x1: i32, y1: i32, c: [u8; 3]) {
 /// of the common size, plus the shadow (Q2.13) and polygon (Q2.13).
 fn reconstructed(
     pack: &ScenePack<'_>,
-    m: &VehicleModel<'_>,
+    m: &VehicleView<'_>,
     t: i64,
     levels: usize,
 ) -> (Frame, Vec<i32>, Vec<i32>) {
@@ -399,7 +399,7 @@ fn reconstructed(
 }
 
 /// Mean sprite | mask | shadow map, side by side at the common size (×2).
-fn sprite_sheet(pack: &ScenePack<'_>, m: &VehicleModel<'_>, t: i64) -> Frame {
+fn sprite_sheet(pack: &ScenePack<'_>, m: &VehicleView<'_>, t: i64) -> Frame {
     let (cw, ch) = m.common_size();
     let (sprite, shadow, poly) = reconstructed(pack, m, t, usize::MAX);
     let grid: Vec<[f64; 2]> = poly
@@ -429,7 +429,7 @@ fn sprite_sheet(pack: &ScenePack<'_>, m: &VehicleModel<'_>, t: i64) -> Frame {
 }
 
 /// The reconstruction at K = 0, 1, 2, 5, 10, 20 and all, left to right.
-fn levels_strip(pack: &ScenePack<'_>, m: &VehicleModel<'_>, t: i64) -> Frame {
+fn levels_strip(pack: &ScenePack<'_>, m: &VehicleView<'_>, t: i64) -> Frame {
     let (cw, ch) = m.common_size();
     let ks = [0, 1, 2, 5, 10, 20, usize::MAX];
     let mut strip = Frame::filled(Layout::Rgb, ks.len() * (cw + 4), ch, [40, 40, 40]);
