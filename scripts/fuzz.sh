@@ -117,11 +117,13 @@ run() { # target seconds mode
     # generous defaults (a whole pack or video per input).
     local limits=(-timeout=20 -rss_limit_mb=2560)
     [ "$t" = scenario ] && limits=(-timeout=1 -rss_limit_mb=256)
+    # The run's own status, not the filter's: a target that does not build
+    # (cargo fuzz exits non-zero) fails the run.
     local rc=0
     (cd fuzz && cargo +nightly fuzz run "$t" "${dirs[@]/#fuzz\//}" -- \
         -max_total_time="$secs" "${limits[@]}" -print_final_stats=1 \
-        -artifact_prefix="artifacts/$t/") 2>&1 | tee "$log" | grep -E "^(#[0-9]+ *(INITED|DONE)|==|SUMMARY|thread|panicked|Done)" || true
-    rc=${PIPESTATUS[0]}
+        -artifact_prefix="artifacts/$t/") >"$log" 2>&1 || rc=$?
+    grep -E "^(#[0-9]+ *(INITED|DONE)|==|SUMMARY|thread|panicked|Done|error)" "$log" || true
     grep -q "ERROR: libFuzzer\|panicked\|deadly signal\|SUMMARY: " "$log" && rc=1
     local runs per secs_done corpus
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)

@@ -14,6 +14,7 @@
 
 use lanesprite_core::band::{band_bytes, band_planes, plane_offsets};
 use lanesprite_core::checksum::crc32;
+use lanesprite_core::lod::Lod;
 use lanesprite_core::pack::layout::header;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
@@ -56,10 +57,18 @@ fuzz_target!(|data: &[u8]| {
         1 => Resample::Bilinear,
         _ => Resample::Bicubic,
     };
+    // Level of detail when `k` has bit 6 set: a threshold from the frame's
+    // low byte (0 is no threshold).
+    let lod = if ctl[0] & 0x40 != 0 {
+        Lod::new(f32::from(ctl[2]) * 16.0)
+    } else {
+        None
+    };
     let opts = RenderOptions {
         levels,
         resample,
         fill_background: flags & 8 == 0,
+        lod,
     };
     let offset = match flags >> 4 {
         0 => (0, 0),

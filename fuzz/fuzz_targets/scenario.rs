@@ -26,7 +26,7 @@ fuzz_target!(|data: &[u8]| {
     for i in &sc.instances {
         assert!(i.model < n && i.lane < n, "compiled instance names a missing vehicle");
     }
-    let mut r = Renderer::new(pack, RenderOptions::default(), 7, 1 << 20);
+    let mut r = Renderer::new(pack, RenderOptions::default(), 7, 1, 1 << 20);
     let mut lab = Labeller::new(&pack, usize::MAX);
     let mut rows = Vec::new();
     // What the timeline gives a frame is what the runtime renders; the
