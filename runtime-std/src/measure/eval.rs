@@ -80,28 +80,16 @@ pub fn evaluate(
     frames: &[Vec<i64>],
     settings: &[Setting],
 ) -> Result<Evaluation, VideoError> {
-    let pack = ScenePack::parse(pack_bytes)
-        .map_err(|e| VideoError::malformed(input, format!("pack: {e}")))?;
-    let n = pack.vehicle_count();
-    let inst: Vec<Instance> = (0..n as u16).map(|v| Instance::replay(v, 0, 0)).collect();
-    let (w, h) = (pack.width(), pack.height());
-    let mut src = video::open_with(
-        input,
-        &OpenOptions {
-            fps_override: fps,
-            ..OpenOptions::default()
-        },
-    )?;
-    let mut buf = vec![0u8; pack.layout().frame_bytes(w, h)];
-    let mut scratch = vec![0i32; scratch_words(&pack)];
+    let mut run = Replay::open(pack_bytes, input, fps)?;
+    let (pack, w) = (run.pack, run.pack.width());
+    let inst = replay_instances(&pack);
+    let n = inst.len();
     let mut scores = vec![vec![Score::default(); n]; settings.len()];
     let mut background = vec![Score::default(); n];
     let bg = pack.background(0);
     let mut f = 0i64;
-    while let Some(frame) = src.next_frame()? {
-        let wanted: Vec<usize> = (0..n)
-            .filter(|&v| frames.get(v).is_some_and(|l| l.binary_search(&f).is_ok()))
-            .collect();
+    while let Some(frame) = run.src.next_frame()? {
+        let wanted = wanted_at(frames, n, f);
         if !wanted.is_empty() {
             let real = &frame.planes[0];
             for &v in &wanted {
@@ -116,17 +104,12 @@ pub fn evaluate(
                     fill_background: true,
                     lod: None,
                 };
-                if render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch).is_err() {
+                let Some(replay) = run.draw(&inst, f as u64, &opts) else {
                     continue;
-                }
-                // A replay: at the camera's exposure of its source frame.
-                if let Some(g) = pack.exposure(f as u64) {
-                    let data = &mut buf[..];
-                    expose_band(&pack, Band { y0: 0, y1: h, data }, i32::from(g));
-                }
+                };
                 for &v in &wanted {
                     if let Some(b) = window_box(&pack, &inst[v], f as u64) {
-                        scores[s][v].add(&score_box(&buf[..w * h], real, w, b));
+                        scores[s][v].add(&score_box(replay, real, w, b));
                     }
                 }
             }
@@ -134,6 +117,72 @@ pub fn evaluate(
         f += 1;
     }
     Ok(Evaluation { scores, background })
+}
+
+/// One replay instance per vehicle of `pack`, in vehicle order: the
+/// built-in replay (each on its own trajectory, output frame `f` = input
+/// frame `f`).
+pub(crate) fn replay_instances(pack: &ScenePack<'_>) -> Vec<Instance> {
+    (0..pack.vehicle_count() as u16)
+        .map(|v| Instance::replay(v, 0, 0))
+        .collect()
+}
+
+/// A pack and the input clip its replay is measured against, with the
+/// buffers to draw it: what the measuring passes (scores, seams) share.
+pub(crate) struct Replay<'a> {
+    /// The parsed pack.
+    pub pack: ScenePack<'a>,
+    /// The input clip, read at `fps` when given.
+    pub src: Box<dyn video::FrameSource>,
+    buf: Vec<u8>,
+    scratch: Vec<i32>,
+}
+
+impl<'a> Replay<'a> {
+    /// Parses `pack_bytes` (a fault is reported against `input`) and opens
+    /// `input`.
+    pub fn open(
+        pack_bytes: &'a [u8],
+        input: &Path,
+        fps: Option<(u32, u32)>,
+    ) -> Result<Replay<'a>, VideoError> {
+        let pack = ScenePack::parse(pack_bytes)
+            .map_err(|e| VideoError::malformed(input, format!("pack: {e}")))?;
+        let src = video::open_with(
+            input,
+            &OpenOptions {
+                fps_override: fps,
+                ..OpenOptions::default()
+            },
+        )?;
+        Ok(Replay {
+            src,
+            buf: vec![0u8; pack.layout().frame_bytes(pack.width(), pack.height())],
+            scratch: vec![0i32; scratch_words(&pack)],
+            pack,
+        })
+    }
+
+    /// Frame `f` of `inst` with `opts`, at the camera's exposure of input
+    /// frame `f` (right for the replay): its luma plane, or `None` when it
+    /// cannot be rendered.
+    pub fn draw(&mut self, inst: &[Instance], f: u64, opts: &RenderOptions) -> Option<&[u8]> {
+        let (pack, w, h) = (&self.pack, self.pack.width(), self.pack.height());
+        render_frame(pack, inst, f, opts, &mut self.buf, &mut self.scratch).ok()?;
+        if let Some(g) = pack.exposure(f) {
+            let data = &mut self.buf[..];
+            expose_band(pack, Band { y0: 0, y1: h, data }, i32::from(g));
+        }
+        Some(&self.buf[..w * h])
+    }
+}
+
+/// The vehicles whose frame list (sorted) holds input frame `f`.
+pub(crate) fn wanted_at(frames: &[Vec<i64>], n: usize, f: i64) -> Vec<usize> {
+    (0..n)
+        .filter(|&v| frames.get(v).is_some_and(|l| l.binary_search(&f).is_ok()))
+        .collect()
 }
 
 /// The whole-pixel box `[x0, y0, x1, y1)` of an instance's window, clipped.

@@ -3,12 +3,10 @@
 //! real frame. A replay without a box or an outline steps there as much as
 //! the real frame does; the excess (replay − real, grey levels) is the seam.
 
-use crate::io::{self as video, OpenOptions, VideoError};
+use crate::io::VideoError;
+use crate::measure::eval::{replay_instances, wanted_at, Replay};
 use crate::scene::model::SceneModel;
-use lanesprite_core::exposure::expose_band;
-use lanesprite_core::pack::ScenePack;
-use lanesprite_core::render::{place, render_frame, scratch_words, Band, RenderOptions};
-use lanesprite_core::scenario::Instance;
+use lanesprite_core::render::{place, RenderOptions};
 use std::path::Path;
 
 /// Accumulated steps of one vehicle at one kind of edge.
@@ -133,20 +131,10 @@ pub fn seams(
     fps: Option<(u32, u32)>,
     frames: &[Vec<i64>],
 ) -> Result<Vec<Seam>, VideoError> {
-    let pack = ScenePack::parse(pack_bytes)
-        .map_err(|e| VideoError::malformed(input, format!("pack: {e}")))?;
-    let n = pack.vehicle_count();
-    let inst: Vec<Instance> = (0..n as u16).map(|v| Instance::replay(v, 0, 0)).collect();
-    let (w, h) = (pack.width(), pack.height());
-    let mut src = video::open_with(
-        input,
-        &OpenOptions {
-            fps_override: fps,
-            ..OpenOptions::default()
-        },
-    )?;
-    let mut buf = vec![0u8; pack.layout().frame_bytes(w, h)];
-    let mut scratch = vec![0i32; scratch_words(&pack)];
+    let mut run = Replay::open(pack_bytes, input, fps)?;
+    let pack = run.pack;
+    let inst = replay_instances(&pack);
+    let (n, w, h) = (inst.len(), pack.width(), pack.height());
     let mut out = vec![Seam::default(); n];
     let opts = RenderOptions {
         levels: usize::MAX,
@@ -154,18 +142,15 @@ pub fn seams(
         ..RenderOptions::default()
     };
     let mut f = 0i64;
-    while let Some(frame) = src.next_frame()? {
-        let wanted: Vec<usize> = (0..n)
-            .filter(|&v| frames.get(v).is_some_and(|l| l.binary_search(&f).is_ok()))
-            .collect();
-        if !wanted.is_empty()
-            && render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch).is_ok()
-        {
-            if let Some(g) = pack.exposure(f as u64) {
-                let data = &mut buf[..];
-                expose_band(&pack, Band { y0: 0, y1: h, data }, i32::from(g));
-            }
-            let (replay, real) = (&buf[..w * h], &frame.planes[0][..]);
+    while let Some(frame) = run.src.next_frame()? {
+        let wanted = wanted_at(frames, n, f);
+        let replay = if wanted.is_empty() {
+            None
+        } else {
+            run.draw(&inst, f as u64, &opts)
+        };
+        if let Some(replay) = replay {
+            let real = &frame.planes[0][..];
             for &v in &wanted {
                 let Some(pl) = place(&pack, &inst[v], f as u64) else {
                     continue;
