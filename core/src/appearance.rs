@@ -111,19 +111,34 @@ pub fn reconstruct_row(
 /// has SSE2, else [`reconstruct_scalar`]; the same integers either way.
 #[inline]
 pub fn reconstruct(model: &VehicleView<'_>, start: usize, w: &Weights, out: &mut [i32]) {
-    dispatch(&Raw::of(model), start, w.as_slice(), out);
+    dispatch(&Raw::of(model), start, w.as_slice(), out, None);
 }
 
-/// [`reconstruct`] on raw arrays.
+/// [`reconstruct`] with every value clamped to `lo..=hi` (the range the
+/// renderer's caches keep): the same integers as reconstructing, then
+/// clamping. The SIMD path clamps in registers (saturating to `i16`, then
+/// `lo`/`hi`, exact because `lo..=hi` lies inside `i16`).
 #[inline]
-fn dispatch(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
+pub fn reconstruct_clamped(
+    model: &VehicleView<'_>,
+    start: usize,
+    w: &Weights,
+    (lo, hi): (i16, i16),
+    out: &mut [i32],
+) {
+    dispatch(&Raw::of(model), start, w.as_slice(), out, Some((lo, hi)));
+}
+
+/// [`reconstruct`] on raw arrays, clamped to `clamp` when given.
+#[inline]
+fn dispatch(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32], clamp: Option<(i16, i16)>) {
     #[cfg(all(
         any(target_arch = "x86", target_arch = "x86_64"),
         target_feature = "sse2"
     ))]
     {
         if !raw.i8_basis && !raw.wide {
-            simd::reconstruct_i16(raw, start, ws, out);
+            simd::reconstruct_i16(raw, start, ws, out, clamp);
             return;
         }
     }
@@ -131,6 +146,17 @@ fn dispatch(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
         scalar_wide(raw, start, ws, out);
     } else {
         scalar(raw, start, ws, out);
+    }
+    clamp_all(out, clamp);
+}
+
+/// Clamp every value of `out` to `clamp` when given.
+#[inline]
+fn clamp_all(out: &mut [i32], clamp: Option<(i16, i16)>) {
+    if let Some((lo, hi)) = clamp {
+        for v in out.iter_mut() {
+            *v = (*v).clamp(lo as i32, hi as i32);
+        }
     }
 }
 
@@ -280,9 +306,10 @@ pub fn accumulator_bound(
     target_feature = "sse2"
 ))]
 mod simd {
-    use super::{scalar, Raw};
+    use super::{clamp_all, scalar, Raw};
     use safe_arch::{
-        add_i32_m128i, load_unaligned_m128i, m128i, mul_i16_horizontal_add_m128i,
+        add_i32_m128i, load_unaligned_m128i, m128i, max_i16_m128i, min_i16_m128i,
+        mul_i16_horizontal_add_m128i, pack_i32_to_i16_m128i, set_splat_i16_m128i,
         set_splat_i32_m128i, shr_imm_i32_m128i, unpack_high_i16_m128i, unpack_low_i16_m128i,
         zeroed_m128i,
     };
@@ -336,18 +363,34 @@ mod simd {
         acc
     }
 
-    /// Mean (`16·M` bytes from `mean`) plus the shifted sums, into `out`
-    /// (at most `8·M` values; a shorter `out` takes the first ones).
+    /// Mean (`16·M` bytes from `mean`) plus the shifted sums, clamped to
+    /// `clamp` when given, into `out` (at most `8·M` values; a shorter `out`
+    /// takes the first ones). The clamp saturates to `i16` (`packssdw`),
+    /// then applies `lo`/`hi` (`pmaxsw`/`pminsw`) and widens back: the same
+    /// as clamping the `i32` because `lo..=hi` lies inside `i16`.
     #[inline(always)]
-    fn finish<const M: usize>(acc: [[m128i; 2]; M], mean: &[u8], out: &mut [i32]) {
+    fn finish<const M: usize>(
+        acc: [[m128i; 2]; M],
+        mean: &[u8],
+        out: &mut [i32],
+        clamp: Option<(i16, i16)>,
+    ) {
         let mut all = [0i32; 64];
         for (m, a) in acc.iter().enumerate() {
             let mv = reg(mean, 16 * m);
             // Sign-extend the mean's i16 lanes to i32: (m << 16) >> 16.
             let mlo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(mv, mv));
             let mhi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(mv, mv));
-            let lo: [i32; 4] = add_i32_m128i(mlo, shr_imm_i32_m128i::<15>(a[0])).into();
-            let hi: [i32; 4] = add_i32_m128i(mhi, shr_imm_i32_m128i::<15>(a[1])).into();
+            let mut lo = add_i32_m128i(mlo, shr_imm_i32_m128i::<15>(a[0]));
+            let mut hi = add_i32_m128i(mhi, shr_imm_i32_m128i::<15>(a[1]));
+            if let Some((cl, ch)) = clamp {
+                let p = pack_i32_to_i16_m128i(lo, hi);
+                let p = min_i16_m128i(max_i16_m128i(p, set_splat_i16_m128i(cl)), set_splat_i16_m128i(ch));
+                lo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(p, p));
+                hi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(p, p));
+            }
+            let lo: [i32; 4] = lo.into();
+            let hi: [i32; 4] = hi.into();
             all[8 * m..8 * m + 4].copy_from_slice(&lo);
             all[8 * m + 4..8 * m + 8].copy_from_slice(&hi);
         }
@@ -360,7 +403,13 @@ mod simd {
     /// when its elements exist (an element's value does not depend on its
     /// neighbours), else by the scalar path. Wrapping `i32` sums, as the
     /// scalar path.
-    pub(super) fn reconstruct_i16(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
+    pub(super) fn reconstruct_i16(
+        raw: &Raw<'_>,
+        start: usize,
+        ws: &[i16],
+        out: &mut [i32],
+        clamp: Option<(i16, i16)>,
+    ) {
         let n = out.len();
         let k = ws.len().min(64);
         let v = raw.elements;
@@ -383,17 +432,18 @@ mod simd {
         while i + 4 * BLOCK <= len {
             let e = start + i;
             let acc = tile::<4, 64>(basis, 2 * v, 2 * e, pairs, k);
-            finish::<4>(acc, &mean[2 * e..2 * e + 64], &mut out[i..]);
+            finish::<4>(acc, &mean[2 * e..2 * e + 64], &mut out[i..], clamp);
             i += 4 * BLOCK;
         }
         while i < len {
             let e = start + i;
             let acc = tile::<1, 16>(basis, 2 * v, 2 * e, pairs, k);
-            finish::<1>(acc, &mean[2 * e..2 * e + 16], &mut out[i..]);
+            finish::<1>(acc, &mean[2 * e..2 * e + 16], &mut out[i..], clamp);
             i += BLOCK;
         }
         if len < n {
             scalar(raw, start + len, ws, &mut out[len..]);
+            clamp_all(&mut out[len..], clamp);
         }
     }
 }
@@ -492,13 +542,21 @@ mod tests {
                     let mut b = [0i32; V];
                     let mut c = [0i32; V];
                     scalar(&raw, start, ws, &mut a[..len]);
-                    dispatch(&raw, start, ws, &mut b[..len]);
-                    dispatch(&wide_raw, start, ws, &mut c[..len]);
+                    dispatch(&raw, start, ws, &mut b[..len], None);
+                    dispatch(&wide_raw, start, ws, &mut c[..len], None);
                     assert_eq!(
                         a[..len],
                         b[..len],
                         "K {k} i8 {i8_basis} start {start} len {len}"
                     );
+                    // Clamped in registers = reconstructed, then clamped.
+                    for (lo, hi) in [(0, 32640), (0, i16::MAX), (-5, 7), (i16::MIN, i16::MAX)] {
+                        let mut d = [0i32; V];
+                        dispatch(&raw, start, ws, &mut d[..len], Some((lo, hi)));
+                        for (i, (&d, &a)) in d[..len].iter().zip(&a[..len]).enumerate() {
+                            assert_eq!(d, a.clamp(lo as i32, hi as i32), "clamped, {i}");
+                        }
+                    }
                     // Within the bound the scalar path is the exact formula.
                     for (i, &got) in a[..len].iter().enumerate() {
                         let e = start + i;

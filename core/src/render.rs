@@ -16,6 +16,7 @@
 //! renders a frame in several bands, or also labels it, plans it once with
 //! [`FramePlan`] and calls [`render_plan`] per band.
 
+mod bilinear;
 mod occlusion;
 mod plane;
 

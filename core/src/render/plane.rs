@@ -20,7 +20,7 @@
 //!   pixel, whole rows reconstructed ([`RowCache`]).
 
 use super::occlusion::mark_static;
-use crate::appearance::{reconstruct, reconstruct_row, Weights};
+use crate::appearance::{reconstruct_clamped, reconstruct_row, Weights};
 use crate::composite::{composite_row, SHADOW_MAX};
 use crate::fixed::{ALPHA_ONE, SAMPLE_MAX, UNIT};
 use crate::pack::{Part, ScenePack, VehicleView};
@@ -35,7 +35,8 @@ pub(crate) const CACHE_ROWS: usize = 4;
 const MAX_TAPS: usize = 4;
 
 /// Words per output column in the precomputed column taps: the first source
-/// column and up to [`MAX_TAPS`] folded Q0.12 weights.
+/// column and up to [`MAX_TAPS`] folded Q0.12 weights (with two taps, the
+/// next word holds both weights as one `i16` pair).
 pub(crate) const COL_STRIDE: usize = 1 + MAX_TAPS;
 
 /// Columns between a cached row's valid interval and a new one that are
@@ -274,6 +275,10 @@ impl<'c, const N: usize> Folded<'c, N> {
             let (fe, w) = resample.taps(sx0 + i as i64 * sx_step).folded::<N>(width);
             col[0] = fe as i32;
             col[1..1 + N].copy_from_slice(&w);
+            if N == 2 {
+                // The bilinear weights as one pmaddwd pair (super::bilinear).
+                col[3] = w[0] | (w.get(1).copied().unwrap_or(0) << 16);
+            }
         }
         Folded {
             resample,
@@ -482,27 +487,91 @@ fn row_samples<const N: usize>(
     let (lo, hi) = part(sspan);
     rs[..lo].fill(0);
     rs[hi..].fill(0);
-    for (i, (o, &a)) in rs[lo..hi].iter_mut().zip(&alpha[lo..hi]).enumerate() {
-        let col = &cols[(i0 + lo + i) * COL_STRIDE..];
-        let v = sample::<N>(rows, col, wy).clamp(0, SAMPLE_MAX);
-        *o = if a > 0 { v as i16 } else { 0 };
-    }
+    let at = |lo: usize| &cols[(i0 + lo) * COL_STRIDE..];
+    part_values::<N>(rows, at(lo), wy, &alpha[lo..hi], &mut rs[lo..hi], Keep::Sprite);
     match shadow {
         Some((rows, hspan)) => {
             let (lo, hi) = part(hspan);
             rsh[..lo].fill(UNIT as i16);
             rsh[hi..].fill(UNIT as i16);
-            for (i, (o, &a)) in rsh[lo..hi].iter_mut().zip(&alpha[lo..hi]).enumerate() {
-                let col = &cols[(i0 + lo + i) * COL_STRIDE..];
-                let v = sample::<N>(rows, col, wy).clamp(0, SHADOW_MAX);
-                *o = if (0..ALPHA_ONE as i32).contains(&a) {
-                    v as i16
-                } else {
-                    UNIT as i16
-                };
-            }
+            part_values::<N>(rows, at(lo), wy, &alpha[lo..hi], &mut rsh[lo..hi], Keep::Shadow);
         }
         None => rsh.fill(UNIT as i16),
+    }
+}
+
+/// Which part a span's values are for: what a pixel keeps and the clamp.
+#[derive(Clone, Copy)]
+pub(crate) enum Keep {
+    /// The sprite (clamped to `0..=SAMPLE_MAX`) where alpha > 0, else 0.
+    Sprite,
+    /// The shadow (clamped to `0..=SHADOW_MAX`) where 0 ≤ alpha < 256,
+    /// else `UNIT`.
+    Shadow,
+}
+
+impl Keep {
+    /// The composite-ready value of a pixel of alpha `a` sampled `v`.
+    #[inline(always)]
+    pub(crate) fn select(self, a: i32, v: i32) -> i16 {
+        match self {
+            Keep::Sprite => {
+                if a > 0 {
+                    v.clamp(0, SAMPLE_MAX) as i16
+                } else {
+                    0
+                }
+            }
+            Keep::Shadow => {
+                if (0..ALPHA_ONE as i32).contains(&a) {
+                    v.clamp(0, SHADOW_MAX) as i16
+                } else {
+                    UNIT as i16
+                }
+            }
+        }
+    }
+}
+
+/// One part's values of the pixels `alpha` (column taps from `cols`, a
+/// pixel every [`COL_STRIDE`] words) into `out`: sampled at every pixel and
+/// kept by [`Keep::select`]. Bilinear on x86 with SSE2 runs four pixels at
+/// a time ([`super::bilinear`]), the same integers as
+/// [`part_values_scalar`].
+#[inline(always)]
+fn part_values<const N: usize>(
+    rows: &[&[i32]; N],
+    cols: &[i32],
+    wy: &[i32; N],
+    alpha: &[i32],
+    out: &mut [i16],
+    keep: Keep,
+) {
+    #[cfg(all(
+        any(target_arch = "x86", target_arch = "x86_64"),
+        target_feature = "sse2"
+    ))]
+    if N == 2 {
+        let rows2 = [rows[0], rows[1]];
+        let wy2 = [wy[0], wy[1]];
+        super::bilinear::part_values(&rows2, cols, &wy2, alpha, out, keep);
+        return;
+    }
+    part_values_scalar::<N>(rows, cols, wy, alpha, out, keep);
+}
+
+/// The portable [`part_values`]: pixel by pixel.
+#[inline(always)]
+pub(crate) fn part_values_scalar<const N: usize>(
+    rows: &[&[i32]; N],
+    cols: &[i32],
+    wy: &[i32; N],
+    alpha: &[i32],
+    out: &mut [i16],
+    keep: Keep,
+) {
+    for ((o, &a), col) in out.iter_mut().zip(alpha).zip(cols.chunks_exact(COL_STRIDE)) {
+        *o = keep.select(a, sample::<N>(rows, col, wy));
     }
 }
 
@@ -629,10 +698,9 @@ impl<'s> SpanCache<'s> {
         let width = self.part.width;
         let slot = (r % CACHE_ROWS) * width;
         let buf = &mut self.rows[slot + c0..slot + c1];
-        reconstruct(model, self.part.start + r * width + c0, w, buf);
-        for v in buf.iter_mut() {
-            *v = (*v).clamp(self.lo, self.hi);
-        }
+        // lo, hi ∈ 0..=i16::MAX (SAMPLE_MAX, SHADOW_MAX).
+        let range = (self.lo as i16, self.hi as i16);
+        reconstruct_clamped(model, self.part.start + r * width + c0, w, range, buf);
     }
 
     fn row(&self, r: usize) -> &[i32] {

@@ -1,0 +1,181 @@
+//! Bilinear sampling of a span, four pixels at a time (SSE2 through
+//! `safe_arch`, no `unsafe`): the same integers as
+//! [`super::plane::part_values_scalar`] with two taps.
+//!
+//! Per pixel the two source values of each of the two rows (`i32` in
+//! `0..=i16::MAX`, as the caches clamp them) are packed into one word, so
+//! one `pmaddwd` against the pixel's packed column weights (Q0.12 in
+//! `0..=4096`, bilinear weights are not negative) gives the horizontal sum
+//! of four pixels. The rounded horizontal values lie in `0..=i16::MAX`
+//! again (a convex combination), so the two rows' values pack into one word
+//! and a second `pmaddwd` against the row weights gives the vertical sum.
+//! Every sum is exact in `i32` (`2 · 32767 · 4096 < 2^28`) and rounded as
+//! the scalar path rounds; the clamp saturates to `i16` first, exact
+//! because the clamp ranges lie inside `i16`.
+
+#![cfg(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2"
+))]
+
+use super::plane::{part_values_scalar, Keep, COL_STRIDE};
+use crate::composite::SHADOW_MAX;
+use crate::fixed::{ALPHA_ONE, SAMPLE_MAX, UNIT};
+use crate::resample::WEIGHT_BITS;
+use safe_arch::{
+    add_i32_m128i, bitand_m128i, bitandnot_m128i, bitor_m128i, cmp_gt_mask_i32_m128i,
+    cmp_lt_mask_i32_m128i, m128i, max_i16_m128i, min_i16_m128i, mul_i16_horizontal_add_m128i,
+    pack_i32_to_i16_m128i, set_splat_i16_m128i, set_splat_i32_m128i, shl_imm_u32_m128i,
+    shr_imm_i32_m128i, zeroed_m128i,
+};
+
+/// Two values in `0..=i16::MAX` (or two Q0.12 weights in `0..=4096`) as
+/// the `i16` pair `pmaddwd` reads: `a` low, `b` high (no mask needed: both
+/// are non-negative and below `2^15`).
+#[inline(always)]
+pub(crate) fn pair(a: i32, b: i32) -> i32 {
+    a | (b << 16)
+}
+
+/// [`super::plane::part_values`] for two taps: `rows` the two cached
+/// source rows, `cols` the pixels' column taps (first column, two
+/// weights, the two weights as one [`pair`]), `wy` the row weights; four
+/// pixels at a time, the rest scalar.
+#[inline(always)]
+pub(super) fn part_values(
+    rows: &[&[i32]; 2],
+    cols: &[i32],
+    wy: &[i32; 2],
+    alpha: &[i32],
+    out: &mut [i16],
+    keep: Keep,
+) {
+    let m = out.len().min(alpha.len());
+    let half = set_splat_i32_m128i(1 << (WEIGHT_BITS - 1));
+    let wyv = set_splat_i32_m128i(pair(wy[0], wy[1]));
+    let (hi, other) = match keep {
+        Keep::Sprite => (SAMPLE_MAX, 0),
+        Keep::Shadow => (SHADOW_MAX, UNIT),
+    };
+    let (hiv, otherv) = (set_splat_i16_m128i(hi as i16), set_splat_i16_m128i(other as i16));
+    let zero = zeroed_m128i();
+    let (r0, r1) = (rows[0], rows[1]);
+    let mut i = 0;
+    for (q, (o, a)) in out[..m / 4 * 4]
+        .chunks_exact_mut(4)
+        .zip(alpha.chunks_exact(4))
+        .enumerate()
+    {
+        let c = &cols[4 * q * COL_STRIDE..];
+        let mut g0 = [0i32; 4];
+        let mut g1 = [0i32; 4];
+        let mut gw = [0i32; 4];
+        for (l, col) in c.chunks_exact(COL_STRIDE).take(4).enumerate() {
+            let fe = col[0] as usize;
+            let (s0, s1) = (&r0[fe..fe + 2], &r1[fe..fe + 2]);
+            g0[l] = pair(s0[0], s0[1]);
+            g1[l] = pair(s1[0], s1[1]);
+            gw[l] = col[3];
+        }
+        let wx = m128i::from(gw);
+        let round = |v: m128i| shr_imm_i32_m128i::<{ WEIGHT_BITS as i32 }>(add_i32_m128i(v, half));
+        let h0 = round(mul_i16_horizontal_add_m128i(m128i::from(g0), wx));
+        let h1 = round(mul_i16_horizontal_add_m128i(m128i::from(g1), wx));
+        let v = round(mul_i16_horizontal_add_m128i(
+            bitor_m128i(h0, shl_imm_u32_m128i::<16>(h1)),
+            wyv,
+        ));
+        let v = pack_i32_to_i16_m128i(v, v);
+        let v = min_i16_m128i(max_i16_m128i(v, zero), hiv);
+        let av = m128i::from([a[0], a[1], a[2], a[3]]);
+        let keep_mask = match keep {
+            Keep::Sprite => cmp_gt_mask_i32_m128i(av, zero),
+            Keep::Shadow => bitand_m128i(
+                cmp_gt_mask_i32_m128i(av, set_splat_i32_m128i(-1)),
+                cmp_lt_mask_i32_m128i(av, set_splat_i32_m128i(ALPHA_ONE as i32)),
+            ),
+        };
+        let k = pack_i32_to_i16_m128i(keep_mask, keep_mask);
+        let r: [i16; 8] = bitor_m128i(bitand_m128i(k, v), bitandnot_m128i(k, otherv)).into();
+        o.copy_from_slice(&r[..4]);
+        i += 4;
+    }
+    part_values_scalar::<2>(
+        rows,
+        &cols[i * COL_STRIDE..],
+        wy,
+        &alpha[i..m],
+        &mut out[i..m],
+        keep,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::resample::Resample;
+
+    /// A deterministic pseudo-random stream (64-bit LCG, high bits).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> u32 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 32) as u32
+        }
+    }
+
+    /// Four pixels at a time = pixel by pixel, for random cached rows (the
+    /// extremes included), random bilinear taps folded as the renderer
+    /// folds them, every alpha class and every span length.
+    #[test]
+    fn simd_and_scalar_agree_on_every_input() {
+        const W: usize = 40;
+        const P: usize = 23;
+        let mut rng = Lcg(0xb11);
+        for round in 0..400 {
+            let keep = if round % 2 == 0 { Keep::Sprite } else { Keep::Shadow };
+            let hi = if round % 2 == 0 { SAMPLE_MAX } else { SHADOW_MAX };
+            let mut r0 = [0i32; W];
+            let mut r1 = [0i32; W];
+            for v in r0.iter_mut().chain(r1.iter_mut()) {
+                *v = match rng.next() % 4 {
+                    0 => 0,
+                    1 => hi,
+                    _ => (rng.next() % (hi as u32 + 1)) as i32,
+                };
+            }
+            let mut cols = [0i32; P * COL_STRIDE];
+            let mut alpha = [0i32; P];
+            // Non-decreasing source positions, as a window maps them.
+            let mut s = (rng.next() % (8 << 16)) as i64 - (1 << 16);
+            let step = (rng.next() % (3 << 16)) as i64;
+            for (col, a) in cols.chunks_exact_mut(COL_STRIDE).zip(alpha.iter_mut()) {
+                let (fe, w) = Resample::Bilinear.taps(s).folded::<2>(W);
+                col[0] = fe as i32;
+                col[1..3].copy_from_slice(&w);
+                col[3] = pair(w[0], w[1]);
+                s += step;
+                *a = match rng.next() % 6 {
+                    0 => -1,
+                    1 => 0,
+                    2 => ALPHA_ONE as i32,
+                    _ => (rng.next() % 258) as i32 - 1,
+                };
+            }
+            let (_, wy) = Resample::Bilinear
+                .taps((rng.next() % (20 << 16)) as i64)
+                .folded::<2>(W);
+            let rows = [&r0[..], &r1[..]];
+            let n = round % (P + 1);
+            let mut a = [7i16; P];
+            let mut b = [7i16; P];
+            part_values_scalar::<2>(&rows, &cols, &wy, &alpha[..n], &mut a[..n], keep);
+            part_values(&rows, &cols, &wy, &alpha[..n], &mut b[..n], keep);
+            assert_eq!(a, b, "round {round}, {n} pixels");
+        }
+    }
+}
