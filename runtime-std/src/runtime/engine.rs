@@ -1,7 +1,9 @@
 //! The per-frame renderer of the std runtime: per thread one band buffer,
 //! one scratch slice and an optional still cache, and one output [`Frame`],
 //! reused for every frame, so nothing is allocated per frame once they have
-//! grown (on one thread; several threads are spawned per frame).
+//! grown. With several threads, the extra ones are spawned once, with the
+//! renderer, and fed a stripe of rows per frame through a mutex and two
+//! condition variables (no allocation either).
 
 use crate::io::Frame;
 use crate::runtime::RuntimeError;
@@ -13,18 +15,23 @@ use lanesprite_core::render::{
 };
 use lanesprite_core::scenario::Instance;
 use lanesprite_core::still::StillCache;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Arc, Condvar, Mutex, PoisonError, RwLock};
+use std::thread::JoinHandle;
 
 /// Default memory of the still cache, MiB.
 pub const DEFAULT_STILL_MIB: usize = 64;
 
-/// The reusable per-frame state: one [`Worker`] per thread, the output
-/// frame and the frame plan.
+/// The reusable per-frame state: the calling thread's [`Worker`], the
+/// other threads ([`Remote`]), the output frame and the frame plan.
 pub struct Renderer<'p> {
     pack: ScenePack<'p>,
     opts: RenderOptions,
     band_rows: usize,
-    /// One per thread; worker 0 runs on the calling thread.
-    workers: Vec<Worker>,
+    /// What the calling thread renders stripe 0 with.
+    worker: Worker,
+    /// Threads 1.., spawned once; each renders one stripe per frame.
+    remotes: Vec<Remote>,
     /// Per luma row, the estimated work of drawing it (for cutting the
     /// frame into stripes of equal work when there are several threads).
     row_cost: Vec<u64>,
@@ -33,6 +40,9 @@ pub struct Renderer<'p> {
     /// instance on screen, computed once and read by every band and by the
     /// labels.
     plan: Box<FramePlan>,
+    /// Where the threads read the plan: the renderer's plan is swapped in
+    /// for the frame and back out after it (no copy).
+    shared_plan: Arc<RwLock<Box<FramePlan>>>,
     /// Draw frame `f` at the pack's exposure of input frame `f` (a replay).
     source_exposure: bool,
 }
@@ -45,6 +55,40 @@ struct Worker {
     /// The still cache and its arena (zeroed lazily by the OS: only slots
     /// in use take memory).
     still: Option<(Box<StillCache>, Vec<i16>)>,
+}
+
+/// One of the renderer's other threads, as the renderer sees it.
+struct Remote {
+    shared: Arc<Shared>,
+    handle: Option<JoinHandle<()>>,
+}
+
+/// The job box between the renderer and one thread.
+struct Shared {
+    slot: Mutex<Slot>,
+    /// Renderer → thread: a job (or quit) was posted.
+    go: Condvar,
+    /// Thread → renderer: the job is done.
+    ready: Condvar,
+}
+
+/// One thread's job and what it renders into.
+struct Slot {
+    /// Jobs posted and jobs done: a job is pending while they differ.
+    posted: u64,
+    done: u64,
+    quit: bool,
+    /// Luma rows `[y0, y1)` to render, brought to exposure `gain`.
+    y0: usize,
+    y1: usize,
+    gain: Option<i32>,
+    /// The thread's own frame: the stripe's base rows copied in before the
+    /// job (when the background is not filled), its rows copied out after.
+    frame: Frame,
+    /// The last job's result; `failed` when the thread could not render
+    /// (it panicked).
+    result: Result<(), RuntimeError>,
+    failed: bool,
 }
 
 /// One thread's rows `[y0, y1)` of the output frame: each plane's rows of
@@ -74,21 +118,65 @@ impl<'p> Renderer<'p> {
             .map(|y0| band_bytes(l, w, h, y0, (y0 + band_rows).min(h)))
             .max()
             .unwrap_or(0);
-        let workers = (0..threads)
-            .map(|_| Worker {
-                band: vec![0; most],
-                scratch: vec![0; scratch_words(&pack)],
-                still: still_cache(&pack, still_bytes / threads),
+        let worker = |still_bytes| Worker {
+            band: vec![0; most],
+            scratch: vec![0; scratch_words(&pack)],
+            still: still_cache(&pack, still_bytes),
+        };
+        let shared_plan = Arc::new(RwLock::new(Box::<FramePlan>::default()));
+        // The threads outlive this borrow of the pack: they share one copy.
+        let bytes: Arc<[u8]> = if threads > 1 {
+            Arc::from(pack.bytes())
+        } else {
+            Arc::from(&[][..])
+        };
+        let remotes = (1..threads)
+            .map(|_| {
+                let shared = Arc::new(Shared {
+                    slot: Mutex::new(Slot {
+                        posted: 0,
+                        done: 0,
+                        quit: false,
+                        y0: 0,
+                        y1: 0,
+                        gain: None,
+                        frame: Frame::filled(l, w, h, [0; 3]),
+                        result: Ok(()),
+                        failed: false,
+                    }),
+                    go: Condvar::new(),
+                    ready: Condvar::new(),
+                });
+                let job = ThreadJob {
+                    bytes: Arc::clone(&bytes),
+                    plan: Arc::clone(&shared_plan),
+                    shared: Arc::clone(&shared),
+                    opts,
+                    band_rows,
+                    still_bytes: still_bytes / threads,
+                    most,
+                };
+                let handle = std::thread::Builder::new()
+                    .name("lanesprite-render".into())
+                    .spawn(move || job.run())
+                    .ok();
+                if handle.is_none() {
+                    // No thread: every job this remote gets fails.
+                    lock(&shared.slot).failed = true;
+                }
+                Remote { shared, handle }
             })
             .collect();
         Renderer {
             pack,
             opts,
             band_rows,
-            workers,
+            worker: worker(still_bytes / threads),
+            remotes,
             row_cost: vec![0; h + 1],
             frame: Frame::filled(l, w, h, [0; 3]),
             plan: Box::default(),
+            shared_plan,
             source_exposure: false,
         }
     }
@@ -120,49 +208,59 @@ impl<'p> Renderer<'p> {
             .exposure(f)
             .filter(|_| self.source_exposure)
             .map(i32::from);
-        let n = self.workers.len();
+        let n = 1 + self.remotes.len();
         let mut cuts = [h; MAX_THREADS + 1];
         cuts[0] = 0;
-        if n > 1 {
-            stripe_cuts(
-                &self.pack,
-                &self.plan,
-                self.opts.levels,
-                &mut self.row_cost,
-                &mut cuts[..=n],
-            );
-        }
-        let (pack, plan, opts, band_rows) = (&self.pack, &*self.plan, &self.opts, self.band_rows);
-        let mut stripes = split_frame(&mut self.frame, &cuts[..=n]);
         if n == 1 {
-            let stripe = stripes.next().expect("one stripe");
-            return render_stripe(
-                pack,
-                plan,
-                opts,
-                band_rows,
-                gain,
-                stripe,
-                &mut self.workers[0],
-            );
+            let (pack, plan, opts) = (&self.pack, &*self.plan, &self.opts);
+            let stripe = split_frame(&mut self.frame, &cuts[..=1])
+                .next()
+                .expect("one stripe");
+            return render_stripe(pack, plan, opts, self.band_rows, gain, stripe, &mut self.worker);
         }
-        std::thread::scope(|s| {
-            let mut work = stripes.zip(self.workers.iter_mut());
-            let (first, first_worker) = work.next().expect("one stripe");
-            let others: Vec<_> = work
-                .map(|(stripe, worker)| {
-                    s.spawn(move || {
-                        render_stripe(pack, plan, opts, band_rows, gain, stripe, worker)
-                    })
-                })
-                .collect();
-            let mut result = render_stripe(pack, plan, opts, band_rows, gain, first, first_worker);
-            for t in others {
-                let r = t.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
-                result = result.and(r);
+        stripe_cuts(
+            &self.pack,
+            &self.plan,
+            self.opts.levels,
+            &mut self.row_cost,
+            &mut cuts[..=n],
+        );
+        // The threads read this frame's plan while it is swapped in.
+        core::mem::swap(&mut self.plan, &mut *write(&self.shared_plan));
+        for (i, remote) in self.remotes.iter().enumerate() {
+            let (y0, y1) = (cuts[i + 1], cuts[i + 2]);
+            let mut slot = lock(&remote.shared.slot);
+            if !self.opts.fill_background {
+                copy_stripe(&self.frame, &mut slot.frame, y0, y1);
             }
-            result
-        })
+            (slot.y0, slot.y1, slot.gain) = (y0, y1, gain);
+            slot.posted += 1;
+            drop(slot);
+            remote.shared.go.notify_one();
+        }
+        let mut result = {
+            let plan = read(&self.shared_plan);
+            let stripe = split_frame(&mut self.frame, &cuts[..=n])
+                .next()
+                .expect("one stripe");
+            let (pack, opts) = (&self.pack, &self.opts);
+            render_stripe(pack, &plan, opts, self.band_rows, gain, stripe, &mut self.worker)
+        };
+        let mut failed = false;
+        for remote in &self.remotes {
+            let shared = &remote.shared;
+            let mut slot = lock(&shared.slot);
+            while slot.done != slot.posted && !slot.failed {
+                slot = shared.ready.wait(slot).unwrap_or_else(PoisonError::into_inner);
+            }
+            failed |= slot.failed;
+            let r = core::mem::replace(&mut slot.result, Ok(()));
+            result = result.and(r);
+            copy_stripe(&slot.frame, &mut self.frame, slot.y0, slot.y1);
+        }
+        core::mem::swap(&mut self.plan, &mut *write(&self.shared_plan));
+        assert!(!failed, "a render thread failed");
+        result
     }
 
     /// The last rendered frame.
@@ -173,6 +271,103 @@ impl<'p> Renderer<'p> {
     /// The last rendered frame's plan (what the labels describe).
     pub fn plan(&self) -> &FramePlan {
         &self.plan
+    }
+}
+
+impl Drop for Renderer<'_> {
+    /// Tells every thread to stop and waits for it.
+    fn drop(&mut self) {
+        for remote in &mut self.remotes {
+            lock(&remote.shared.slot).quit = true;
+            remote.shared.go.notify_one();
+            if let Some(h) = remote.handle.take() {
+                let _ = h.join();
+            }
+        }
+    }
+}
+
+/// What one of the renderer's threads owns: the pack's bytes (parsed again
+/// on the thread, the same pack), the shared plan and its job box.
+struct ThreadJob {
+    bytes: Arc<[u8]>,
+    plan: Arc<RwLock<Box<FramePlan>>>,
+    shared: Arc<Shared>,
+    opts: RenderOptions,
+    band_rows: usize,
+    still_bytes: usize,
+    most: usize,
+}
+
+impl ThreadJob {
+    /// The thread's loop: wait for a job, render its stripe into the
+    /// slot's frame, report, until told to quit. Its buffers are made once.
+    fn run(self) {
+        let pack = ScenePack::parse(&self.bytes).ok();
+        let mut worker = pack.as_ref().map(|pack| Worker {
+            band: vec![0; self.most],
+            scratch: vec![0; scratch_words(pack)],
+            still: still_cache(pack, self.still_bytes),
+        });
+        let shared = &*self.shared;
+        let mut slot = lock(&shared.slot);
+        loop {
+            while slot.done == slot.posted && !slot.quit {
+                slot = shared.go.wait(slot).unwrap_or_else(PoisonError::into_inner);
+            }
+            if slot.quit {
+                return;
+            }
+            let (y0, y1, gain) = (slot.y0, slot.y1, slot.gain);
+            let h = slot.frame.height;
+            let done = match (&pack, &mut worker) {
+                (Some(pack), Some(worker)) => {
+                    let plan = read(&self.plan);
+                    let frame = &mut slot.frame;
+                    catch_unwind(AssertUnwindSafe(|| {
+                        let stripe = split_frame(frame, &[0, y0, y1, h])
+                            .nth(1)
+                            .expect("the middle stripe");
+                        render_stripe(pack, &plan, &self.opts, self.band_rows, gain, stripe, worker)
+                    }))
+                    .ok()
+                }
+                _ => None,
+            };
+            match done {
+                Some(r) => slot.result = r,
+                None => slot.failed = true,
+            }
+            slot.done = slot.posted;
+            shared.ready.notify_one();
+        }
+    }
+}
+
+/// The lock, also when a thread panicked holding it (the slot's data is
+/// plain and every job overwrites it).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// The plan, read.
+fn read<T>(m: &RwLock<T>) -> std::sync::RwLockReadGuard<'_, T> {
+    m.read().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// The plan, written.
+fn write<T>(m: &RwLock<T>) -> std::sync::RwLockWriteGuard<'_, T> {
+    m.write().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Copies luma rows `[y0, y1)` of every plane from `from` to `to` (frames
+/// of the same layout and size).
+fn copy_stripe(from: &Frame, to: &mut Frame, y0: usize, y1: usize) {
+    let (layout, width, height) = (from.layout, from.width, from.height);
+    for (p, (src, dst)) in from.planes.iter().zip(to.planes.iter_mut()).enumerate() {
+        let (r0, r1) = plane_rows(layout, p, height, y0, y1);
+        let pw = layout.plane_size(p, width, height).0;
+        dst[r0 * pw..r1 * pw].copy_from_slice(&src[r0 * pw..r1 * pw]);
     }
 }
 
