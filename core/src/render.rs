@@ -382,10 +382,7 @@ fn draw_instance(
     still: Option<(&mut StillCache, &mut [i16])>,
 ) {
     let layout = pack.layout();
-    let levels = match opts.lod {
-        Some(lod) => lod.levels(model, &ip.window(), opts.levels),
-        None => opts.levels.min(model.components()),
-    };
+    let levels = crate::lod::drawn_levels(opts.lod, model, &ip.window(), opts.levels);
     let mut clips = [PlaneClip::default(); 3];
     for (p, c) in clips.iter_mut().enumerate() {
         *c = ip.clip(p);

@@ -121,7 +121,7 @@ pub fn run_job(
         .at_source_exposure(sc.source_exposure && job.base.is_none());
     let mut labeller = labels
         .as_ref()
-        .map(|_| Labeller::new(pack, job.opts.levels));
+        .map(|_| Labeller::new(pack, job.opts.levels).with_lod(job.opts.lod));
     let mut rows: Vec<Label> = Vec::new();
     // Engine traffic: stepped once per output frame, placed with the
     // scenario's own instances in front of the list.

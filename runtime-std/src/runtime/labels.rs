@@ -27,6 +27,7 @@
 use crate::fixed::Q16;
 use crate::io::{TempFile, VideoError};
 use lanesprite_core::fixed::ALPHA_ONE;
+use lanesprite_core::lod::{drawn_levels, Lod};
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
 use lanesprite_core::raster::coverage_row;
@@ -237,6 +238,9 @@ pub struct Described<'a> {
 /// Computes labels frame by frame, reusing its buffers.
 pub struct Labeller {
     levels: usize,
+    /// The render's level of detail: each polygon is measured with the
+    /// levels it was drawn with.
+    lod: Option<Lod>,
     /// Coverage (0..=1) of nearer instances per frame pixel.
     nearer: Vec<f32>,
     row: Vec<i32>,
@@ -248,6 +252,7 @@ impl Labeller {
     pub fn new(pack: &ScenePack<'_>, levels: usize) -> Labeller {
         Labeller {
             levels,
+            lod: None,
             nearer: vec![0.0; pack.width() * pack.height()],
             row: Vec::new(),
             names: (0..pack.vehicle_count())
@@ -257,6 +262,13 @@ impl Labeller {
                 })
                 .collect(),
         }
+    }
+
+    /// Measures each polygon with the levels the render's level of detail
+    /// `lod` draws it with (`None`: `levels` for every instance).
+    pub fn with_lod(mut self, lod: Option<Lod>) -> Labeller {
+        self.lod = lod;
+        self
     }
 
     /// Appends the labels of the frame `plan` was made for (written 1-based
@@ -296,7 +308,10 @@ impl Labeller {
             }
             let mut total = 0f64;
             let mut visible = 0f64;
-            if let Some(poly) = ip.polygon(pack, self.levels) {
+            let levels = pack.vehicle(ip.model() as usize).map_or(self.levels, |m| {
+                drawn_levels(self.lod, &m, &win, self.levels)
+            });
+            if let Some(poly) = ip.polygon(pack, levels) {
                 let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
                 for &(x, y) in poly.iter() {
                     bx0 = bx0.min(x >> 16);
