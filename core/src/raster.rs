@@ -51,21 +51,28 @@ pub fn coverage_row(poly: &[(i32, i32)], y: i64, x0: i64, out: &mut [i32]) {
     if edges.len() < 2 {
         return;
     }
+    if edges.len() == 2 {
+        // The common case (a convex outline away from its top and bottom
+        // vertices): two edges. A closed outline crosses every line an even
+        // number of times, so on each sub-scanline both cross or neither;
+        // the pair is the span. The same crossings, sorted, as below.
+        let (e0, e1) = (edges[0], edges[1]);
+        for s in 0..SUBROWS {
+            let ys = (y << 16) + ((2 * s + 1) << 16) / (2 * SUBROWS);
+            if let (Some(a), Some(b)) = (crossing(e0, ys), crossing(e1, ys)) {
+                let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                add_span(a, b, x0, x_end, out);
+            }
+        }
+        prefix_alpha(out);
+        return;
+    }
     for s in 0..SUBROWS {
         // Sub-scanline position, Q16: y + (s + 1/2) / 16.
         let ys = (y << 16) + ((2 * s + 1) << 16) / (2 * SUBROWS);
         let mut xs: Vec<i64, MAX_VERTICES> = Vec::new();
-        for &(ax, ay, bx, by) in edges.iter() {
-            let (ax, ay, bx, by) = (ax as i64, ay as i64, bx as i64, by as i64);
-            if (ay <= ys) != (by <= ys) {
-                let (dx, dy, t) = (bx - ax, by - ay, ys - ay);
-                // Truncating division either way; i64 when |dx·t| < 2^62,
-                // else |dx·t| < 2^33 · 2^33 in i128.
-                let x = if dx.unsigned_abs() < 1 << 31 && t.unsigned_abs() < 1 << 31 {
-                    ax + dx * t / dy
-                } else {
-                    ax + (dx as i128 * t as i128 / dy as i128) as i64
-                };
+        for &e in edges.iter() {
+            if let Some(x) = crossing(e, ys) {
                 // At most one crossing per edge, n ≤ MAX_VERTICES: never full.
                 let _ = xs.push(x);
             }
@@ -82,7 +89,31 @@ pub fn coverage_row(poly: &[(i32, i32)], y: i64, x0: i64, out: &mut [i32]) {
             add_span(pair[0], pair[1], x0, x_end, out);
         }
     }
-    // Prefix sum of the difference array: the covered length per pixel.
+    prefix_alpha(out);
+}
+
+/// Where edge `(ax, ay, bx, by)` (Q15.16) crosses the sub-scanline at `ys`
+/// (Q16), if it does: `(ay ≤ ys) ≠ (by ≤ ys)`.
+#[inline(always)]
+fn crossing((ax, ay, bx, by): (i32, i32, i32, i32), ys: i64) -> Option<i64> {
+    let (ax, ay, bx, by) = (ax as i64, ay as i64, bx as i64, by as i64);
+    if (ay <= ys) == (by <= ys) {
+        return None;
+    }
+    let (dx, dy, t) = (bx - ax, by - ay, ys - ay);
+    // Truncating division either way; i64 when |dx·t| < 2^62,
+    // else |dx·t| < 2^33 · 2^33 in i128.
+    Some(if dx.unsigned_abs() < 1 << 31 && t.unsigned_abs() < 1 << 31 {
+        ax + dx * t / dy
+    } else {
+        ax + (dx as i128 * t as i128 / dy as i128) as i64
+    })
+}
+
+/// Prefix sum of the difference array: the covered length per pixel, as
+/// alpha.
+#[inline(always)]
+fn prefix_alpha(out: &mut [i32]) {
     let mut run = 0i32;
     for o in out.iter_mut() {
         run += *o;

@@ -22,7 +22,9 @@
 //! `--pack FILE` caches the benchmark pack, `--scenario FILE` writes the same
 //! instances as a scenario file, `--windows FILE` writes the windows drawn at
 //! output frame 0 as `x y w h` lines of luma pixels (used by
-//! `scripts/peer-ffmpeg.sh` to size and place its sprites).
+//! `scripts/peer-ffmpeg.sh` to size and place its sprites), `--motion FILE`
+//! each such window at frames 0 and `BENCH_RUN − 1` (`x y w h x y w h`,
+//! unclipped: the moving peer's sprites follow them).
 #![allow(clippy::needless_range_loop)]
 
 use lanesprite::fixed::{SourceTime, Q16};
@@ -53,6 +55,7 @@ struct Args {
     dump: Option<String>,
     scenario: Option<String>,
     windows: Option<String>,
+    motion: Option<String>,
     lod: Option<Lod>,
 }
 
@@ -71,6 +74,7 @@ fn parse() -> Result<Args, String> {
         dump: None,
         scenario: None,
         windows: None,
+        motion: None,
         lod: None,
     };
     let mut it = std::env::args().skip(1);
@@ -78,7 +82,7 @@ fn parse() -> Result<Args, String> {
         let v = it.next().ok_or(format!("{k} needs a value"))?;
         let num = |v: &str| v.parse::<usize>().map_err(|e| format!("{k} {v}: {e}"));
         match k.as_str() {
-            "--scene" => a.scene = BenchSize::parse(&v).ok_or("--scene pal|qvga")?,
+            "--scene" => a.scene = BenchSize::parse(&v).ok_or("--scene pal|qvga|1080p")?,
             "--vehicles" => a.vehicles = num(&v)?,
             "--levels" => a.levels = num(&v)?,
             "--lod" => {
@@ -108,6 +112,7 @@ fn parse() -> Result<Args, String> {
             "--dump" => a.dump = Some(v),
             "--scenario" => a.scenario = Some(v),
             "--windows" => a.windows = Some(v),
+            "--motion" => a.motion = Some(v),
             _ => return Err(format!("unknown option {k}")),
         }
     }
@@ -323,6 +328,25 @@ fn main() {
             }
         }
         std::fs::write(path, out).expect("write windows");
+    }
+    if let Some(path) = &a.motion {
+        // For the moving peer: per instance drawn at output frame 0, its
+        // window at frame 0 and at frame BENCH_RUN − 1, `x y w h` each in
+        // luma pixels (left/top rounded down, sizes to nearest), unclipped.
+        let last = BENCH_RUN as u64 - 1;
+        let px = |w: &lanesprite_core::trajectory::Window| {
+            let (x0, y0) = ((w.x0 as i64) >> 16, (w.y0 as i64) >> 16);
+            let (ww, wh) = ((w.width() as i64 + 0x8000) >> 16, (w.height() as i64 + 0x8000) >> 16);
+            format!("{x0} {y0} {} {}", ww.max(1), wh.max(1))
+        };
+        let mut out = String::new();
+        for i in &inst {
+            let (Some(p0), Some(p1)) = (place(&pack, i, 0), place(&pack, i, last)) else {
+                continue;
+            };
+            out.push_str(&format!("{} {}\n", px(&p0.window), px(&p1.window)));
+        }
+        std::fs::write(path, out).expect("write motion");
     }
     let opts = RenderOptions {
         levels: a.levels,

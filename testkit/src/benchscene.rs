@@ -9,6 +9,9 @@
 //!   sizes from 96×64 up to 192×128.
 //! - [`BenchSize::Qvga`]: 320×240 Y only (the small-device target), the same
 //!   eight models at half the common size (48×32 … 96×64).
+//! - [`BenchSize::Hd1080`]: 1920×1080 YUV 4:2:0, the same eight models at
+//!   5/2 of the PAL common size (240×160 … 480×320), about the PAL scene's
+//!   vehicle-to-frame proportion.
 //!
 //! Every model stores [`BENCH_LEVELS`] = 20 random-but-deterministic PCA
 //! components (unit-norm noise over the sprite, small on polygon and shadow
@@ -49,6 +52,8 @@ pub enum BenchSize {
     Pal,
     /// 320×240 Y only, common sizes up to 96×64.
     Qvga,
+    /// 1920×1080 YUV 4:2:0, common sizes up to 480×320.
+    Hd1080,
 }
 
 impl BenchSize {
@@ -57,20 +62,23 @@ impl BenchSize {
         match self {
             BenchSize::Pal => (Layout::Yuv420, 720, 576),
             BenchSize::Qvga => (Layout::Mono, 320, 240),
+            BenchSize::Hd1080 => (Layout::Yuv420, 1920, 1080),
         }
     }
 
-    /// Parse `pal` or `qvga`.
+    /// Parse `pal`, `qvga` or `1080p`.
     pub fn parse(s: &str) -> Option<BenchSize> {
         match s {
             "pal" => Some(BenchSize::Pal),
             "qvga" => Some(BenchSize::Qvga),
+            "1080p" => Some(BenchSize::Hd1080),
             _ => None,
         }
     }
 }
 
-/// Common sizes of the eight models in the PAL scene (halved for QVGA).
+/// Common sizes of the eight models in the PAL scene (halved for QVGA,
+/// × 5/2 for 1080p).
 const COMMON: [(usize, usize); BENCH_MODELS] = [
     (192, 128),
     (160, 96),
@@ -88,7 +96,12 @@ const DEPTH: f64 = 10.0;
 /// The benchmark scene model of `size`, `BENCH_LEVELS` components per model.
 pub fn bench_model(size: BenchSize) -> SceneModel {
     let (layout, width, height) = size.geometry();
-    let div = if size == BenchSize::Qvga { 2 } else { 1 };
+    // Common sizes × num / den of the PAL ones.
+    let (num, den) = match size {
+        BenchSize::Pal => (1, 1),
+        BenchSize::Qvga => (1, 2),
+        BenchSize::Hd1080 => (5, 2),
+    };
     let mut rng = Lcg(0x6c616e65_73707274);
     let (wf, hf) = (width as f64, height as f64);
 
@@ -126,7 +139,7 @@ pub fn bench_model(size: BenchSize) -> SceneModel {
     let lanes = [0.21, 0.40, 0.60, 0.79];
     let vehicles = (0..BENCH_MODELS)
         .map(|m| {
-            let (cw, ch) = (COMMON[m].0 / div, COMMON[m].1 / div);
+            let (cw, ch) = (COMMON[m].0 * num / den, COMMON[m].1 * num / den);
             let vertices = 8;
             let has_shadow = m % 4 != 3;
             let mut v = VehicleModel {
