@@ -60,6 +60,7 @@ fn levels(c: &Clip) {
         .map(|&k| Setting {
             levels: k,
             resample: Resample::Bicubic,
+            lod: None,
         })
         .collect();
     let e = evaluate(&bytes, &c.video, c.fps, &frames, &settings).unwrap();
@@ -104,6 +105,7 @@ fn extrapolation(c: &Clip) {
         let full = Setting {
             levels: usize::MAX,
             resample: Resample::Bicubic,
+            lod: None,
         };
         pooled(
             &evaluate(&bytes, &c.video, c.fps, &held, &[full])

@@ -4,6 +4,8 @@
 //! per frame (callgrind, optional), pack and scratch bytes, PSNR/SSIM in the
 //! vehicle windows against the real frames, PSNR against the f64 reference
 //! renderer — and an SVG plot of PSNR against frames/s with the Pareto front.
+//! `--lod T,…` adds rows at the largest K with level of detail on, so the
+//! table shows what each threshold saves and costs.
 
 use super::analyze::parse_fps;
 use super::progress::Bars;
@@ -13,6 +15,7 @@ use crate::io::atomic_write;
 use crate::measure::eval::{evaluate, Score, Setting};
 use crate::scene::writer::{pack_bytes, Precision};
 use clap::Args;
+use lanesprite_core::lod::Lod;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::{render_frame, scratch_words, RenderOptions};
 use lanesprite_core::resample::Resample;
@@ -47,12 +50,40 @@ pub struct BenchArgs {
     /// SVG plot to write.
     #[arg(long)]
     pub svg: Option<PathBuf>,
+    /// Level-of-detail thresholds (comma-separated, the pack's eigenvalue
+    /// unit): extra rows at K = 20 with `--lod T` on.
+    #[arg(long, value_delimiter = ',')]
+    pub lod: Vec<f32>,
+    /// Resamplers to run (comma-separated; default all three).
+    #[arg(long, value_delimiter = ',', value_parser = parse_kernel)]
+    pub kernels: Vec<Resample>,
+    /// Basis precisions to run (comma-separated `i16`, `i8`; default both).
+    #[arg(long, value_delimiter = ',', value_parser = parse_precision)]
+    pub precisions: Vec<Precision>,
+}
+
+fn parse_kernel(s: &str) -> Result<Resample, String> {
+    match s {
+        "nearest" => Ok(Resample::Nearest),
+        "bilinear" => Ok(Resample::Bilinear),
+        "bicubic" => Ok(Resample::Bicubic),
+        _ => Err(format!("{s}: expected nearest, bilinear or bicubic")),
+    }
+}
+
+fn parse_precision(s: &str) -> Result<Precision, String> {
+    match s {
+        "i16" => Ok(Precision::I16),
+        "i8" => Ok(Precision::I8),
+        _ => Err(format!("{s}: expected i16 or i8")),
+    }
 }
 
 struct Row {
     precision: Precision,
     levels: usize,
     resample: Resample,
+    lod: Option<Lod>,
     fps: f64,
     instructions: Option<f64>,
     pack_bytes: usize,
@@ -74,11 +105,15 @@ fn kernel_name(r: Resample) -> &'static str {
 /// callgrind: the whole command, so the caller subtracts a 0-frame run.
 fn callgrind(
     scene: &std::path::Path,
-    levels: usize,
-    r: Resample,
+    set: &Setting,
     start: u64,
     frames: u64,
 ) -> Option<f64> {
+    let (levels, r) = (set.levels, set.resample);
+    let lod: Vec<String> = set
+        .lod
+        .map(|l| vec!["--lod".into(), l.threshold().to_string()])
+        .unwrap_or_default();
     let exe = std::env::current_exe().ok()?;
     let out = std::process::Command::new("valgrind")
         .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
@@ -98,6 +133,7 @@ fn callgrind(
             "--frames",
             &frames.to_string(),
         ])
+        .args(&lod)
         .stdout(std::process::Stdio::null())
         .output()
         .ok()?;
@@ -136,7 +172,22 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     // Frames for timing and the reference comparison: every 8th scored frame.
     let sample: Vec<i64> = all.iter().copied().step_by(8).collect();
     let levels = [0usize, 1, 2, 5, 10, 20];
-    let kernels = [Resample::Nearest, Resample::Bilinear, Resample::Bicubic];
+    let kernels = if args.kernels.is_empty() {
+        vec![Resample::Nearest, Resample::Bilinear, Resample::Bicubic]
+    } else {
+        args.kernels.clone()
+    };
+    let precisions = if args.precisions.is_empty() {
+        vec![Precision::I16, Precision::I8]
+    } else {
+        args.precisions.clone()
+    };
+    let mut lods = Vec::new();
+    for &t in &args.lod {
+        lods.push(Lod::new(t).ok_or_else(|| {
+            CliError::usage(format!("--lod {t}: expected a finite threshold above 0"))
+        })?);
+    }
     // A private temporary (O_EXCL, removed on drop), never a predictable path.
     let tmp = tempfile::Builder::new()
         .prefix("lanesprite-bench-")
@@ -144,17 +195,25 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         .tempfile()
         .map_err(|e| CliError::failure(format!("temporary pack: {e}")))?;
     let mut rows = Vec::new();
-    for precision in [Precision::I16, Precision::I8] {
+    for &precision in &precisions {
         let bytes = pack_bytes(&a.model, precision).map_err(CliError::failure)?;
         let pack =
             ScenePack::parse(&bytes).map_err(|e| CliError::failure(format!("internal: {e}")))?;
+        let lods = &lods;
         let settings: Vec<Setting> = kernels
             .iter()
             .flat_map(|&r| {
-                levels.iter().map(move |&k| Setting {
+                let plain = levels.iter().map(move |&k| Setting {
                     levels: k,
                     resample: r,
-                })
+                    lod: None,
+                });
+                let lod = lods.iter().map(move |&l| Setting {
+                    levels: 20,
+                    resample: r,
+                    lod: Some(l),
+                });
+                plain.chain(lod)
             })
             .collect();
         let scores = evaluate(&bytes, &args.input, fps, &frames, &settings)?;
@@ -173,7 +232,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                 levels: set.levels,
                 resample: set.resample,
                 fill_background: true,
-                lod: None,
+                lod: set.lod,
             };
             // Speed: three passes over the sample frames, the median.
             let mut times = Vec::new();
@@ -216,7 +275,10 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                     }
                 }
             }
-            let reference_db = if sse == 0.0 {
+            // The reference has no level of detail: not comparable.
+            let reference_db = if set.lod.is_some() {
+                f64::NAN
+            } else if sse == 0.0 {
                 f64::INFINITY
             } else {
                 10.0 * (255.0f64 * 255.0 * n as f64 / sse).log10()
@@ -225,8 +287,8 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                 let n = 4u64;
                 let start = sample.get(sample.len() / 2).copied().unwrap_or(0) as u64;
                 match (
-                    callgrind(tmp.path(), set.levels, set.resample, start, n),
-                    callgrind(tmp.path(), set.levels, set.resample, start, 0),
+                    callgrind(tmp.path(), set, start, n),
+                    callgrind(tmp.path(), set, start, 0),
                 ) {
                     (Some(with), Some(without)) => Some((with - without) / n as f64),
                     _ => None,
@@ -240,6 +302,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                 precision,
                 levels: set.levels,
                 resample: set.resample,
+                lod: set.lod,
                 fps: fps_v,
                 instructions,
                 pack_bytes: bytes.len(),
@@ -254,22 +317,27 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     drop(tmp);
     let front = pareto(&rows);
     let mut csv = String::from(
-        "precision,levels,resample,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
+        "precision,levels,resample,lod,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
     );
     for (i, r) in rows.iter().enumerate() {
         let _ = writeln!(
             csv,
-            "{:?},{},{},{:.1},{},{},{},{:.3},{:.4},{:.2},{}",
+            "{:?},{},{},{},{:.1},{},{},{},{:.3},{:.4},{},{}",
             r.precision,
             r.levels,
             kernel_name(r.resample),
+            r.lod.map_or(String::new(), |l| l.threshold().to_string()),
             r.fps,
             r.instructions.map_or(String::new(), |v| format!("{v:.0}")),
             r.pack_bytes,
             r.scratch_bytes,
             r.real.psnr(),
             r.real.ssim(),
-            r.reference_db,
+            if r.reference_db.is_nan() {
+                String::new()
+            } else {
+                format!("{:.2}", r.reference_db)
+            },
             front.contains(&i)
         );
     }
@@ -391,7 +459,13 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
             "circle"
         };
         let (cx, cy) = (x(speed(r)), y(r.real.psnr()));
-        if shape == "circle" {
+        if r.lod.is_some() {
+            // Level of detail: a ring.
+            let _ = writeln!(
+                s,
+                "<circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"5\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"2\"/>"
+            );
+        } else if shape == "circle" {
             let _ = writeln!(
                 s,
                 "<circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"4\" fill=\"{colour}\"/>"
@@ -407,16 +481,18 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
         if front.contains(&i) {
             let _ = writeln!(
                 s,
-                "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#d33\">K{} {:?} {}</text>",
+                "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#d33\">K{} {:?} {}{}</text>",
                 cx + 6.0,
                 cy - 4.0,
                 r.levels,
                 r.precision,
-                kernel_name(r.resample)
+                kernel_name(r.resample),
+                r.lod
+                    .map_or(String::new(), |l| format!(" lod {}", l.threshold()))
             );
         }
     }
-    let _ = writeln!(s, "<text x=\"{}\" y=\"40\">circles i16, squares i8; grey nearest, blue bilinear, green bicubic; red: Pareto front</text>", m);
+    let _ = writeln!(s, "<text x=\"{}\" y=\"40\">circles i16, squares i8, rings K20 with --lod; grey nearest, blue bilinear, green bicubic; red: Pareto front</text>", m);
     s.push_str("</svg>\n");
     s
 }

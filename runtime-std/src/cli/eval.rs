@@ -123,6 +123,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     let full = |r: Resample| Setting {
         levels: usize::MAX,
         resample: r,
+        lod: None,
     };
     let mut rows: Vec<Row> = Vec::new();
     let mut names: Vec<String> = Vec::new();
@@ -144,6 +145,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
                 .map(|&k| Setting {
                     levels: k,
                     resample: Resample::Bicubic,
+                    lod: None,
                 })
                 .collect();
             let e = score(&args, fps, &a, Precision::I16, &frames, &settings)?;

@@ -17,6 +17,8 @@ pub struct Setting {
     pub levels: usize,
     /// Resampler.
     pub resample: Resample,
+    /// Level of detail (`None`: off, every instance at `levels`).
+    pub lod: Option<lanesprite_core::lod::Lod>,
 }
 
 /// Accumulated error of one vehicle under one setting.
@@ -102,7 +104,7 @@ pub fn evaluate(
                     levels: set.levels,
                     resample: set.resample,
                     fill_background: true,
-                    lod: None,
+                    lod: set.lod,
                 };
                 let Some(replay) = run.draw(&inst, f as u64, &opts) else {
                     continue;
