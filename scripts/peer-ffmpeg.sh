@@ -32,7 +32,7 @@ ROUNDS=${ROUNDS:-3}
 FF_FRAMES=${FF_FRAMES:-250}
 LS_FRAMES=${LS_FRAMES:-60}
 command -v ffmpeg >/dev/null || { echo "ffmpeg not installed" >&2; exit 2; }
-cargo build --quiet --release -p lanesprite-testkit --example frame_cost --bin lanesprite
+cargo build --quiet --release -p lanesprite-testkit --example frame_cost -p lanesprite --bin lanesprite
 bin=target/release/examples/frame_cost
 mkdir -p target/bench-packs
 pack=target/bench-packs/pal-i16.lspk
