@@ -343,12 +343,28 @@ mod simd {
         let z = [0u8; B];
         let mut o = at;
         for (p, &wv) in pairs.iter().enumerate() {
-            let r0 = basis[o..].first_chunk::<B>().unwrap_or(&z);
-            // An odd last component's partner has weight 0: zeros.
-            let r1 = if 2 * p + 1 < k {
-                basis[o + row..].first_chunk::<B>().unwrap_or(&z)
-            } else {
-                &z
+            // Both rows' bytes through one bounds check where the pair's
+            // span is in range (always, for the elements of a parsed pack).
+            let both = (2 * p + 1 < k)
+                .then(|| basis.get(o..o + row + B))
+                .flatten()
+                .and_then(|seg| {
+                    let r0: &[u8; B] = seg[..B].try_into().ok()?;
+                    let r1: &[u8; B] = seg[row..].try_into().ok()?;
+                    Some((r0, r1))
+                });
+            let (r0, r1) = match both {
+                Some(rows) => rows,
+                None => {
+                    let r0 = basis[o..].first_chunk::<B>().unwrap_or(&z);
+                    // An odd last component's partner has weight 0: zeros.
+                    let r1 = if 2 * p + 1 < k {
+                        basis[o + row..].first_chunk::<B>().unwrap_or(&z)
+                    } else {
+                        &z
+                    };
+                    (r0, r1)
+                }
             };
             for (m, acc) in acc.iter_mut().enumerate() {
                 let b0 = reg(r0, 16 * m);
