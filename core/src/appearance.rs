@@ -401,7 +401,10 @@ mod simd {
             let mut hi = add_i32_m128i(mhi, shr_imm_i32_m128i::<15>(a[1]));
             if let Some((cl, ch)) = clamp {
                 let p = pack_i32_to_i16_m128i(lo, hi);
-                let p = min_i16_m128i(max_i16_m128i(p, set_splat_i16_m128i(cl)), set_splat_i16_m128i(ch));
+                let p = min_i16_m128i(
+                    max_i16_m128i(p, set_splat_i16_m128i(cl)),
+                    set_splat_i16_m128i(ch),
+                );
                 lo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(p, p));
                 hi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(p, p));
             }

@@ -45,7 +45,12 @@ impl Lod {
 /// (at most what the model stores), fewer under level of detail `lod`.
 /// The renderer and the labeller both ask here, so that a label describes
 /// the polygon that was drawn.
-pub fn drawn_levels(lod: Option<Lod>, model: &VehicleView<'_>, win: &Window, levels: usize) -> usize {
+pub fn drawn_levels(
+    lod: Option<Lod>,
+    model: &VehicleView<'_>,
+    win: &Window,
+    levels: usize,
+) -> usize {
     match lod {
         Some(lod) => lod.levels(model, win, levels),
         None => levels.min(model.components()),

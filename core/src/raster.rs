@@ -103,11 +103,13 @@ fn crossing((ax, ay, bx, by): (i32, i32, i32, i32), ys: i64) -> Option<i64> {
     let (dx, dy, t) = (bx - ax, by - ay, ys - ay);
     // Truncating division either way; i64 when |dx·t| < 2^62,
     // else |dx·t| < 2^33 · 2^33 in i128.
-    Some(if dx.unsigned_abs() < 1 << 31 && t.unsigned_abs() < 1 << 31 {
-        ax + dx * t / dy
-    } else {
-        ax + (dx as i128 * t as i128 / dy as i128) as i64
-    })
+    Some(
+        if dx.unsigned_abs() < 1 << 31 && t.unsigned_abs() < 1 << 31 {
+            ax + dx * t / dy
+        } else {
+            ax + (dx as i128 * t as i128 / dy as i128) as i64
+        },
+    )
 }
 
 /// Prefix sum of the difference array: the covered length per pixel, as

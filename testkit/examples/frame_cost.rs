@@ -336,7 +336,10 @@ fn main() {
         let last = BENCH_RUN as u64 - 1;
         let px = |w: &lanesprite_core::trajectory::Window| {
             let (x0, y0) = ((w.x0 as i64) >> 16, (w.y0 as i64) >> 16);
-            let (ww, wh) = ((w.width() as i64 + 0x8000) >> 16, (w.height() as i64 + 0x8000) >> 16);
+            let (ww, wh) = (
+                (w.width() as i64 + 0x8000) >> 16,
+                (w.height() as i64 + 0x8000) >> 16,
+            );
             format!("{x0} {y0} {} {}", ww.max(1), wh.max(1))
         };
         let mut out = String::new();

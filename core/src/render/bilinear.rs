@@ -57,7 +57,10 @@ pub(super) fn part_values(
         Keep::Sprite => (SAMPLE_MAX, 0),
         Keep::Shadow => (SHADOW_MAX, UNIT),
     };
-    let (hiv, otherv) = (set_splat_i16_m128i(hi as i16), set_splat_i16_m128i(other as i16));
+    let (hiv, otherv) = (
+        set_splat_i16_m128i(hi as i16),
+        set_splat_i16_m128i(other as i16),
+    );
     let zero = zeroed_m128i();
     let (r0, r1) = (rows[0], rows[1]);
     let mut i = 0;
@@ -137,8 +140,16 @@ mod tests {
         const P: usize = 23;
         let mut rng = Lcg(0xb11);
         for round in 0..400 {
-            let keep = if round % 2 == 0 { Keep::Sprite } else { Keep::Shadow };
-            let hi = if round % 2 == 0 { SAMPLE_MAX } else { SHADOW_MAX };
+            let keep = if round % 2 == 0 {
+                Keep::Sprite
+            } else {
+                Keep::Shadow
+            };
+            let hi = if round % 2 == 0 {
+                SAMPLE_MAX
+            } else {
+                SHADOW_MAX
+            };
             let mut r0 = [0i32; W];
             let mut r1 = [0i32; W];
             for v in r0.iter_mut().chain(r1.iter_mut()) {

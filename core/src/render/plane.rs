@@ -488,13 +488,27 @@ fn row_samples<const N: usize>(
     rs[..lo].fill(0);
     rs[hi..].fill(0);
     let at = |lo: usize| &cols[(i0 + lo) * COL_STRIDE..];
-    part_values::<N>(rows, at(lo), wy, &alpha[lo..hi], &mut rs[lo..hi], Keep::Sprite);
+    part_values::<N>(
+        rows,
+        at(lo),
+        wy,
+        &alpha[lo..hi],
+        &mut rs[lo..hi],
+        Keep::Sprite,
+    );
     match shadow {
         Some((rows, hspan)) => {
             let (lo, hi) = part(hspan);
             rsh[..lo].fill(UNIT as i16);
             rsh[hi..].fill(UNIT as i16);
-            part_values::<N>(rows, at(lo), wy, &alpha[lo..hi], &mut rsh[lo..hi], Keep::Shadow);
+            part_values::<N>(
+                rows,
+                at(lo),
+                wy,
+                &alpha[lo..hi],
+                &mut rsh[lo..hi],
+                Keep::Shadow,
+            );
         }
         None => rsh.fill(UNIT as i16),
     }

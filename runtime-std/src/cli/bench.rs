@@ -103,12 +103,7 @@ fn kernel_name(r: Resample) -> &'static str {
 /// Instructions of `lanesprite render` of the replay from `start` for
 /// `frames` frames (Y4M to a discarded stdout, no still cache) under
 /// callgrind: the whole command, so the caller subtracts a 0-frame run.
-fn callgrind(
-    scene: &std::path::Path,
-    set: &Setting,
-    start: u64,
-    frames: u64,
-) -> Option<f64> {
+fn callgrind(scene: &std::path::Path, set: &Setting, start: u64, frames: u64) -> Option<f64> {
     let (levels, r) = (set.levels, set.resample);
     let lod: Vec<String> = set
         .lod

@@ -216,7 +216,15 @@ impl<'p> Renderer<'p> {
             let stripe = split_frame(&mut self.frame, &cuts[..=1])
                 .next()
                 .expect("one stripe");
-            return render_stripe(pack, plan, opts, self.band_rows, gain, stripe, &mut self.worker);
+            return render_stripe(
+                pack,
+                plan,
+                opts,
+                self.band_rows,
+                gain,
+                stripe,
+                &mut self.worker,
+            );
         }
         stripe_cuts(
             &self.pack,
@@ -244,14 +252,25 @@ impl<'p> Renderer<'p> {
                 .next()
                 .expect("one stripe");
             let (pack, opts) = (&self.pack, &self.opts);
-            render_stripe(pack, &plan, opts, self.band_rows, gain, stripe, &mut self.worker)
+            render_stripe(
+                pack,
+                &plan,
+                opts,
+                self.band_rows,
+                gain,
+                stripe,
+                &mut self.worker,
+            )
         };
         let mut failed = false;
         for remote in &self.remotes {
             let shared = &remote.shared;
             let mut slot = lock(&shared.slot);
             while slot.done != slot.posted && !slot.failed {
-                slot = shared.ready.wait(slot).unwrap_or_else(PoisonError::into_inner);
+                slot = shared
+                    .ready
+                    .wait(slot)
+                    .unwrap_or_else(PoisonError::into_inner);
             }
             failed |= slot.failed;
             let r = core::mem::replace(&mut slot.result, Ok(()));
@@ -328,7 +347,15 @@ impl ThreadJob {
                         let stripe = split_frame(frame, &[0, y0, y1, h])
                             .nth(1)
                             .expect("the middle stripe");
-                        render_stripe(pack, &plan, &self.opts, self.band_rows, gain, stripe, worker)
+                        render_stripe(
+                            pack,
+                            &plan,
+                            &self.opts,
+                            self.band_rows,
+                            gain,
+                            stripe,
+                            worker,
+                        )
                     }))
                     .ok()
                 }
