@@ -12,6 +12,7 @@ pub mod ar;
 pub mod coverage;
 pub mod crop;
 pub mod detect;
+pub mod drawn_fit;
 pub mod driver;
 pub mod error;
 pub mod exposure;

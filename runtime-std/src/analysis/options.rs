@@ -20,8 +20,12 @@ pub enum FitKind {
     Auto,
     /// One denominator for the four coordinates (a point moving uniformly
     /// in 3-D seen by a pinhole camera): the physically right model.
-    #[default]
     Joint,
+    /// The joint model held within [`KEY_TOLERANCE`] of every key
+    /// ([`crate::analysis::trajectory_fit::fit_joint_keyed`]): physical
+    /// between and beyond the keys, and on them.
+    #[default]
+    Keyed,
     /// The paper's independent fit per coordinate.
     Independent,
 }
@@ -36,6 +40,7 @@ impl FitKind {
         match self {
             FitKind::Auto => "auto",
             FitKind::Joint => "joint",
+            FitKind::Keyed => "keyed",
             FitKind::Independent => "independent",
         }
     }
@@ -91,6 +96,17 @@ pub struct AnalyzeOptions {
     /// Register each PCA frame's window against its neighbours'
     /// ([`crate::analysis::register`]) and store the corrections.
     pub registration: bool,
+    /// Fit each PCA frame's coefficients to what its window draws (the
+    /// renderer's resampling of the luma sprite and the shadow map) rather
+    /// than project it on the common grid ([`crate::analysis::drawn_fit`]).
+    pub drawn_coefficients: bool,
+    /// Rounds of filling what each frame's window cannot draw (the detail
+    /// of a grid larger than the window) from the model and redoing the
+    /// PCA ([`crate::analysis::drawn_fit::fill_undrawn`]); 0 = off. Each
+    /// round costs one more PCA. Shared scorer, K = 20, 0 / 1 / 3 / 6 / 12
+    /// rounds: cdnet-highway 33.34 / 33.84 / 34.25 / 34.49 / 34.67 dB,
+    /// uk-motorway-cctv 37.63 / 38.12 / 38.51 / 38.77 / 38.99 dB.
+    pub fill_rounds: usize,
     /// Hold back the last fraction of each vehicle's usable frames from the
     /// PCA and extrapolate them instead (for measuring extrapolation).
     pub holdout: f64,
@@ -105,7 +121,7 @@ impl Default for AnalyzeOptions {
         AnalyzeOptions {
             levels: 20,
             energy: 0.9999,
-            fit: FitKind::Joint,
+            fit: FitKind::Keyed,
             resample: Resample::Bicubic,
             extrapolation: ArMethod::Validated,
             occlusion: OcclusionParams {
@@ -123,6 +139,8 @@ impl Default for AnalyzeOptions {
             grid_fit: Some(0.3),
             exposure: true,
             registration: true,
+            drawn_coefficients: true,
+            fill_rounds: 6,
             holdout: 0.0,
             keep_samples: false,
         }

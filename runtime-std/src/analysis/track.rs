@@ -4,7 +4,7 @@
 
 use crate::analysis::crop::Crop;
 use crate::analysis::trajectory_fit::{
-    fit_independent, fit_joint, FitError, KeyResidual, TimedWindow, TrajectoryFit,
+    fit_independent, fit_joint, fit_joint_keyed, FitError, KeyResidual, TimedWindow, TrajectoryFit,
 };
 use crate::analysis::{AnalyzeError, AnalyzeOptions, FitKind, KEY_TOLERANCE};
 use crate::annotation::{self, VehicleAnnotation};
@@ -167,14 +167,16 @@ pub fn choose_fit(
     let one = |k: FitKind| -> Result<(TrajectoryFit, KeyResidual), FitError> {
         let fit = match k {
             FitKind::Independent => fit_independent(keys, path)?,
+            FitKind::Keyed => fit_joint_keyed(keys, path, 5, KEY_TOLERANCE)?,
             _ => fit_joint(keys, path, 5)?,
         };
         let worst = fit.worst_key(keys).ok_or(FitError::TooFewKeys { got: 0 })?;
         Ok((fit, worst))
     };
     let order: &[FitKind] = match kind {
-        FitKind::Auto => &[FitKind::Joint, FitKind::Independent],
+        FitKind::Auto => &[FitKind::Keyed, FitKind::Independent],
         FitKind::Joint => &[FitKind::Joint],
+        FitKind::Keyed => &[FitKind::Keyed],
         FitKind::Independent => &[FitKind::Independent],
     };
     let mut tried = Vec::new();

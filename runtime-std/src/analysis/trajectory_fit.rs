@@ -471,6 +471,147 @@ pub fn fit_joint(
     })
 }
 
+/// Weight of the spread of the four denominators in [`fit_joint_keyed`]:
+/// a spread of 0.001 in scaled-time `r` (about 0.1 px over the keys) costs
+/// as much as a 1 px residual.
+const R_SPREAD_WEIGHT: f64 = 1e6;
+
+/// The joint fit held to the keys. Least squares over the keys with each
+/// coordinate's denominator pulled hard towards their mean (the joint
+/// model: a uniformly moving box seen by a pinhole camera has one), subject
+/// to every fitted edge passing within `tol` pixels of its key's. Solved as
+/// a penalty problem (Gauss-Newton on the residuals, `sqrt(w)` times each
+/// denominator's departure from the mean, and `sqrt(mu)` times each
+/// residual's excess over the tolerance, `mu` growing tenfold from 10 to
+/// 1e9) started from [`fit_joint`]: where the joint fit already passes
+/// within `tol` it is returned unchanged, otherwise the denominators part
+/// only as far as the violated keys need. Hand keys carry about a pixel of
+/// noise that one shared denominator cannot always meet (12 numbers, 9
+/// unknowns for 3 keys), and the paper's per-coordinate fit follows all of
+/// it. When no fit within `tol` is found the nearest one is returned (its
+/// [`TrajectoryFit::worst_key`] says how near).
+pub fn fit_joint_keyed(
+    keys: &[TimedWindow],
+    path: (f64, f64),
+    refine_iters: usize,
+    tol: f64,
+) -> Result<TrajectoryFit, FitError> {
+    let start = fit_joint(keys, path, refine_iters)?;
+    let worst = |f: &TrajectoryFit| f.worst_key(keys).map_or(f64::INFINITY, |w| w.distance);
+    if worst(&start) <= tol || start.refitted.iter().any(|&r| r) {
+        return Ok(start);
+    }
+    let prep = prepare(keys, path)?;
+    let n = prep.s.len();
+    let span = prep.span;
+    // Scaled-time unknowns [p0, q0, r0, p1, q1, r1, ...]: (p, q, r) per coordinate.
+    let mut th = DVector::from_fn(12, |j, _| {
+        let c = start.coords[j / 3];
+        match j % 3 {
+            0 => c.p * span,
+            1 => c.q,
+            _ => c.r * span,
+        }
+    });
+    let (plo, phi) = (prep.path_rel.0 / span, prep.path_rel.1 / span);
+    let pole_ok = |th: &DVector<f64>| {
+        (0..4).all(|c| (1.0 + th[3 * c + 2] * plo).min(1.0 + th[3 * c + 2] * phi) >= POLE_EPS)
+    };
+    // Aim a little inside the tolerance so that the finite penalty lands within it.
+    let aim = 0.98 * tol;
+    let resid = |th: &DVector<f64>, row: usize| -> f64 {
+        let (c, i) = (row / n, row % n);
+        let s = prep.s[i];
+        (th[3 * c] * s + th[3 * c + 1]) / (1.0 + th[3 * c + 2] * s) - prep.x[c][i]
+    };
+    let r_mean = |th: &DVector<f64>| (0..4).map(|c| th[3 * c + 2]).sum::<f64>() / 4.0;
+    let excess = |e: f64| (e.abs() - aim).max(0.0) * e.signum();
+    let cost = |th: &DVector<f64>, mu: f64| -> f64 {
+        let m = r_mean(th);
+        let spread: f64 = (0..4).map(|c| (th[3 * c + 2] - m).powi(2)).sum();
+        R_SPREAD_WEIGHT * spread
+            + (0..4 * n)
+                .map(|row| {
+                    let e = resid(th, row);
+                    e * e + mu * excess(e).powi(2)
+                })
+                .sum::<f64>()
+    };
+    let sw = R_SPREAD_WEIGHT.sqrt();
+    let mut mu: f64 = 10.0;
+    while mu <= 1e9 {
+        let sq = mu.sqrt();
+        let mut cur = cost(&th, mu);
+        for _ in 0..50 {
+            // Rows: residuals, denominator spread, then the violated keys' excess.
+            let mut rows: Vec<([f64; 12], f64)> = Vec::with_capacity(8 * n + 4);
+            let mut excess_rows = Vec::new();
+            for row in 0..4 * n {
+                let (c, i) = (row / n, row % n);
+                let s = prep.s[i];
+                let d = 1.0 + th[3 * c + 2] * s;
+                let num = th[3 * c] * s + th[3 * c + 1];
+                let e = num / d - prep.x[c][i];
+                let mut g = [0.0; 12];
+                g[3 * c] = s / d;
+                g[3 * c + 1] = 1.0 / d;
+                g[3 * c + 2] = -s * num / (d * d);
+                rows.push((g, -e));
+                let ex = excess(e);
+                if ex != 0.0 {
+                    excess_rows.push((g.map(|v| v * sq), -sq * ex));
+                }
+            }
+            let m = r_mean(&th);
+            for c in 0..4 {
+                let mut g = [0.0; 12];
+                for k in 0..4 {
+                    g[3 * k + 2] = sw * (if k == c { 1.0 } else { 0.0 } - 0.25);
+                }
+                rows.push((g, -sw * (th[3 * c + 2] - m)));
+            }
+            rows.extend(excess_rows);
+            let jac = DMatrix::from_fn(rows.len(), 12, |r, j| rows[r].0[j]);
+            let res = DVector::from_fn(rows.len(), |r, _| rows[r].1);
+            let Some(delta) = lstsq(jac, &res) else { break };
+            let mut step = 1.0;
+            let mut accepted = false;
+            for _ in 0..20 {
+                let cand = &th + &delta * step;
+                let cc = cost(&cand, mu);
+                if pole_ok(&cand) && cc.is_finite() && cc < cur {
+                    accepted = cur - cc > 1e-13 * cur.max(1e-300);
+                    th = cand;
+                    cur = cc;
+                    break;
+                }
+                step *= 0.5;
+            }
+            if !accepted {
+                break;
+            }
+        }
+        let most = (0..4 * n).map(|row| resid(&th, row).abs()).fold(0.0, f64::max);
+        if most <= tol {
+            break;
+        }
+        mu *= 10.0;
+    }
+    let coords = std::array::from_fn(|c| unscale(th[3 * c], th[3 * c + 1], th[3 * c + 2], span));
+    let fit = TrajectoryFit {
+        coords,
+        rms_residual: rms(&coords, &prep),
+        t_ref: prep.t_ref,
+        refitted: [false; 4],
+    };
+    let inside = fit.pole_inside(prep.path_rel.0 + prep.t_ref, prep.path_rel.1 + prep.t_ref);
+    Ok(if !inside && worst(&fit) < worst(&start) {
+        fit
+    } else {
+        start
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

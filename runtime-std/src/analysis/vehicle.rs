@@ -16,6 +16,7 @@ use crate::analysis::appearance::appearance_vector;
 use crate::analysis::ar::{extrapolate_backward, extrapolate_with, ArMethod};
 use crate::analysis::coverage::usable;
 use crate::analysis::crop::{fit_to_window, to_grid, Crop};
+use crate::analysis::drawn_fit::{drawn_coefficients, fill_undrawn, DrawnBlocks};
 use crate::analysis::mask::propose_mask;
 use crate::analysis::mask::rasterize_soft;
 use crate::analysis::morph::dilate;
@@ -133,9 +134,38 @@ pub fn model_vehicle(
         .iter()
         .map(|w| ((w[2] - w[0]) * (w[3] - w[1]) / (cw * ch) as f64).max(1e-3))
         .collect();
-    let p = pca_weighted(&samples, &weights, Some(&area), opts.levels.max(1) * 4)
-        .map_err(|e| fault(format!("PCA: {e}")))?;
-    let k = choose_k(&p.eigenvalues, opts.energy, opts.levels).min(p.basis.len());
+    let pca = |samples: &[Vec<f32>]| {
+        pca_weighted(samples, &weights, Some(&area), opts.levels.max(1) * 4)
+            .map_err(|e| fault(format!("PCA: {e}")))
+    };
+    let mut p = pca(&samples)?;
+    let mut k = choose_k(&p.eigenvalues, opts.energy, opts.levels).min(p.basis.len());
+    // What each window draws of the luma sprite and the shadow map.
+    let blocks = DrawnBlocks {
+        luma: 2 * nv,
+        shadow: has_shadow.then(|| samples[0].len() - cw * ch),
+        grid: (cw, ch),
+    };
+    let plane = (background.width, background.height);
+    let drawn = |p: &Pca, k: usize, j: usize, s: &[f32], win: [f64; 4]| {
+        let c = opts.drawn_coefficients.then(|| {
+            drawn_coefficients(s, &p.mean, &p.basis, &weights, k, blocks, win, plane, opts.resample)
+        });
+        c.flatten().unwrap_or_else(|| p.coeffs[j][..k].to_vec())
+    };
+    let mut samples = samples;
+    for _ in 0..opts.fill_rounds {
+        for (j, (s, win)) in samples.iter_mut().zip(&windows).enumerate() {
+            let recon = p.reconstruct(&drawn(&p, k, j, s, *win));
+            fill_undrawn(s, &recon, blocks, *win, plane, opts.resample, FILL_EPS);
+        }
+        p = pca(&samples)?;
+        k = choose_k(&p.eigenvalues, opts.energy, opts.levels).min(p.basis.len());
+    }
+    for (j, (s, win)) in samples.iter().zip(&windows).enumerate() {
+        let c = drawn(&p, k, j, s, *win);
+        p.coeffs[j][..k].copy_from_slice(&c);
+    }
     let kept: f64 = p.eigenvalues[..k].iter().sum();
     let energy = if p.total_energy > 0.0 {
         kept / p.total_energy
@@ -464,6 +494,11 @@ fn register_windows(
         },
     )
 }
+
+/// Ridge of the resampling's inverse when [`fill_undrawn`] splits a grid
+/// into what its window draws and what it does not: small, so that what
+/// the pixels pin down stays the frame's.
+const FILL_EPS: f64 = 0.01;
 
 /// Largest side of the grid [`register_windows`] aligns on.
 const REG_GRID: usize = 64;

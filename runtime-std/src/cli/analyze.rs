@@ -53,11 +53,12 @@ pub struct AnalyzeArgs {
     /// Basis precision in the pack.
     #[arg(long, value_enum, default_value_t = PrecisionArg::I16)]
     pub precision: PrecisionArg,
-    /// Trajectory fit: one shared denominator (joint, the default; a key it
-    /// misses by over 1 px is named), auto (joint where it passes within 1 px
-    /// of every key, else independent where that does, else the nearer) or
-    /// the paper's per coordinate (independent).
-    #[arg(long, value_enum, default_value_t = FitArg::Joint)]
+    /// Trajectory fit: one shared denominator held within 1 px of every key
+    /// (keyed, the default), the same by plain least squares (joint), auto
+    /// (keyed where it passes within 1 px of every key, else independent
+    /// where that does, else the nearer) or the paper's per coordinate
+    /// (independent). A key the fit misses by over 1 px is named.
+    #[arg(long, value_enum, default_value_t = FitArg::Keyed)]
     pub fit: FitArg,
     /// Resampler from window to common size.
     #[arg(long, value_enum, default_value_t = ResampleArg::Bicubic)]
@@ -102,6 +103,10 @@ pub struct AnalyzeArgs {
     /// Do not model cast shadows.
     #[arg(long)]
     pub no_shadows: bool,
+    /// Rounds of filling what a small window cannot draw from the model and
+    /// redoing the PCA (0 = off; each round costs one PCA).
+    #[arg(long, default_value_t = 6)]
+    pub fill_rounds: usize,
 }
 
 /// Basis precision.
@@ -116,10 +121,12 @@ pub enum PrecisionArg {
 /// Trajectory fit.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum FitArg {
-    /// Joint, or independent where only that passes within 1 px of every key.
+    /// Keyed, or independent where only that passes within 1 px of every key.
     Auto,
-    /// Shared denominator.
+    /// Shared denominator, least squares.
     Joint,
+    /// Shared denominator held within 1 px of every key.
+    Keyed,
     /// Per coordinate (the paper).
     Independent,
 }
@@ -235,6 +242,7 @@ impl AnalyzeArgs {
             fit: match self.fit {
                 FitArg::Auto => FitKind::Auto,
                 FitArg::Joint => FitKind::Joint,
+                FitArg::Keyed => FitKind::Keyed,
                 FitArg::Independent => FitKind::Independent,
             },
             resample: self.resample.into(),
@@ -243,6 +251,7 @@ impl AnalyzeArgs {
             fps,
             max_common: self.max_common,
             shadows: !self.no_shadows,
+            fill_rounds: self.fill_rounds,
             feather: self.feather,
             shadow_smooth: self.shadow_smooth,
             occlusion: crate::analysis::occlusion::OcclusionParams {

@@ -272,7 +272,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             }
         }
         Study::Fit => {
-            for fit in [FitKind::Joint, FitKind::Independent] {
+            for fit in [FitKind::Keyed, FitKind::Joint, FitKind::Independent] {
                 let opts = AnalyzeOptions {
                     fit,
                     ..base.clone()
