@@ -178,7 +178,14 @@ fn kernel_taps(kernel: Resample, s: f64, n: usize) -> Vec<(usize, f64)> {
 /// weights pixel `p0 + i` of a window starting at `x0`, `len` long, gives
 /// its `n` grid samples (pixel centre `p + ½` ↦ grid coordinate
 /// `(p + ½ − x0)·n/len − ½`, the core's `resample::mapping`).
-pub(crate) fn render_matrix(p0: i64, p1: i64, x0: f64, len: f64, n: usize, kernel: Resample) -> DMatrix<f64> {
+pub(crate) fn render_matrix(
+    p0: i64,
+    p1: i64,
+    x0: f64,
+    len: f64,
+    n: usize,
+    kernel: Resample,
+) -> DMatrix<f64> {
     let rows = (p1 - p0).max(0) as usize;
     let mut m = DMatrix::<f64>::zeros(rows, n);
     for i in 0..rows {

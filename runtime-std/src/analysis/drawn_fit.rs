@@ -187,7 +187,13 @@ mod tests {
         let mean = vec![0f32; v];
         let ramp: Vec<f64> = (0..v).map(|e| (e % cw) as f64 / 4.0).collect();
         let check: Vec<f64> = (0..v)
-            .map(|e| if (e % cw + e / cw) % 2 == 0 { 1.0 } else { -1.0 })
+            .map(|e| {
+                if (e % cw + e / cw) % 2 == 0 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            })
             .collect();
         let comp: Vec<f64> = ramp.iter().zip(&check).map(|(r, c)| r + c).collect();
         let norm = comp.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -218,6 +224,9 @@ mod tests {
         let small = fit([10.0, 10.0, 18.0, 18.0]);
         assert!((small - norm).abs() < 1e-3 * norm, "{small} vs {norm}");
         let full = fit([10.0, 10.0, 26.0, 26.0]);
-        assert!((full - projection).abs() < 1e-3 * norm, "{full} vs {projection}");
+        assert!(
+            (full - projection).abs() < 1e-3 * norm,
+            "{full} vs {projection}"
+        );
     }
 }

@@ -211,7 +211,8 @@ mod tests {
 
     /// Keys of a window whose x edges close in with one perspective and
     /// whose y edges with another: no shared denominator fits them, the
-    /// paper's per-coordinate fit passes through three keys exactly.
+    /// paper's per-coordinate fit passes through three keys exactly, the
+    /// keyed fit within the tolerance.
     fn split_perspective(times: &[f64]) -> Vec<TimedWindow> {
         times
             .iter()
@@ -231,18 +232,23 @@ mod tests {
     }
 
     #[test]
-    fn auto_replaces_a_joint_fit_that_misses_a_key() {
+    fn keyed_and_auto_replace_a_joint_fit_that_misses_a_key() {
         let keys = split_perspective(&[0.0, 30.0, 60.0]);
         let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Joint).unwrap();
         assert_eq!(kind, FitKind::Joint);
         assert!(worst.distance > KEY_TOLERANCE, "joint passes {worst:?}");
         assert_eq!(tried.len(), 1);
+        // The keyed fit parts the denominators as far as the keys need.
+        let (_, kind, keyed_worst, _) = choose_fit(&keys, (0.0, 60.0), FitKind::Keyed).unwrap();
+        assert_eq!(kind, FitKind::Keyed);
+        assert!(
+            keyed_worst.distance <= KEY_TOLERANCE,
+            "keyed passes {keyed_worst:?}"
+        );
         let (fit, kind, auto_worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Auto).unwrap();
-        assert_eq!(kind, FitKind::Independent);
-        assert!(auto_worst.distance < 1e-6, "{auto_worst:?}");
-        assert_eq!(tried.len(), 2);
-        assert_eq!(tried[0].0, FitKind::Joint);
-        assert!((tried[0].1.distance - worst.distance).abs() < 1e-9);
+        assert_eq!(kind, FitKind::Keyed);
+        assert_eq!(tried.len(), 1);
+        assert_eq!(tried[0].0, FitKind::Keyed);
         assert_eq!(fit.worst_key(&keys), Some(auto_worst));
     }
 

@@ -591,7 +591,9 @@ pub fn fit_joint_keyed(
                 break;
             }
         }
-        let most = (0..4 * n).map(|row| resid(&th, row).abs()).fold(0.0, f64::max);
+        let most = (0..4 * n)
+            .map(|row| resid(&th, row).abs())
+            .fold(0.0, f64::max);
         if most <= tol {
             break;
         }
@@ -783,6 +785,61 @@ mod tests {
             (sj_keys / n_keys).sqrt()
         );
         assert!(rj < ri, "joint {rj} should beat independent {ri}");
+    }
+
+    /// Three keys of a pinhole view of uniform motion, each edge off by up
+    /// to 1.5 px (hand keys): the joint fit misses a key by over 1 px, the
+    /// keyed fit passes within 1 px of every key, its denominators stay
+    /// within a few percent of each other, and it stays as near the true
+    /// path as the joint fit beyond the keys.
+    #[test]
+    fn keyed_fit_meets_noisy_keys_and_stays_physical() {
+        let times = [10.0, 45.0, 90.0];
+        let noise = [
+            [1.5, -1.2, -1.4, 1.3],
+            [-1.5, 1.4, 1.2, -1.5],
+            [1.2, -1.5, -1.5, 1.4],
+        ];
+        let keys: Vec<TimedWindow> = times
+            .iter()
+            .zip(noise)
+            .map(|(&t, n)| {
+                let w = projective_window(t);
+                TimedWindow {
+                    t,
+                    window: std::array::from_fn(|c| w[c] + n[c]),
+                }
+            })
+            .collect();
+        let joint = fit_joint(&keys, (0.0, 100.0), 5).unwrap();
+        let keyed = fit_joint_keyed(&keys, (0.0, 100.0), 5, 1.0).unwrap();
+        let jw = joint.worst_key(&keys).unwrap().distance;
+        let kw = keyed.worst_key(&keys).unwrap().distance;
+        assert!(jw > 1.0, "joint passes within {jw}: the test needs a miss");
+        assert!(kw <= 1.0, "keyed misses by {kw}");
+        let rs: Vec<f64> = keyed.coords.iter().map(|c| c.r).collect();
+        let mean = rs.iter().sum::<f64>() / 4.0;
+        let spread = rs.iter().map(|r| (r - mean).abs()).fold(0.0, f64::max);
+        assert!(spread < 0.1 * mean.abs(), "denominators {rs:?}");
+        let ind = fit_independent(&keys, (0.0, 100.0)).unwrap();
+        let (ej, ek, ei) = (
+            max_err(&joint, projective_window, 0, 100),
+            max_err(&keyed, projective_window, 0, 100),
+            max_err(&ind, projective_window, 0, 100),
+        );
+        println!("max error over 0..100: joint {ej:.2} keyed {ek:.2} independent {ei:.2} px");
+        assert!(
+            ek < ei,
+            "keyed {ek} should stay nearer the truth than independent {ei}"
+        );
+    }
+
+    #[test]
+    fn keyed_fit_is_the_joint_fit_when_that_meets_the_keys() {
+        let keys = keys_at(&[5.0, 40.0, 80.0], projective_window);
+        let joint = fit_joint(&keys, (0.0, 100.0), 5).unwrap();
+        let keyed = fit_joint_keyed(&keys, (0.0, 100.0), 5, 1.0).unwrap();
+        assert_eq!(joint, keyed);
     }
 
     #[test]

@@ -147,14 +147,31 @@ pub fn model_vehicle(
         grid: (cw, ch),
     };
     let plane = (background.width, background.height);
+    // A model that keeps every component reproduces each sample already:
+    // the drawn fit and the fill only matter (and cost K renders a frame)
+    // when it is truncated.
+    let truncated = |p: &Pca, k: usize| k < p.eigenvalues.len();
     let drawn = |p: &Pca, k: usize, j: usize, s: &[f32], win: [f64; 4]| {
-        let c = opts.drawn_coefficients.then(|| {
-            drawn_coefficients(s, &p.mean, &p.basis, &weights, k, blocks, win, plane, opts.resample)
+        let c = (opts.drawn_coefficients && truncated(p, k)).then(|| {
+            drawn_coefficients(
+                s,
+                &p.mean,
+                &p.basis,
+                &weights,
+                k,
+                blocks,
+                win,
+                plane,
+                opts.resample,
+            )
         });
         c.flatten().unwrap_or_else(|| p.coeffs[j][..k].to_vec())
     };
     let mut samples = samples;
     for _ in 0..opts.fill_rounds {
+        if !truncated(&p, k) {
+            break;
+        }
         for (j, (s, win)) in samples.iter_mut().zip(&windows).enumerate() {
             let recon = p.reconstruct(&drawn(&p, k, j, s, *win));
             fill_undrawn(s, &recon, blocks, *win, plane, opts.resample, FILL_EPS);

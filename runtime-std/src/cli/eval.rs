@@ -307,8 +307,21 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
                 (Stage::Model(k), format!("model f64, K={k}")),
                 (Stage::Pack(k), format!("pack, K={k}")),
             ];
-            let list: Vec<Stage> = stages.iter().map(|s| s.0).collect();
-            let scores = stage_scores(&a, &bytes, &args.input, fps, &list)?;
+            // K = 20 as analyze gives it: the default analysis, whose
+            // coefficients are fitted to a truncated model (drawn fit, fill
+            // rounds), not the full-rank model cut to 20 components.
+            let d = run_analysis(
+                &args,
+                &AnalyzeOptions {
+                    keep_samples: true,
+                    ..base.clone()
+                },
+            )?;
+            let d_bytes = pack_bytes(&d.model, Precision::I16).map_err(CliError::failure)?;
+            let list: Vec<Stage> = stages[..5].iter().map(|s| s.0).collect();
+            let mut scores = stage_scores(&a, &bytes, &args.input, fps, &list)?;
+            let list: Vec<Stage> = stages[5..].iter().map(|s| s.0).collect();
+            scores.extend(stage_scores(&d, &d_bytes, &args.input, fps, &list)?);
             for ((_, label), per_vehicle) in stages.into_iter().zip(scores) {
                 rows.push(Row { label, per_vehicle });
             }
