@@ -69,7 +69,10 @@ fn analysis_recovers_the_synthetic_truth() {
     );
     assert!(iou >= 0.95);
 
-    // Fitted windows within 1 px of truth on every frame of every path.
+    // Fitted windows within 1 px of truth on every frame of every path
+    // (the drawn window: the truth's grown by the margin the shadow map
+    // fades over).
+    let margin = AnalyzeOptions::default().window_margin;
     let mut worst = 0f64;
     for vm in &model.vehicles {
         let v = scene
@@ -79,7 +82,8 @@ fn analysis_recovers_the_synthetic_truth() {
             .unwrap();
         for f in vm.path.0..=vm.path.1 {
             let got = vm.window(f as f64).unwrap();
-            let want = scene.window(v, f as f64);
+            let t = scene.window(v, f as f64);
+            let want = [t[0] - margin, t[1] - margin, t[2] + margin, t[3] + margin];
             let err = (0..4).map(|c| (got[c] - want[c]).abs()).fold(0.0, f64::max);
             worst = worst.max(err);
             assert!(

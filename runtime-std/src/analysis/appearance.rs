@@ -186,19 +186,38 @@ pub fn appearance_vector(
     for i in 0..cw * ch {
         let a = luma_alpha[i] as f64;
         let mut r = ratio[i] as f64;
+        let (x, y) = ((i % cw) as f64 + 0.5, (i / cw) as f64 + 0.5);
         if opts.feather > 0.0 {
-            let (x, y) = ((i % cw) as f64 + 0.5, (i / cw) as f64 + 0.5);
             let d = (x.min(cw as f64 - x) / cw as f64).min(y.min(ch as f64 - y) / ch as f64);
             let g = (d / opts.feather).min(1.0);
             r = 1.0 + (r - 1.0) * g;
         }
-        if a < 0.01 {
+        // Over the drawn window's margin the ratio fades to exactly 1 at its
+        // border, where the replay meets the background: the road a key
+        // window left out is the background again by then.
+        let g = margin_fade(i, (cw, ch), win, opts.window_margin);
+        let in_margin = g < 1.0;
+        r = 1.0 + (r - 1.0) * g;
+        if a < 0.01 && !in_margin {
             outside += 1;
             dark += (r < 0.8) as usize;
         }
         v.push(r as f32);
     }
     (v, outside > 0 && dark * 50 >= outside)
+}
+
+/// How much of the shadow ratio grid sample `i` of a `cw × ch` grid over
+/// `win` keeps: its distance (window pixels) from the window's border over
+/// `margin`, up to 1; 1 everywhere without a margin.
+pub fn margin_fade(i: usize, (cw, ch): (usize, usize), win: [f64; 4], margin: f64) -> f64 {
+    if margin <= 0.0 {
+        return 1.0;
+    }
+    let (ww, wh) = ((win[2] - win[0]).max(1e-9), (win[3] - win[1]).max(1e-9));
+    let (x, y) = ((i % cw) as f64 + 0.5, (i / cw) as f64 + 0.5);
+    let d = (x.min(cw as f64 - x) * ww / cw as f64).min(y.min(ch as f64 - y) * wh / ch as f64);
+    (d / margin).min(1.0)
 }
 
 /// Keep only the shadow in a shadow map: away from the mask (`near` false)
@@ -252,6 +271,8 @@ mod tests {
         )];
         let opts = AnalyzeOptions {
             resample: Resample::Nearest,
+            // The ratio itself up to the border.
+            window_margin: 0.0,
             ..AnalyzeOptions::default()
         };
         let (v, _) = appearance_vector(
@@ -364,6 +385,58 @@ mod tests {
         assert_ne!(sprite[0], img[0] as f32);
         let mid = (h / 2) * w + w / 2;
         assert_ne!(shadow[mid] * 90.0, img[mid] as f32);
+    }
+
+    /// A road 10 % brighter than the background all over a 20×16 window
+    /// (what a codec's ringing or a soft shadow does past a tight key
+    /// window): with a 4 px margin the shadow map fades to 1 at the border
+    /// (the half-pixel sample keeps 1/8 of the ratio, the next 3/8) and is
+    /// the frame's ratio from 4 px in; without one it is the ratio up to the
+    /// border, the box the replay would show.
+    #[test]
+    fn the_shadow_map_fades_to_one_over_the_margin() {
+        let (w, h) = (20, 16);
+        let background = Frame {
+            layout: Layout::Mono,
+            width: w,
+            height: h,
+            planes: vec![vec![100; w * h]],
+        };
+        let img = vec![110u8; w * h];
+        let win = [0.0, 0.0, w as f64, h as f64];
+        let crops = vec![Crop::take(&img, w, h, win, 3.0)];
+        let timed = vec![(0.0, vec![[0.4, 0.4], [0.6, 0.4], [0.6, 0.6], [0.4, 0.6]])];
+        let shadow_of = |margin: f64| {
+            let opts = AnalyzeOptions {
+                resample: Resample::Nearest,
+                window_margin: margin,
+                grid_fit: None,
+                ..AnalyzeOptions::default()
+            };
+            let (v, _) = appearance_vector(
+                0.0,
+                win,
+                &crops,
+                1.0,
+                &background,
+                &timed,
+                (w, h),
+                &opts,
+                false,
+            );
+            v[v.len() - w * h..].to_vec()
+        };
+        let faded = shadow_of(4.0);
+        let row = h / 2;
+        for (x, want) in [(0, 1.0125), (1, 1.0375), (3, 1.0875), (4, 1.1), (10, 1.1)] {
+            let r = faded[row * w + x] as f64;
+            assert!((r - want).abs() < 1e-5, "x {x}: {r}, want {want}");
+            let r = faded[row * w + w - 1 - x] as f64;
+            assert!((r - want).abs() < 1e-5, "x {}: {r}, want {want}", w - 1 - x);
+        }
+        assert!((faded[w / 2] as f64 - 1.0125).abs() < 1e-5, "top row");
+        let raw = shadow_of(0.0);
+        assert!((raw[row * w] as f64 - 1.1).abs() < 1e-5);
     }
 
     #[test]

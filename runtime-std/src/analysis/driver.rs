@@ -153,7 +153,8 @@ pub fn analyze_with(
         frames: bg.frames,
         background: &bg.frame,
     })?;
-    let mut tracks = ann
+    let drawn = grow_windows(&ann, opts.window_margin);
+    let mut tracks = drawn
         .vehicles
         .iter()
         .map(|v| Track::fit(v, keys.origin(), opts, w, h, &bg.repeats))
@@ -195,6 +196,27 @@ pub fn analyze_with(
         keys: ann,
         samples,
     })
+}
+
+/// The keys with every window grown by `margin` pixels on each side: the
+/// window the replay draws. A vehicle changes the picture a few pixels past
+/// a hand-drawn window (its soft shadow and blur, the codec's ringing around
+/// it), so the drawn window reaches past it and its shadow map fades to 1
+/// over the margin ([`crate::analysis::appearance`]) where the road is back
+/// to the background. Masks stay as drawn (a key without one has its mask
+/// proposed inside the grown window).
+pub fn grow_windows(ann: &Annotations, margin: f64) -> Annotations {
+    let mut out = ann.clone();
+    if margin <= 0.0 {
+        return out;
+    }
+    for v in &mut out.vehicles {
+        for k in &mut v.keys {
+            let [x0, y0, x1, y1] = k.window;
+            k.window = [x0 - margin, y0 - margin, x1 + margin, y1 + margin];
+        }
+    }
+    out
 }
 
 /// Every track's model and report, the pixels their bodies sweep, and the
@@ -265,4 +287,30 @@ fn stored_occlusion(
         None => crate::analysis::morph::open(&stored, w, h, 1),
     };
     stored.iter().any(|&s| s).then_some(stored)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::annotation::{Key, VehicleAnnotation};
+
+    #[test]
+    fn grown_windows_keep_their_masks() {
+        let mask = vec![[12.0, 22.0], [18.0, 22.0], [18.0, 28.0]];
+        let ann = Annotations {
+            vehicles: vec![VehicleAnnotation {
+                name: "car".into(),
+                keys: vec![Key {
+                    frame: 3,
+                    window: [10.0, 20.0, 30.0, 35.0],
+                    mask: Some(mask.clone()),
+                }],
+            }],
+            road: Default::default(),
+        };
+        let g = grow_windows(&ann, 2.0);
+        assert_eq!(g.vehicles[0].keys[0].window, [8.0, 18.0, 32.0, 37.0]);
+        assert_eq!(g.vehicles[0].keys[0].mask, Some(mask));
+        assert_eq!(grow_windows(&ann, 0.0), ann);
+    }
 }

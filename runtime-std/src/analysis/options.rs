@@ -68,6 +68,13 @@ pub struct AnalyzeOptions {
     /// border (0 = off): hides the seam where the road outside the window
     /// differs from the median.
     pub feather: f64,
+    /// Pixels each key window is grown by on every side for the window the
+    /// replay draws; the shadow map fades to 1 over them
+    /// ([`crate::analysis::driver::grow_windows`]). 0 draws the key windows
+    /// as they are (uk-motorway-cctv then shows a box: border seam +2.87
+    /// grey levels over the real frame's; 2 px: -0.47, and K=20 37.54 ->
+    /// 37.73 dB; cdnet-highway -0.26 -> -0.75, 33.26 -> 33.20 dB).
+    pub window_margin: f64,
     /// Away from the mask, keep only the shadow in the shadow map: the ratio
     /// averaged over 2 px and pulled towards 1 by this much
     /// ([`crate::analysis::appearance::smooth_shadow`]); `None` (the
@@ -117,6 +124,7 @@ impl Default for AnalyzeOptions {
             max_common: 192,
             shadows: true,
             feather: 0.0,
+            window_margin: 2.0,
             shadow_smooth: None,
             polygon_weight: 4.0,
             key_margin: 0.1,

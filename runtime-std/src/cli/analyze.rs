@@ -99,6 +99,10 @@ pub struct AnalyzeArgs {
     /// towards 1 by this ratio, e.g. 0.03 (default off: the raw ratio).
     #[arg(long)]
     pub shadow_smooth: Option<f64>,
+    /// Grow each key window by this many pixels on every side for the
+    /// window the replay draws, the shadow map fading to 1 over them.
+    #[arg(long)]
+    pub window_margin: Option<f64>,
     /// Do not model cast shadows.
     #[arg(long)]
     pub no_shadows: bool,
@@ -226,6 +230,9 @@ impl AnalyzeArgs {
         };
         within("--energy", self.energy, 0.0, 1.0)?;
         within("--feather", self.feather, 0.0, 0.5)?;
+        if let Some(m) = self.window_margin {
+            within("--window-margin", m, 0.0, 32.0)?;
+        }
         within("--static-fraction", self.static_fraction, 0.0, 1.0)?;
         within("--static-threshold", self.static_threshold, 0.0, 255.0)?;
         within("--static-contrast", self.static_contrast, 0.0, 255.0)?;
@@ -245,6 +252,9 @@ impl AnalyzeArgs {
             shadows: !self.no_shadows,
             feather: self.feather,
             shadow_smooth: self.shadow_smooth,
+            window_margin: self
+                .window_margin
+                .unwrap_or(AnalyzeOptions::default().window_margin),
             occlusion: crate::analysis::occlusion::OcclusionParams {
                 frac: self.static_fraction,
                 t_min: self.static_threshold,
