@@ -19,12 +19,12 @@ use std::path::PathBuf;
 const CONTRAST: f64 = 1.5;
 
 /// Smallest IoU of the stored map against the hand mask where the vehicle
-/// bodies pass. Measured 0.443 (see docs/accuracy.md "A real occluder");
+/// bodies pass. Measured 0.454 (see docs/accuracy.md "A real occluder");
 /// this leaves a margin for decoder differences, not for a worse map.
 const MIN_IOU_SWEPT: f64 = 0.40;
 
 /// Smallest share of the hand-masked pole pixels under a replayed vehicle
-/// body that the replay leaves equal to the background. Measured 0.680.
+/// body that the replay leaves equal to the background. Measured 0.686.
 const MIN_KEPT: f64 = 0.60;
 
 fn root() -> PathBuf {

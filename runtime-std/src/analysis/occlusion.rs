@@ -21,7 +21,11 @@
 //!   turn static and be drawn over it (on the synthetic scene the lane
 //!   markings do: gantry IoU 0.987 -> 0.80 with `contrast = 1.5`). Hence
 //!   off by default (`contrast = 0`), for footage whose codec drift hides
-//!   its occluders (`lanesprite analyze --static-contrast 1.5`);
+//!   its occluders (`lanesprite analyze --static-contrast 1.5`). The floor
+//!   can be capped (`drift_cap`): a pole's pixels drift by a codec's error,
+//!   a covered marking by the vehicle's contrast. No cap keeps both the
+//!   poles (IoU 0.45) and the markings (gantry 0.82); a cap of 32 trades
+//!   poles for markings (0.34 / 0.91), so neither is the default;
 //! * per pixel, count the frames with `|frame - bg| > T_p`;
 //! * static iff `count <= frac * frames`;
 //! * then opening and closing with a `(2r+1)^2` square ([`super::morph`]) to
@@ -50,6 +54,12 @@ pub struct OcclusionParams {
     /// (max - min), so that codec drift on high-contrast structures does
     /// not count as motion; 0 gives the one global threshold.
     pub contrast: f64,
+    /// Cap of the contrast floor, grey levels: the most a codec's drift is
+    /// forgiven on a high-contrast structure. A pole's own pixels drift by
+    /// a codec's error while vehicles pass behind it; a road marking a
+    /// vehicle covers changes by the vehicle's contrast against it, past
+    /// this cap. Infinite: the floor uncapped.
+    pub drift_cap: f64,
     /// Morphology radius (square `2r+1`); 0 disables the clean-up.
     pub radius: usize,
     /// Frames used for the noise estimate (at least 1).
@@ -65,6 +75,7 @@ impl Default for OcclusionParams {
             k: 3.0,
             frac: 0.01,
             contrast: 0.0,
+            drift_cap: f64::INFINITY,
             radius: 1,
             calib_frames: 16,
             sigma_override: None,
@@ -210,9 +221,14 @@ impl OcclusionBuilder {
         } else {
             0.0
         };
+        let cap = if self.params.drift_cap.is_nan() {
+            f64::INFINITY
+        } else {
+            self.params.drift_cap
+        };
         for l in self.limits.iter_mut() {
             *l = t
-                .max(contrast * f64::from(*l))
+                .max((contrast * f64::from(*l)).min(cap))
                 .floor()
                 .min(f64::from(u16::MAX)) as u16;
         }
@@ -412,9 +428,10 @@ mod tests {
                     .collect()
             })
             .collect();
-        let map = |contrast: f64| {
+        let capped = |contrast: f64, drift_cap: f64| {
             let params = OcclusionParams {
                 contrast,
+                drift_cap,
                 frac: 0.002,
                 ..OcclusionParams::default()
             };
@@ -422,8 +439,12 @@ mod tests {
             frames.iter().for_each(|f| b.push(f).unwrap());
             b.finish()
         };
-        let (global, floored) = (map(0.0), map(1.5));
+        // A cap above the drift (8) keeps the pole; one below it does not.
         let pole_px = |m: &[bool]| (8..24).filter(|&y| (22..25).all(|x| m[y * w + x])).count();
+        assert_eq!(pole_px(&capped(1.5, 12.0)), 16, "cap above the drift");
+        assert_eq!(pole_px(&capped(1.5, 6.0)), 0, "cap below the drift");
+        let map = |contrast: f64| capped(contrast, f64::INFINITY);
+        let (global, floored) = (map(0.0), map(1.5));
         assert_eq!(pole_px(&global), 0, "one global threshold: the pole drifts");
         assert_eq!(pole_px(&floored), 16, "contrast floor: the pole is static");
         for y in 8..24 {

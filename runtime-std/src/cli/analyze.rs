@@ -89,6 +89,12 @@ pub struct AnalyzeArgs {
     /// road markings static (docs/accuracy.md "A real occluder").
     #[arg(long, default_value_t = 0.0)]
     pub static_contrast: f64,
+    /// Occlusion map: cap of the --static-contrast floor in grey levels, the
+    /// most codec drift forgiven on high-contrast structure (default: no
+    /// cap). With --static-contrast 1.5, 32 keeps more road markings moving
+    /// (synthetic gantry IoU 0.82 -> 0.91) but fewer poles (0.45 -> 0.34).
+    #[arg(long)]
+    pub static_drift_cap: Option<f64>,
     /// Largest common sprite width or height.
     #[arg(long, default_value_t = 192)]
     pub max_common: usize,
@@ -236,6 +242,9 @@ impl AnalyzeArgs {
         within("--static-fraction", self.static_fraction, 0.0, 1.0)?;
         within("--static-threshold", self.static_threshold, 0.0, 255.0)?;
         within("--static-contrast", self.static_contrast, 0.0, 255.0)?;
+        if let Some(c) = self.static_drift_cap {
+            within("--static-drift-cap", c, 0.0, 255.0)?;
+        }
         Ok(AnalyzeOptions {
             levels: self.levels,
             energy: self.energy,
@@ -259,6 +268,9 @@ impl AnalyzeArgs {
                 frac: self.static_fraction,
                 t_min: self.static_threshold,
                 contrast: self.static_contrast,
+                drift_cap: self
+                    .static_drift_cap
+                    .unwrap_or(AnalyzeOptions::default().occlusion.drift_cap),
                 ..AnalyzeOptions::default().occlusion
             },
             ..AnalyzeOptions::default()
