@@ -90,6 +90,12 @@ pub struct AnalyzeArgs {
     /// road markings static (docs/accuracy.md "A real occluder").
     #[arg(long, default_value_t = 0.0)]
     pub static_contrast: f64,
+    /// Occlusion map: cap of the --static-contrast floor in grey levels, the
+    /// most codec drift forgiven on high-contrast structure (default: no
+    /// cap). With --static-contrast 1.5, 32 keeps more road markings moving
+    /// (synthetic gantry IoU 0.82 -> 0.91) but fewer poles (0.45 -> 0.34).
+    #[arg(long)]
+    pub static_drift_cap: Option<f64>,
     /// Largest common sprite width or height.
     #[arg(long, default_value_t = 192)]
     pub max_common: usize,
@@ -100,6 +106,10 @@ pub struct AnalyzeArgs {
     /// towards 1 by this ratio, e.g. 0.03 (default off: the raw ratio).
     #[arg(long)]
     pub shadow_smooth: Option<f64>,
+    /// Grow each key window by this many pixels on every side for the
+    /// window the replay draws, the shadow map fading to 1 over them.
+    #[arg(long)]
+    pub window_margin: Option<f64>,
     /// Do not model cast shadows.
     #[arg(long)]
     pub no_shadows: bool,
@@ -233,9 +243,15 @@ impl AnalyzeArgs {
         };
         within("--energy", self.energy, 0.0, 1.0)?;
         within("--feather", self.feather, 0.0, 0.5)?;
+        if let Some(m) = self.window_margin {
+            within("--window-margin", m, 0.0, 32.0)?;
+        }
         within("--static-fraction", self.static_fraction, 0.0, 1.0)?;
         within("--static-threshold", self.static_threshold, 0.0, 255.0)?;
         within("--static-contrast", self.static_contrast, 0.0, 255.0)?;
+        if let Some(c) = self.static_drift_cap {
+            within("--static-drift-cap", c, 0.0, 255.0)?;
+        }
         Ok(AnalyzeOptions {
             levels: self.levels,
             energy: self.energy,
@@ -254,10 +270,16 @@ impl AnalyzeArgs {
             fill_rounds: self.fill_rounds,
             feather: self.feather,
             shadow_smooth: self.shadow_smooth,
+            window_margin: self
+                .window_margin
+                .unwrap_or(AnalyzeOptions::default().window_margin),
             occlusion: crate::analysis::occlusion::OcclusionParams {
                 frac: self.static_fraction,
                 t_min: self.static_threshold,
                 contrast: self.static_contrast,
+                drift_cap: self
+                    .static_drift_cap
+                    .unwrap_or(AnalyzeOptions::default().occlusion.drift_cap),
                 ..AnalyzeOptions::default().occlusion
             },
             ..AnalyzeOptions::default()
