@@ -488,7 +488,9 @@ pub fn detect(
 /// Marks the frames where the vehicle is partly hidden by a static
 /// occluder: its body polygon lies over static pixels (more than `max` of
 /// its area), or the middle of its window as its track's trajectory fit
-/// predicts it ([`middle`]) holds an occluder pixel ([`occluder_map`]). A vehicle behind a
+/// predicts it ([`middle`]) holds occluder pixels ([`occluder_map`]), more
+/// than `max` of its area (one pixel at a corner of the middle, in and out
+/// as the window's edges round, hides nothing). A vehicle behind a
 /// pole or a gantry shows only the part in front, whose own body need not
 /// touch the occluder; the trajectory knows where the rest is.
 fn mark_occluded(tracks: &mut [Track], statics: &[bool], w: usize, h: usize, max: f64) {
@@ -499,7 +501,8 @@ fn mark_occluded(tracks: &mut [Track], statics: &[bool], w: usize, h: usize, max
         let Some(fit) = fit else { continue };
         for d in t.dets.iter_mut() {
             if let Some(r) = fit.window(f64::from(d.frame)).and_then(|p| middle(p, w, h)) {
-                if pixels(r, w).any(|i| occluder[i]) {
+                let hidden = pixels(r, w).filter(|&i| occluder[i]).count();
+                if hidden as f64 > max * ((r[2] - r[0]) * (r[3] - r[1])) as f64 {
                     d.flags |= OCCLUDED;
                 }
             }
