@@ -133,6 +133,10 @@ impl DetectOptions {
             "keys.shrink" => self.keys.shrink = value as f32,
             "select.max_fit_error" => self.select.max_fit_error = value,
             "select.min_size" => self.select.min_size = value as f32,
+            "select.margin" => {
+                self.select.margin = value as f32;
+                self.track.margin = value as f32;
+            }
             "min_object_pixels" => self.min_object_pixels = u(value) as u32,
             _ => {
                 return Err(format!(
@@ -167,6 +171,7 @@ impl DetectOptions {
         "keys.shrink",
         "select.max_fit_error",
         "select.min_size",
+        "select.margin",
         "min_object_pixels",
     ];
 }

@@ -18,6 +18,9 @@ use std::fmt;
 /// Frames a clean stretch keeps away from frames behind an occluder.
 pub const OCCLUDER_MARGIN: usize = 3;
 
+/// Frames a clean stretch keeps away from frames cut by the picture's edge.
+pub const EDGE_MARGIN: usize = 1;
+
 /// Selection thresholds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SelectRule {
@@ -31,7 +34,11 @@ pub struct SelectRule {
     /// Least travel of the window centre over the stretch, in mean window
     /// heights.
     pub min_travel: f32,
-    /// Window margin around the object's box, working pixels.
+    /// Window margin around the object's box, working pixels: the blur of
+    /// the vehicle's edge and a soft shadow's penumbra fall below the
+    /// foreground threshold for a pixel or two beyond the box, and a key
+    /// window must hold them (2 px: at the hand keys, uk-motorway-cctv's
+    /// replay 37.06 -> 37.46 dB against 1 px, cdnet-highway 33.33 -> 33.38).
     pub margin: f32,
 }
 
@@ -42,7 +49,7 @@ impl Default for SelectRule {
             min_size: 8.0,
             max_fit_error: 0.05,
             min_travel: 0.5,
-            margin: 1.0,
+            margin: 2.0,
         }
     }
 }
@@ -313,14 +320,26 @@ pub fn select(tracks: &[Track], rule: &SelectRule) -> (Vec<Candidate>, Vec<Rejec
                 best = (s, i + 1);
             }
         }
-        // Next to an occluder the first frames of a cut are missed (it
-        // shows only once a tenth of the body is hidden): keep away from it.
-        let occluded = |i: usize| t.dets.get(i).is_some_and(|d| d.flags & OCCLUDED != 0);
-        if best.1 > best.0 && occluded(best.1) {
-            best.1 = best.1.saturating_sub(OCCLUDER_MARGIN).max(best.0);
+        // Next to a cut the first frames of it are missed: an occluder
+        // shows only once a tenth of the body is hidden, and the picture's
+        // edge only once the box reaches it, when the faint rim of the
+        // shadow left it before. Keep away from both.
+        let away = |i: usize| {
+            t.dets.get(i).map_or(0, |d| {
+                if d.flags & OCCLUDED != 0 {
+                    OCCLUDER_MARGIN
+                } else if d.flags & EDGE != 0 {
+                    EDGE_MARGIN
+                } else {
+                    0
+                }
+            })
+        };
+        if best.1 > best.0 {
+            best.1 = best.1.saturating_sub(away(best.1)).max(best.0);
         }
-        if best.0 > 0 && best.1 > best.0 && occluded(best.0 - 1) {
-            best.0 = (best.0 + OCCLUDER_MARGIN).min(best.1);
+        if best.0 > 0 && best.1 > best.0 {
+            best.0 = (best.0 + away(best.0 - 1)).min(best.1);
         }
         let count = |flag: u8| t.dets.iter().filter(|d| d.flags & flag != 0).count();
         let longest = best.1 - best.0;

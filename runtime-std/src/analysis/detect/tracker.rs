@@ -60,7 +60,9 @@ pub struct TrackRule {
     /// A split-off part at least this fraction of the track's pixels means
     /// the track held two vehicles.
     pub split_fraction: f32,
-    /// Window margin around an object's box, working pixels (for the edge test).
+    /// Window margin around an object's box, working pixels (for the edge
+    /// test): the key windows' margin ([`super::select::SelectRule::margin`]),
+    /// so that a frame whose window would leave the picture is [`EDGE`].
     pub margin: f32,
     /// Largest gap between parts of one vehicle, as a fraction of the
     /// predicted box's smaller side.
@@ -77,7 +79,7 @@ impl Default for TrackRule {
             max_lost: 3,
             history: 6,
             split_fraction: 0.3,
-            margin: 1.0,
+            margin: 2.0,
             fragment_gap: 0.25,
             stitch_gap: 30,
         }
