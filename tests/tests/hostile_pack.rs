@@ -260,3 +260,66 @@ fn absurd_fields_are_named() {
     let e = set(0, b"XXXX").to_string();
     assert!(!e.is_empty() && !e.contains('\n'));
 }
+
+/// The work of compiling the stock normal.toml, and rendering its frames'
+/// instances, on a pack of one lane whose path starts at frame `-lead`
+/// (the vehicle drives right at one pixel a frame, so the lane's vehicles
+/// grow with its path: the lane starts one path length early).
+fn normal_toml_work(lead: i64) -> lanesprite::scenario::cost::Work {
+    use lanesprite::scenario::{self, cost};
+    let mut m = toy_scene(Layout::Yuv420, 64, 48, 1, 2, 5);
+    for (i, v) in m.vehicles.iter_mut().enumerate() {
+        let (x0, y0) = (10.0, 4.0 + 14.0 * i as f64);
+        // Corner c at time t: (traj[c][1] + traj[c][0] t) / (1 + traj[c][2] t).
+        v.traj = [
+            [1.0, x0, 0.0],
+            [0.0, y0, 0.0],
+            [1.0, x0 + 10.0, 0.0],
+            [0.0, y0 + 8.0, 0.0],
+        ];
+        v.path.0 = -lead;
+    }
+    let bytes = pack_of(&m, Precision::I16);
+    let pack = ScenePack::parse(&bytes).expect("a pack with long paths is valid");
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/scenarios/normal.toml"),
+    )
+    .unwrap();
+    let before = cost::so_far();
+    let sc = scenario::parse(&text, &pack).expect("normal.toml compiles");
+    // Frames through the timeline too: what a render walks.
+    let mut timeline = sc.timeline();
+    for f in 0..sc.frames {
+        timeline.frame(f);
+    }
+    cost::so_far().since(before)
+}
+
+/// A pack whose paths start at frame −5000 made the stock normal.toml
+/// compile for 12 s: the lane geometry (a window per path frame) was
+/// recomputed for every generated vehicle, and a lane's vehicles grow with
+/// its path, so the work was quadratic in path length. Counted, not timed:
+/// doubling the paths at most doubles the work (below the lane geometry's
+/// sampling cap, where quadratic work would show as four times).
+#[test]
+fn long_paths_compile_in_work_linear_in_their_length() {
+    use lanesprite::scenario::lanes::VISIBLE_SAMPLES;
+    let leads = [1000, 2000, 4000];
+    assert!(leads.iter().all(|&l| l < VISIBLE_SAMPLES as i64));
+    let works = leads.map(normal_toml_work);
+    for pair in works.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        assert!(
+            b.headways as f64 > 1.5 * a.headways as f64,
+            "a lane's vehicles grow with its path: {a:?} -> {b:?}"
+        );
+        assert!(
+            b.total() as f64 <= 2.2 * a.total() as f64,
+            "paths twice as long cost {:.2}x the work ({a:?} -> {b:?}): not linear",
+            b.total() as f64 / a.total() as f64
+        );
+    }
+    // And the stock case itself.
+    let w = normal_toml_work(5000);
+    assert!(w.total() <= 2 * works[2].total(), "{w:?}");
+}

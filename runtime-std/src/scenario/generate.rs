@@ -566,6 +566,7 @@ fn pick_model(fit: &[u16], lane: u16, rng: &mut Lcg) -> u16 {
 /// Exponential headways of mean `fps / rate` frames, never below two and a
 /// half vehicle lengths, so speed-1 traffic on a lane never overlaps.
 fn headway(geo: &LaneGeometry, rate: f64, fps: f64, rng: &mut Lcg) -> f64 {
+    super::cost::headway();
     let min = 2.5 * geo.length;
     let mean = (fps / rate).max(min);
     min - (mean - min) * (1.0 - rng.next_f64()).max(1e-12).ln()

@@ -31,6 +31,7 @@ impl LaneGeometry {
 
 /// The window of vehicle `v`'s trajectory at source frame `t`, float pixels.
 pub fn window_at(pack: &ScenePack<'_>, v: u16, t: f64) -> Option<[f64; 4]> {
+    super::cost::window();
     let m = pack.vehicle(v as usize)?;
     let w = m.trajectory().window(SourceTime::from_frames(t)?.0)?;
     let px = |q: i32| Q16(q).to_f64();

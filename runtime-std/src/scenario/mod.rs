@@ -32,6 +32,7 @@
 //! Every error is one [`ScenarioError`] whose [`ScenarioError::line`] comes
 //! from the TOML spans, so the CLI prints `file:line: fault`.
 
+pub mod cost;
 mod file;
 pub mod generate;
 pub mod lanes;
