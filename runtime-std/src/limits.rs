@@ -17,6 +17,8 @@
 //! | vehicle names | 1 to 24 bytes, no control character | `annotation::load` |
 //! | scenario file | [`MAX_SCENARIO_BYTES`] (4 MiB), from `stat` (and a cut-off read, for `/dev/zero`) | `scenario::load` |
 //! | scenario length | [`MAX_SCENARIO_FRAMES`] | `scenario::parse` |
+//! | `--start` on a scenario the traffic engine drives | [`MAX_ENGINE_START`] frames (the engine steps through every earlier frame) | `cli::render` |
+//! | the traffic engine's warm-up before frame 0 | `scenario::traffic::MAX_WARM_UP` steps | `scenario::traffic` |
 //! | vehicles on screen at once | `lanesprite_core::render::MAX_INSTANCES` (256), from the scenario before rendering | `scenario::parse` |
 //! | frame rates (packs, scenarios, videos, `--fps`) | [`MIN_FPS`] to [`MAX_FPS`] | [`check_fps`] |
 //! | one trigger line | [`MAX_TRIGGER_LINE`] bytes | `runtime::pacing::Trigger` |
@@ -50,6 +52,13 @@ pub const MAX_SCENARIO_BYTES: u64 = 4 << 20;
 /// vehicles once before the first frame, so the vehicles they bring are
 /// bounded too (`scenario::generate::MAX_GENERATED_VEHICLES`).
 pub const MAX_SCENARIO_FRAMES: u64 = u32::MAX as u64;
+/// Furthest `--start` (first frame rendered) of a scenario the traffic
+/// engine drives: the engine has no shortcut to a later frame, so it steps
+/// through every frame before the first one drawn, about 10 µs a step on
+/// the demo pack and up to 75 µs on a road full of queues (a few seconds at
+/// most, before the first frame). Instances and packs without a road jump
+/// to any frame at no cost.
+pub const MAX_ENGINE_START: u64 = 100_000;
 /// Longest line of a trigger input (one frame per line).
 pub const MAX_TRIGGER_LINE: usize = 4096;
 /// How far beyond the frame's edges a key window may reach, as a multiple of

@@ -230,6 +230,11 @@ fn command_folder(d: &Path) {
         &d.join("base.y4m"),
     ]);
     assert_eq!(code, 0, "{err}");
+    std::fs::write(
+        d.join("long.toml"),
+        "frames = 4000000000\nseed = 1\n[generate]\nkind = \"normal\"\n",
+    )
+    .unwrap();
     std::os::unix::fs::symlink(d.join("cars.toml"), d.join("link.toml")).unwrap();
     std::fs::hard_link(&toy, d.join("hard.lspk")).unwrap();
     std::fs::create_dir(d.join("sub")).unwrap();
@@ -274,7 +279,12 @@ fn every_command_line_case_is_refused_and_changes_nothing() {
         // A copy of the folder per case (links made anew).
         command_folder(d.path());
         let t = d.path().to_str().unwrap();
-        let fill = |s: &str| s.replace("$T", t).replace("$C", corpus().to_str().unwrap());
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let fill = |s: &str| {
+            s.replace("$T", t)
+                .replace("$C", corpus().to_str().unwrap())
+                .replace("$R", root.to_str().unwrap())
+        };
         let args: Vec<String> = fill(command).split_whitespace().map(String::from).collect();
         let before = snapshot(d.path());
         let out = Command::new(env!("CARGO_BIN_EXE_lanesprite"))

@@ -486,3 +486,77 @@ fn dev_null_is_an_output_and_its_labels_are_kept() {
     assert!(committed.lines().count() > 100, "{committed}");
     assert_eq!(streamed, committed);
 }
+
+/// On a pack with a road, generated traffic is the traffic engine's: a run
+/// from `--start N` is the run from 0 with its first N frames left out (the
+/// engine steps through them), and a start the engine cannot reach cheaply
+/// is refused up front (the command-line table of the bad-input corpus has
+/// that case); the same start is free without the engine.
+#[test]
+fn engine_traffic_from_a_start_frame_is_the_tail_of_the_whole_run() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let demo = fixtures().join("demo/demo.lspk");
+    let sc = dir.path().join("long.toml");
+    std::fs::write(
+        &sc,
+        "frames = 4000000000\nseed = 3\n[generate]\nkind = \"normal\"\nrate = 1.5\n",
+    )
+    .expect("w");
+    let run = |start: u64, frames: u64, out: &std::path::Path| {
+        let o = bin()
+            .args(["render", "-q", "--scene"])
+            .arg(&demo)
+            .arg("--scenario")
+            .arg(&sc)
+            .args([
+                "--start",
+                &start.to_string(),
+                "--frames",
+                &frames.to_string(),
+                "-o",
+            ])
+            .arg(out)
+            .output()
+            .expect("run");
+        assert!(o.status.success(), "{}", stderr(&o));
+        let mut src = lanesprite::io::open(out).expect("open y4m");
+        let mut all = Vec::new();
+        while let Some(f) = src.next_frame().expect("frame") {
+            all.push(f.planes.concat());
+        }
+        all
+    };
+    let whole = run(0, 160, &dir.path().join("whole.y4m"));
+    let tail = run(150, 10, &dir.path().join("tail.y4m"));
+    assert_eq!((whole.len(), tail.len()), (160, 10));
+    assert!(whole[150..] == tail[..], "frames 150..160 differ");
+    assert!(whole[..10] != tail[..], "traffic moves");
+    // Past the engine's bound: refused before any output.
+    let out = dir.path().join("far.y4m");
+    let far = (lanesprite::limits::MAX_ENGINE_START + 1).to_string();
+    let o = bin()
+        .args(["render", "-q", "--scene"])
+        .arg(&demo)
+        .arg("--scenario")
+        .arg(&sc)
+        .args(["--start", &far, "--frames", "1", "-o"])
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("MAX_ENGINE_START"), "{}", stderr(&o));
+    assert!(!out.exists());
+    // The toy pack has no road: any start is a jump.
+    let o = render(&[
+        "--scenario",
+        example("stopped").to_str().expect("utf8"),
+        "--loop",
+        "--start",
+        &far,
+        "--frames",
+        "1",
+        "-o",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}

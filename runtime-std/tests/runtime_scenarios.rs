@@ -278,3 +278,25 @@ fn demo_writes_four_scenarios_with_labels_and_contact_sheets() {
     let sheet = lanesprite::io::read_png(&out.join("jam-contact.png")).expect("png");
     assert_eq!(sheet.layout, lanesprite::io::Layout::Rgb);
 }
+
+/// The engine's warm-up (1.5 × the longest lane at the slowest flow's
+/// speed, in frames) would be hundreds of thousands of steps before the
+/// first frame at 1 km/h and 1000 fps; it is capped, counted in steps.
+#[test]
+fn the_traffic_warm_up_is_bounded_whatever_the_speeds() {
+    use lanesprite::scenario::traffic::MAX_WARM_UP;
+    let bytes = std::fs::read(fixtures().join("demo/demo.lspk")).expect("demo pack");
+    let pack = lanesprite_core::pack::ScenePack::parse(&bytes).expect("pack");
+    let warm_up = |fps: u32, kmh: f64| {
+        let text = format!(
+            "frames = 100\nfps = {fps}\n[generate]\nkind = \"normal\"\nrate = 100\nspeed_kmh = {kmh}\n"
+        );
+        let sc = scenario::parse(&text, &pack).expect("compiles");
+        sc.traffic.expect("the demo pack has a road").warm_up
+    };
+    let usual = warm_up(25, 90.0);
+    assert!(usual > 0 && usual < MAX_WARM_UP, "{usual}");
+    assert_eq!(warm_up(1000, 1.0), MAX_WARM_UP);
+    // Slower still is no longer (the cap, not the speed, decides).
+    assert_eq!(warm_up(1000, 0.001), MAX_WARM_UP);
+}

@@ -9,7 +9,7 @@
 
 use crate::cli::error::CliError;
 use crate::io::{self as video, Named, Output, VideoError, VideoInfo};
-use crate::limits::MAX_SCENARIO_FRAMES;
+use crate::limits::{MAX_ENGINE_START, MAX_SCENARIO_FRAMES};
 use crate::runtime::pacing::Trigger;
 use crate::runtime::{open_base, run_job, Job, LabelFile, Pace, DEFAULT_STILL_MIB, MAX_THREADS};
 use lanesprite_core::lod::Lod;
@@ -175,6 +175,20 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         return Err(CliError::usage(format!(
             "--start {} is past the scenario's {} frames",
             args.start, sc.frames
+        )));
+    }
+    // The traffic engine reaches the first frame only by stepping through
+    // every one before it: bounded up front.
+    let first = if args.looping {
+        args.start % sc.frames.max(1)
+    } else {
+        args.start
+    };
+    if sc.traffic.is_some() && first > MAX_ENGINE_START {
+        return Err(CliError::usage(format!(
+            "--start {}: at most {MAX_ENGINE_START} on a scenario the traffic engine drives \
+             (MAX_ENGINE_START: the engine steps through every frame before the first)",
+            args.start
         )));
     }
     if args.threads == 0 || args.threads > MAX_THREADS {

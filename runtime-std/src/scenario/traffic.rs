@@ -101,7 +101,8 @@ pub struct TrafficScene {
     pub fps: f32,
     /// Car following.
     pub idm: Idm,
-    /// Frames stepped before output frame 0 so the road is busy.
+    /// Frames stepped before output frame 0 so the road is busy (at most
+    /// [`MAX_WARM_UP`]).
     pub warm_up: u64,
 }
 
@@ -111,6 +112,12 @@ fn scale_at(h: &Homography, p: [f32; 2]) -> Option<f64> {
     let b = h.to_image([p[0] + 0.5, p[1]])?;
     Some((((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)) as f64).sqrt())
 }
+
+/// Most engine steps of the warm-up (before output frame 0 and at each
+/// restart of a `--loop`): 1.5 × the longest lane at the slowest flow's
+/// speed is 540 000 steps for a 100 m lane at 1 km/h and 1000 fps, 40 s
+/// before the first frame. Capped, such a road is not yet full at frame 0.
+pub const MAX_WARM_UP: u64 = 20_000;
 
 /// The road, lanes and models of `pack`, or `None` when it has no road.
 pub struct RoadBasis {
@@ -296,7 +303,7 @@ impl TrafficScene {
             seed,
             fps,
             idm,
-            warm_up: (1.5 * longest / (slowest / 3.6) * fps) as u64,
+            warm_up: ((1.5 * longest / (slowest / 3.6) * fps) as u64).min(MAX_WARM_UP),
         };
         // Validate now: the run cannot fail later.
         let t: Result<Engine<'_>, _> = Traffic::new(&scene.road, &scene.config());
