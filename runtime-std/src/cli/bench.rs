@@ -9,7 +9,7 @@ use super::analyze::parse_fps;
 use super::progress::Bars;
 use crate::analysis::{analyze, AnalyzeOptions};
 use crate::cli::error::CliError;
-use crate::io::atomic_write;
+use crate::io::{check_distinct, Named, Outputs, Scratch};
 use crate::measure::eval::{evaluate, Score, Setting};
 use crate::scene::writer::{pack_bytes, Precision};
 use clap::Args;
@@ -80,8 +80,14 @@ fn callgrind(
     frames: u64,
 ) -> Option<f64> {
     let exe = std::env::current_exe().ok()?;
+    // No gdb server: valgrind would otherwise leave its FIFOs in $TMPDIR
+    // when stopped.
     let out = std::process::Command::new("valgrind")
-        .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
+        .args([
+            "--tool=callgrind",
+            "--callgrind-out-file=/dev/null",
+            "--vgdb=no",
+        ])
         .arg(exe)
         .args(["render", "--quiet", "--scenario", "replay", "-o", "-"])
         .args(["--still-cache-mib", "0", "--scene"])
@@ -113,6 +119,31 @@ fn callgrind(
 
 /// Run `bench`.
 pub fn run(args: BenchArgs) -> Result<(), CliError> {
+    // Before any work: no output may be an input or the other output, and
+    // their folders must exist (found now, not after the analysis).
+    let (input, annotations) = (
+        args.input.to_string_lossy(),
+        args.annotations.to_string_lossy(),
+    );
+    let (csv_spec, svg_spec) = (
+        args.csv.as_ref().map(|p| p.to_string_lossy()),
+        args.svg.as_ref().map(|p| p.to_string_lossy()),
+    );
+    let inputs = [
+        Named::new("--input", &input),
+        Named::new("--annotations", &annotations),
+    ];
+    let mut outputs = Vec::new();
+    if let Some(c) = &csv_spec {
+        outputs.push(Named::new("--csv", c));
+    }
+    if let Some(s) = &svg_spec {
+        outputs.push(Named::new("--svg", s));
+    }
+    check_distinct(&inputs, &outputs)?;
+    let mut outs = Outputs::default();
+    let csv_slot = args.csv.as_ref().map(|p| outs.reserve(p)).transpose()?;
+    let svg_slot = args.svg.as_ref().map(|p| outs.reserve(p)).transpose()?;
     let fps = match &args.fps {
         Some(s) => Some(
             parse_fps(s).ok_or_else(|| CliError::usage(format!("--fps {s}: expected N or N/D")))?,
@@ -137,12 +168,15 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     let sample: Vec<i64> = all.iter().copied().step_by(8).collect();
     let levels = [0usize, 1, 2, 5, 10, 20];
     let kernels = [Resample::Nearest, Resample::Bilinear, Resample::Bicubic];
-    // A private temporary (O_EXCL, removed on drop), never a predictable path.
-    let tmp = tempfile::Builder::new()
-        .prefix("lanesprite-bench-")
-        .suffix(".lspk")
-        .tempfile()
-        .map_err(|e| CliError::failure(format!("temporary pack: {e}")))?;
+    // The pack the callgrind child renders: in a private scratch folder
+    // (made exclusively, mode 0700, never a predictable path), removed on
+    // any exit: drop, error, or the termination-signal cleanup.
+    let scratch = if args.callgrind {
+        Some(Scratch::create("bench")?)
+    } else {
+        None
+    };
+    let scene = scratch.as_ref().map(|s| s.file("scene.lspk"));
     let mut rows = Vec::new();
     for precision in [Precision::I16, Precision::I8] {
         let bytes = pack_bytes(&a.model, precision).map_err(CliError::failure)?;
@@ -158,9 +192,9 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             })
             .collect();
         let scores = evaluate(&bytes, &args.input, fps, &frames, &settings)?;
-        if args.callgrind {
-            std::fs::write(tmp.path(), &bytes)
-                .map_err(|e| CliError::failure(format!("{}: {e}", tmp.path().display())))?;
+        if let Some(p) = &scene {
+            std::fs::write(p, &bytes)
+                .map_err(|e| CliError::failure(format!("{}: {e}", p.display())))?;
         }
         let inst: Vec<Instance> = (0..pack.vehicle_count() as u16)
             .map(|v| Instance::replay(v, 0, 0))
@@ -169,6 +203,18 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         let mut scratch = vec![0i32; scratch_words(&pack)];
         let (w, h) = (pack.width(), pack.height());
         for (s, set) in settings.iter().enumerate() {
+            // A termination signal: stop between settings (nothing written;
+            // the scratch folder and the reserved outputs are dropped).
+            if let Some(sig) = crate::interrupt::requested() {
+                return Err(CliError::interrupted(
+                    sig,
+                    format!(
+                        " after {} of {} settings; nothing written",
+                        rows.len(),
+                        2 * settings.len()
+                    ),
+                ));
+            }
             let opts = RenderOptions {
                 levels: set.levels,
                 resample: set.resample,
@@ -221,19 +267,17 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             } else {
                 10.0 * (255.0f64 * 255.0 * n as f64 / sse).log10()
             };
-            let instructions = if args.callgrind {
+            let instructions = scene.as_deref().and_then(|p| {
                 let n = 4u64;
                 let start = sample.get(sample.len() / 2).copied().unwrap_or(0) as u64;
                 match (
-                    callgrind(tmp.path(), set.levels, set.resample, start, n),
-                    callgrind(tmp.path(), set.levels, set.resample, start, 0),
+                    callgrind(p, set.levels, set.resample, start, n),
+                    callgrind(p, set.levels, set.resample, start, 0),
                 ) {
                     (Some(with), Some(without)) => Some((with - without) / n as f64),
                     _ => None,
                 }
-            } else {
-                None
-            };
+            });
             let mut real = Score::default();
             scores.scores[s].iter().for_each(|x| real.add(x));
             rows.push(Row {
@@ -251,7 +295,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         }
     }
     eprintln!();
-    drop(tmp);
+    drop(scratch);
     let front = pareto(&rows);
     let mut csv = String::from(
         "precision,levels,resample,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
@@ -274,13 +318,14 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         );
     }
     crate::say!("{}", csv.trim_end());
-    if let Some(p) = &args.csv {
-        atomic_write(p, |w| w.write_all(csv.as_bytes()))?;
+    if let Some(slot) = csv_slot {
+        outs.fill(slot, |w| w.write_all(csv.as_bytes()))?;
     }
-    if let Some(p) = &args.svg {
+    if let Some(slot) = svg_slot {
         let svg = plot(&rows, &front, &args.input.display().to_string());
-        atomic_write(p, |w| w.write_all(svg.as_bytes()))?;
+        outs.fill(slot, |w| w.write_all(svg.as_bytes()))?;
     }
+    outs.commit()?;
     Ok(())
 }
 

@@ -385,6 +385,60 @@ impl Drop for TempDir {
     }
 }
 
+/// A private scratch folder of this process in the system's temporary
+/// folder (`$TMPDIR/.{name}.lanesprite-{pid}-{n}.tmp/`, mode 0700), for
+/// files only this process and its children read (`bench`'s pack for the
+/// callgrind child). Made exclusively (`mkdir` fails on any existing name,
+/// a planted symlink included), so nothing inside can be reached through
+/// another user's link; registered like every temporary, so it is removed
+/// on drop, by the termination-signal cleanup, and, if the process was
+/// killed outright, by a later run's [`sweep_stale`] of the folder.
+#[derive(Debug)]
+pub struct Scratch {
+    dir: PathBuf,
+    id: u64,
+}
+
+impl Scratch {
+    /// Makes a fresh scratch folder named after `name` in
+    /// [`std::env::temp_dir`], after sweeping stale ones of ours there.
+    pub fn create(name: &str) -> Result<Scratch, VideoError> {
+        use std::os::unix::fs::DirBuilderExt;
+        let tmp = std::env::temp_dir();
+        sweep_stale(&tmp);
+        loop {
+            let dir = temp_name(&tmp, name);
+            let id = register(&dir, Kind::Dir)?;
+            match fs::DirBuilder::new().mode(0o700).create(&dir) {
+                Ok(()) => return Ok(Scratch { dir, id }),
+                Err(e) => {
+                    unregister(id);
+                    if e.kind() != io::ErrorKind::AlreadyExists {
+                        return Err(VideoError::io(&tmp, e));
+                    }
+                }
+            }
+        }
+    }
+
+    /// The path of file `name` inside the scratch folder.
+    pub fn file(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// The scratch folder.
+    pub fn path(&self) -> &Path {
+        &self.dir
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = fs::remove_dir_all(&self.dir);
+        unregister(self.id);
+    }
+}
+
 /// Writes `path` atomically: `write` fills a buffered temporary file in the
 /// same directory, which is flushed, fsynced and renamed to `path`; on any
 /// error the temporary file is removed and `path` is left as it was.

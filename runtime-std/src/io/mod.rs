@@ -28,7 +28,7 @@ mod pngio;
 pub mod v4l2;
 mod yuv4mpeg;
 
-pub use atomic::{atomic_write, remove_all, sweep_stale, Outputs};
+pub use atomic::{atomic_write, remove_all, sweep_stale, Outputs, Scratch};
 pub(crate) use atomic::{parent_dir, TempFile};
 pub use color::{convert, rgb_to_yuv420, yuv420_to_rgb};
 pub use error::{VideoError, MAX_DIMENSION};
