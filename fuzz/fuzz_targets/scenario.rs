@@ -7,6 +7,14 @@
 //! (scripts/fuzz.sh): an input that costs more than a second or 256 MB,
 //! compile included, is a finding too (issue 13: a scenario's cost is
 //! bounded before its first frame, and per frame whatever its length).
+//!
+//! The compile runs under the runtime's start-up budget divided by
+//! [`FUZZ_BUDGET_DIVISOR`] (16): this build (AddressSanitizer and
+//! coverage) runs about ten times slower and uses several times the memory
+//! of a release build, and at the runtime's own budget a legitimate scenario near the limit
+//! (1.8 M generated vehicles, or a 10^6-frame jam) takes 4 s and 440 MB
+//! here against 0.4 s and 21 MB in release. The mechanism checked is the
+//! same: the cost is known from the scenario and refused before any work.
 #![no_main]
 
 use lanesprite::runtime::engine::Renderer;
@@ -18,10 +26,14 @@ use libfuzzer_sys::fuzz_target;
 
 static PACK: &[u8] = include_bytes!("../../fixtures/toy/toy-yuv420.lspk");
 
+/// The start-up budget the compile runs under (see the module doc).
+const FUZZ_BUDGET_DIVISOR: u32 = 16;
+
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
     let pack = ScenePack::parse(PACK).expect("the toy pack parses");
-    let Ok(sc) = scenario::parse(text, &pack) else { return };
+    let budget = scenario::Budget::default().divided_by(FUZZ_BUDGET_DIVISOR);
+    let Ok(sc) = scenario::parse_within(text, &pack, budget) else { return };
     let n = pack.vehicle_count() as u16;
     for i in &sc.instances {
         assert!(i.model < n && i.lane < n, "compiled instance names a missing vehicle");

@@ -300,3 +300,47 @@ fn the_traffic_warm_up_is_bounded_whatever_the_speeds() {
     // Slower still is no longer (the cap, not the speed, decides).
     assert_eq!(warm_up(1000, 0.001), MAX_WARM_UP);
 }
+
+/// A scenario's start-up cost is known before any work: the vehicles
+/// normal traffic brings are estimated from the rate, the lanes and the
+/// length, refused over the budget before a single headway is drawn, and
+/// within it the work done (the counting walk and the on-screen peak's
+/// walk: one headway per vehicle each) stays within twice the estimate.
+#[test]
+fn generated_traffic_costs_what_its_budget_says() {
+    use lanesprite::scenario::{cost, parse_within, Budget};
+    let bytes = std::fs::read(toy_pack()).expect("pack");
+    let pack = ScenePack::parse(&bytes).expect("pack");
+    let text = "frames = 4000000000\nseed = 2\n[generate]\nkind = \"normal\"\nrate = 0.00003\n";
+    // The estimate, from the refusal under a budget of one vehicle.
+    let tiny = Budget::default().divided_by(u32::MAX);
+    let e = parse_within(text, &pack, tiny).expect_err("over a one-vehicle budget");
+    let msg = e.to_string();
+    let expected: f64 = msg
+        .split("bring about ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no estimate in {msg}"));
+    assert!((5_000.0..50_000.0).contains(&expected), "{msg}");
+    let budget = |most: f64| Budget {
+        generated_vehicles: most,
+        ..Budget::default()
+    };
+    let before = cost::so_far();
+    let e = parse_within(text, &pack, budget(0.95 * expected)).expect_err("over budget");
+    assert!(e.to_string().contains("MAX_GENERATED_VEHICLES"), "{e}");
+    assert_eq!(
+        cost::so_far().since(before).headways,
+        0,
+        "refused before any walk"
+    );
+    let before = cost::so_far();
+    let sc = parse_within(text, &pack, budget(1.05 * expected)).expect("within budget");
+    let work = cost::so_far().since(before);
+    assert!(sc.len() > 0);
+    assert!(
+        work.headways as f64 <= 2.0 * 1.1 * expected,
+        "{work:?} for about {expected} vehicles"
+    );
+}

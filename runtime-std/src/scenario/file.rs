@@ -1,7 +1,7 @@
 //! Scenario TOML → instances: the file's fields checked one by one, each
 //! error with the line it is on.
 
-use super::generate;
+use super::generate::{self, Budget};
 use super::timeline::{drawable, live_frames, Span};
 use super::{InstanceInfo, Scenario, ScenarioError, ScenarioFault};
 use crate::fixed::{SourceTime, Q16};
@@ -92,6 +92,8 @@ pub(super) struct Ctx<'p> {
     pub(super) lines: LineIndex,
     pub(super) pack: &'p ScenePack<'p>,
     pub(super) names: Vec<String>,
+    /// What the generators may cost before the first frame.
+    pub(super) budget: Budget,
 }
 
 impl Ctx<'_> {
@@ -147,6 +149,18 @@ impl Ctx<'_> {
 
 /// Compiles scenario TOML `text` against `pack`.
 pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError> {
+    parse_within(text, pack, Budget::default())
+}
+
+/// [`parse`] with the generators' start-up cost bounded by `budget`
+/// instead of the runtime's limits (the scenario fuzzer's instrumented
+/// build runs about ten times slower, so it checks the same mechanism
+/// under a smaller budget).
+pub fn parse_within(
+    text: &str,
+    pack: &ScenePack<'_>,
+    budget: Budget,
+) -> Result<Scenario, ScenarioError> {
     let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError {
         line: e.span().map(|s| LineIndex::new(text).line(s.start)),
         fault: ScenarioFault::Syntax(one_line(e.message())),
@@ -160,6 +174,7 @@ pub fn parse(text: &str, pack: &ScenePack<'_>) -> Result<Scenario, ScenarioError
                     .map_or(String::new(), |m| m.name().to_string())
             })
             .collect(),
+        budget,
     };
     let frames = match &raw.frames {
         Some(f) if *f.get_ref() < 1 || *f.get_ref() as u64 > MAX_SCENARIO_FRAMES => {

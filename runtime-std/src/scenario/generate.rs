@@ -74,6 +74,37 @@ pub const MAX_JAM_FRAMES: u64 = 1_000_000;
 /// 10^7-frame run on the demo pack at 0.8 vehicles/s brings 0.87 M).
 pub const MAX_GENERATED_VEHICLES: f64 = 2_000_000.0;
 
+/// What the generators may cost before the first frame, checked from the
+/// scenario before any walk or simulation: the vehicles normal traffic
+/// brings (expected) and a jam's frames. The runtime's are
+/// [`MAX_GENERATED_VEHICLES`] and [`MAX_JAM_FRAMES`] ([`Budget::default`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Budget {
+    /// Most vehicles normal traffic may bring over a scenario (expected).
+    pub generated_vehicles: f64,
+    /// Longest jam, frames.
+    pub jam_frames: u64,
+}
+
+impl Default for Budget {
+    fn default() -> Budget {
+        Budget {
+            generated_vehicles: MAX_GENERATED_VEHICLES,
+            jam_frames: MAX_JAM_FRAMES,
+        }
+    }
+}
+
+impl Budget {
+    /// This budget divided by `k` (at least one vehicle and one frame).
+    pub fn divided_by(self, k: u32) -> Budget {
+        Budget {
+            generated_vehicles: (self.generated_vehicles / f64::from(k.max(1))).max(1.0),
+            jam_frames: (self.jam_frames / u64::from(k.max(1))).max(1),
+        }
+    }
+}
+
 struct Gen {
     kind: GeneratorKind,
     rate: f64,
@@ -430,14 +461,15 @@ pub(super) fn generate(
                 expected += (frames as f64 + geo.span()) / mean;
             }
         }
-        if expected > MAX_GENERATED_VEHICLES {
+        let most = cx.budget.generated_vehicles;
+        if expected > most {
             return cx.err(
                 r.kind.span(),
                 value(
                     "generate",
                     format!(
                         "{} frames at {rate} vehicles/s on {} lanes bring about {expected:.0} \
-                         vehicles; at most {MAX_GENERATED_VEHICLES} are generated \
+                         vehicles; at most {most} are generated \
                          (MAX_GENERATED_VEHICLES): render a shorter scenario with --loop",
                         frames,
                         gen.lanes.len()
@@ -453,14 +485,15 @@ pub(super) fn generate(
             }
         }
         GeneratorKind::Jam => {
-            if frames > MAX_JAM_FRAMES {
+            let most = cx.budget.jam_frames;
+            if frames > most {
                 return cx.err(
                     r.kind.span(),
                     value(
                         "jam",
                         format!(
                             "a jam is simulated whole before the first frame: at most \
-                             {MAX_JAM_FRAMES} frames (MAX_JAM_FRAMES), the scenario has \
+                             {most} frames (MAX_JAM_FRAMES), the scenario has \
                              {frames}; render a shorter jam with --loop"
                         ),
                     ),

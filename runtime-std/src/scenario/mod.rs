@@ -40,8 +40,8 @@ pub mod rng;
 pub mod timeline;
 pub mod traffic;
 
-pub use file::parse;
-pub use generate::GeneratorKind;
+pub use file::{parse, parse_within};
+pub use generate::{Budget, GeneratorKind};
 pub use lanes::{distinct_lanes, fits_lane, lane_geometry, window_at, LaneGeometry};
 pub use timeline::{Timeline, View};
 
