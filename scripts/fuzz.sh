@@ -10,8 +10,10 @@
 #                                          fuzz/corpus/ from the fixtures
 #
 # Targets: pack_render, annotation, y4m, scenario (1 s and 256 MB per
-# input). A crash, timeout or out-of-memory exits non-zero and leaves
-# the input in fuzz/artifacts/TARGET/; make it a regression test
+# input, compiled under 1/16 of the runtime's start-up budget: this build
+# is ~10x slower, see fuzz_targets/scenario.rs). A crash, timeout or
+# out-of-memory exits non-zero and leaves the input in
+# fuzz/artifacts/TARGET/; make it a regression test
 # (tests/tests/fuzz_regressions.rs) before fixing. Needs `cargo +nightly`
 # and `cargo install cargo-fuzz`. Each run ends with a line
 #   fuzz TARGET: N execs in S s (E exec/s), corpus C inputs
@@ -139,7 +141,7 @@ run() { # target seconds mode
 case "${1:-}" in
     --seeds) seeds; exit 0 ;;
     --ci) mode=ci; secs=30; set -- all ;;
-    ""|-h|--help) sed -n '2,18p' "$0"; exit 2 ;;
+    ""|-h|--help) sed -n '2,20p' "$0"; exit 2 ;;
     *) mode=run; secs=${2:-600} ;;
 esac
 if [ "$1" = all ]; then list=("${TARGETS[@]}"); else list=("$1"); fi
