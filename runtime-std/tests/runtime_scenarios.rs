@@ -338,7 +338,7 @@ fn generated_traffic_costs_what_its_budget_says() {
     let before = cost::so_far();
     let sc = parse_within(text, &pack, budget(1.05 * expected)).expect("within budget");
     let work = cost::so_far().since(before);
-    assert!(sc.len() > 0);
+    assert!(!sc.is_empty());
     assert!(
         work.headways as f64 <= 2.0 * 1.1 * expected,
         "{work:?} for about {expected} vehicles"
