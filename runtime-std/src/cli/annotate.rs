@@ -8,7 +8,9 @@ use crate::analysis::detect::lanes::Quota;
 use crate::analysis::detect::{detect, DetectError, DetectOptions, Detection};
 use crate::annotation;
 use crate::cli::error::CliError;
-use crate::io::{atomic_write, convert, grab_frames, write_png, Layout, OpenOptions};
+use crate::io::{
+    atomic_write, check_distinct, convert, grab_frames, write_png, Layout, Named, OpenOptions,
+};
 use clap::Args;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -141,6 +143,25 @@ pub fn keys_toml(input: &Path, d: &Detection) -> String {
 
 /// Run `annotate`.
 pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
+    // Before any work: no output may be an input or another output (the
+    // proposals written over the footage or the hand file were exit 0).
+    let input = args.input.to_string_lossy();
+    let output = args.output.to_string_lossy();
+    let score = args.score_against.as_ref().map(|p| p.to_string_lossy());
+    let labelme = args.labelme.as_ref().map(|p| p.to_string_lossy());
+    let matched = args.write_matched.as_ref().map(|p| p.to_string_lossy());
+    let mut inputs = vec![Named::new("--input", &input)];
+    if let Some(s) = &score {
+        inputs.push(Named::new("--score-against", s));
+    }
+    let mut outputs = vec![Named::new("--output", &output)];
+    if let Some(l) = &labelme {
+        outputs.push(Named::new("--labelme", l));
+    }
+    if let Some(m) = &matched {
+        outputs.push(Named::new("--write-matched", m));
+    }
+    check_distinct(&inputs, &outputs)?;
     let mut opts = options(args.min_frames, args.max_vehicles, args.per_lane, &args.fps)?;
     for kv in &args.set {
         let (k, v) = kv
