@@ -32,6 +32,7 @@
 //! Every error is one [`ScenarioError`] whose [`ScenarioError::line`] comes
 //! from the TOML spans, so the CLI prints `file:line: fault`.
 
+pub mod cost;
 mod file;
 pub mod generate;
 pub mod lanes;
@@ -39,8 +40,8 @@ pub mod rng;
 pub mod timeline;
 pub mod traffic;
 
-pub use file::parse;
-pub use generate::GeneratorKind;
+pub use file::{parse, parse_within};
+pub use generate::{Budget, GeneratorKind};
 pub use lanes::{distinct_lanes, fits_lane, lane_geometry, window_at, LaneGeometry};
 pub use timeline::{Timeline, View};
 
