@@ -52,6 +52,7 @@ fn generate_demo() -> Vec<(String, Vec<u8>)> {
         lane_width_m: Some(SynthScene::lane_geometry(0).0),
         focal_px: Some(f),
         principal_y: Some(pp[1]),
+        dash_cycle_m: None,
     };
     let road = find_road(&model.vehicles, model.width, model.height, hints);
     model.road = Some(

@@ -21,6 +21,7 @@ fn synth_pack() -> Vec<u8> {
         lane_width_m: Some(SynthScene::lane_geometry(0).0),
         focal_px: Some(f),
         principal_y: Some(pp[1]),
+        dash_cycle_m: None,
     };
     model.road = find_road(&model.vehicles, model.width, model.height, hints).map(|r| r.0);
     assert!(model.road.is_some());

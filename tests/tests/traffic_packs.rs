@@ -378,6 +378,7 @@ fn synth_pack_with(edit: impl Fn(&mut lanesprite::scene::road::RoadModel)) -> Ve
         lane_width_m: Some(SynthScene::lane_geometry(0).0),
         focal_px: Some(f),
         principal_y: Some(pp[1]),
+        dash_cycle_m: None,
     };
     let mut road = find_road(&model.vehicles, model.width, model.height, hints)
         .unwrap()

@@ -166,10 +166,12 @@ pub fn analyze_with(
     let (vehicles, reports, swept, samples) =
         model_vehicles(&tracks, &bg, &occlusion, opts, keys.origin(), progress)?;
     let stored = stored_occlusion(&occlusion, &swept, opts, w, h);
-    let (road, road_report) = match crate::analysis::road::find_road(&vehicles, w, h, ann.road) {
-        Some((r, rep)) => (Some(r), Some(rep)),
-        None => (None, None),
-    };
+    let luma = crate::analysis::road::luma_of(&bg.frame);
+    let (road, road_report) =
+        match crate::analysis::road::find_road_on(&vehicles, Some(&luma), w, h, ann.road) {
+            Some((r, rep)) => (Some(r), Some(rep)),
+            None => (None, None),
+        };
     let model = SceneModel {
         layout: bg.info.layout,
         width: w,

@@ -39,6 +39,8 @@ pub struct RoadReport {
     pub vanishing_point: [f64; 2],
     /// What fixed the scale, in words.
     pub scale_from: String,
+    /// Where the focal length came from, in words.
+    pub focal_from: String,
     /// Vehicles left out of every lane (paths too short or far off).
     pub unassigned: Vec<u16>,
 }
@@ -192,6 +194,23 @@ pub fn find_road(
     h: usize,
     hints: RoadHints,
 ) -> Option<(RoadModel, RoadReport)> {
+    find_road_on(vehicles, None, w, h, hints)
+}
+
+/// [`find_road`] with the scene's background luma (`w × h`, row-major):
+/// when no focal length is declared it is taken from the dashes of the
+/// lane lines between neighbouring lanes of one direction (one dash cycle
+/// is `dash_cycle_m`, declared or [`ASSUMED_DASH_CYCLE_M`]), else assumed
+/// `f = w`. The vanishing point and a lane width fix the road only up to
+/// the focal length, which scales every distance along the road: the
+/// assumption alone put cdnet-highway's cars at 16 km/h.
+pub fn find_road_on(
+    vehicles: &[VehicleModel],
+    background: Option<&[u8]>,
+    w: usize,
+    h: usize,
+    hints: RoadHints,
+) -> Option<(RoadModel, RoadReport)> {
     let mut tracks = Vec::new();
     for (i, v) in vehicles.iter().enumerate() {
         let a = body_anchor(v);
@@ -242,11 +261,46 @@ pub fn find_road(
         vp = intersect(&kept).unwrap_or(vp);
     }
     res.clear();
-    let f = hints.focal_px.unwrap_or(w as f64);
     let (cx, cy) = (w as f64 / 2.0, hints.principal_y.unwrap_or(h as f64 / 2.0));
     if vp[1] >= h as f64 {
         return None; // vanishing below the frame: not a road seen from above
     }
+    let camera = Camera { cx, cy, vp };
+    let Some(f) = hints.focal_px else {
+        let f0 = w as f64;
+        let first = build(
+            &tracks,
+            camera,
+            f0,
+            hints,
+            "assumed (f = frame width)".into(),
+        )?;
+        let Some(luma) = background.filter(|l| l.len() == w * h) else {
+            return Some(first);
+        };
+        return Some(from_dashes(&tracks, camera, luma, w, h, hints, first));
+    };
+    build(&tracks, camera, f, hints, "declared".into())
+}
+
+/// Principal point and vanishing point, pixels.
+#[derive(Clone, Copy, Debug)]
+struct Camera {
+    cx: f64,
+    cy: f64,
+    vp: [f64; 2],
+}
+
+/// The lanes and ground plane of `tracks` seen through `camera` with focal
+/// length `f` (`focal_from` says where `f` came from).
+fn build(
+    tracks: &[Track],
+    camera: Camera,
+    f: f64,
+    hints: RoadHints,
+    focal_from: String,
+) -> Option<(RoadModel, RoadReport)> {
+    let Camera { cx, cy, vp } = camera;
     let h1 = camera_homography(f, cx, cy, vp, 1.0);
     let h1inv = h1.try_inverse()?;
     // Lateral position, body width (road units at height 1) and motion.
@@ -259,7 +313,7 @@ pub fn find_road(
         path: Vec<[f64; 2]>,
     }
     let mut on = Vec::new();
-    for t in &tracks {
+    for t in tracks {
         let samples: Vec<[f64; 2]> = t.px.iter().filter_map(|&p| to_road(&h1inv, p)).collect();
         if samples.len() < 2 {
             continue;
@@ -402,7 +456,367 @@ pub fn find_road(
         RoadReport {
             vanishing_point: vp,
             scale_from,
+            focal_from,
             unassigned,
         },
     ))
+}
+
+/// One dash cycle (a dash and the gap to the next) of the lane lines
+/// between lanes of one direction, metres, when none is declared: 12 m is
+/// the US 10 ft + 30 ft and the Italian motorways' 4.5 + 7.5 m; UK
+/// motorways use 9 m, German 18 m (declare `dash_cycle_m` there).
+pub const ASSUMED_DASH_CYCLE_M: f64 = 12.0;
+
+/// Dash ends found on the lane lines, image pixels: per line, each dash as
+/// `[near end, far end]`, nearest first.
+type Dashes = Vec<Vec<[[f64; 2]; 2]>>;
+
+fn matrix(h: &[[f64; 3]; 3]) -> Matrix3<f64> {
+    Matrix3::new(
+        h[0][0], h[0][1], h[0][2], h[1][0], h[1][1], h[1][2], h[2][0], h[2][1], h[2][2],
+    )
+}
+
+fn project(h: &Matrix3<f64>, p: [f64; 2]) -> Option<[f64; 2]> {
+    to_road(h, p)
+}
+
+/// The focal length that makes the lane lines' dash cycle
+/// `dash_cycle_m` long on the road, starting from the road `first` built
+/// with the assumed focal length; `first` itself (its report saying why)
+/// when the lines show no dashes to measure.
+fn from_dashes(
+    tracks: &[Track],
+    camera: Camera,
+    luma: &[u8],
+    w: usize,
+    h: usize,
+    hints: RoadHints,
+    first: (RoadModel, RoadReport),
+) -> (RoadModel, RoadReport) {
+    let dashes = find_dashes(&first.0, camera, luma, w, h);
+    let count: usize = dashes.iter().map(Vec::len).sum();
+    let keep_first = |why: &str| {
+        let (m, mut r) = first.clone();
+        r.focal_from = format!("{} ({why})", r.focal_from);
+        (m, r)
+    };
+    let cycle_m = hints.dash_cycle_m.unwrap_or(ASSUMED_DASH_CYCLE_M);
+    let mut f = first.0.focal_px;
+    for _ in 0..12 {
+        let Some((m, _)) = build(tracks, camera, f, hints, String::new()) else {
+            break;
+        };
+        let Some(c) = dash_cycle(&m.homography, &dashes) else {
+            return keep_first(if count == 0 {
+                "no lane dashes seen"
+            } else {
+                "lane dashes seen, no regular cycle"
+            });
+        };
+        let ratio = cycle_m / c;
+        if !ratio.is_finite() || ratio <= 0.0 {
+            break;
+        }
+        if (ratio - 1.0).abs() < 1e-6 {
+            if !(0.25 * w as f64..=25.0 * w as f64).contains(&f) {
+                return keep_first("the lane dashes give an implausible focal length");
+            }
+            let why = format!(
+                "from lane dashes {cycle_m} m apart ({}; {count} dashes on {} lane lines)",
+                if hints.dash_cycle_m.is_some() {
+                    "declared"
+                } else {
+                    "assumed"
+                },
+                dashes.iter().filter(|d| !d.is_empty()).count()
+            );
+            return build(tracks, camera, f, hints, why).unwrap_or_else(|| keep_first("?"));
+        }
+        f *= ratio;
+    }
+    keep_first("the dash fit did not converge")
+}
+
+/// The lane lines between neighbouring lanes of one direction of `road`,
+/// searched for dashes in the background `luma`.
+fn find_dashes(road: &RoadModel, camera: Camera, luma: &[u8], w: usize, h: usize) -> Dashes {
+    let hm = matrix(&road.homography);
+    let Some(hinv) = hm.try_inverse() else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for pair in road.lanes.windows(2) {
+        if pair[0].direction != pair[1].direction {
+            continue;
+        }
+        let xb = 0.5 * (pair[0].points[0][0] + pair[1].points[0][0]);
+        let lane_m = (pair[1].points[0][0] - pair[0].points[0][0]).abs();
+        let ys = pair.iter().flat_map(|l| l.points.iter().map(|p| p[1]));
+        let lo = ys.clone().fold(f64::MAX, f64::min);
+        let hi = ys.fold(f64::MIN, f64::max);
+        let (Some(a), Some(b)) = (project(&hm, [xb, lo]), project(&hm, [xb, hi])) else {
+            continue;
+        };
+        // Pixels of one lane width at image point `p`, along the row.
+        let lane_px = |p: [f64; 2]| -> f64 {
+            let Some(r) = to_road(&hinv, p) else {
+                return 0.0;
+            };
+            match (
+                project(&hm, [r[0] - 0.5 * lane_m, r[1]]),
+                project(&hm, [r[0] + 0.5 * lane_m, r[1]]),
+            ) {
+                (Some(l), Some(r)) => ((l[0] - r[0]).powi(2) + (l[1] - r[1]).powi(2)).sqrt(),
+                _ => 0.0,
+            }
+        };
+        let near = if a[1] > b[1] { a } else { b };
+        out.push(dashes_on(luma, w, h, camera.vp, near, &lane_px));
+    }
+    out
+}
+
+/// Luma at `(x, y)`, or `None` outside the frame.
+fn at(luma: &[u8], w: usize, h: usize, x: i64, y: i64) -> Option<f64> {
+    (x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h)
+        .then(|| luma[y as usize * w + x as usize] as f64)
+}
+
+/// Marking contrast on row `v` around column `x`: the brightest pixel
+/// within `reach` of it over the median of the road `0.2..0.4` lane widths
+/// to either side; and that pixel's column.
+fn contrast(
+    luma: &[u8],
+    w: usize,
+    h: usize,
+    x: f64,
+    v: i64,
+    reach: f64,
+    lane: f64,
+) -> Option<(f64, f64)> {
+    let xi = x.round() as i64;
+    let r = reach.round().max(1.0) as i64;
+    let mut peak: Option<(f64, f64)> = None;
+    for dx in -r..=r {
+        if let Some(l) = at(luma, w, h, xi + dx, v) {
+            if peak.is_none_or(|p| l > p.0) {
+                peak = Some((l, (xi + dx) as f64));
+            }
+        }
+    }
+    let (p, px) = peak?;
+    let mut base = Vec::new();
+    let (b0, b1) = ((0.2 * lane).round() as i64, (0.4 * lane).round() as i64);
+    for d in b0.max(r + 1)..=b1.max(r + 2) {
+        base.extend(at(luma, w, h, xi - d, v));
+        base.extend(at(luma, w, h, xi + d, v));
+    }
+    if base.len() < 4 {
+        return None;
+    }
+    Some((p - median(&mut base), px))
+}
+
+/// Dashes on the image line from `near` towards the vanishing point `vp`:
+/// rows where the line is brighter than the road beside it, grouped into
+/// runs. The line is first re-aimed (through `vp`) at the markings found
+/// within 0.3 lane widths of it, then followed within 0.08 lane widths
+/// until a lane is narrower than 10 px.
+fn dashes_on(
+    luma: &[u8],
+    w: usize,
+    h: usize,
+    vp: [f64; 2],
+    near: [f64; 2],
+    lane_px: &dyn Fn([f64; 2]) -> f64,
+) -> Vec<[[f64; 2]; 2]> {
+    let x_at = |slope: f64, v: f64| vp[0] + slope * (v - vp[1]);
+    let dy = near[1] - vp[1];
+    if dy < 1.0 {
+        return Vec::new();
+    }
+    let slope0 = (near[0] - vp[0]) / dy;
+    let rows = || {
+        let start = near[1].min(h as f64 - 1.0).floor() as i64;
+        (0..=start)
+            .rev()
+            .map(|v| v as f64)
+            .take_while(move |&v| v > vp[1] + 1.0)
+    };
+    // Pass 1: where the markings are, across a wide reach.
+    let mut found = Vec::new();
+    let mut strengths = Vec::new();
+    for v in rows() {
+        let x = x_at(slope0, v);
+        let lane = lane_px([x, v]);
+        if lane < 10.0 {
+            break;
+        }
+        if let Some((c, px)) = contrast(luma, w, h, x, v as i64, 0.3 * lane, lane) {
+            strengths.push(c);
+            found.push((c, (px - vp[0]) / (v - vp[1])));
+        }
+    }
+    if found.len() < 8 {
+        return Vec::new();
+    }
+    let thr = (0.5 * percentile(&mut strengths, 0.9)).max(10.0);
+    let mut slopes: Vec<f64> = found
+        .iter()
+        .filter(|(c, _)| *c > thr)
+        .map(|(_, s)| *s)
+        .collect();
+    if slopes.len() < 4 {
+        return Vec::new();
+    }
+    let slope = median(&mut slopes);
+    // Pass 2: along the re-aimed line, narrowly.
+    let mut on = Vec::new(); // (row, marking?)
+    let mut cs = Vec::new();
+    for v in rows() {
+        let x = x_at(slope, v);
+        let lane = lane_px([x, v]);
+        if lane < 10.0 {
+            break;
+        }
+        match contrast(luma, w, h, x, v as i64, (0.08 * lane).max(1.5), lane) {
+            Some((c, _)) => {
+                cs.push(c);
+                on.push((v, c));
+            }
+            None => break,
+        }
+    }
+    if on.len() < 8 {
+        return Vec::new();
+    }
+    let thr = (0.5 * percentile(&mut cs, 0.9)).max(10.0);
+    // Runs of marked rows (a single unmarked row inside a run is noise),
+    // nearest first; runs touching the ends of the search are cut off.
+    let mut runs: Vec<(f64, f64)> = Vec::new(); // (near row, far row)
+    let mut cur: Option<(f64, f64)> = None;
+    let mut holes = 0;
+    for (k, &(v, c)) in on.iter().enumerate() {
+        if c > thr {
+            cur = Some(cur.map_or((v, v), |(n, _)| (n, v)));
+            holes = 0;
+            if k == 0 {
+                cur = Some((f64::INFINITY, v));
+            }
+        } else if let Some(r) = cur {
+            holes += 1;
+            if holes > 1 {
+                runs.push(r);
+                cur = None;
+                holes = 0;
+            }
+        }
+    }
+    runs.retain(|&(n, f)| n.is_finite() && n - f >= 1.0);
+    // Dashes must be separated by a real gap.
+    let mut dashes = Vec::new();
+    for (i, &(n, f)) in runs.iter().enumerate() {
+        if i > 0 && runs[i - 1].1 - n < 2.0 {
+            continue;
+        }
+        let (vn, vf) = (n + 0.5, f - 0.5);
+        dashes.push([[x_at(slope, vn), vn], [x_at(slope, vf), vf]]);
+    }
+    dashes
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// The dash cycle of `dashes` on the road of `homography`, metres: from
+/// one dash's middle to the next, a missed dash counted as a double cycle;
+/// `None` without two cycles that agree within 25 %.
+fn dash_cycle(homography: &[[f64; 3]; 3], dashes: &Dashes) -> Option<f64> {
+    let hinv = matrix(homography).try_inverse()?;
+    let mut steps = Vec::new();
+    for line in dashes {
+        let mids: Vec<f64> = line
+            .iter()
+            .filter_map(|d| Some(0.5 * (to_road(&hinv, d[0])?[1] + to_road(&hinv, d[1])?[1])))
+            .collect();
+        steps.extend(mids.windows(2).map(|m| (m[1] - m[0]).abs()));
+    }
+    if steps.len() < 2 {
+        return None;
+    }
+    let first = median(&mut steps.clone());
+    let (mut sum, mut n) = (0.0, 0.0);
+    for s in &steps {
+        let k = (s / first).round().max(1.0);
+        if (s / k / first - 1.0).abs() < 0.25 {
+            sum += s;
+            n += k;
+        }
+    }
+    (n >= 2.0).then(|| sum / n)
+}
+
+/// The luma of `frame` (`width × height`): its first plane, or for RGB
+/// `(77 R + 150 G + 29 B + 128) / 256`.
+pub fn luma_of(frame: &crate::io::Frame) -> std::borrow::Cow<'_, [u8]> {
+    use lanesprite_core::frame::Layout;
+    match frame.layout {
+        Layout::Mono | Layout::Yuv420 => std::borrow::Cow::Borrowed(&frame.planes[0]),
+        Layout::Rgb => std::borrow::Cow::Owned(
+            frame.planes[0]
+                .iter()
+                .zip(&frame.planes[1])
+                .zip(&frame.planes[2])
+                .map(|((&r, &g), &b)| {
+                    ((77 * r as u32 + 150 * g as u32 + 29 * b as u32 + 128) >> 8) as u8
+                })
+                .collect(),
+        ),
+    }
+}
+
+/// Speeds that look like a road's, km/h: what `analyze` checks the median
+/// observed speed against (a ground plane outside it is reported as
+/// probably mis-scaled).
+pub const PLAUSIBLE_SPEED_KMH: (f64, f64) = (20.0, 160.0);
+
+/// Each lane member's mean speed over its observed frames through the
+/// road's ground plane at `fps` frames per second, km/h, in lane order.
+pub fn observed_speeds_kmh(vehicles: &[VehicleModel], road: &RoadModel, fps: f64) -> Vec<f64> {
+    let Some(hinv) = matrix(&road.homography).try_inverse() else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for l in &road.lanes {
+        for &m in &l.members {
+            let Some(v) = vehicles.get(m as usize) else {
+                continue;
+            };
+            let a = body_anchor(v);
+            let (t0, t1) = (v.observed.0 as f64, v.observed.1 as f64);
+            let (Some(p0), Some(p1)) = (anchor_px(v, a, t0), anchor_px(v, a, t1)) else {
+                continue;
+            };
+            let (Some(r0), Some(r1)) = (to_road(&hinv, p0), to_road(&hinv, p1)) else {
+                continue;
+            };
+            if t1 > t0 {
+                let d = ((r1[0] - r0[0]).powi(2) + (r1[1] - r0[1]).powi(2)).sqrt();
+                out.push(d / (t1 - t0) * fps * 3.6);
+            }
+        }
+    }
+    out
+}
+
+/// The median of `speeds`, or `None` when there are none.
+pub fn median_speed(speeds: &[f64]) -> Option<f64> {
+    (!speeds.is_empty()).then(|| median(&mut speeds.to_vec()))
 }

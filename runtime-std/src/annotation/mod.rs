@@ -91,7 +91,7 @@ pub struct Annotations {
 
 /// The optional `[road]` table: what the road analysis may be told instead
 /// of assuming it (`lane_width_m = 3.5`, `focal_px = 1280.0`,
-/// `principal_y = 360.0`).
+/// `principal_y = 360.0`, `dash_cycle_m = 12.0`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RoadHints {
     /// Lane width, metres.
@@ -100,6 +100,8 @@ pub struct RoadHints {
     pub focal_px: Option<f64>,
     /// Principal point row, pixels (above the frame for a shift lens).
     pub principal_y: Option<f64>,
+    /// Length of one dash plus one gap of the lane lines, metres.
+    pub dash_cycle_m: Option<f64>,
 }
 
 /// One vehicle: its name and its key windows.

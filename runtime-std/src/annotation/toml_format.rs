@@ -20,6 +20,7 @@ struct RawRoad {
     lane_width_m: Option<f64>,
     focal_px: Option<f64>,
     principal_y: Option<f64>,
+    dash_cycle_m: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -60,10 +61,14 @@ pub(super) fn parse_toml(
     if let Some(r) = &raw.road {
         let (span, r) = (r.span(), r.get_ref());
         let ok = |v: Option<f64>| v.is_none_or(|v| v.is_finite() && v > 0.0);
-        if !(ok(r.lane_width_m) && ok(r.focal_px) && r.principal_y.is_none_or(f64::is_finite)) {
+        if !(ok(r.lane_width_m)
+            && ok(r.focal_px)
+            && ok(r.dash_cycle_m)
+            && r.principal_y.is_none_or(f64::is_finite))
+        {
             return Err(AnnotationError::Parse {
                 at: at(Some(span.start)),
-                message: "[road]: lane_width_m and focal_px must be positive, principal_y finite"
+                message: "[road]: lane_width_m, focal_px and dash_cycle_m must be positive, principal_y finite"
                     .into(),
             });
         }
@@ -71,6 +76,7 @@ pub(super) fn parse_toml(
             lane_width_m: r.lane_width_m,
             focal_px: r.focal_px,
             principal_y: r.principal_y,
+            dash_cycle_m: r.dash_cycle_m,
         };
     }
     let mut map = SourceMap::default();

@@ -414,12 +414,13 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     match (&m.road, &a.road) {
         (Some(road), Some(rep)) => {
             crate::say!(
-                "road: {} lanes, vanishing point ({:.1}, {:.1}), scale from {}, focal length {:.0} px{}",
+                "road: {} lanes, vanishing point ({:.1}, {:.1}), scale from {}, focal length {:.0} px {}{}",
                 road.lanes.len(),
                 rep.vanishing_point[0],
                 rep.vanishing_point[1],
                 rep.scale_from,
                 road.focal_px,
+                rep.focal_from,
                 if rep.unassigned.is_empty() {
                     String::new()
                 } else {
@@ -443,6 +444,27 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
                     l.observed.0,
                     l.observed.1,
                     names.join(", ")
+                );
+            }
+            use crate::analysis::road::{median_speed, observed_speeds_kmh, PLAUSIBLE_SPEED_KMH};
+            let fps = m.fps.0 as f64 / m.fps.1.max(1) as f64;
+            let speeds = observed_speeds_kmh(&m.vehicles, road, fps);
+            if let Some(med) = median_speed(&speeds) {
+                let (lo, hi) = PLAUSIBLE_SPEED_KMH;
+                let (min, max) = speeds
+                    .iter()
+                    .fold((f64::MAX, f64::MIN), |(a, b), &s| (a.min(s), b.max(s)));
+                crate::say!(
+                    "  observed speeds: median {med:.0} km/h ({min:.0}..{max:.0}, {} vehicles at {fps:.3} fps){}",
+                    speeds.len(),
+                    if (lo..=hi).contains(&med) {
+                        String::new()
+                    } else {
+                        format!(
+                            "; outside {lo:.0}..{hi:.0} km/h: the ground plane is probably mis-scaled \
+                             (declare focal_px, dash_cycle_m or lane_width_m in [road], or check --fps)"
+                        )
+                    }
                 );
             }
         }
