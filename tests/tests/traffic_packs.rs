@@ -272,19 +272,32 @@ fn run_text(pack: &ScenePack<'_>, name: &str, text: &str) -> Seen {
     seen
 }
 
-/// Runs all four scenarios on `pack` and asserts what each must show; the
-/// wrong-way one for `wrong_way_frames` frames (the driver comes once the
-/// vehicles past its closure have left, which takes long on a slow road).
-fn check_pack(what: &str, bytes: &[u8], wrong_way_frames: Option<u64>) {
+/// The `at = N` of scenario `name`'s generator.
+fn generator_at(name: &str) -> u64 {
+    let text = scenario_text(name);
+    let line = text.lines().find(|l| l.starts_with("at ")).unwrap();
+    line.split('=')
+        .nth(1)
+        .unwrap()
+        .split('#')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap()
+}
+
+/// Runs all four shipped scenarios, at their shipped lengths, on `pack` and
+/// asserts that each shows its event in the labels: the jam's queue, the
+/// stop and the queue behind it, and the wrong-way driver coming into view
+/// within 1.5 s of its `at` (its entry is timed from the pack's road).
+fn check_pack(what: &str, bytes: &[u8]) {
     let pack = ScenePack::parse(bytes).unwrap();
     let road = pack.road().expect("a pack with a road");
+    let fps = pack.fps();
+    let fps = fps.0 as f64 / fps.1 as f64;
     for name in ["normal", "jam", "stopped", "wrong-way"] {
-        let frames = if name == "wrong-way" {
-            wrong_way_frames
-        } else {
-            None
-        };
-        let s = run(&pack, name, frames);
+        let s = run(&pack, name, None);
         eprintln!(
             "{what} {name}: {} rows, smallest gap {:.2} m, largest IoU {:.3}, {} overlapping pairs, {} queued rows, {} queued behind the stop",
             s.rows,
@@ -308,6 +321,16 @@ fn check_pack(what: &str, bytes: &[u8], wrong_way_frames: Option<u64>) {
             _ => {
                 assert!(s.reversing.len() > 10, "{what}: the driver is seen");
                 let (lane, first) = &s.reversing[0];
+                let at = generator_at("wrong-way");
+                eprintln!(
+                    "{what} wrong-way: sent for frame {at}, first labelled at {}",
+                    first.frame
+                );
+                assert!(
+                    first.frame >= at && first.frame <= at + (1.5 * fps) as u64,
+                    "{what}: the driver shows at {} for at = {at}",
+                    first.frame
+                );
                 let dir = road.lane(*lane as usize).unwrap().direction();
                 let two_way =
                     (0..road.lane_count()).any(|l| road.lane(l).unwrap().direction() != dir);
@@ -351,20 +374,20 @@ fn check_pack(what: &str, bytes: &[u8], wrong_way_frames: Option<u64>) {
 #[test]
 fn the_demo_pack_keeps_gaps_order_and_queues() {
     let bytes = std::fs::read(root().join("fixtures/demo/demo.lspk")).unwrap();
-    check_pack("demo", &bytes, None);
+    check_pack("demo", &bytes);
 }
 
 #[test]
 fn the_cdnet_highway_pack_keeps_gaps_order_and_queues() {
     if let Some(b) = footage_pack("cdnet-highway.avi", "cdnet-highway.toml", Some((30, 1))) {
-        check_pack("cdnet-highway", &b, Some(1200));
+        check_pack("cdnet-highway", &b);
     }
 }
 
 #[test]
 fn the_uk_motorway_pack_keeps_gaps_order_and_queues() {
     if let Some(b) = footage_pack("uk-motorway-cctv.avi", "uk-motorway-cctv.toml", None) {
-        check_pack("uk-motorway", &b, Some(1200));
+        check_pack("uk-motorway", &b);
     }
 }
 

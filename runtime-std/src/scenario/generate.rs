@@ -227,6 +227,7 @@ pub(super) fn generate_traffic(
     let leave_default = |l: usize| (basis.drawn[l].0 - traffic::WRONG_WAY_MARGIN_M).max(0.0);
     let frames = sc.frames;
     let mut events = Vec::new();
+    let mut show_at = None;
     match kind {
         GeneratorKind::Normal => {}
         GeneratorKind::Jam => {
@@ -269,8 +270,10 @@ pub(super) fn generate_traffic(
                 }
                 None => None,
             };
+            // Sent at 0 here; re-timed below so the driver shows at `at`.
+            show_at = Some(at);
             events.push(TEvent {
-                at,
+                at: 0,
                 every: 0,
                 kind: EventKind::WrongWay {
                     lane,
@@ -341,12 +344,15 @@ pub(super) fn generate_traffic(
         Some(v) => Some(*v.get_ref() as f32),
         None => None,
     };
-    traffic::TrafficScene::new(basis, flows, events, sc.seed, fps, spread).map_err(|e| {
-        ScenarioError {
+    let mut scene = traffic::TrafficScene::new(basis, flows, events, sc.seed, fps, spread)
+        .map_err(|e| ScenarioError {
             line: Some(cx.lines.line(g.span().start)),
             fault: value("generate", e.to_string()),
-        }
-    })
+        })?;
+    if let Some(at) = show_at {
+        scene.show_wrong_way_at(at);
+    }
+    Ok(scene)
 }
 
 pub(super) fn generate(

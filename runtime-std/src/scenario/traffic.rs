@@ -54,6 +54,10 @@ pub const LEAD_OUT_M: f32 = 50.0;
 /// drives the whole visible lane and the queue it holds up stands unseen.
 pub const WRONG_WAY_MARGIN_M: f32 = 10.0;
 
+/// The longest a dry run looks for a wrong-way driver to come into view,
+/// frames ([`TrafficScene::show_wrong_way_at`]).
+pub const MAX_SHOW_DELAY: u64 = 20_000;
+
 /// A body's length over its width, for the engine's model lengths (the
 /// camera shows widths reliably, lengths not).
 pub const LENGTH_PER_WIDTH: f64 = 2.5;
@@ -103,6 +107,10 @@ pub struct TrafficScene {
     pub idm: Idm,
     /// Frames stepped before output frame 0 so the road is busy.
     pub warm_up: u64,
+    /// Frames stepped after the warm-up and before output frame 0 with the
+    /// events running (event times count from their start): so an event
+    /// that takes the road long to show can be sent before the output starts.
+    pub lead: u64,
 }
 
 /// Across-scale (px per metre) of the road at road point `p`.
@@ -297,11 +305,60 @@ impl TrafficScene {
             fps,
             idm,
             warm_up: (1.5 * longest / (slowest / 3.6) * fps) as u64,
+            lead: 0,
         };
         // Validate now: the run cannot fail later.
         let t: Result<Engine<'_>, _> = Traffic::new(&scene.road, &scene.config());
         t.map(|_| ())?;
         Ok(scene)
+    }
+
+    /// Re-times the (first, one-off) wrong-way event so that its driver
+    /// comes into view, in a drawn part of its lane, at output frame `at`:
+    /// it has to wait until the vehicles past its closure have left the
+    /// lane and then drive in from the lane's exit, which a dry run of the
+    /// engine measures (at most [`MAX_SHOW_DELAY`] frames). When that takes
+    /// longer than `at` the event is sent before output frame 0 (in
+    /// [`TrafficScene::lead`]), and every other event moves with the output
+    /// frames. The frame the driver comes into view, or `None` (event times
+    /// unchanged) when there is no such event or it never shows.
+    pub fn show_wrong_way_at(&mut self, at: u64) -> Option<u64> {
+        let i = self.events.iter().position(|e| {
+            e.every == 0 && matches!(e.kind, lanesprite_traffic::EventKind::WrongWay { .. })
+        })?;
+        let mut dry = self.clone();
+        dry.lead = 0;
+        dry.events[i].at = 0;
+        let delay = dry.first_wrong_way_in_view()?;
+        let lead = delay.saturating_sub(at);
+        for (k, e) in self.events.iter_mut().enumerate() {
+            e.at = if k == i {
+                (at + lead) - delay
+            } else {
+                e.at.saturating_add(lead)
+            };
+        }
+        self.lead = lead;
+        Some(at)
+    }
+
+    /// Engine frames (after the warm-up) until a wrong-way driver is in a
+    /// drawn part of its lane.
+    fn first_wrong_way_in_view(&self) -> Option<u64> {
+        let mut engine: Engine<'_> = Traffic::new(&self.road, &self.config()).ok()?;
+        engine.warm_up(self.warm_up);
+        for f in 0..MAX_SHOW_DELAY {
+            engine.step();
+            let seen = engine.vehicles().iter().any(|v| {
+                let (d0, d1) = self.drawn[v.lane as usize];
+                let s = place(&engine, v).s_m;
+                v.status() == Status::WrongWay && s >= d0 && s <= d1
+            });
+            if seen {
+                return Some(f);
+            }
+        }
+        None
     }
 
     fn config(&self) -> Config<'_> {
@@ -322,6 +379,9 @@ impl TrafficScene {
             Err(_) => unreachable!("validated in TrafficScene::new"),
         };
         engine.warm_up(self.warm_up);
+        for _ in 0..self.lead {
+            engine.step();
+        }
         TrafficRun {
             scene: self,
             engine,
@@ -350,10 +410,11 @@ impl<'a> TrafficRun<'a> {
     /// restarts, a jump ahead steps through) and places the vehicles; the
     /// instances and their labels, parallel.
     pub fn frame(&mut self, f: u64) -> (&[Instance], &[RoadLabel]) {
-        if f + 1 < self.engine.frame() {
+        let f_engine = f.saturating_add(self.scene.lead);
+        if f_engine + 1 < self.engine.frame() {
             *self = self.scene.run();
         }
-        while self.engine.frame() <= f {
+        while self.engine.frame() <= f_engine {
             self.engine.step();
         }
         self.instances.clear();
