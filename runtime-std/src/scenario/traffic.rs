@@ -342,23 +342,14 @@ impl TrafficScene {
         Some(at)
     }
 
-    /// Engine frames (after the warm-up) until a wrong-way driver is in a
-    /// drawn part of its lane.
+    /// Output frames (of a run without lead) until a wrong-way driver is
+    /// drawn: placed exactly as [`TrafficRun::frame`] places it.
     fn first_wrong_way_in_view(&self) -> Option<u64> {
-        let mut engine: Engine<'_> = Traffic::new(&self.road, &self.config()).ok()?;
-        engine.warm_up(self.warm_up);
-        for f in 0..MAX_SHOW_DELAY {
-            engine.step();
-            let seen = engine.vehicles().iter().any(|v| {
-                let (d0, d1) = self.drawn[v.lane as usize];
-                let s = place(&engine, v).s_m;
-                v.status() == Status::WrongWay && s >= d0 && s <= d1
-            });
-            if seen {
-                return Some(f);
-            }
-        }
-        None
+        let mut run = self.run();
+        (0..MAX_SHOW_DELAY).find(|&f| {
+            let (_, labels) = run.frame(f);
+            labels.iter().any(|l| l.status == Status::WrongWay)
+        })
     }
 
     fn config(&self) -> Config<'_> {
