@@ -16,6 +16,7 @@
 //! renders a frame in several bands, or also labels it, plans it once with
 //! [`FramePlan`] and calls [`render_plan`] per band.
 
+mod bilinear;
 mod occlusion;
 mod plane;
 
@@ -381,10 +382,7 @@ fn draw_instance(
     still: Option<(&mut StillCache, &mut [i16])>,
 ) {
     let layout = pack.layout();
-    let levels = match opts.lod {
-        Some(lod) => lod.levels(model, &ip.window(), opts.levels),
-        None => opts.levels.min(model.components()),
-    };
+    let levels = crate::lod::drawn_levels(opts.lod, model, &ip.window(), opts.levels);
     let mut clips = [PlaneClip::default(); 3];
     for (p, c) in clips.iter_mut().enumerate() {
         *c = ip.clip(p);
