@@ -327,10 +327,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             let instructions = scene.as_deref().and_then(|p| {
                 let n = 4u64;
                 let start = sample.get(sample.len() / 2).copied().unwrap_or(0) as u64;
-                match (
-                    callgrind(p, set, start, n),
-                    callgrind(p, set, start, 0),
-                ) {
+                match (callgrind(p, set, start, n), callgrind(p, set, start, 0)) {
                     (Some(with), Some(without)) => Some((with - without) / n as f64),
                     _ => None,
                 }
