@@ -7,14 +7,13 @@ use crate::analysis::occlusion::OcclusionParams;
 use lanesprite_core::resample::Resample;
 use std::path::PathBuf;
 
-/// Which trajectory fit to use. Joint is the default: on the footage the
-/// independent fit that [`FitKind::Auto`] takes where joint misses a key by
-/// over 1 px passes 3 hand keys exactly but follows their noise, and lost
-/// 0.9 / 2.3 dB on held-back extrapolated frames (cdnet / uk) for +0.13 /
-/// −0.05 dB inside the keys; analyze names every key joint misses.
+/// Which trajectory fit to use. Keyed is the default: the joint model held
+/// within 1 px of every key. The independent fit passes 3 hand keys exactly
+/// but follows their noise, and lost 0.9 / 2.3 dB on held-back extrapolated
+/// frames (cdnet / uk); analyze names every key the fit misses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum FitKind {
-    /// The joint fit where it passes within [`KEY_TOLERANCE`] of every key,
+    /// The keyed fit where it passes within [`KEY_TOLERANCE`] of every key,
     /// else the independent fit where that does, else whichever passes
     /// nearer its worst key (and analyze names that key).
     Auto,

@@ -28,7 +28,7 @@ pub struct Track {
     pub name: String,
     /// The trajectory fit.
     pub fit: TrajectoryFit,
-    /// Which fit it is (joint or independent, never auto).
+    /// Which fit it is (keyed, joint or independent, never auto).
     pub fit_kind: FitKind,
     /// The key it passes farthest from.
     pub worst_key: KeyResidual,
@@ -146,7 +146,7 @@ impl Track {
 }
 
 /// The fit `kind` asks for over `path`, which it is, its worst key, and
-/// every fit tried with its worst key. [`FitKind::Auto`] tries the joint
+/// every fit tried with its worst key. [`FitKind::Auto`] tries the keyed
 /// fit, then the independent one, stopping at the first that passes within
 /// [`KEY_TOLERANCE`] of every key; when none does it keeps the one that
 /// passes nearest its worst key (an error only when no fit exists at all).
@@ -253,7 +253,7 @@ mod tests {
     }
 
     #[test]
-    fn auto_keeps_the_joint_fit_when_it_meets_every_key() {
+    fn auto_keeps_the_keyed_fit_when_it_meets_every_key() {
         // A pinhole view of uniform motion: one denominator.
         let keys: Vec<TimedWindow> = [0.0, 20.0, 45.0, 70.0]
             .iter()
@@ -271,7 +271,7 @@ mod tests {
             })
             .collect();
         let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 70.0), FitKind::Auto).unwrap();
-        assert_eq!(kind, FitKind::Joint);
+        assert_eq!(kind, FitKind::Keyed);
         assert!(worst.distance < 1e-6);
         assert_eq!(tried.len(), 1);
     }
