@@ -129,7 +129,13 @@ fn identical_samples_have_zero_variance() {
         ),
     )
     .unwrap();
-    let a = analyze(&video, &ann, &AnalyzeOptions::default(), &mut ()).unwrap();
+    // The key windows as drawn: a drawn margin would take in the textured
+    // road beside the block, which slides under it (real variance).
+    let opts = AnalyzeOptions {
+        window_margin: 0.0,
+        ..AnalyzeOptions::default()
+    };
+    let a = analyze(&video, &ann, &opts, &mut ()).unwrap();
     assert!(a.vehicles[0].used >= 10);
     assert_eq!(a.vehicles[0].k, 0, "no variance, no component");
     assert!(finite(&a.model));
@@ -160,10 +166,13 @@ fn windows_touching_the_frame_edge_on_every_key() {
         a.vehicles[0].used
     );
     let v = &a.model.vehicles[0];
+    // The drawn window: the key's grown by the margin where the picture
+    // has room, so its left edge stays on the frame's.
+    let m = AnalyzeOptions::default().window_margin;
     for f in 2..=16 {
         let w = v.window(f as f64).unwrap();
         assert!(
-            (w[0] - 0.0).abs() < 1e-6 && (w[1] - (2.0 + f as f64)).abs() < 1e-6,
+            (w[0] - 0.0).abs() < 1e-6 && (w[1] - (2.0 + f as f64 - m)).abs() < 1e-6,
             "frame {f}: {w:?}"
         );
     }
