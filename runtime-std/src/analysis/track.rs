@@ -76,9 +76,13 @@ impl Track {
             vehicle: v.name.clone(),
             fault,
         };
-        let (fit, fit_kind, worst_key, fits_tried) =
-            choose_fit(&keys, (k0 as f64, k1 as f64), opts.fit)
-                .map_err(|e| fit_err(e.to_string()))?;
+        let (fit, fit_kind, worst_key, fits_tried) = choose_fit(
+            &keys,
+            (k0 as f64, k1 as f64),
+            opts.fit,
+            (w as f64, h as f64),
+        )
+        .map_err(|e| fit_err(e.to_string()))?;
         let (mut p0, mut p1) = fit
             .extent_range(w as f64, h as f64, k0, k1, 1500)
             .ok_or_else(|| fit_err("the fitted window is not drawable between the keys".into()))?;
@@ -150,11 +154,17 @@ impl Track {
 /// fit, then the independent one, stopping at the first that passes within
 /// [`KEY_TOLERANCE`] of every key; when none does it keeps the one that
 /// passes nearest its worst key (an error only when no fit exists at all).
+/// A fit whose window is not drawable in the `frame` (width, height) over
+/// the whole key span ([`TrajectoryFit::extent_range`]) counts as failed;
+/// the keyed fit then falls back to the joint one, which has a single pole
+/// (the keyed fit's parted denominators can put one edge's pole between
+/// far-apart keys, as on intersection-poles.mp4's red-west).
 #[allow(clippy::type_complexity)]
 pub fn choose_fit(
     keys: &[TimedWindow],
     path: (f64, f64),
     kind: FitKind,
+    frame: (f64, f64),
 ) -> Result<
     (
         TrajectoryFit,
@@ -171,18 +181,31 @@ pub fn choose_fit(
             _ => fit_joint(keys, path, 5)?,
         };
         let worst = fit.worst_key(keys).ok_or(FitError::TooFewKeys { got: 0 })?;
+        let span = (path.0.floor() as i64, path.1.ceil() as i64);
+        if fit
+            .extent_range(frame.0, frame.1, span.0, span.1, 0)
+            .is_none()
+        {
+            return Err(FitError::Undrawable);
+        }
+        if k == FitKind::Keyed {
+            strays_from_joint(&fit, &fit_joint(keys, path, 5)?, frame, span)?;
+        }
         Ok((fit, worst))
     };
     let order: &[FitKind] = match kind {
         FitKind::Auto => &[FitKind::Keyed, FitKind::Independent],
         FitKind::Joint => &[FitKind::Joint],
-        FitKind::Keyed => &[FitKind::Keyed],
+        FitKind::Keyed => &[FitKind::Keyed, FitKind::Joint],
         FitKind::Independent => &[FitKind::Independent],
     };
     let mut tried = Vec::new();
     let mut best: Option<(TrajectoryFit, FitKind, KeyResidual)> = None;
     let mut first_err = None;
     for &k in order {
+        if kind == FitKind::Keyed && k == FitKind::Joint && best.is_some() {
+            break;
+        }
         match one(k) {
             Ok((fit, worst)) => {
                 tried.push((k, worst));
@@ -195,6 +218,23 @@ pub fn choose_fit(
                 }
             }
             Err(e) => {
+                // Named in analyze's fit note by an infinite distance, at
+                // the frame where it strays (NaN: not drawable).
+                let t = match e {
+                    FitError::Undrawable => Some(f64::NAN),
+                    FitError::Strays { frame, .. } => Some(frame as f64),
+                    _ => None,
+                };
+                if let Some(t) = t {
+                    tried.push((
+                        k,
+                        KeyResidual {
+                            key: 0,
+                            t,
+                            distance: f64::INFINITY,
+                        },
+                    ));
+                }
                 first_err.get_or_insert(e);
             }
         }
@@ -205,9 +245,55 @@ pub fn choose_fit(
     }
 }
 
+/// Largest departure of the keyed fit from the joint fit it was started
+/// from, over the joint fit's drawable path: at most [`STRAY_PX`] or
+/// [`STRAY_SHARE`] of the joint window's larger side, whichever is more.
+/// The keyed fit parts the denominators only to meet the keys; beyond them
+/// the parted rationals diverge (on intersection-poles.mp4 a slow car's
+/// window grew to three times its height 150 frames past its keys), so a
+/// keyed fit that strays is not kept.
+pub const STRAY_SHARE: f64 = 0.1;
+
+/// See [`STRAY_SHARE`]: the departure always allowed, pixels.
+pub const STRAY_PX: f64 = 2.0;
+
+/// `Err(FitError::Strays)` when `keyed` departs from `joint` by more than
+/// [`STRAY_SHARE`] / [`STRAY_PX`] on a frame of the joint fit's drawable
+/// path in `frame` (extended from the key `span`).
+fn strays_from_joint(
+    keyed: &TrajectoryFit,
+    joint: &TrajectoryFit,
+    frame: (f64, f64),
+    span: (i64, i64),
+) -> Result<(), FitError> {
+    let Some((lo, hi)) = joint.extent_range(frame.0, frame.1, span.0, span.1, 1500) else {
+        return Ok(());
+    };
+    for f in lo..=hi {
+        let Some(j) = joint.window(f as f64) else {
+            continue;
+        };
+        let allowed = STRAY_PX.max(STRAY_SHARE * (j[2] - j[0]).max(j[3] - j[1]));
+        let px = keyed.window(f as f64).map_or(f64::INFINITY, |k| {
+            (0..4).map(|c| (k[c] - j[c]).abs()).fold(0.0, f64::max)
+        });
+        if px > allowed {
+            return Err(FitError::Strays {
+                frame: f,
+                px,
+                allowed,
+            });
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A picture the test windows lie in.
+    const FRAME: (f64, f64) = (640.0, 480.0);
 
     /// Keys of a window whose x edges close in with one perspective and
     /// whose y edges with another: no shared denominator fits them, the
@@ -231,25 +317,88 @@ mod tests {
             .collect()
     }
 
+    /// Three keys of a pinhole view of uniform motion (one denominator),
+    /// each edge off by up to `a` × 1.5 px as hand keys are.
+    fn noisy_pinhole(a: f64) -> Vec<TimedWindow> {
+        let noise = [
+            [1.5, -1.2, -1.4, 1.3],
+            [-1.5, 1.4, 1.2, -1.5],
+            [1.2, -1.5, -1.5, 1.4],
+        ];
+        [10.0, 45.0, 90.0]
+            .iter()
+            .zip(noise)
+            .map(|(&t, n)| {
+                let z = 60.0 - 0.3 * t;
+                let (x, y) = (-2.0 + 0.05 * t, 1.0 + 0.02 * t);
+                let w = [
+                    500.0 * x / z + 160.0,
+                    500.0 * y / z + 120.0,
+                    500.0 * (x + 2.0) / z + 160.0,
+                    500.0 * (y + 1.5) / z + 120.0,
+                ];
+                TimedWindow {
+                    t,
+                    window: std::array::from_fn(|c| w[c] + a * n[c]),
+                }
+            })
+            .collect()
+    }
+
     #[test]
     fn keyed_and_auto_replace_a_joint_fit_that_misses_a_key() {
-        let keys = split_perspective(&[0.0, 30.0, 60.0]);
-        let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Joint).unwrap();
+        // Up to 1.05 px of noise: joint misses a key by 1.25 px.
+        let keys = noisy_pinhole(0.7);
+        let path = (10.0, 90.0);
+        let (_, kind, worst, tried) = choose_fit(&keys, path, FitKind::Joint, FRAME).unwrap();
         assert_eq!(kind, FitKind::Joint);
         assert!(worst.distance > KEY_TOLERANCE, "joint passes {worst:?}");
         assert_eq!(tried.len(), 1);
-        // The keyed fit parts the denominators as far as the keys need.
-        let (_, kind, keyed_worst, _) = choose_fit(&keys, (0.0, 60.0), FitKind::Keyed).unwrap();
+        // The keyed fit parts the denominators as far as the keys need, and
+        // stays near the joint fit beyond them.
+        let (_, kind, keyed_worst, _) = choose_fit(&keys, path, FitKind::Keyed, FRAME).unwrap();
         assert_eq!(kind, FitKind::Keyed);
         assert!(
             keyed_worst.distance <= KEY_TOLERANCE,
             "keyed passes {keyed_worst:?}"
         );
-        let (fit, kind, auto_worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Auto).unwrap();
+        let (fit, kind, auto_worst, tried) = choose_fit(&keys, path, FitKind::Auto, FRAME).unwrap();
         assert_eq!(kind, FitKind::Keyed);
         assert_eq!(tried.len(), 1);
         assert_eq!(tried[0].0, FitKind::Keyed);
         assert_eq!(fit.worst_key(&keys), Some(auto_worst));
+    }
+
+    /// x edges closing in with one perspective and y edges with another (no
+    /// pinhole view of one moving box): the keyed fit meets the keys only by
+    /// parting the denominators so far that beyond the keys it leaves the
+    /// joint fit by more than its allowance, so the joint fit is kept and
+    /// the keyed one is named with the frame where it strays.
+    #[test]
+    fn a_keyed_fit_that_strays_from_the_joint_fit_is_not_kept() {
+        let keys = split_perspective(&[0.0, 30.0, 60.0]);
+        let (_, kind, worst, tried) =
+            choose_fit(&keys, (0.0, 60.0), FitKind::Keyed, FRAME).unwrap();
+        assert_eq!(kind, FitKind::Joint);
+        assert!(worst.distance > KEY_TOLERANCE);
+        assert_eq!(tried.len(), 2, "{tried:?}");
+        assert_eq!(tried[0].0, FitKind::Keyed);
+        assert!(tried[0].1.distance.is_infinite() && tried[0].1.t.is_finite());
+        let keyed = fit_joint_keyed(&keys, (0.0, 60.0), 5, KEY_TOLERANCE).unwrap();
+        let joint = fit_joint(&keys, (0.0, 60.0), 5).unwrap();
+        assert!(keyed.worst_key(&keys).unwrap().distance <= KEY_TOLERANCE);
+        assert!(matches!(
+            strays_from_joint(&keyed, &joint, FRAME, (0, 60)),
+            Err(FitError::Strays { frame, .. }) if frame as f64 == tried[0].1.t
+        ));
+        // A pinhole path with 1.5 px of key noise: the keyed fit meets the
+        // keys by parting the poles by ±19 %, and 1200 frames before the
+        // keys its window is 12 px from the joint fit's (a few px wide
+        // there); 60 frames after them it turns inside out (x0 > x1).
+        let keys = noisy_pinhole(1.0);
+        let (_, kind, _, tried) = choose_fit(&keys, (10.0, 90.0), FitKind::Keyed, FRAME).unwrap();
+        assert_eq!(kind, FitKind::Joint);
+        assert!(tried[0].1.distance.is_infinite());
     }
 
     #[test]
@@ -270,7 +419,7 @@ mod tests {
                 }
             })
             .collect();
-        let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 70.0), FitKind::Auto).unwrap();
+        let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 70.0), FitKind::Auto, FRAME).unwrap();
         assert_eq!(kind, FitKind::Keyed);
         assert!(worst.distance < 1e-6);
         assert_eq!(tried.len(), 1);
@@ -282,7 +431,7 @@ mod tests {
         // Key 3 drawn 8 px too far right: neither fit can pass near it.
         keys[3].window[0] += 8.0;
         keys[3].window[2] += 8.0;
-        let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Auto).unwrap();
+        let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Auto, FRAME).unwrap();
         assert_eq!(tried.len(), 2);
         assert!(tried.iter().all(|(_, w)| w.distance > KEY_TOLERANCE));
         assert_eq!(worst.key, 3);

@@ -27,6 +27,15 @@ use thiserror::Error;
 
 /// `1 + r t` must exceed this for `x(t)` to be defined.
 pub const POLE_EPS: f64 = 1e-6;
+
+/// Smallest denominator `1 + r t` on a drawable path: twice the pack
+/// reader's [`lanesprite_core::trajectory::MIN_DENOMINATOR`] (Q2.30), so
+/// that a path the analysis extends towards a pole always parses. With one
+/// denominator (the joint fit) the window has left the picture long before;
+/// with parted ones (the keyed fit) one edge can run to infinity while the
+/// window still overlaps the picture.
+pub const DRAWABLE_DENOMINATOR: f64 =
+    2.0 * lanesprite_core::trajectory::MIN_DENOMINATOR as f64 / (1u64 << 30) as f64;
 /// Relative singular-value floor below which a system counts as singular.
 const RCOND: f64 = 1e-10;
 
@@ -107,7 +116,9 @@ impl TrajectoryFit {
     }
 
     /// The inclusive range of integer frames during which the window is
-    /// drawable: defined (clear of the pole), non-degenerate (`x1 > x0`,
+    /// drawable: clear of the pole by twice the pack reader's margin (every
+    /// coordinate's `1 + r t` at least [`DRAWABLE_DENOMINATOR`]), at most
+    /// twice the frame in each dimension, non-degenerate (`x1 > x0`,
     /// `y1 > y0`) and intersecting `[0, frame_w) x [0, frame_h)`. Every frame
     /// in `[key_lo, key_hi]` must be drawable (else `None`); the range then
     /// grows outward from there one frame at a time, at most `cap` frames
@@ -123,10 +134,24 @@ impl TrajectoryFit {
         if key_lo > key_hi {
             return None;
         }
+        let clear = |f: i64| {
+            let t = f as f64 - self.t_ref;
+            self.coords
+                .iter()
+                .all(|c| 1.0 + c.r * t >= DRAWABLE_DENOMINATOR)
+        };
         let ok = |f: i64| -> bool {
             match self.window(f as f64) {
                 Some([x0, y0, x1, y1]) => {
-                    x1 > x0 && y1 > y0 && x1 > 0.0 && x0 < frame_w && y1 > 0.0 && y0 < frame_h
+                    clear(f)
+                        && x1 > x0
+                        && y1 > y0
+                        && x1 - x0 <= 2.0 * frame_w
+                        && y1 - y0 <= 2.0 * frame_h
+                        && x1 > 0.0
+                        && x0 < frame_w
+                        && y1 > 0.0
+                        && y0 < frame_h
                 }
                 None => false,
             }
@@ -203,6 +228,22 @@ pub enum FitError {
     /// Fewer than two distinct key times: not even a linear fit exists.
     #[error("key times do not span an interval")]
     Degenerate,
+    /// The fitted window is not drawable in the picture on every frame
+    /// between the first and last key (a pole, a degenerate or huge window,
+    /// or one outside the picture).
+    #[error("the fitted window is not drawable between the keys")]
+    Undrawable,
+    /// The keyed fit departs from the joint fit beyond the keys by more
+    /// than its allowance (`crate::analysis::track::STRAY_SHARE`).
+    #[error("the keyed fit strays {px:.1} px from the joint fit at frame {frame} (allowed {allowed:.1})")]
+    Strays {
+        /// Frame of the largest departure found first.
+        frame: i64,
+        /// Departure, pixels.
+        px: f64,
+        /// Allowed departure there, pixels.
+        allowed: f64,
+    },
     /// The pole of coordinate `coord` lies inside the path even after refitting.
     #[error("pole of coordinate {coord} at t = {t_pole} lies inside the path")]
     PoleInPath {
@@ -790,9 +831,10 @@ mod tests {
     /// Three keys of a pinhole view of uniform motion, each edge off by up
     /// to 1.5 px (hand keys): the joint fit misses a key by over 1 px, the
     /// keyed fit passes within 1 px of every key, its denominators part far
-    /// less than the per-coordinate fit's, and beyond the keys it stays near
-    /// the true path (within twice the joint fit's error, well inside the
-    /// independent fit's).
+    /// less than the per-coordinate fit's, and over 0..100 it stays near the
+    /// true path (within twice the joint fit's error, well inside the
+    /// independent fit's). Far beyond the keys the parted poles diverge;
+    /// `track::choose_fit` does not keep such a fit.
     #[test]
     fn keyed_fit_meets_noisy_keys_and_stays_physical() {
         let times = [10.0, 45.0, 90.0];
@@ -856,6 +898,60 @@ mod tests {
         let joint = fit_joint(&keys, (0.0, 100.0), 5).unwrap();
         let keyed = fit_joint_keyed(&keys, (0.0, 100.0), 5, 1.0).unwrap();
         assert_eq!(joint, keyed);
+    }
+
+    /// Parted denominators (the keyed fit's): x0 alone has a pole at
+    /// t = 100 and runs to -infinity while x1 stays in the picture. The
+    /// drawable extent stops where the window grows past twice the frame,
+    /// before the pack reader's denominator margin, so the pack parses.
+    #[test]
+    fn extent_stops_short_of_one_edges_pole() {
+        let flat = |q: f64| CoordinateFit { p: 0.0, q, r: 0.0 };
+        let fit = TrajectoryFit {
+            coords: [
+                CoordinateFit {
+                    p: -1.0,
+                    q: 50.0,
+                    r: -0.01,
+                },
+                flat(50.0),
+                flat(200.0),
+                flat(90.0),
+            ],
+            rms_residual: 0.0,
+            t_ref: 0.0,
+            refitted: [false; 4],
+        };
+        let (w, h) = (320.0, 240.0);
+        let (lo, hi) = fit.extent_range(w, h, 0, 10, 1500).unwrap();
+        assert_eq!(lo, -1500, "no pole backwards");
+        for f in [hi, hi + 1] {
+            let d = 1.0 - 0.01 * f as f64;
+            let win = fit.window(f as f64).unwrap();
+            let drawable = d >= DRAWABLE_DENOMINATOR && win[2] - win[0] <= 2.0 * w;
+            assert_eq!(drawable, f == hi, "frame {f}: d {d}, window {win:?}");
+        }
+        // x0 = (50 - t) / (1 - 0.01 t) < -440 from t = 90.7 on.
+        assert_eq!(hi, 90);
+        // The same edge without the width bound: the denominator margin.
+        let narrow = TrajectoryFit {
+            coords: [
+                CoordinateFit {
+                    p: 1.0,
+                    q: -100.0,
+                    r: -0.01,
+                },
+                flat(50.0),
+                flat(200.0),
+                flat(90.0),
+            ],
+            ..fit
+        };
+        // x0 = (t - 100) / (1 - 0.01 t) = -100: a constant edge, but a
+        // denominator that reaches the pack's margin at t ~ 99.8.
+        let (_, hi) = narrow.extent_range(w, h, 0, 10, 1500).unwrap();
+        // (1 - 0.01 t >= DRAWABLE_DENOMINATOR ~ 0.00195 up to t = 99.8.)
+        assert_eq!(hi, 99);
     }
 
     #[test]

@@ -519,12 +519,18 @@ pub fn fit_note(r: &crate::analysis::VehicleReport) -> Option<String> {
         .fits_tried
         .iter()
         .map(|(k, w)| {
-            format!(
-                "{} {:.2} px from the key at frame {}",
-                k.name(),
-                w.distance,
-                w.t
-            )
+            if w.distance.is_finite() {
+                format!(
+                    "{} {:.2} px from the key at frame {}",
+                    k.name(),
+                    w.distance,
+                    w.t
+                )
+            } else if w.t.is_nan() {
+                format!("{} not drawable between the keys", k.name())
+            } else {
+                format!("{} strays from the joint fit at frame {}", k.name(), w.t)
+            }
         })
         .collect();
     if r.worst_key.distance > crate::analysis::KEY_TOLERANCE && r.fits_tried.len() == 1 {
