@@ -166,13 +166,12 @@ fn windows_touching_the_frame_edge_on_every_key() {
         a.vehicles[0].used
     );
     let v = &a.model.vehicles[0];
-    // The drawn window: the key's grown by the margin where the picture
-    // has room, so its left edge stays on the frame's.
+    // The drawn window: the key's grown by the margin, past the frame's edge.
     let m = AnalyzeOptions::default().window_margin;
     for f in 2..=16 {
         let w = v.window(f as f64).unwrap();
         assert!(
-            (w[0] - 0.0).abs() < 1e-6 && (w[1] - (2.0 + f as f64 - m)).abs() < 1e-6,
+            (w[0] + m).abs() < 1e-6 && (w[1] - (2.0 + f as f64 - m)).abs() < 1e-6,
             "frame {f}: {w:?}"
         );
     }

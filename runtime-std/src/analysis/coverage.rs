@@ -46,17 +46,20 @@ pub(crate) fn sweep(mask: &mut [bool], w: usize, h: usize, win: [f64; 4], poly: 
     }
 }
 
-/// The frame's window fully inside the picture and no static pixel of the
-/// occlusion map under more than 1 % of the vehicle's polygon (`poly`,
-/// window-normalised).
+/// The frame's window inside the picture (up to the drawn window's
+/// `margin`: a key window on the frame's edge, grown by the margin, is whole
+/// there; its crop repeats the edge pixels over the margin, where the shadow
+/// map fades to 1) and no static pixel of the occlusion map under more than
+/// 1 % of the vehicle's polygon (`poly`, window-normalised).
 pub(crate) fn usable(
     win: [f64; 4],
     poly: &[[f64; 2]],
     occlusion: &[bool],
-    w: usize,
-    h: usize,
+    (w, h): (usize, usize),
+    margin: f64,
 ) -> bool {
-    if win[0] < 0.0 || win[1] < 0.0 || win[2] > w as f64 || win[3] > h as f64 {
+    let m = margin.max(0.0) + 1e-9;
+    if win[0] < -m || win[1] < -m || win[2] > w as f64 + m || win[3] > h as f64 + m {
         return false;
     }
     let Some((x0, y0, bw, bh, cover)) = window_cover(win, poly, w, h) else {

@@ -153,7 +153,7 @@ pub fn analyze_with(
         frames: bg.frames,
         background: &bg.frame,
     })?;
-    let drawn = grow_windows(&ann, opts.window_margin, (w as f64, h as f64));
+    let drawn = grow_windows(&ann, opts.window_margin);
     let mut tracks = drawn
         .vehicles
         .iter()
@@ -206,24 +206,17 @@ pub fn analyze_with(
 /// it), so the drawn window reaches past it and its shadow map fades to 1
 /// over the margin ([`crate::analysis::appearance`]) where the road is back
 /// to the background. Masks stay as drawn (a key without one has its mask
-/// proposed inside the grown window). A side grows only as far as the
-/// `(width, height)` picture has room, so that a key window on the frame's
-/// edge stays in the picture (and its frames usable).
-pub fn grow_windows(ann: &Annotations, margin: f64, (w, h): (f64, f64)) -> Annotations {
+/// proposed inside the grown window). A window on the frame's edge grows
+/// past it; its frames stay usable ([`crate::analysis::coverage`]).
+pub fn grow_windows(ann: &Annotations, margin: f64) -> Annotations {
     let mut out = ann.clone();
     if margin <= 0.0 {
         return out;
     }
-    let grow = |room: f64| margin.min(room.max(0.0));
     for v in &mut out.vehicles {
         for k in &mut v.keys {
             let [x0, y0, x1, y1] = k.window;
-            k.window = [
-                x0 - grow(x0),
-                y0 - grow(y0),
-                x1 + grow(w - x1),
-                y1 + grow(h - y1),
-            ];
+            k.window = [x0 - margin, y0 - margin, x1 + margin, y1 + margin];
         }
     }
     out
@@ -318,12 +311,9 @@ mod tests {
             }],
             road: Default::default(),
         };
-        let g = grow_windows(&ann, 2.0, (320.0, 240.0));
+        let g = grow_windows(&ann, 2.0);
         assert_eq!(g.vehicles[0].keys[0].window, [8.0, 18.0, 32.0, 37.0]);
         assert_eq!(g.vehicles[0].keys[0].mask, Some(mask));
-        assert_eq!(grow_windows(&ann, 0.0, (320.0, 240.0)), ann);
-        // On the picture's edges a side grows only as far as there is room.
-        let g = grow_windows(&ann, 2.0, (31.0, 35.0));
-        assert_eq!(g.vehicles[0].keys[0].window, [8.0, 18.0, 31.0, 35.0]);
+        assert_eq!(grow_windows(&ann, 0.0), ann);
     }
 }

@@ -339,8 +339,8 @@ fn usable_frames(
                     c.window,
                     &interpolate(timed, c.frame as f64),
                     occlusion,
-                    w,
-                    h,
+                    (w, h),
+                    opts.window_margin,
                 )
         })
         .map(|(i, _)| i)
