@@ -560,3 +560,134 @@ fn engine_traffic_from_a_start_frame_is_the_tail_of_the_whole_run() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// `render --help` sends the user to docs/scenarios.md, and that file is in
+/// the repository and documents what the help leaves out: the engine's
+/// fields in km/h and metres, its events, and the label columns.
+#[test]
+fn render_help_points_at_the_scenario_docs_which_cover_the_new_fields() {
+    let o = bin().args(["render", "--help"]).output().expect("help");
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert!(help.contains("docs/scenarios.md"), "{help}");
+    let docs = fixtures().join("../docs/scenarios.md");
+    let text = std::fs::read_to_string(&docs).expect("docs/scenarios.md in the repository");
+    for field in [
+        "speed_kmh",
+        "at_m",
+        "lane-change",
+        "wrong-way",
+        "lane_width_m",
+        lanesprite::runtime::labels::HEADER_ROAD,
+    ] {
+        assert!(
+            text.contains(field),
+            "docs/scenarios.md does not document {field}"
+        );
+    }
+}
+
+/// On a pack with a road the labels file written by `render --labels`
+/// carries `lane,distance_m,speed_kmh` after the old columns, filled on
+/// every row: the lane one of the pack's, and each vehicle's distance
+/// advancing, frame to frame, by its labelled speed (within 5 %).
+#[test]
+fn labels_of_a_road_pack_carry_lane_distance_and_speed() {
+    use lanesprite::runtime::labels::{Label, HEADER_ROAD};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let demo = fixtures().join("demo/demo.lspk");
+    let (out, csv) = (dir.path().join("n.y4m"), dir.path().join("n.csv"));
+    let o = bin()
+        .args(["render", "-q", "--scene"])
+        .arg(&demo)
+        .arg("--scenario")
+        .arg(example("normal"))
+        .arg("-o")
+        .arg(&out)
+        .arg("--labels")
+        .arg(&csv)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&demo).expect("pack");
+    let pack = lanesprite_core::pack::ScenePack::parse(&bytes).expect("pack");
+    let lanes = pack.road().expect("the demo pack has a road").lane_count();
+    let fps = pack.fps().0 as f64 / pack.fps().1 as f64;
+    let text = std::fs::read_to_string(&csv).expect("labels");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(HEADER_ROAD));
+    let rows: Vec<Label> = lines.map(|l| Label::parse(l).expect("row")).collect();
+    assert!(rows.len() > 100, "{} rows", rows.len());
+    let mut tracks: std::collections::HashMap<usize, Vec<(u64, f64, f64)>> =
+        std::collections::HashMap::new();
+    for r in &rows {
+        let (lane, d, v) = r.road.flatten().expect("lane, distance and speed filled");
+        assert!((lane as usize) < lanes, "lane {lane} of {lanes}");
+        assert!(d.is_finite() && d >= 0.0 && v.is_finite() && v >= 0.0);
+        tracks.entry(r.id).or_default().push((r.frame, d, v));
+    }
+    let mut checked = 0;
+    for t in tracks.values() {
+        for w in t.windows(2).filter(|w| w[1].0 == w[0].0 + 1) {
+            let (d0, v0) = (w[0].1, w[0].2);
+            let (d1, v1) = (w[1].1, w[1].2);
+            // The step is the speed between the two frames: the mean of
+            // the two rows' speeds (two decimals in the file).
+            let step = (d1 - d0) * fps * 3.6;
+            let mean = 0.5 * (v0 + v1);
+            if mean > 20.0 {
+                assert!(
+                    (step / mean - 1.0).abs() < 0.05,
+                    "advanced {step:.2} km/h for {mean:.2} labelled"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 100, "{checked} steps checked");
+}
+
+/// `inspect` on a pack with a road draws its lanes: lanes.png, the
+/// background with one coloured centre line per lane, and the listing
+/// names as many lanes as the pack has.
+#[test]
+fn inspect_draws_the_lanes_of_a_road_pack() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let demo = fixtures().join("demo/demo.lspk");
+    let o = bin()
+        .args(["inspect", "-s"])
+        .arg(&demo)
+        .arg("-o")
+        .arg(dir.path())
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&demo).expect("pack");
+    let pack = lanesprite_core::pack::ScenePack::parse(&bytes).expect("pack");
+    let n = pack.road().expect("a road").lane_count();
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains(&format!("lanes.png ({n} lanes")), "{said}");
+    let bg = lanesprite::io::read_png(&dir.path().join("background.png")).expect("bg");
+    let lanes = lanesprite::io::read_png(&dir.path().join("lanes.png")).expect("lanes");
+    assert_eq!((bg.width, bg.height), (lanes.width, lanes.height));
+    // A lane's centre line crosses most rows of the road: at least a
+    // pixel per row per lane differs from the background.
+    let (a, b) = (bg.planes.concat(), lanes.planes.concat());
+    assert_eq!(a.len(), b.len(), "both RGB");
+    // Samples that differ (a drawn pixel changes one to three of them).
+    let differ = a.iter().zip(&b).filter(|(p, q)| p != q).count();
+    assert!(
+        differ > n * bg.height / 2,
+        "{differ} pixels drawn for {n} lanes"
+    );
+    // No road, no lanes.png.
+    let dir2 = tempfile::tempdir().expect("tempdir");
+    let o = bin()
+        .args(["inspect", "-s"])
+        .arg(toy_pack())
+        .arg("-o")
+        .arg(dir2.path())
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!dir2.path().join("lanes.png").exists());
+}

@@ -282,3 +282,190 @@ fn labelled_speeds_match_the_true_camera_within_5_percent() {
     assert!(measured >= 6, "{measured} vehicles measured");
     assert!(worst < 0.05, "{:.2} %", 100.0 * worst);
 }
+
+/// The synthetic scene's true camera, as road coordinates of image point
+/// `p` (metres; the road axes turned by the camera's yaw, tan 0.05).
+fn true_road(scene: &SynthScene) -> impl Fn([f64; 2]) -> [f64; 2] {
+    let (f, pp, hc) = scene.camera();
+    let n = (0.05f64 * 0.05 + 1.0).sqrt();
+    let (sa, ca) = (0.05 / n, 1.0 / n);
+    move |p: [f64; 2]| {
+        let z = f * hc / (p[1] - pp[1]);
+        let x = (p[0] - pp[0]) * z / f;
+        [x * ca - z * sa, x * sa + z * ca]
+    }
+}
+
+#[test]
+fn free_vehicles_drive_the_scenarios_kmh_within_5_percent_measured_from_the_labels() {
+    // The truth is the scenario's speed (80 km/h, no spread): a vehicle
+    // with no vehicle within 150 m ahead drives it (the IDM's interaction
+    // term at that gap is under 1.5 % of the speed). Measured as a speed
+    // camera on the real road would: from each label box wholly inside
+    // the picture, the model's body anchor (bottom centre of its mean
+    // polygon, at the same fractions of the box as of its window) taken
+    // back to the road through the scene's true camera; distance over
+    // frames. The leader gap only selects which vehicles are free; the
+    // measurement is the labels' boxes.
+    use lanesprite::analysis::road::body_anchor_core;
+    let scene = SynthScene::generate(&SynthParams::default());
+    let to_road = true_road(&scene);
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let (pw, ph) = (pack.width() as f64, pack.height() as f64);
+    let fps = pack.fps().0 as f64 / pack.fps().1 as f64;
+    let kmh = 80.0;
+    let toml = format!(
+        "frames = 900\nseed = 9\n[generate]\nkind = \"normal\"\nrate = 0.1\nspeed_kmh = {kmh}\nspeed_spread = 0.0\n"
+    );
+    let sc = scenario::parse(&toml, &pack).unwrap();
+    let t = sc.traffic.as_ref().unwrap();
+    let mut run = t.run();
+    let mut lab = Labeller::new(&pack, 20);
+    let mut plan = FramePlan::<256>::new();
+    // Per label id: (frame, true road point of the anchor, speed column).
+    let mut tracks: HashMap<usize, Vec<(u64, [f64; 2], f64)>> = HashMap::new();
+    // Per engine serial: the smallest gap to its leader while drawn.
+    let mut lead_gap: HashMap<u64, f64> = HashMap::new();
+    for f in 0..sc.frames {
+        let (inst, road) = run.frame(f);
+        let (inst, road) = (inst.to_vec(), road.to_vec());
+        plan.update(&pack, &inst, f).expect("plan");
+        let e = run.engine();
+        for r in &road {
+            let gap = e
+                .vehicles()
+                .iter()
+                .filter(|o| o.lane == r.lane && o.id != r.id)
+                .map(|o| {
+                    let s = e.lane_position(o).m() as f64;
+                    s - o.length().m() as f64 - r.distance_m
+                })
+                .filter(|g| *g > -1e-3)
+                .fold(f64::INFINITY, f64::min);
+            let g = lead_gap.entry(r.id).or_insert(f64::INFINITY);
+            *g = g.min(gap);
+        }
+        let mut rows = Vec::new();
+        let what = Described {
+            instances: &inst,
+            ids: &[],
+            queued: &[],
+            engine_ids_from: 0,
+            road: Some(&road),
+        };
+        lab.frame(&pack, &plan, what, f + 1, &mut rows);
+        for l in rows {
+            let inside = l.x > 0.5 && l.y > 0.5 && l.x + l.w < pw - 0.5 && l.y + l.h < ph - 0.5;
+            if !inside {
+                continue;
+            }
+            let m = pack.vehicle(pack.find(&l.model).unwrap()).unwrap();
+            let a = body_anchor_core(&m);
+            let p = to_road([l.x + a[0] * l.w, l.y + a[1] * l.h]);
+            tracks
+                .entry(l.id)
+                .or_default()
+                .push((l.frame, p, road_of(&l).2));
+        }
+    }
+    // Label ids are engine serials here (no explicit instances).
+    let mut measured = Vec::new();
+    let mut worst_label = 0.0f64;
+    for (id, tr) in &tracks {
+        if tr.len() < 30 || tr[tr.len() - 1].0 - tr[0].0 + 1 != tr.len() as u64 {
+            continue;
+        }
+        let ((f0, p0, _), (f1, p1, _)) = (tr[0], tr[tr.len() - 1]);
+        let d = ((p1[0] - p0[0]).powi(2) + (p1[1] - p0[1]).powi(2)).sqrt();
+        let v = d / (f1 - f0) as f64 * fps * 3.6;
+        let col = tr.iter().map(|x| x.2).sum::<f64>() / tr.len() as f64;
+        worst_label = worst_label.max((v / col - 1.0).abs());
+        if lead_gap[&(*id as u64)] > 150.0 {
+            measured.push(v);
+        }
+    }
+    measured.sort_by(f64::total_cmp);
+    let worst = measured
+        .iter()
+        .map(|v| (v / kmh - 1.0).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "{} free vehicles measured from their label boxes through the true camera: {:.2}..{:.2} km/h for {kmh} (worst {:.2} %); every track within {:.2} % of its speed column",
+        measured.len(),
+        measured[0],
+        measured[measured.len() - 1],
+        100.0 * worst,
+        100.0 * worst_label
+    );
+    assert!(measured.len() >= 6, "{} free vehicles", measured.len());
+    assert!(worst < 0.05, "{:.2} % off {kmh} km/h", 100.0 * worst);
+    assert!(
+        worst_label < 0.05,
+        "{:.2} % off the speed column",
+        100.0 * worst_label
+    );
+}
+
+#[test]
+fn every_model_drives_any_lane_of_its_direction_centred_in_it() {
+    // From the label boxes, through the synthetic scene's true camera: the
+    // drawn body anchor (bottom centre of the body, on the footprint's
+    // front or rear bumper centre) lies on the centre of the lane the label
+    // names, also for models driving a lane they were never seen on. A
+    // window centred on the shadow's extent, or a lane taken from another
+    // vehicle's window, lands a metre or more aside.
+    use lanesprite::analysis::road::body_anchor_core;
+    let scene = SynthScene::generate(&SynthParams::default());
+    let to_road = true_road(&scene);
+    let bytes = synth_pack();
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let road = pack.road().unwrap();
+    let (pw, ph) = (pack.width() as f64, pack.height() as f64);
+    let own_lane = |model: u16| {
+        (0..road.lane_count()).find(|&l| {
+            let ln = road.lane(l).unwrap();
+            (0..ln.member_count()).any(|m| ln.member(m) == model)
+        })
+    };
+    let rows = labels(
+        &pack,
+        "frames = 600\nseed = 11\n[generate]\nkind = \"normal\"\nrate = 0.4\nspeed_kmh = 80\n",
+    );
+    let (lane_w, _) = SynthScene::lane_geometry(0);
+    let (mut checked, mut foreign, mut worst) = (0, 0, 0.0f64);
+    let mut lanes_used = std::collections::HashSet::new();
+    for l in &rows {
+        let inside = l.x > 0.5 && l.y > 0.5 && l.x + l.w < pw - 0.5 && l.y + l.h < ph - 0.5;
+        if !inside {
+            continue;
+        }
+        let (lane, _, _) = road_of(l);
+        let mi = pack.find(&l.model).unwrap();
+        let a = body_anchor_core(&pack.vehicle(mi).unwrap());
+        let p = to_road([l.x + a[0] * l.w, l.y + a[1] * l.h]);
+        let (_, centre) = SynthScene::lane_geometry(lane as usize);
+        let off = (p[0] - centre).abs();
+        worst = worst.max(off);
+        checked += 1;
+        lanes_used.insert(lane);
+        let own = own_lane(mi as u16).expect("every model was seen on a lane");
+        if own != lane as usize {
+            foreign += 1;
+            // Of its direction.
+            assert_eq!(
+                road.lane(own).unwrap().direction(),
+                road.lane(lane as usize).unwrap().direction(),
+                "{}: a lane of the other direction in normal traffic",
+                l.model
+            );
+        }
+    }
+    eprintln!(
+        "{checked} boxes on {} lanes, {foreign} of models on a lane not their own: anchor at most {worst:.3} m from the true lane centre (lane {lane_w} m wide)",
+        lanes_used.len()
+    );
+    assert!(checked > 200 && lanes_used.len() == road.lane_count());
+    assert!(foreign > 50, "{foreign} rows of models on other lanes");
+    assert!(worst < 0.15 * lane_w, "{worst:.2} m off the lane centre");
+}
