@@ -210,3 +210,40 @@ fn footage_speeds_are_road_speeds() {
         assert!((PLAUSIBLE_SPEED_KMH.0..=PLAUSIBLE_SPEED_KMH.1).contains(&median));
     }
 }
+
+/// The scale comes from the lane width, declared or assumed (3.5 m), and
+/// the report says which; every road distance scales with it.
+#[test]
+fn the_lane_width_is_declared_or_assumed_and_the_report_says_which() {
+    let scene = SynthScene::generate(&SynthParams::default());
+    let model = truth_model(&scene, &TruthOptions::default());
+    let (f, pp, _) = scene.camera();
+    let hints = |w: Option<f64>| RoadHints {
+        lane_width_m: w,
+        focal_px: Some(f),
+        principal_y: Some(pp[1]),
+        dash_cycle_m: None,
+    };
+    let find = |w| find_road(&model.vehicles, model.width, model.height, hints(w)).unwrap();
+    let (declared, rep_d) = find(Some(4.2));
+    let (assumed, rep_a) = find(None);
+    eprintln!("{} / {}", rep_d.scale_from, rep_a.scale_from);
+    assert!(
+        rep_d.scale_from.contains("4.2 m") && rep_d.scale_from.contains("declared"),
+        "{}",
+        rep_d.scale_from
+    );
+    assert!(
+        rep_a.scale_from.contains("3.5 m") && rep_a.scale_from.contains("assumed"),
+        "{}",
+        rep_a.scale_from
+    );
+    assert_eq!((declared.lane_width_m, assumed.lane_width_m), (4.2, 3.5));
+    // Lane centres across the road scale by 4.2 / 3.5.
+    let spread = |r: &lanesprite::scene::road::RoadModel| {
+        let xs: Vec<f64> = r.lanes.iter().map(|l| l.points[0][0]).collect();
+        xs.iter().copied().fold(f64::MIN, f64::max) - xs.iter().copied().fold(f64::MAX, f64::min)
+    };
+    let ratio = spread(&declared) / spread(&assumed);
+    assert!((ratio / (4.2 / 3.5) - 1.0).abs() < 0.01, "ratio {ratio}");
+}

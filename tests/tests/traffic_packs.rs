@@ -528,3 +528,66 @@ fn a_lane_change_moves_a_vehicle_across_without_a_jump() {
     assert!(changed >= 1, "a vehicle changes lane in view");
     assert!(worst < 0.5, "sideways step {worst} box widths");
 }
+
+#[test]
+fn gaps_are_given_in_metres_and_seconds() {
+    // `jam_gap_m`: the standing queue's bumper-to-bumper gap. Behind a
+    // stopped vehicle the queue packs to it, from the road labels.
+    let bytes = synth_pack_with(|_| {});
+    let pack = ScenePack::parse(&bytes).unwrap();
+    let stopped = |extra: &str| {
+        let text = format!(
+            "frames = 600\nseed = 5\n[generate]\nkind = \"stopped\"\nrate = 0.5\nat = 30\nduration = 600\nposition = 0.8\n{extra}"
+        );
+        let s = run_text(&pack, "stopped", &text);
+        assert!(
+            s.queued_behind_stop.len() >= 2,
+            "{extra}: a queue behind the stop"
+        );
+        s.smallest_gap_m
+    };
+    let (default, wide) = (stopped(""), stopped("jam_gap_m = 6.0\n"));
+    eprintln!("smallest gap behind the stop: {default:.2} m by default (2 m jam gap), {wide:.2} m with jam_gap_m = 6");
+    assert!(
+        default < 4.0,
+        "the default queue packs to about 2 m: {default}"
+    );
+    // IDM closes in on s0 from above with a small undershoot while it
+    // brakes: at least 3/4 of it, and well apart from the default's.
+    assert!(
+        wide > 0.75 * 6.0 && wide > 2.0 * default,
+        "a 6 m jam gap: {wide}"
+    );
+    // `headway_s`: at saturation one lane admits a vehicle only at its
+    // equilibrium gap s0 + v T, so doubling T (1.5 -> 3 s) nearly doubles
+    // the smallest gap of the flow ((2 + 25 m/s 3 s) / (2 + 25 m/s 1.5 s)
+    // = 1.95 at 90 km/h).
+    let one = synth_pack_with(|r| r.lanes.truncate(1));
+    let pack = ScenePack::parse(&one).unwrap();
+    let sat = |extra: &str| {
+        let text = format!(
+            "frames = 600\nseed = 6\n[generate]\nkind = \"normal\"\nrate = 1000\nspeed_kmh = 90\n{extra}"
+        );
+        run_text(&pack, "saturation", &text).smallest_gap_m
+    };
+    let (t15, t3) = (sat(""), sat("headway_s = 3.0\n"));
+    eprintln!("smallest gap at saturation: {t15:.2} m at T = 1.5 s, {t3:.2} m at T = 3 s");
+    assert!(t3 > 1.7 * t15, "{t3} vs {t15}");
+    // Out of range: refused, naming the field and its line.
+    for (bad, field) in [
+        ("jam_gap_m = 0.5", "jam_gap_m"),
+        ("jam_gap_m = nan", "jam_gap_m"),
+        ("headway_s = -1", "headway_s"),
+        ("headway_s = 11", "headway_s"),
+    ] {
+        let text = format!("frames = 10\n[generate]\nkind = \"normal\"\n{bad}\n");
+        let msg = match scenario::parse(&text, &pack) {
+            Ok(_) => panic!("{bad} accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            msg.contains(field) && msg.contains("line 4"),
+            "{bad}: {msg}"
+        );
+    }
+}

@@ -66,6 +66,8 @@ pub(super) struct RawGenerate {
     pub(super) red: Option<Spanned<i64>>,
     pub(super) speed_kmh: Option<Spanned<f64>>,
     pub(super) speed_spread: Option<Spanned<f64>>,
+    pub(super) jam_gap_m: Option<Spanned<f64>>,
+    pub(super) headway_s: Option<Spanned<f64>>,
     #[serde(default)]
     pub(super) events: Vec<Spanned<RawTrafficEvent>>,
 }

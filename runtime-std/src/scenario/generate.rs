@@ -156,9 +156,17 @@ impl<'p> Lanes<'p> {
     }
 }
 
+/// Largest `jam_gap_m` a scenario may ask, metres (a standing queue a
+/// bus length apart is already no queue).
+pub const MAX_JAM_GAP_M: f64 = 20.0;
+
+/// Largest `headway_s` a scenario may ask, seconds.
+pub const MAX_HEADWAY_S: f64 = 10.0;
+
 /// `[generate]` on a pack with a road: the traffic engine's configuration.
 /// `rate` (arrivals per second per lane), `speed_kmh` (default: each lane's
-/// median observed speed); `normal` adds no event; `jam` closes every lane
+/// median observed speed), `speed_spread`, `jam_gap_m` and `headway_s`
+/// (the IDM's `s0` in metres and `T` in seconds); `normal` adds no event; `jam` closes every lane
 /// at `queue_at` of its observed extent for `red` of every `cycle` frames
 /// from `from`; `stopped` stops the vehicle reaching `position` of `lane`'s
 /// observed extent at frame `at` for `duration` frames; `wrong-way` sends a
@@ -368,17 +376,48 @@ pub(super) fn generate_traffic(
         });
     }
     let fps = fps_f64(sc.fps.unwrap_or(cx.pack.fps())) as f32;
-    let spread = match &r.speed_spread {
-        Some(v) if !(0.0..1.0).contains(v.get_ref()) => {
-            return cx.err(v.span(), value("speed_spread", "must be in [0, 1)"))
+    let mut idm = lanesprite_traffic::Idm::default();
+    if let Some(v) = &r.speed_spread {
+        if !(0.0..1.0).contains(v.get_ref()) {
+            return cx.err(v.span(), value("speed_spread", "must be in [0, 1)"));
         }
-        Some(v) => Some(*v.get_ref() as f32),
-        None => None,
-    };
-    let mut scene = traffic::TrafficScene::new(basis, flows, events, sc.seed, fps, spread)
-        .map_err(|e| ScenarioError {
-            line: Some(cx.lines.line(g.span().start)),
-            fault: value("generate", e.to_string()),
+        idm.speed_spread = *v.get_ref() as f32;
+    }
+    // Gaps in metres and seconds: the standing queue's bumper-to-bumper
+    // gap, never below the engine's hard floor, and the time headway.
+    if let Some(v) = &r.jam_gap_m {
+        let (lo, x) = (f64::from(idm.min_gap_m), *v.get_ref());
+        if !(lo..=MAX_JAM_GAP_M).contains(&x) {
+            return cx.err(
+                v.span(),
+                value(
+                    "jam_gap_m",
+                    format!(
+                        "must be in [{lo}, {MAX_JAM_GAP_M}] metres (no gap closes below {lo} m)"
+                    ),
+                ),
+            );
+        }
+        idm.jam_gap_m = x as f32;
+    }
+    if let Some(v) = &r.headway_s {
+        if !(0.0..=MAX_HEADWAY_S).contains(v.get_ref()) {
+            return cx.err(
+                v.span(),
+                value(
+                    "headway_s",
+                    format!("must be in [0, {MAX_HEADWAY_S}] seconds"),
+                ),
+            );
+        }
+        idm.headway_s = *v.get_ref() as f32;
+    }
+    let mut scene =
+        traffic::TrafficScene::new(basis, flows, events, sc.seed, fps, idm).map_err(|e| {
+            ScenarioError {
+                line: Some(cx.lines.line(g.span().start)),
+                fault: value("generate", e.to_string()),
+            }
         })?;
     if let Some(at) = show_at {
         scene.show_wrong_way_at(at);

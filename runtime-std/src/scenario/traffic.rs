@@ -281,19 +281,17 @@ impl RoadBasis {
 }
 
 impl TrafficScene {
-    /// The scene from `basis` with per-lane flows, events, seed and fps.
+    /// The scene from `basis` with per-lane flows, events, seed, fps and
+    /// car following `idm` (checked here, with the rest of the engine's
+    /// configuration).
     pub fn new(
         basis: RoadBasis,
         flows: Vec<LaneFlow>,
         events: Vec<Event>,
         seed: u64,
         fps: f32,
-        speed_spread: Option<f32>,
+        idm: Idm,
     ) -> Result<TrafficScene, lanesprite_traffic::ConfigError> {
-        let mut idm = Idm::default();
-        if let Some(s) = speed_spread {
-            idm.speed_spread = s;
-        }
         let lane_lengths: Vec<f32> = basis.road.lanes().iter().map(|l| l.length().m()).collect();
         let slowest = flows
             .iter()
