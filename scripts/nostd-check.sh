@@ -16,7 +16,7 @@ if [ "$got" != "$want" ]; then
   echo "no_std demo hashes differ from the std renderer's:"; diff <(echo "$want") <(echo "$got") || true
   exit 1
 fi
-echo "no_std demo: $(wc -c < "$bin") bytes, $(echo "$got" | grep -vc traffic) frames match the std renderer, traffic state hash matches the std engine"
+echo "no_std demo: $(wc -c < "$bin") bytes, $(echo "$got" | grep -vcE '^(traffic|drawn) ') frames match the std renderer, traffic state hash and drawn windows ($(echo "$got" | awk '/^drawn /{print $2}') vehicles) match the std engine"
 for crate in lanesprite-core lanesprite-traffic; do
   deps=$(cargo tree -p "$crate" -e normal --prefix none --format '{p}' | sort -u)
   for bad in std alloc; do

@@ -6,7 +6,8 @@
 //! band-after-band stream — once per plane, so the hash is the packed
 //! frame's — then writes `frame hash` lines to stdout; then it steps the
 //! traffic engine's sample road 10⁵ frames and writes `traffic hash` (its
-//! state hash) and exits, through raw Linux syscalls, the only `unsafe` here.
+//! state hash) and `drawn N hash` (the windows its N drawable vehicles are
+//! drawn at, placed by the engine's `draw` module) and exits, through raw Linux syscalls, the only `unsafe` here.
 #![no_std]
 #![no_main]
 
@@ -202,6 +203,25 @@ fn traffic() -> usize {
     hex(t.state_hash(), &mut hx);
     line[8..24].copy_from_slice(&hx);
     sys_write(1, &line);
+    // Where it is drawn: the engine's placement, no host either.
+    let (n, drawn) = sample::drawn_hash(&t);
+    sys_write(1, b"drawn ");
+    let mut num = [0u8; 20];
+    let mut k = num.len();
+    let mut x = n;
+    loop {
+        k -= 1;
+        num[k] = b'0' + (x % 10) as u8;
+        x /= 10;
+        if x == 0 {
+            break;
+        }
+    }
+    sys_write(1, &num[k..]);
+    sys_write(1, b" ");
+    hex(drawn, &mut hx);
+    sys_write(1, &hx);
+    sys_write(1, b"\n");
     0
 }
 

@@ -25,6 +25,7 @@
 #![deny(missing_docs)]
 
 pub mod config;
+pub mod draw;
 pub mod engine;
 pub mod event;
 pub mod homography;

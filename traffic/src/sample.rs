@@ -4,9 +4,12 @@
 //! periodic stop, closure, lane change and wrong-way driver.
 
 use crate::config::{Config, Idm, LaneFlow, ModelSpec};
+use crate::draw::{window, Look, Seen};
 use crate::event::{Event, EventKind};
 use crate::homography::Homography;
 use crate::road::{LaneSpec, Road, RoadError};
+use crate::view::place;
+use crate::Traffic;
 
 /// Lane centre lines, road metres (x across, y along; direction 0 drives
 /// up y, direction 1 down).
@@ -150,6 +153,65 @@ pub fn config(seed: u64) -> Config<'static> {
         models: &MODELS,
         events: &EVENTS,
     }
+}
+
+/// Where the sample's one look was "observed": a window 2.4 × 2 body
+/// metres at 6, 20 and 60 px per metre (the sample camera's far to near
+/// scales), frames 0, 1, 2.
+pub const SEEN: [Seen; 3] = [
+    Seen {
+        scale: 6.0,
+        frame: 0,
+        w: 14.4,
+        h: 12.0,
+    },
+    Seen {
+        scale: 20.0,
+        frame: 1,
+        w: 48.0,
+        h: 40.0,
+    },
+    Seen {
+        scale: 60.0,
+        frame: 2,
+        w: 144.0,
+        h: 120.0,
+    },
+];
+
+/// The windows the sample traffic `t` is drawn at now (every model with
+/// the look of [`SEEN`], anchored at the bottom centre, on its whole lane,
+/// 1.25× beyond the observed scales): how many, and an FNV-1a hash of
+/// their coordinates' bits and frames, the same on every build.
+pub fn drawn_hash<M: crate::math::Math, const N: usize>(t: &Traffic<'_, M, N>) -> (usize, u64) {
+    let look = Look {
+        anchor: [0.5, 1.0],
+        seen: &SEEN,
+    };
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut n = 0;
+    let road = t.road();
+    for v in t.vehicles() {
+        let pl = place(t, v);
+        let len = road.lanes()[v.lane as usize].length().m();
+        let Some(d) = window(road.homography(), &pl, &look, (0.0, len), 1.25) else {
+            continue;
+        };
+        n += 1;
+        for x in [
+            d.x0.to_bits(),
+            d.y0.to_bits(),
+            d.w.to_bits(),
+            d.h.to_bits(),
+            d.frame as u64,
+        ] {
+            for b in x.to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+    (n, h)
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
-//! The sample road's traffic after 10⁵ frames, as a state hash: the same on
-//! every build (the no_std demo checks the same number in
+//! The sample road's traffic after 10⁵ frames, as a state hash, and the
+//! windows it is drawn at, as a hash: the same on every build (the no_std demo checks the same number in
 //! scripts/nostd-check.sh). Regenerate with LANESPRITE_BLESS=1 when the
 //! dynamics change on purpose.
 
@@ -17,7 +17,10 @@ fn sample_traffic_hash_matches_the_fixture() {
     for _ in 0..100_000 {
         t.step();
     }
-    let got = format!("traffic {:016x}\n", t.state_hash());
+    // And where it is drawn (the no_std placement, the sample's look).
+    let (n, drawn) = sample::drawn_hash(&t);
+    assert!(n > 10, "{n} vehicles drawn");
+    let got = format!("traffic {:016x}\ndrawn {n} {drawn:016x}\n", t.state_hash());
     if std::env::var_os("LANESPRITE_BLESS").is_some() {
         std::fs::write(FILE, &got).unwrap();
     }

@@ -3,25 +3,20 @@
 //! engine once per output frame and places its vehicles (bounded work per
 //! frame, however long the scenario).
 //!
-//! Placing a vehicle of model `m` at the engine's road position:
-//! - its anchor is the body's bottom centre (the mean polygon's, not the
-//!   window's, which holds the shadow too), put on the footprint's image
-//!   point nearest the camera (front bumper when approaching, rear when
-//!   receding);
-//! - its scale is the road's across-scale there (pixels per metre through
-//!   the homography) over the scale where `m` was observed closest to it;
-//!   the window is `m`'s window at that observed frame, scaled, and the
-//!   appearance is `m`'s at that frame;
-//! - it is drawn only where that ratio lies within [`SCALE_EXTENSION`] of
-//!   the scales `m` was observed at and its lane position within the lane's
-//!   observed extent widened by [`EXTENT_EXTENSION`] of the lane's length;
-//!   elsewhere it is neither drawn nor labelled.
+//! Where a vehicle is drawn, and whether, is the engine's
+//! ([`lanesprite_traffic::draw`]): the body anchor on the footprint's point
+//! nearest the camera, the model's window at the observed scale nearest
+//! the road's there, drawn only within [`SCALE_EXTENSION`] of the observed
+//! scales and within the lane's observed extent widened by
+//! [`EXTENT_EXTENSION`]. This module builds each model's look from the pack
+//! and turns the drawn windows into the core's instances.
 
 use crate::analysis::road::body_anchor_core;
 use lanesprite_core::fixed::FRAME;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::scenario::{Instance, Placed, TimeMap};
 use lanesprite_core::trajectory::Window;
+use lanesprite_traffic::draw::{across_scale, window as drawn_window, Look, Seen};
 use lanesprite_traffic::view::place;
 use lanesprite_traffic::{
     Config, Event, Homography, Idm, LaneFlow, LaneSpec, ModelSpec, Road, Status, Traffic,
@@ -68,8 +63,8 @@ pub const LENGTH_PER_WIDTH: f64 = 2.5;
 struct ModelRef {
     pack_index: u16,
     anchor: [f64; 2],
-    /// `(scale px/m, frame, width px, height px)`, sorted by scale.
-    seen: Vec<(f64, i64, f64, f64)>,
+    /// Observed frames, sorted by scale.
+    seen: Vec<Seen>,
 }
 
 /// What a traffic vehicle's label adds.
@@ -112,13 +107,6 @@ pub struct TrafficScene {
     /// events running (event times count from their start): so an event
     /// that takes the road long to show can be sent before the output starts.
     pub lead: u64,
-}
-
-/// Across-scale (px per metre) of the road at road point `p`.
-fn scale_at(h: &Homography, p: [f32; 2]) -> Option<f64> {
-    let a = h.to_image([p[0] - 0.5, p[1]])?;
-    let b = h.to_image([p[0] + 0.5, p[1]])?;
-    Some((((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)) as f64).sqrt())
 }
 
 /// Most engine steps of the warm-up (before output frame 0 and at each
@@ -229,8 +217,15 @@ impl RoadBasis {
                 let Some(p) = h.to_road([a[0] as f32, a[1] as f32]) else {
                     continue;
                 };
-                let Some(k) = scale_at(&h, p) else { continue };
-                seen.push((k, t, ww, wh));
+                let Some(k) = across_scale(&h, p) else {
+                    continue;
+                };
+                seen.push(Seen {
+                    scale: k,
+                    frame: t,
+                    w: ww,
+                    h: wh,
+                });
                 widths.push(anchor[2] * ww / k);
                 first_last = Some(match first_last {
                     None => (p, p),
@@ -244,7 +239,7 @@ impl RoadBasis {
                 let d = (((l[0] - f[0]).powi(2) + (l[1] - f[1]).powi(2)) as f64).sqrt();
                 speeds[lane as usize].push(d / (o1 - o0).max(1) as f64 * fps * 3.6);
             }
-            seen.sort_by(|a, b| a.0.total_cmp(&b.0));
+            seen.sort_by(|a, b| a.scale.total_cmp(&b.scale));
             widths.sort_by(f64::total_cmp);
             let width = widths[widths.len() / 2].clamp(1.0, 3.0);
             models.push(ModelSpec {
@@ -420,48 +415,26 @@ impl<'a> TrafficRun<'a> {
         for v in self.engine.vehicles() {
             let r = &sc.refs[v.model as usize];
             let pl = place(&self.engine, v);
-            let (d0, d1) = sc.drawn[v.lane as usize];
-            if pl.s_m < d0 || pl.s_m > d1 {
-                continue;
-            }
-            let (Some(fi), Some(ri)) = (h.to_image(pl.front), h.to_image(pl.rear)) else {
-                continue;
+            let look = Look {
+                anchor: r.anchor,
+                seen: &r.seen,
             };
-            let (a_img, a_road) = if fi[1] >= ri[1] {
-                (fi, pl.front)
-            } else {
-                (ri, pl.rear)
-            };
-            let Some(k) = scale_at(&h, a_road) else {
+            let Some(d) = drawn_window(&h, &pl, &look, sc.drawn[v.lane as usize], SCALE_EXTENSION)
+            else {
                 continue;
             };
-            let (kmin, kmax) = (r.seen[0].0, r.seen[r.seen.len() - 1].0);
-            if k < kmin / SCALE_EXTENSION || k > kmax * SCALE_EXTENSION {
-                continue;
-            }
-            let j = r.seen.partition_point(|s| s.0 < k).min(r.seen.len() - 1);
-            let j = if j > 0 && (r.seen[j - 1].0 - k).abs() < (r.seen[j].0 - k).abs() {
-                j - 1
-            } else {
-                j
-            };
-            let (km, t, ww, wh) = r.seen[j];
-            let ratio = k / km;
-            let (w, hh) = (ww * ratio, wh * ratio);
-            let x0 = a_img[0] as f64 - r.anchor[0] * w;
-            let y0 = a_img[1] as f64 - r.anchor[1] * hh;
             let q = |v: f64| {
                 (v * 65536.0)
                     .round()
                     .clamp(-(1 << 30) as f64, (1 << 30) as f64) as i32
             };
             let window = Window {
-                x0: q(x0),
-                y0: q(y0),
-                x1: q(x0 + w),
-                y1: q(y0 + hh),
+                x0: q(d.x0),
+                y0: q(d.y0),
+                x1: q(d.x0 + d.w),
+                y1: q(d.y0 + d.h),
             };
-            let model_time = t * FRAME;
+            let model_time = d.frame * FRAME;
             self.instances.push(Instance {
                 model: r.pack_index,
                 lane: r.pack_index,
