@@ -691,3 +691,89 @@ fn inspect_draws_the_lanes_of_a_road_pack() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!dir2.path().join("lanes.png").exists());
 }
+
+/// Labels are exactly what is drawn: rendering engine traffic on the demo
+/// pack, every luma sample that differs from the pack's background lies
+/// inside a label box of its frame (nothing drawn unlabelled), and every
+/// label whose vehicle is at least a fifth visible has drawn samples in its
+/// box (nothing labelled undrawn). Luma only: a 4:2:0 chroma sample spans
+/// 2×2 pixels and so reaches a pixel past a box's edge.
+#[test]
+fn labels_are_exactly_what_is_drawn_on_a_road_pack() {
+    use lanesprite::runtime::labels::Label;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let demo = fixtures().join("demo/demo.lspk");
+    let (out, csv) = (dir.path().join("s.y4m"), dir.path().join("s.csv"));
+    let o = bin()
+        .args(["render", "-q", "--scene"])
+        .arg(&demo)
+        .arg("--scenario")
+        .arg(example("stopped"))
+        .args(["--frames", "120", "-o"])
+        .arg(&out)
+        .arg("--labels")
+        .arg(&csv)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&demo).expect("pack");
+    let pack = lanesprite_core::pack::ScenePack::parse(&bytes).expect("pack");
+    let (w, h) = (pack.width(), pack.height());
+    let bg = pack.background(0);
+    let text = std::fs::read_to_string(&csv).expect("labels");
+    let rows: Vec<Label> = text
+        .lines()
+        .skip(1)
+        .map(|l| Label::parse(l).expect("row"))
+        .collect();
+    let mut src = lanesprite::io::open(&out).expect("open y4m");
+    let (mut frame, mut drawn, mut labelled) = (0u64, 0usize, 0usize);
+    while let Some(f) = src.next_frame().expect("frame") {
+        frame += 1;
+        let y = &f.planes[0];
+        let boxes: Vec<&Label> = rows.iter().filter(|r| r.frame == frame).collect();
+        let inside = |x: usize, yy: usize| {
+            boxes.iter().any(|b| {
+                (x as f64 + 1.0) > b.x
+                    && (x as f64) < b.x + b.w
+                    && (yy as f64 + 1.0) > b.y
+                    && (yy as f64) < b.y + b.h
+            })
+        };
+        for yy in 0..h {
+            for x in 0..w {
+                let i = yy * w + x;
+                if y[i].abs_diff(bg[i]) > 0 {
+                    drawn += 1;
+                    assert!(
+                        inside(x, yy),
+                        "frame {frame}: ({x}, {yy}) drawn ({} vs background {}) outside every label box",
+                        y[i],
+                        bg[i]
+                    );
+                }
+            }
+        }
+        for b in boxes.iter().filter(|b| b.visibility >= 0.2) {
+            let (x0, y0) = (b.x.floor() as usize, b.y.floor() as usize);
+            let (x1, y1) = (
+                ((b.x + b.w).ceil() as usize).min(w),
+                ((b.y + b.h).ceil() as usize).min(h),
+            );
+            let any =
+                (y0..y1).any(|yy| (x0..x1).any(|x| y[yy * w + x].abs_diff(bg[yy * w + x]) > 0));
+            assert!(
+                any,
+                "frame {frame}: {} labelled at {:?} but not drawn",
+                b.id,
+                (b.x, b.y, b.w, b.h)
+            );
+            labelled += 1;
+        }
+    }
+    assert_eq!(frame, 120);
+    eprintln!(
+        "{drawn} drawn luma samples, all inside label boxes; {labelled} visible labels, all drawn"
+    );
+    assert!(drawn > 10_000 && labelled > 100);
+}
