@@ -74,6 +74,7 @@ pub fn model_vehicle(
             vehicle: t.name.clone(),
         });
     }
+    let path = plausible_path(t, &usable_frames);
     let n_hold = ((usable_frames.len() as f64) * opts.holdout).floor() as usize;
     let n_hold = n_hold.min(usable_frames.len().saturating_sub(1));
     let (fit_frames, held) = usable_frames.split_at(usable_frames.len() - n_hold);
@@ -189,7 +190,7 @@ pub fn model_vehicle(
     } else {
         1.0
     };
-    let coeffs = coefficient_track(t, fit_frames, &p, k, opts);
+    let coeffs = coefficient_track(t, path, fit_frames, &p, k, opts);
 
     let traj = std::array::from_fn(|c| [t.fit.coords[c].p, t.fit.coords[c].q, t.fit.coords[c].r]);
     let observed = (
@@ -204,9 +205,9 @@ pub fn model_vehicle(
         has_shadow,
         t_ref: t.fit.t_ref.round() as i64,
         traj,
-        path: t.path,
+        path,
         observed,
-        track_first: t.path.0,
+        track_first: path.0,
         mean: p.mean,
         basis: p.basis[..k].to_vec(),
         eigenvalues: p.eigenvalues[..k].to_vec(),
@@ -217,7 +218,7 @@ pub fn model_vehicle(
                 .map(|&i| t.crops[i].frame)
                 .collect::<Vec<_>>(),
             &reg,
-            t.path.0,
+            path.0,
             len,
             opts.extrapolation,
         ),
@@ -605,16 +606,62 @@ fn max_filter(a: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
     out
 }
 
-/// The first `k` coefficients over the whole path: the PCA's where fitted,
-/// linear between fitted frames, extrapolated by the AR model outside.
+/// How far beyond the scales a vehicle was observed at (its usable frames
+/// and its keys) its path goes on: a factor on the window's size, the same
+/// as the traffic engine's ([`crate::scenario::traffic::SCALE_EXTENSION`]).
+pub const PATH_SCALE_EXTENSION: f64 = crate::scenario::traffic::SCALE_EXTENSION;
+
+/// The part of `t`'s drawable path where the vehicle is drawn: from its
+/// keys and usable frames (`usable`, indices into `t.crops`) outward for as
+/// long as the window's size (the root of its area) stays within
+/// [`PATH_SCALE_EXTENSION`] of the observed sizes. The fitted path runs on
+/// to the picture's edge, where a receding car shrinks to a few pixels
+/// (uk-motorway-cctv's car-1 to 8×5 px, 13 times smaller than its keys)
+/// or its straight line leaves a bending road.
+pub fn plausible_path(t: &Track, usable: &[usize]) -> (i64, i64) {
+    let size = |w: [f64; 4]| ((w[2] - w[0]).max(0.0) * (w[3] - w[1]).max(0.0)).sqrt();
+    let (k0, k1) = t.key_span();
+    let mut lo = k0;
+    let mut hi = k1;
+    let (mut smin, mut smax) = (f64::INFINITY, 0f64);
+    for k in &t.keys {
+        let s = size(k.window);
+        (smin, smax) = (smin.min(s), smax.max(s));
+    }
+    for &i in usable {
+        let c = &t.crops[i];
+        let s = size(c.window);
+        (smin, smax) = (smin.min(s), smax.max(s));
+        (lo, hi) = (lo.min(c.frame), hi.max(c.frame));
+    }
+    let (lo_s, hi_s) = (smin / PATH_SCALE_EXTENSION, smax * PATH_SCALE_EXTENSION);
+    let plausible = |f: i64| {
+        t.fit
+            .window(f as f64)
+            .is_some_and(|w| (lo_s..=hi_s).contains(&size(w)))
+    };
+    let (lo, hi) = (lo.max(t.path.0), hi.min(t.path.1));
+    let (mut p0, mut p1) = (lo, hi);
+    while p0 > t.path.0 && plausible(p0 - 1) {
+        p0 -= 1;
+    }
+    while p1 < t.path.1 && plausible(p1 + 1) {
+        p1 += 1;
+    }
+    (p0, p1)
+}
+
+/// The first `k` coefficients over `path`: the PCA's where fitted, linear
+/// between fitted frames, extrapolated by the AR model outside.
 fn coefficient_track(
     t: &Track,
+    path: (i64, i64),
     fit: &[usize],
     p: &Pca,
     k: usize,
     opts: &AnalyzeOptions,
 ) -> Vec<Vec<f32>> {
-    let (p0, p1) = t.path;
+    let (p0, p1) = path;
     let len = (p1 - p0 + 1) as usize;
     let mut track: Vec<Option<Vec<f32>>> = vec![None; len];
     for (j, &i) in fit.iter().enumerate() {
