@@ -487,6 +487,75 @@ fn dev_null_is_an_output_and_its_labels_are_kept() {
     assert_eq!(streamed, committed);
 }
 
+/// An atomic output (labels beside a file, a pack) that is a named pipe is
+/// written into, not replaced by a file renamed over it (as root, `--labels
+/// /dev/full` beside a `.y4m` turned the device into a regular file), and
+/// one that is a symlink replaces the file the link points to, keeping the
+/// link.
+#[test]
+fn labels_into_a_pipe_or_through_a_link_keep_the_pipe_and_the_link() {
+    use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let run = |labels: &std::path::Path| {
+        let o = render(&[
+            "--scenario",
+            "replay",
+            "--frames",
+            "20",
+            "-o",
+            d.join("o.y4m").to_str().expect("utf8"),
+            "--labels",
+            labels.to_str().expect("utf8"),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let file = d.join("file.csv");
+    run(&file);
+    let want = std::fs::read(&file).expect("labels");
+    assert!(want.len() > 100 && want.len() < 32 << 10, "{}", want.len());
+
+    let fifo = d.join("pipe.csv");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo")
+        .success());
+    // Open non-blocking, the read end needs no writer yet; the labels (a few
+    // KB) wait in the pipe's buffer until read.
+    let mut reader = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(0o4000) // O_NONBLOCK
+        .open(&fifo)
+        .expect("read end");
+    run(&fifo);
+    let mut got = Vec::new();
+    let _ = reader.read_to_end(&mut got);
+    assert_eq!(got, want, "the labels went through the pipe");
+    let meta = std::fs::symlink_metadata(&fifo).expect("meta");
+    assert!(meta.file_type().is_fifo(), "still a pipe");
+
+    let real = d.join("real.csv");
+    std::fs::write(&real, "old").expect("w");
+    let link = d.join("link.csv");
+    std::os::unix::fs::symlink("real.csv", &link).expect("link");
+    run(&link);
+    assert!(std::fs::symlink_metadata(&link)
+        .expect("meta")
+        .file_type()
+        .is_symlink());
+    assert_eq!(std::fs::read(&real).expect("real"), want);
+    let mut names: Vec<_> = std::fs::read_dir(d)
+        .expect("ls")
+        .map(|e| e.expect("e").file_name().into_string().expect("utf8"))
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["file.csv", "link.csv", "o.y4m", "pipe.csv", "real.csv"]
+    );
+}
+
 /// On a pack with a road, generated traffic is the traffic engine's: a run
 /// from `--start N` is the run from 0 with its first N frames left out (the
 /// engine steps through them), and a start the engine cannot reach cheaply

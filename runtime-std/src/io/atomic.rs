@@ -214,13 +214,34 @@ pub(crate) struct TempFile {
     id: u64,
     /// fsynced since the last write through [`TempFile::file`].
     synced: bool,
+    /// The file renamed over on commit: the target with its symlinks
+    /// followed, so a link keeps pointing where it did and what it points
+    /// to is replaced.
+    dest: PathBuf,
+    /// Writing straight into an existing character device or FIFO (no
+    /// temporary, nothing renamed: a device cannot be replaced by a file).
+    direct: bool,
+}
+
+/// Where `target` leads once its symlinks are followed (a dangling link:
+/// the file it would create); `target` itself when it is no link.
+fn follow_links(target: &Path) -> PathBuf {
+    let mut p = target.to_path_buf();
+    // As many hops as the kernel follows (ELOOP past that).
+    for _ in 0..40 {
+        match fs::read_link(&p) {
+            Ok(t) if t.is_absolute() => p = t,
+            Ok(t) => p = parent_dir(&p).join(t),
+            Err(_) => return p,
+        }
+    }
+    p
 }
 
 impl TempFile {
     /// Creates a fresh temporary file beside `target` (never overwriting
     /// anything), after removing stale temporaries of ours in that folder.
     pub(crate) fn create(target: &Path) -> Result<TempFile, VideoError> {
-        let dir = parent_dir(target);
         let name = target
             .file_name()
             .ok_or_else(|| VideoError::malformed(target, "output path has no file name"))?
@@ -232,6 +253,39 @@ impl TempFile {
                 what: "is a folder, not a file".into(),
             });
         }
+        let dest = follow_links(target);
+        if let Ok(m) = fs::metadata(&dest) {
+            use std::os::unix::fs::FileTypeExt;
+            let t = m.file_type();
+            if t.is_block_device() || t.is_socket() {
+                return Err(VideoError::BadOutput {
+                    path: target.to_path_buf(),
+                    what: "is a block device or socket, not a file".into(),
+                });
+            }
+            // `/dev/null`, a terminal, a named pipe: written into, never
+            // replaced (renaming a file over it would destroy the device).
+            if t.is_char_device() || t.is_fifo() {
+                let file = OpenOptions::new()
+                    .write(true)
+                    .open(&dest)
+                    .map_err(|e| VideoError::io(target, e))?;
+                return Ok(TempFile {
+                    temp: PathBuf::new(),
+                    target: target.to_path_buf(),
+                    file: Some(file),
+                    id: 0,
+                    synced: false,
+                    dest,
+                    direct: true,
+                });
+            }
+        }
+        // The temporary goes beside the file that is replaced.
+        let dir = parent_dir(&dest);
+        let name = dest
+            .file_name()
+            .map_or(name, |n| n.to_string_lossy().into_owned());
         sweep_stale(&dir);
         loop {
             let temp = temp_name(&dir, &name);
@@ -246,6 +300,8 @@ impl TempFile {
                         file: Some(file),
                         id,
                         synced: false,
+                        dest,
+                        direct: false,
                     })
                 }
                 Err(e) => {
@@ -288,7 +344,10 @@ impl TempFile {
             .file
             .as_ref()
             .ok_or_else(|| VideoError::io(&target, io::Error::other("already committed")))?;
-        file.sync_all().map_err(|e| VideoError::io(&target, e))?;
+        // A device or pipe has no storage to reach (and may refuse fsync).
+        if !self.direct {
+            file.sync_all().map_err(|e| VideoError::io(&target, e))?;
+        }
         self.synced = true;
         Ok(())
     }
@@ -301,6 +360,9 @@ impl TempFile {
         }
         let target = self.target.clone();
         drop(self.file.take());
+        if self.direct {
+            return Ok(());
+        }
         // Under the registry's lock: the signal handler's cleanup either ran
         // before (the temporary is gone: refuse) or runs after the rename.
         let mut g = registry();
@@ -308,7 +370,7 @@ impl TempFile {
         if r.closed {
             return Err(stopping(&target));
         }
-        fs::rename(&self.temp, &self.target).map_err(|e| VideoError::io(&target, e))?;
+        fs::rename(&self.temp, &self.dest).map_err(|e| VideoError::io(&target, e))?;
         r.live.remove(&self.id);
         // Renamed: nothing left to remove.
         self.temp = PathBuf::new();
@@ -628,5 +690,62 @@ mod tests {
                 dir.path().join("missing").display()
             )
         );
+    }
+
+    #[test]
+    fn a_symlinked_target_is_replaced_through_the_link() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let real = dir.path().join("real.csv");
+        fs::write(&real, b"old").expect("w");
+        let link = dir.path().join("link.csv");
+        std::os::unix::fs::symlink("real.csv", &link).expect("link");
+        atomic_write(&link, |w| w.write_all(b"new")).expect("write");
+        assert!(fs::symlink_metadata(&link)
+            .expect("meta")
+            .file_type()
+            .is_symlink());
+        assert_eq!(fs::read(&real).expect("read"), b"new");
+        // A dangling link: the file it names is created, the link kept.
+        let dangling = dir.path().join("d.csv");
+        std::os::unix::fs::symlink("made.csv", &dangling).expect("link");
+        atomic_write(&dangling, |w| w.write_all(b"made")).expect("write");
+        assert_eq!(fs::read(dir.path().join("made.csv")).expect("r"), b"made");
+        assert_eq!(
+            names(dir.path()),
+            vec!["d.csv", "link.csv", "made.csv", "real.csv"]
+        );
+    }
+
+    #[test]
+    fn a_named_pipe_target_is_written_into_not_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        let dir = tempfile::tempdir().expect("tempdir");
+        let fifo = dir.path().join("labels.csv");
+        rustix::fs::mknodat(
+            rustix::fs::CWD,
+            &fifo,
+            rustix::fs::FileType::Fifo,
+            rustix::fs::Mode::from_raw_mode(0o600),
+            0,
+        )
+        .expect("mkfifo");
+        // The read end opened first (non-blocking, so it needs no writer
+        // yet): the few bytes wait in the pipe's buffer.
+        use std::io::Read;
+        use std::os::unix::fs::OpenOptionsExt;
+        let mut reader = OpenOptions::new()
+            .read(true)
+            .custom_flags(rustix::fs::OFlags::NONBLOCK.bits() as i32)
+            .open(&fifo)
+            .expect("open the read end");
+        atomic_write(&fifo, |w| w.write_all(b"frame,id\n1,2\n")).expect("write");
+        let mut got = Vec::new();
+        let _ = reader.read_to_end(&mut got);
+        assert_eq!(got, b"frame,id\n1,2\n");
+        assert!(fs::symlink_metadata(&fifo)
+            .expect("meta")
+            .file_type()
+            .is_fifo());
+        assert_eq!(names(dir.path()), vec!["labels.csv"], "no temporary");
     }
 }
