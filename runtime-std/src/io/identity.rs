@@ -146,6 +146,10 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
     let ins: Vec<_> = inputs.iter().map(|n| (n, identity(n.spec))).collect();
     let outs: Vec<_> = outputs.iter().map(|n| (n, identity(n.spec))).collect();
     let folder = |spec: &str| std::fs::metadata(spec).is_ok_and(|m| m.is_dir());
+    let inode = |id: &Identity| match id {
+        Identity::Inode(d, n) => Some((*d, *n)),
+        _ => None,
+    };
     for (k, (o, (oid, oparent))) in outs.iter().enumerate() {
         if *oid == Identity::Skip {
             continue;
@@ -161,10 +165,6 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
             }
             // A numbered frame written into an input folder of frames, or
             // an input frame inside an output folder of frames.
-            let inode = |id: &Identity| match id {
-                Identity::Inode(d, n) => Some((*d, *n)),
-                _ => None,
-            };
             let into_input_folder = oparent.is_some()
                 && *oparent == inode(iid)
                 && folder(i.spec)
@@ -177,8 +177,19 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
                 return Err(clash(i, true));
             }
         }
-        for (other, (id, _)) in &outs[k + 1..] {
-            if oid == id {
+        for (other, (id, parent)) in &outs[k + 1..] {
+            // The same file, or a numbered frame (`--labels out/000001.png`)
+            // inside a folder of frames the other output writes.
+            let in_folder = |file: &Named<'_>, fparent: &Option<(u64, u64)>, dir, did| {
+                fparent.is_some()
+                    && *fparent == inode(did)
+                    && folder(dir)
+                    && is_frame_file(file.spec)
+            };
+            if oid == id
+                || in_folder(o, oparent, other.spec, id)
+                || in_folder(other, parent, o.spec, oid)
+            {
                 return Err(clash(other, false));
             }
         }
@@ -275,6 +286,39 @@ mod tests {
             &[Named::new("--output", "v4l2:/dev/video7")]
         )
         .is_err());
+    }
+
+    #[test]
+    fn an_output_frame_inside_an_output_folder_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let frames = d.path().join("frames");
+        std::fs::create_dir(&frames).unwrap();
+        for labels in ["000001.png", "000007.png"] {
+            let e = check_distinct(
+                &[],
+                &[
+                    Named::new("--output", s(&frames)),
+                    Named::new("--labels", s(&frames.join(labels))),
+                ],
+            );
+            assert!(e.is_err(), "{labels}");
+            let e = check_distinct(
+                &[],
+                &[
+                    Named::new("--labels", s(&frames.join(labels))),
+                    Named::new("--output", s(&frames)),
+                ],
+            );
+            assert!(e.is_err(), "{labels}, the other order");
+        }
+        assert!(check_distinct(
+            &[],
+            &[
+                Named::new("--output", s(&frames)),
+                Named::new("--labels", s(&frames.join("labels.csv"))),
+            ],
+        )
+        .is_ok());
     }
 
     #[test]
