@@ -288,6 +288,17 @@ impl Output {
                 "exists and is not a folder (a folder output holds numbered PNGs; {OUTPUTS})"
             )));
         }
+        // A new name with a file's extension (`out.csv`, `clip.yuv4`) would
+        // silently become a folder of PNGs: only a name without one, or one
+        // ending in `/`, makes a new folder.
+        if let (None, Some(ext)) = (&meta, path.extension().and_then(|e| e.to_str())) {
+            if !spec.ends_with('/') {
+                return Err(bad(format!(
+                    "has the extension .{ext} and does not exist: a new folder of PNGs is \
+                     named without one (or ends in /); {OUTPUTS}"
+                )));
+            }
+        }
         Ok(Output::Folder(path.to_path_buf()))
     }
 
