@@ -63,6 +63,21 @@ pub fn probe(bytes: usize, what: &'static str) -> Result<(), OutOfMemory> {
     reserve(&mut v, bytes, what)
 }
 
+/// Peak bytes the TOML parser takes per byte of its input, at most: its
+/// token list and document tree. Measured peak resident size over file
+/// size: 67x for an 8 MiB annotation file of 96 000 small keys, 76x for a
+/// 4 MiB scenario of one 2 M-element array, 82x for a 4 MiB scenario of
+/// 43 000 instances with events; 96 leaves a margin.
+pub const TOML_PARSE_BYTES_PER_BYTE: usize = 96;
+
+/// Whether parsing `bytes` of TOML can have the memory it takes
+/// ([`TOML_PARSE_BYTES_PER_BYTE`]): checked before a file is parsed, since
+/// the parser allocates infallibly (an 8 MiB annotation file under `ulimit
+/// -v 300000` aborted inside it).
+pub fn probe_toml(bytes: usize, what: &'static str) -> Result<(), OutOfMemory> {
+    probe(bytes.saturating_mul(TOML_PARSE_BYTES_PER_BYTE), what)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -126,3 +126,75 @@ fn a_4k_analysis_out_of_memory_fails_cleanly_at_every_step() {
     );
     assert_eq!(got.last(), Some(&Some(0)), "600 MB can: {got:?}");
 }
+
+/// Runs `lanesprite ARGS` under `ulimit -v kib`; (status, stderr).
+fn limited(kib: u64, args: &str) -> (Option<i32>, String) {
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {kib} && exec \"$0\" {args}"))
+        .arg(env!("CARGO_BIN_EXE_lanesprite"))
+        .output()
+        .unwrap();
+    (o.status.code(), stderr(&o))
+}
+
+/// The TOML parser allocates infallibly and takes up to ~80 bytes per byte
+/// of its input: a file within the size limits under a memory limit is a
+/// clean exit 1 naming the file (an 8 MiB annotation file under 300 MB
+/// aborted inside the parser, status 134), and the same file with the
+/// memory is refused for what it holds (exit 2).
+#[test]
+fn toml_files_at_their_size_limit_under_ulimit_v_fail_cleanly() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = block_clip(d.path(), "clip.y4m");
+    // Just under MAX_ANNOTATION_BYTES (8 MiB) of small keys.
+    let ann = d.path().join("big.toml");
+    let mut text = String::from("[[vehicle]]\nname = \"b\"\nkeys = [\n");
+    let key =
+        "  { frame = 2, window = [3, 3, 13, 11], mask = [[4, 4], [12, 4], [12, 10], [4, 10]] },\n";
+    while text.len() + key.len() + 2 < 8 << 20 {
+        text.push_str(key);
+    }
+    text.push_str("]\n");
+    std::fs::write(&ann, &text).unwrap();
+    let pack = d.path().join("o.lspk");
+    let analyze = format!(
+        "analyze -i {} -a {} -o {}",
+        clip.display(),
+        ann.display(),
+        pack.display()
+    );
+    let (code, err) = limited(300_000, &analyze);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("big.toml: out of memory: "), "{err}");
+    let (code, err) = limited(u32::MAX as u64, &analyze);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("(MAX_KEYS)"), "{err}");
+
+    // Just under MAX_SCENARIO_BYTES (4 MiB) of instances.
+    let sc = d.path().join("big-scenario.toml");
+    let mut text = String::from("frames = 10\n");
+    let inst = "[[instance]]\nmodel = \"toy-0\"\nevents = [{ at = 1, speed = 0.5 }]\n";
+    while text.len() + inst.len() < 4 << 20 {
+        text.push_str(inst);
+    }
+    std::fs::write(&sc, &text).unwrap();
+    let out = d.path().join("o.y4m");
+    let render = format!(
+        "render --scene {} --scenario {} -o {}",
+        toy_pack().display(),
+        sc.display(),
+        out.display()
+    );
+    let (code, err) = limited(150_000, &render);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("big-scenario.toml: out of memory: "), "{err}");
+    assert!(!out.exists());
+    let names: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.contains(".lanesprite-"))
+        .collect();
+    assert!(names.is_empty(), "{names:?}");
+}

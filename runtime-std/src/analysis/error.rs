@@ -89,6 +89,7 @@ impl AnalyzeError {
     pub fn is_bad_input(&self) -> bool {
         match self {
             AnalyzeError::Video(e) => e.is_bad_input(),
+            AnalyzeError::Annotation(AnnotationError::OutOfMemory { .. }) => false,
             AnalyzeError::Interrupted | AnalyzeError::OutOfMemory { .. } => false,
             _ => true,
         }

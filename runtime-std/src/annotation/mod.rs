@@ -322,6 +322,15 @@ pub enum AnnotationError {
         /// Which limit.
         limit: TooLarge,
     },
+    /// The memory to parse the file could not be had (a memory limit: not
+    /// the file's fault, exit status 1).
+    #[error("{}: {source}", .file.display())]
+    OutOfMemory {
+        /// The file.
+        file: PathBuf,
+        /// What could not be allocated.
+        source: crate::memory::OutOfMemory,
+    },
     /// A path that is neither a `.toml` file, a `.json` file nor a directory.
     #[error("{}: not an annotation file (expected .toml, .json or a directory of .json files)", .file.display())]
     UnknownFormat {
@@ -435,6 +444,12 @@ pub fn load_with_sources(path: &Path) -> Result<(Annotations, SourceMap), Annota
         labelme::labelme_files(&files, path)
     } else if has_extension(path, "toml") {
         let text = read_text(path)?;
+        crate::memory::probe_toml(text.len(), "parsing the annotations").map_err(|source| {
+            AnnotationError::OutOfMemory {
+                file: path.to_path_buf(),
+                source,
+            }
+        })?;
         toml_format::parse_toml(&text, path)
     } else if has_extension(path, "json") {
         labelme::labelme_files(&[path.to_path_buf()], path)

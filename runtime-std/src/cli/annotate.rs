@@ -187,7 +187,7 @@ pub fn run(args: AnnotateArgs) -> Result<(), CliError> {
     }
     // Read the hand file first: a broken one should not cost a detection.
     let hand = match &args.score_against {
-        Some(p) => Some(annotation::load(p).map_err(|e| CliError::usage(e.to_string()))?),
+        Some(p) => Some(annotation::load(p)?),
         None => None,
     };
     let started = Instant::now();

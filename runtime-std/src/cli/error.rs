@@ -102,8 +102,19 @@ impl From<crate::io::PackFileError> for CliError {
 
 impl From<crate::scenario::LoadError> for CliError {
     fn from(e: crate::scenario::LoadError) -> CliError {
-        // A missing, unreadable or broken scenario is the input's fault.
-        CliError::from_error(&e, true)
+        // A missing, unreadable or broken scenario is the input's fault;
+        // memory to parse it is not.
+        let bad = !matches!(e.fault, crate::scenario::LoadFault::OutOfMemory(_));
+        CliError::from_error(&e, bad)
+    }
+}
+
+impl From<crate::annotation::AnnotationError> for CliError {
+    fn from(e: crate::annotation::AnnotationError) -> CliError {
+        // Broken annotations are the input's fault; memory to parse them
+        // is not.
+        let bad = !matches!(e, crate::annotation::AnnotationError::OutOfMemory { .. });
+        CliError::from_error(&e, bad)
     }
 }
 

@@ -61,7 +61,7 @@ pub fn output_folder(dir: &std::path::Path) -> Result<(), CliError> {
 /// Run `inspect`.
 pub fn run(args: InspectArgs) -> Result<(), CliError> {
     if let (Some(keys), Some(input)) = (&args.keys, &args.input) {
-        let ann = crate::annotation::load(keys).map_err(|e| CliError::usage(e.to_string()))?;
+        let ann = crate::annotation::load(keys)?;
         let dir = args.output.clone().unwrap_or_else(|| {
             let stem = keys
                 .file_stem()
@@ -71,9 +71,7 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
         });
         not_a_file(&dir)?;
         let against = match &args.against {
-            Some(p) => {
-                Some(crate::annotation::load(p).map_err(|e| CliError::usage(e.to_string()))?)
-            }
+            Some(p) => Some(crate::annotation::load(p)?),
             None => None,
         };
         let written = super::check_sheet::write_sheets(

@@ -374,6 +374,8 @@ pub enum LoadFault {
     Io(std::io::Error),
     /// Its contents do not compile against the pack.
     Scenario(ScenarioError),
+    /// The memory to parse it could not be had (not the file's fault).
+    OutOfMemory(crate::memory::OutOfMemory),
 }
 
 impl fmt::Display for LoadError {
@@ -382,6 +384,7 @@ impl fmt::Display for LoadError {
             LoadFault::NotFound => write!(f, "{}: not found", self.path),
             LoadFault::Io(e) => write!(f, "{}: {e}", self.path),
             LoadFault::Scenario(e) => f.write_str(&e.message(&self.path)),
+            LoadFault::OutOfMemory(e) => write!(f, "{}: {e}", self.path),
         }
     }
 }
@@ -418,5 +421,7 @@ pub fn load(path: &str, pack: &ScenePack<'_>) -> Result<Scenario, LoadError> {
             "stream did not contain valid UTF-8",
         )))
     })?;
+    crate::memory::probe_toml(text.len(), "parsing the scenario")
+        .map_err(|e| err(LoadFault::OutOfMemory(e)))?;
     parse(&text, pack).map_err(|e| err(LoadFault::Scenario(e)))
 }
