@@ -238,6 +238,7 @@ fn command_folder(d: &Path) {
     std::os::unix::fs::symlink(d.join("cars.toml"), d.join("link.toml")).unwrap();
     std::fs::hard_link(&toy, d.join("hard.lspk")).unwrap();
     std::fs::create_dir(d.join("sub")).unwrap();
+    std::fs::copy(&toy, d.join("sub/paths.png")).unwrap();
     std::fs::create_dir(d.join("dir.y4m")).unwrap();
     std::fs::write(
         d.join("long-name.toml"),

@@ -10,7 +10,9 @@
 //! sockets (`/dev/null`, a terminal, a pipe) are not files a run could
 //! destroy and are not compared; V4L2 devices (`v4l2:/dev/videoN`) are,
 //! by their canonical path. A numbered frame file (`000012.png`) inside an
-//! input folder of frames counts as that folder.
+//! input folder of frames counts as that folder, and any picture (`.png`,
+//! `.pgm`) inside an output folder counts as the output folder (`inspect
+//! --scene out/paths.png -o out` wrote `paths.png` over the pack).
 
 use std::fmt;
 use std::os::unix::fs::{FileTypeExt, MetadataExt};
@@ -140,6 +142,17 @@ fn is_frame_file(spec: &str) -> bool {
             .is_some_and(|s| s.bytes().any(|b| b.is_ascii_digit()))
 }
 
+/// Whether `spec` names a picture (`.png`, `.pgm`): what a folder output
+/// may write, under names of its own (`inspect` writes `paths.png`,
+/// `NAME-sprite.png`, ...; `render` numbered frames).
+fn is_picture_file(spec: &str) -> bool {
+    let ext = Path::new(spec)
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    matches!(ext.as_deref(), Some("png") | Some("pgm"))
+}
+
 /// Refuses any output that is the same file as an input or as another
 /// output (see the module doc for what "the same" means).
 pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(), AliasError> {
@@ -172,7 +185,7 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
             let input_in_output = iparent.is_some()
                 && *iparent == inode(oid)
                 && folder(o.spec)
-                && is_frame_file(i.spec);
+                && is_picture_file(i.spec);
             if into_input_folder || input_in_output {
                 return Err(clash(i, true));
             }
@@ -286,6 +299,25 @@ mod tests {
             &[Named::new("--output", "v4l2:/dev/video7")]
         )
         .is_err());
+    }
+
+    #[test]
+    fn an_input_picture_inside_an_output_folder_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("inspect");
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("paths.png"), b"a pack").unwrap();
+        std::fs::write(out.join("scene.lspk"), b"a pack").unwrap();
+        assert!(check_distinct(
+            &[Named::new("--scene", s(&out.join("paths.png")))],
+            &[Named::new("--output", s(&out))]
+        )
+        .is_err());
+        assert!(check_distinct(
+            &[Named::new("--scene", s(&out.join("scene.lspk")))],
+            &[Named::new("--output", s(&out))]
+        )
+        .is_ok());
     }
 
     #[test]
