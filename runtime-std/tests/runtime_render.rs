@@ -556,6 +556,50 @@ fn labels_into_a_pipe_or_through_a_link_keep_the_pipe_and_the_link() {
     );
 }
 
+/// A run whose vehicles are never in the picture (an offset off screen, a
+/// run that ends before the vehicle comes into view) renders background
+/// only with empty labels: it says so on stderr (exit 0), and a run that
+/// shows its vehicle does not.
+#[test]
+fn a_run_with_no_vehicle_in_the_picture_is_warned_about() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let warn = "no vehicle is in the picture in any of the";
+    for (name, text, warned) in [
+        (
+            "offset.toml",
+            "frames = 100\n[[instance]]\nmodel = \"toy-0\"\noffset = [500, 0]\n",
+            true,
+        ),
+        // toy-0 comes into view at its path's frame 17.
+        (
+            "early.toml",
+            "frames = 10\n[[instance]]\nmodel = \"toy-0\"\n",
+            true,
+        ),
+        (
+            "seen.toml",
+            "frames = 40\n[[instance]]\nmodel = \"toy-0\"\n",
+            false,
+        ),
+    ] {
+        let sc = dir.path().join(name);
+        std::fs::write(&sc, text).expect("w");
+        let o = render(&[
+            "--scenario",
+            sc.to_str().expect("utf8"),
+            "-o",
+            dir.path().join("o.y4m").to_str().expect("utf8"),
+        ]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert_eq!(err.contains(warn), warned, "{name}: {err}");
+        if warned {
+            assert_eq!(err.lines().count(), 1, "{name}: {err}");
+            assert!(err.contains(name), "{name}: {err}");
+        }
+    }
+}
+
 /// On a pack with a road, generated traffic is the traffic engine's: a run
 /// from `--start N` is the run from 0 with its first N frames left out (the
 /// engine steps through them), and a start the engine cannot reach cheaply

@@ -312,6 +312,17 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     if let Some(t) = &s.timing {
         eprintln!("{t}");
     }
+    // Vehicles asked for and none ever in the picture: an instance's
+    // start, t0 or offset, or a run too short for its path, keeps every
+    // frame background only (and its labels empty).
+    if s.frames > 0 && s.drawn_frames == 0 && (!sc.is_empty() || sc.traffic.is_some()) {
+        eprintln!(
+            "lanesprite: warning: {}: no vehicle is in the picture in any of the {} frames \
+             rendered (check the instances' start, t0 and offset, and the run's length)",
+            crate::text::shown(&args.scenario),
+            s.frames
+        );
+    }
     if let (true, Some(base), Some(n)) = (s.base_ended, &args.base, count) {
         let base = if base == "-" { "stdin" } else { base };
         eprintln!(

@@ -72,6 +72,9 @@ pub struct Summary {
     pub base_ended: bool,
     /// The timing report, when asked for.
     pub timing: Option<String>,
+    /// Frames in which at least one vehicle was drawn (a run with
+    /// vehicles whose every frame is background only is warned about).
+    pub drawn_frames: u64,
 }
 
 /// Everything a run needs besides the pack.
@@ -142,6 +145,7 @@ pub fn run_job(
     let total = sc.frames.max(1);
     let mut interrupted = None;
     let mut base_ended = false;
+    let mut drawn_frames = 0u64;
     crate::interrupt::frames_written(0);
     loop {
         if job.count.is_some_and(|c| sent >= c) {
@@ -197,6 +201,9 @@ pub fn run_job(
         };
         let instances: &[Instance] = if engine { &all } else { view.instances };
         r.render(instances, f)?;
+        if !r.plan().is_empty() {
+            drawn_frames += 1;
+        }
         let frame = r.frame();
         match job.pace {
             Pace::Free => {}
@@ -275,5 +282,6 @@ pub fn run_job(
         kept,
         base_ended: base_ended && job.count.is_some_and(|c| sent < c),
         timing: job.report_timing.then(|| timing.report()),
+        drawn_frames,
     })
 }
