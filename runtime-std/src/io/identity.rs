@@ -10,7 +10,9 @@
 //! sockets (`/dev/null`, a terminal, a pipe) are not files a run could
 //! destroy and are not compared; V4L2 devices (`v4l2:/dev/videoN`) are,
 //! by their canonical path. A numbered frame file (`000012.png`) inside an
-//! input folder of frames counts as that folder.
+//! input folder of frames counts as that folder, and any picture (`.png`,
+//! `.pgm`) inside an output folder counts as the output folder (`inspect
+//! --scene out/paths.png -o out` wrote `paths.png` over the pack).
 
 use std::fmt;
 use std::os::unix::fs::{FileTypeExt, MetadataExt};
@@ -140,12 +142,27 @@ fn is_frame_file(spec: &str) -> bool {
             .is_some_and(|s| s.bytes().any(|b| b.is_ascii_digit()))
 }
 
+/// Whether `spec` names a picture (`.png`, `.pgm`): what a folder output
+/// may write, under names of its own (`inspect` writes `paths.png`,
+/// `NAME-sprite.png`, ...; `render` numbered frames).
+fn is_picture_file(spec: &str) -> bool {
+    let ext = Path::new(spec)
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    matches!(ext.as_deref(), Some("png") | Some("pgm"))
+}
+
 /// Refuses any output that is the same file as an input or as another
 /// output (see the module doc for what "the same" means).
 pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(), AliasError> {
     let ins: Vec<_> = inputs.iter().map(|n| (n, identity(n.spec))).collect();
     let outs: Vec<_> = outputs.iter().map(|n| (n, identity(n.spec))).collect();
     let folder = |spec: &str| std::fs::metadata(spec).is_ok_and(|m| m.is_dir());
+    let inode = |id: &Identity| match id {
+        Identity::Inode(d, n) => Some((*d, *n)),
+        _ => None,
+    };
     for (k, (o, (oid, oparent))) in outs.iter().enumerate() {
         if *oid == Identity::Skip {
             continue;
@@ -161,10 +178,6 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
             }
             // A numbered frame written into an input folder of frames, or
             // an input frame inside an output folder of frames.
-            let inode = |id: &Identity| match id {
-                Identity::Inode(d, n) => Some((*d, *n)),
-                _ => None,
-            };
             let into_input_folder = oparent.is_some()
                 && *oparent == inode(iid)
                 && folder(i.spec)
@@ -172,13 +185,24 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
             let input_in_output = iparent.is_some()
                 && *iparent == inode(oid)
                 && folder(o.spec)
-                && is_frame_file(i.spec);
+                && is_picture_file(i.spec);
             if into_input_folder || input_in_output {
                 return Err(clash(i, true));
             }
         }
-        for (other, (id, _)) in &outs[k + 1..] {
-            if oid == id {
+        for (other, (id, parent)) in &outs[k + 1..] {
+            // The same file, or a numbered frame (`--labels out/000001.png`)
+            // inside a folder of frames the other output writes.
+            let in_folder = |file: &Named<'_>, fparent: &Option<(u64, u64)>, dir, did| {
+                fparent.is_some()
+                    && *fparent == inode(did)
+                    && folder(dir)
+                    && is_frame_file(file.spec)
+            };
+            if oid == id
+                || in_folder(o, oparent, other.spec, id)
+                || in_folder(other, parent, o.spec, oid)
+            {
                 return Err(clash(other, false));
             }
         }
@@ -275,6 +299,58 @@ mod tests {
             &[Named::new("--output", "v4l2:/dev/video7")]
         )
         .is_err());
+    }
+
+    #[test]
+    fn an_input_picture_inside_an_output_folder_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("inspect");
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("paths.png"), b"a pack").unwrap();
+        std::fs::write(out.join("scene.lspk"), b"a pack").unwrap();
+        assert!(check_distinct(
+            &[Named::new("--scene", s(&out.join("paths.png")))],
+            &[Named::new("--output", s(&out))]
+        )
+        .is_err());
+        assert!(check_distinct(
+            &[Named::new("--scene", s(&out.join("scene.lspk")))],
+            &[Named::new("--output", s(&out))]
+        )
+        .is_ok());
+    }
+
+    #[test]
+    fn an_output_frame_inside_an_output_folder_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let frames = d.path().join("frames");
+        std::fs::create_dir(&frames).unwrap();
+        for labels in ["000001.png", "000007.png"] {
+            let e = check_distinct(
+                &[],
+                &[
+                    Named::new("--output", s(&frames)),
+                    Named::new("--labels", s(&frames.join(labels))),
+                ],
+            );
+            assert!(e.is_err(), "{labels}");
+            let e = check_distinct(
+                &[],
+                &[
+                    Named::new("--labels", s(&frames.join(labels))),
+                    Named::new("--output", s(&frames)),
+                ],
+            );
+            assert!(e.is_err(), "{labels}, the other order");
+        }
+        assert!(check_distinct(
+            &[],
+            &[
+                Named::new("--output", s(&frames)),
+                Named::new("--labels", s(&frames.join("labels.csv"))),
+            ],
+        )
+        .is_ok());
     }
 
     #[test]
