@@ -111,7 +111,7 @@ pub fn reconstruct_row(
 /// has SSE2, else [`reconstruct_scalar`]; the same integers either way.
 #[inline]
 pub fn reconstruct(model: &VehicleView<'_>, start: usize, w: &Weights, out: &mut [i32]) {
-    dispatch(&Raw::of(model), start, w.as_slice(), out, None);
+    dispatch(&Raw::of(model), start, &Prepared::new(w), out, None);
 }
 
 /// [`reconstruct`] with every value clamped to `lo..=hi` (the range the
@@ -123,22 +123,80 @@ pub fn reconstruct_clamped(
     model: &VehicleView<'_>,
     start: usize,
     w: &Weights,
-    (lo, hi): (i16, i16),
+    range: (i16, i16),
     out: &mut [i32],
 ) {
-    dispatch(&Raw::of(model), start, w.as_slice(), out, Some((lo, hi)));
+    reconstruct_prepared(model, start, &Prepared::new(w), Some(range), out);
 }
 
-/// [`reconstruct`] on raw arrays, clamped to `clamp` when given.
+/// Weights laid out once for the reconstruction's inner loop: on SSE2
+/// targets each pair of components' weights `(w_2p, w_2p+1)` splat into
+/// the `pmaddwd` operand. A renderer reconstructs many short stretches of
+/// one instance with the same weights; building the pairs once per
+/// instance rather than per stretch saves about 190 instructions a
+/// stretch at K = 20.
+#[derive(Clone, Copy)]
+pub struct Prepared<'w> {
+    weights: &'w Weights,
+    #[cfg(all(
+        any(target_arch = "x86", target_arch = "x86_64"),
+        target_feature = "sse2"
+    ))]
+    pairs: simd::Pairs,
+}
+
+impl<'w> Prepared<'w> {
+    /// The pairs of `weights`.
+    #[inline]
+    pub fn new(weights: &'w Weights) -> Prepared<'w> {
+        Prepared {
+            weights,
+            #[cfg(all(
+                any(target_arch = "x86", target_arch = "x86_64"),
+                target_feature = "sse2"
+            ))]
+            pairs: simd::Pairs::new(weights.as_slice()),
+        }
+    }
+
+    /// The weights these were built from.
+    #[inline]
+    pub fn weights(&self) -> &'w Weights {
+        self.weights
+    }
+}
+
+/// [`reconstruct`] (clamped to `clamp` when given) with weights prepared
+/// by [`Prepared::new`]: the same integers as [`reconstruct_clamped`].
 #[inline]
-fn dispatch(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32], clamp: Option<(i16, i16)>) {
+pub fn reconstruct_prepared(
+    model: &VehicleView<'_>,
+    start: usize,
+    w: &Prepared<'_>,
+    clamp: Option<(i16, i16)>,
+    out: &mut [i32],
+) {
+    dispatch(&Raw::of(model), start, w, out, clamp);
+}
+
+/// [`reconstruct`] on raw arrays, clamped to `clamp` when given. The SIMD
+/// path takes at most 64 components (32 pairs); more go the scalar way.
+#[inline]
+fn dispatch(
+    raw: &Raw<'_>,
+    start: usize,
+    w: &Prepared<'_>,
+    out: &mut [i32],
+    clamp: Option<(i16, i16)>,
+) {
+    let ws = w.weights.as_slice();
     #[cfg(all(
         any(target_arch = "x86", target_arch = "x86_64"),
         target_feature = "sse2"
     ))]
     {
-        if !raw.i8_basis && !raw.wide {
-            simd::reconstruct_i16(raw, start, ws, out, clamp);
+        if !raw.i8_basis && !raw.wide && ws.len() <= simd::MAX_K {
+            simd::reconstruct_i16(raw, start, ws, &w.pairs, out, clamp);
             return;
         }
     }
@@ -317,6 +375,32 @@ mod simd {
     /// Elements per block: two registers of four `i32` sums.
     const BLOCK: usize = 8;
 
+    /// Most components the SIMD path takes (32 pairs).
+    pub(super) const MAX_K: usize = 64;
+
+    /// The weight pairs `(w_2p, w_2p+1)` of up to [`MAX_K`] components,
+    /// each splat into the `pmaddwd` operand (an odd last component's
+    /// partner weight is 0).
+    #[derive(Clone, Copy)]
+    pub(super) struct Pairs {
+        v: [m128i; MAX_K / 2],
+    }
+
+    impl Pairs {
+        /// The pairs of `ws` (components past [`MAX_K`] are not laid out:
+        /// the SIMD path is not taken for them).
+        #[inline]
+        pub(super) fn new(ws: &[i16]) -> Pairs {
+            let mut v = [zeroed_m128i(); MAX_K / 2];
+            for (wv, w) in v.iter_mut().zip(ws.chunks(2)) {
+                let lo = w[0] as u16 as u32;
+                let hi = w.get(1).map_or(0, |&x| x as u16 as u32);
+                *wv = set_splat_i32_m128i((lo | (hi << 16)) as i32);
+            }
+            Pairs { v }
+        }
+    }
+
     /// 16 bytes from `b[at..]` as a register.
     #[inline(always)]
     fn reg(b: &[u8], at: usize) -> m128i {
@@ -325,11 +409,36 @@ mod simd {
         load_unaligned_m128i(&r)
     }
 
-    /// The sums `(Σ_k w_k·b_k + 2^14) >> 15` of `M` blocks of 8 elements
+    /// One pair's terms of `M` blocks: rows `r0`, `r1` (`B = 16·M` bytes of
+    /// two components' basis rows) interleaved, one `pmaddwd` against the
+    /// pair `wv` gives both terms of 4 elements.
+    #[inline(always)]
+    fn madd<const M: usize, const B: usize>(
+        acc: &mut [[m128i; 2]; M],
+        r0: &[u8; B],
+        r1: &[u8; B],
+        wv: m128i,
+    ) {
+        for (m, acc) in acc.iter_mut().enumerate() {
+            let b0 = reg(r0, 16 * m);
+            let b1 = reg(r1, 16 * m);
+            let lo = mul_i16_horizontal_add_m128i(unpack_low_i16_m128i(b0, b1), wv);
+            let hi = mul_i16_horizontal_add_m128i(unpack_high_i16_m128i(b0, b1), wv);
+            acc[0] = add_i32_m128i(acc[0], lo);
+            acc[1] = add_i32_m128i(acc[1], hi);
+        }
+    }
+
+    /// The sums `Σ_k w_k·b_k + 2^14` of `M` blocks of 8 elements
     /// (`B = 16·M` bytes of each basis row) from byte `at` of component 0's
-    /// row; `row` = bytes from one component's row to the next. Components
-    /// two at a time: their 8 values interleaved, one `pmaddwd` against the
-    /// `(w_k, w_k+1)` pair gives both terms of 4 elements.
+    /// row; `row` = bytes from one component's row to the next, `k`
+    /// components, `pairs` their weight pairs. Components two at a time.
+    ///
+    /// The bytes of all full pairs are bounds-checked once (one slice,
+    /// walked a pair at a time: `2·row` bytes a step, the pair's two rows at
+    /// offsets 0 and `row`); an odd last component (partner zeros) and
+    /// spans that leave the basis (never, for a parsed pack's elements)
+    /// are read pair by pair with zeros past the end.
     #[inline(always)]
     fn tile<const M: usize, const B: usize>(
         basis: &[u8],
@@ -341,40 +450,36 @@ mod simd {
         let half = set_splat_i32_m128i(1 << 14);
         let mut acc = [[half; 2]; M];
         let z = [0u8; B];
-        let mut o = at;
-        for (p, &wv) in pairs.iter().enumerate() {
-            // Both rows' bytes through one bounds check where the pair's
-            // span is in range (always, for the elements of a parsed pack).
-            let both = (2 * p + 1 < k)
-                .then(|| basis.get(o..o + row + B))
-                .flatten()
-                .and_then(|seg| {
-                    let r0: &[u8; B] = seg[..B].try_into().ok()?;
-                    let r1: &[u8; B] = seg[row..].try_into().ok()?;
-                    Some((r0, r1))
-                });
-            let (r0, r1) = match both {
-                Some(rows) => rows,
-                None => {
-                    let r0 = basis[o..].first_chunk::<B>().unwrap_or(&z);
-                    // An odd last component's partner has weight 0: zeros.
-                    let r1 = if 2 * p + 1 < k {
-                        basis[o + row..].first_chunk::<B>().unwrap_or(&z)
-                    } else {
-                        &z
-                    };
-                    (r0, r1)
-                }
-            };
-            for (m, acc) in acc.iter_mut().enumerate() {
-                let b0 = reg(r0, 16 * m);
-                let b1 = reg(r1, 16 * m);
-                let lo = mul_i16_horizontal_add_m128i(unpack_low_i16_m128i(b0, b1), wv);
-                let hi = mul_i16_horizontal_add_m128i(unpack_high_i16_m128i(b0, b1), wv);
-                acc[0] = add_i32_m128i(acc[0], lo);
-                acc[1] = add_i32_m128i(acc[1], hi);
+        let full = k / 2;
+        let np = k.div_ceil(2).min(pairs.len());
+        let seg = match full.checked_sub(1) {
+            // `row ≥ B`: a step of `2·row` holds both rows' `B` bytes.
+            Some(last) if row >= B => basis.get(at..at + last * 2 * row + row + B),
+            _ => None,
+        };
+        // Pairs done by the fast path (all full ones: a step always holds
+        // both rows; were one short, the pair-by-pair loop takes over).
+        let mut p0 = 0;
+        if let Some(seg) = seg {
+            for (c, &wv) in seg.chunks(2 * row).zip(&pairs[..full.min(np)]) {
+                let (Some(r0), Some(r1)) = (
+                    c.first_chunk::<B>(),
+                    c.get(row..).and_then(|s| s.first_chunk::<B>()),
+                ) else {
+                    break;
+                };
+                madd(&mut acc, r0, r1, wv);
+                p0 += 1;
             }
-            o += 2 * row;
+        }
+        for (p, &wv) in pairs.iter().enumerate().take(np).skip(p0) {
+            let o = at + 2 * p * row;
+            let r0 = basis.get(o..).and_then(|s| s.first_chunk::<B>());
+            // An odd last component's partner has weight 0: zeros.
+            let r1 = (2 * p + 1 < k)
+                .then(|| basis.get(o + row..).and_then(|s| s.first_chunk::<B>()))
+                .flatten();
+            madd(&mut acc, r0.unwrap_or(&z), r1.unwrap_or(&z), wv);
         }
         acc
     }
@@ -417,20 +522,36 @@ mod simd {
         out[..n].copy_from_slice(&all[..n]);
     }
 
-    /// [`super::reconstruct`] for an `i16` basis: tiles of 4 blocks of 8
-    /// elements, then single blocks. A last partial block is computed whole
-    /// when its elements exist (an element's value does not depend on its
+    /// One tile of `M` blocks at element `e` into `out`.
+    #[inline(always)]
+    fn one<const M: usize, const B: usize>(
+        raw: &Raw<'_>,
+        e: usize,
+        pairs: &[m128i],
+        k: usize,
+        out: &mut [i32],
+        clamp: Option<(i16, i16)>,
+    ) {
+        let acc = tile::<M, B>(raw.basis, 2 * raw.elements, 2 * e, pairs, k);
+        finish::<M>(acc, &raw.mean[2 * e..2 * e + B], out, clamp);
+    }
+
+    /// [`super::reconstruct`] for an `i16` basis and at most [`MAX_K`]
+    /// components: tiles of 4 blocks of 8 elements, then one tile of the
+    /// 1–3 blocks left. A last partial block is computed whole when its
+    /// elements exist (an element's value does not depend on its
     /// neighbours), else by the scalar path. Wrapping `i32` sums, as the
     /// scalar path.
     pub(super) fn reconstruct_i16(
         raw: &Raw<'_>,
         start: usize,
         ws: &[i16],
+        pairs: &Pairs,
         out: &mut [i32],
         clamp: Option<(i16, i16)>,
     ) {
         let n = out.len();
-        let k = ws.len().min(64);
+        let k = ws.len().min(MAX_K);
         let v = raw.elements;
         let whole = n.div_ceil(BLOCK) * BLOCK;
         let len = if start + whole <= v {
@@ -438,27 +559,18 @@ mod simd {
         } else {
             n / BLOCK * BLOCK
         };
-        let mut pairs = [zeroed_m128i(); 32];
-        let np = k.div_ceil(2);
-        for (p, wv) in pairs.iter_mut().enumerate().take(np) {
-            let lo = ws[2 * p] as u16 as u32;
-            let hi = ws.get(2 * p + 1).map_or(0, |&x| x as u16 as u32);
-            *wv = set_splat_i32_m128i((lo | (hi << 16)) as i32);
-        }
-        let pairs = &pairs[..np];
-        let (basis, mean) = (raw.basis, raw.mean);
+        let pairs = &pairs.v[..k.div_ceil(2)];
         let mut i = 0;
         while i + 4 * BLOCK <= len {
-            let e = start + i;
-            let acc = tile::<4, 64>(basis, 2 * v, 2 * e, pairs, k);
-            finish::<4>(acc, &mean[2 * e..2 * e + 64], &mut out[i..], clamp);
+            one::<4, 64>(raw, start + i, pairs, k, &mut out[i..], clamp);
             i += 4 * BLOCK;
         }
-        while i < len {
-            let e = start + i;
-            let acc = tile::<1, 16>(basis, 2 * v, 2 * e, pairs, k);
-            finish::<1>(acc, &mean[2 * e..2 * e + 16], &mut out[i..], clamp);
-            i += BLOCK;
+        let e = start + i;
+        match (len - i) / BLOCK {
+            3 => one::<3, 48>(raw, e, pairs, k, &mut out[i..], clamp),
+            2 => one::<2, 32>(raw, e, pairs, k, &mut out[i..], clamp),
+            1 => one::<1, 16>(raw, e, pairs, k, &mut out[i..], clamp),
+            _ => {}
         }
         if len < n {
             scalar(raw, start + len, ws, &mut out[len..]);
@@ -509,7 +621,8 @@ mod tests {
     }
 
     /// The dispatched path (SIMD where the target has it) and the scalar
-    /// one give the same integers for random arrays, every K up to 64,
+    /// one give the same integers for random arrays, every K up to 64 (and
+    /// past it, where the dispatch goes the scalar way),
     /// every start and length, extreme values included — also where the
     /// sum wraps (which a parsed pack rules out), since both wrap alike.
     #[test]
@@ -529,12 +642,14 @@ mod tests {
             for b in basis8.iter_mut() {
                 *b = rng.next() as u8;
             }
-            let k = [0, 1, 2, 3, 20, 21, 63, 64][round % 8];
+            let k = [0, 1, 2, 3, 20, 21, 63, 64, 65, 100][round % 10];
             let mut w = [0i16; MAX_COMPONENTS];
             for x in w.iter_mut().take(k) {
                 *x = rng.i16();
             }
             let ws = &w[..k];
+            let weights = Weights::from_slice(ws);
+            let prepared = Prepared::new(&weights);
             for i8_basis in [false, true] {
                 let raw = Raw {
                     mean: &mean,
@@ -556,13 +671,15 @@ mod tests {
                     (V - 17, 17),
                     (V - 1, 1),
                     (1, 8),
+                    (2, 40),
+                    (7, 50),
                 ] {
                     let mut a = [0i32; V];
                     let mut b = [0i32; V];
                     let mut c = [0i32; V];
                     scalar(&raw, start, ws, &mut a[..len]);
-                    dispatch(&raw, start, ws, &mut b[..len], None);
-                    dispatch(&wide_raw, start, ws, &mut c[..len], None);
+                    dispatch(&raw, start, &prepared, &mut b[..len], None);
+                    dispatch(&wide_raw, start, &prepared, &mut c[..len], None);
                     assert_eq!(
                         a[..len],
                         b[..len],
@@ -571,7 +688,7 @@ mod tests {
                     // Clamped in registers = reconstructed, then clamped.
                     for (lo, hi) in [(0, 32640), (0, i16::MAX), (-5, 7), (i16::MIN, i16::MAX)] {
                         let mut d = [0i32; V];
-                        dispatch(&raw, start, ws, &mut d[..len], Some((lo, hi)));
+                        dispatch(&raw, start, &prepared, &mut d[..len], Some((lo, hi)));
                         for (i, (&d, &a)) in d[..len].iter().zip(&a[..len]).enumerate() {
                             assert_eq!(d, a.clamp(lo as i32, hi as i32), "clamped, {i}");
                         }

@@ -23,6 +23,7 @@ mod plane;
 pub use crate::band::{band_bytes, plane_rows, Band};
 pub use crate::plan::{place, polygon, Placement, MAX_INSTANCES};
 
+use crate::appearance::Prepared;
 use crate::band::{band_planes, BandPlane};
 use crate::lod::Lod;
 use crate::pack::{ScenePack, VehicleView, MAX_VERTICES};
@@ -398,6 +399,7 @@ fn draw_instance(
         }
     }
     let weights = ip.weights(levels);
+    let prepared = Prepared::new(&weights);
     let mut poly_n = [0i32; 2 * MAX_VERTICES];
     let poly_n = normalised_polygon(model, &weights, &mut poly_n);
     let win = ip.window();
@@ -425,7 +427,7 @@ fn draw_instance(
         let dp = DrawPlane {
             pack,
             model,
-            weights: &weights,
+            weights: &prepared,
             poly: &poly,
             s,
             pw: bp.width,

@@ -20,7 +20,7 @@
 //!   pixel, whole rows reconstructed ([`RowCache`]).
 
 use super::occlusion::mark_static;
-use crate::appearance::{reconstruct_clamped, reconstruct_row, Weights};
+use crate::appearance::{reconstruct_prepared, Prepared};
 use crate::composite::{composite_row, SHADOW_MAX};
 use crate::fixed::{ALPHA_ONE, SAMPLE_MAX, UNIT};
 use crate::pack::{Part, ScenePack, VehicleView};
@@ -102,7 +102,8 @@ pub(crate) struct Region {
 pub(crate) struct DrawPlane<'p, 'a> {
     pub(crate) pack: &'p ScenePack<'a>,
     pub(crate) model: &'p VehicleView<'a>,
-    pub(crate) weights: &'p Weights,
+    /// The instance's weights, laid out for the reconstruction.
+    pub(crate) weights: &'p Prepared<'p>,
     /// The polygon in this plane's Q15.16 pixels.
     pub(crate) poly: &'p [(i32, i32)],
     /// Subsampling shift of the plane.
@@ -624,14 +625,20 @@ impl<'s> RowCache<'s> {
         }
     }
 
-    fn row(&mut self, model: &VehicleView<'_>, part: Part, r: usize, w: &Weights) -> &[i32] {
+    fn row(&mut self, model: &VehicleView<'_>, part: Part, r: usize, w: &Prepared<'_>) -> &[i32] {
         let slot = r % CACHE_ROWS;
         let buf = &mut self.rows[slot * self.width..(slot + 1) * self.width];
         if self.tags[slot] != r as i64 {
-            reconstruct_row(model, part, r, w, buf);
-            for v in buf.iter_mut() {
-                *v = (*v).clamp(self.lo, self.hi);
-            }
+            let n = buf.len().min(part.width);
+            // lo, hi ∈ 0..=i16::MAX (SAMPLE_MAX, SHADOW_MAX).
+            let range = (self.lo as i16, self.hi as i16);
+            reconstruct_prepared(
+                model,
+                part.start + r * part.width,
+                w,
+                Some(range),
+                &mut buf[..n],
+            );
             self.tags[slot] = r as i64;
         }
         buf
@@ -642,7 +649,7 @@ impl<'s> RowCache<'s> {
         &mut self,
         model: &VehicleView<'_>,
         part: Part,
-        w: &Weights,
+        w: &Prepared<'_>,
         tx: &Taps,
         ty: &Taps,
     ) -> i32 {
@@ -689,7 +696,14 @@ impl<'s> SpanCache<'s> {
     /// Make columns `c0..c1` of row `r` valid: nothing when they are,
     /// else the missing columns (and a gap of at most [`MERGE_GAP`] to the
     /// valid interval) reconstructed, or the slot started anew.
-    fn ensure(&mut self, model: &VehicleView<'_>, w: &Weights, r: usize, c0: usize, c1: usize) {
+    fn ensure(
+        &mut self,
+        model: &VehicleView<'_>,
+        w: &Prepared<'_>,
+        r: usize,
+        c0: usize,
+        c1: usize,
+    ) {
         let slot = r % CACHE_ROWS;
         let (v0, v1) = self.valid[slot];
         if self.tags[slot] != r as i64 || c1 + MERGE_GAP < v0 || c0 > v1 + MERGE_GAP {
@@ -708,13 +722,13 @@ impl<'s> SpanCache<'s> {
     }
 
     /// Reconstruct columns `c0..c1` of row `r` into its slot, clamped.
-    fn fill(&mut self, model: &VehicleView<'_>, w: &Weights, r: usize, c0: usize, c1: usize) {
+    fn fill(&mut self, model: &VehicleView<'_>, w: &Prepared<'_>, r: usize, c0: usize, c1: usize) {
         let width = self.part.width;
         let slot = (r % CACHE_ROWS) * width;
         let buf = &mut self.rows[slot + c0..slot + c1];
         // lo, hi ∈ 0..=i16::MAX (SAMPLE_MAX, SHADOW_MAX).
         let range = (self.lo as i16, self.hi as i16);
-        reconstruct_clamped(model, self.part.start + r * width + c0, w, range, buf);
+        reconstruct_prepared(model, self.part.start + r * width + c0, w, Some(range), buf);
     }
 
     fn row(&self, r: usize) -> &[i32] {
