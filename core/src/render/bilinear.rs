@@ -25,8 +25,8 @@ use crate::resample::WEIGHT_BITS;
 use safe_arch::{
     add_i32_m128i, bitand_m128i, bitandnot_m128i, bitor_m128i, cmp_gt_mask_i32_m128i,
     cmp_lt_mask_i32_m128i, m128i, max_i16_m128i, min_i16_m128i, mul_i16_horizontal_add_m128i,
-    pack_i32_to_i16_m128i, set_splat_i16_m128i, set_splat_i32_m128i, shl_imm_u32_m128i,
-    shr_imm_i32_m128i, zeroed_m128i,
+    pack_i32_to_i16_m128i, set_i64_m128i_s, set_splat_i16_m128i, set_splat_i32_m128i,
+    shl_imm_u32_m128i, shr_imm_i32_m128i, unpack_low_i64_m128i, zeroed_m128i,
 };
 
 /// Two values in `0..=i16::MAX` (or two Q0.12 weights in `0..=4096`) as
@@ -35,6 +35,17 @@ use safe_arch::{
 #[inline(always)]
 pub(crate) fn pair(a: i32, b: i32) -> i32 {
     a | (b << 16)
+}
+
+/// Values `fe`, `fe + 1` of a cached row as the low two `i32` lanes (one
+/// 64-bit load; zeros were they past the row, which folded taps never
+/// are).
+#[inline(always)]
+fn two(r: &[i32], fe: usize) -> m128i {
+    match r.get(fe..fe + 2) {
+        Some(&[a, b]) => set_i64_m128i_s((a as u32 as i64) | ((b as i64) << 32)),
+        _ => zeroed_m128i(),
+    }
 }
 
 /// [`super::plane::part_values`] for two taps: `rows` the two cached
@@ -70,20 +81,30 @@ pub(super) fn part_values(
         .enumerate()
     {
         let c = &cols[4 * q * COL_STRIDE..];
-        let mut g0 = [0i32; 4];
-        let mut g1 = [0i32; 4];
+        let mut q0 = [zero; 4];
+        let mut q1 = [zero; 4];
         let mut gw = [0i32; 4];
         for (l, col) in c.chunks_exact(COL_STRIDE).take(4).enumerate() {
             let fe = col[0] as usize;
-            let (s0, s1) = (&r0[fe..fe + 2], &r1[fe..fe + 2]);
-            g0[l] = pair(s0[0], s0[1]);
-            g1[l] = pair(s1[0], s1[1]);
+            q0[l] = two(r0, fe);
+            q1[l] = two(r1, fe);
             gw[l] = col[3];
         }
+        // The four pixels' pairs of each row: `packssdw` of their `i32`
+        // pairs gives the `i16` pairs in pixel order (exact: the cached
+        // values lie in `0..=i16::MAX`), as [`pair`] packs them.
+        let g0 = pack_i32_to_i16_m128i(
+            unpack_low_i64_m128i(q0[0], q0[1]),
+            unpack_low_i64_m128i(q0[2], q0[3]),
+        );
+        let g1 = pack_i32_to_i16_m128i(
+            unpack_low_i64_m128i(q1[0], q1[1]),
+            unpack_low_i64_m128i(q1[2], q1[3]),
+        );
         let wx = m128i::from(gw);
         let round = |v: m128i| shr_imm_i32_m128i::<{ WEIGHT_BITS as i32 }>(add_i32_m128i(v, half));
-        let h0 = round(mul_i16_horizontal_add_m128i(m128i::from(g0), wx));
-        let h1 = round(mul_i16_horizontal_add_m128i(m128i::from(g1), wx));
+        let h0 = round(mul_i16_horizontal_add_m128i(g0, wx));
+        let h1 = round(mul_i16_horizontal_add_m128i(g1, wx));
         let v = round(mul_i16_horizontal_add_m128i(
             bitor_m128i(h0, shl_imm_u32_m128i::<16>(h1)),
             wyv,
