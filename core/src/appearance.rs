@@ -485,18 +485,38 @@ mod simd {
     }
 
     /// Mean (`16·M` bytes from `mean`) plus the shifted sums, clamped to
-    /// `clamp` when given, into `out` (at most `8·M` values; a shorter `out`
-    /// takes the first ones). The clamp saturates to `i16` (`packssdw`),
-    /// then applies `lo`/`hi` (`pmaxsw`/`pminsw`) and widens back: the same
-    /// as clamping the `i32` because `lo..=hi` lies inside `i16`.
+    /// `clamp` when given, into `out` (at most `E = 8·M` values; a shorter
+    /// `out` takes the first ones). The clamp saturates to `i16`
+    /// (`packssdw`), then applies `lo`/`hi` (`pmaxsw`/`pminsw`) and widens
+    /// back: the same as clamping the `i32` because `lo..=hi` lies inside
+    /// `i16`. An `out` of at least `E` values is stored straight into,
+    /// else through a buffer.
     #[inline(always)]
-    fn finish<const M: usize>(
+    fn finish<const M: usize, const E: usize>(
         acc: [[m128i; 2]; M],
         mean: &[u8],
         out: &mut [i32],
         clamp: Option<(i16, i16)>,
     ) {
-        let mut all = [0i32; 64];
+        match out.first_chunk_mut::<E>() {
+            Some(d) => values::<M, E>(acc, mean, d, clamp),
+            None => {
+                let mut all = [0i32; E];
+                values::<M, E>(acc, mean, &mut all, clamp);
+                let n = out.len().min(E);
+                out[..n].copy_from_slice(&all[..n]);
+            }
+        }
+    }
+
+    /// [`finish`] into exactly `E = 8·M` values.
+    #[inline(always)]
+    fn values<const M: usize, const E: usize>(
+        acc: [[m128i; 2]; M],
+        mean: &[u8],
+        dst: &mut [i32; E],
+        clamp: Option<(i16, i16)>,
+    ) {
         for (m, a) in acc.iter().enumerate() {
             let mv = reg(mean, 16 * m);
             // Sign-extend the mean's i16 lanes to i32: (m << 16) >> 16.
@@ -515,16 +535,17 @@ mod simd {
             }
             let lo: [i32; 4] = lo.into();
             let hi: [i32; 4] = hi.into();
-            all[8 * m..8 * m + 4].copy_from_slice(&lo);
-            all[8 * m + 4..8 * m + 8].copy_from_slice(&hi);
+            if let Some(d) = dst.get_mut(8 * m..8 * m + 8) {
+                d[..4].copy_from_slice(&lo);
+                d[4..].copy_from_slice(&hi);
+            }
         }
-        let n = out.len().min(8 * M);
-        out[..n].copy_from_slice(&all[..n]);
     }
 
-    /// One tile of `M` blocks at element `e` into `out`.
+    /// One tile of `M` blocks (`B = 16·M` bytes, `E = 8·M` elements) at
+    /// element `e` into `out`.
     #[inline(always)]
-    fn one<const M: usize, const B: usize>(
+    fn one<const M: usize, const B: usize, const E: usize>(
         raw: &Raw<'_>,
         e: usize,
         pairs: &[m128i],
@@ -533,7 +554,7 @@ mod simd {
         clamp: Option<(i16, i16)>,
     ) {
         let acc = tile::<M, B>(raw.basis, 2 * raw.elements, 2 * e, pairs, k);
-        finish::<M>(acc, &raw.mean[2 * e..2 * e + B], out, clamp);
+        finish::<M, E>(acc, &raw.mean[2 * e..2 * e + B], out, clamp);
     }
 
     /// [`super::reconstruct`] for an `i16` basis and at most [`MAX_K`]
@@ -562,14 +583,14 @@ mod simd {
         let pairs = &pairs.v[..k.div_ceil(2)];
         let mut i = 0;
         while i + 4 * BLOCK <= len {
-            one::<4, 64>(raw, start + i, pairs, k, &mut out[i..], clamp);
+            one::<4, 64, 32>(raw, start + i, pairs, k, &mut out[i..], clamp);
             i += 4 * BLOCK;
         }
         let e = start + i;
         match (len - i) / BLOCK {
-            3 => one::<3, 48>(raw, e, pairs, k, &mut out[i..], clamp),
-            2 => one::<2, 32>(raw, e, pairs, k, &mut out[i..], clamp),
-            1 => one::<1, 16>(raw, e, pairs, k, &mut out[i..], clamp),
+            3 => one::<3, 48, 24>(raw, e, pairs, k, &mut out[i..], clamp),
+            2 => one::<2, 32, 16>(raw, e, pairs, k, &mut out[i..], clamp),
+            1 => one::<1, 16, 8>(raw, e, pairs, k, &mut out[i..], clamp),
             _ => {}
         }
         if len < n {
