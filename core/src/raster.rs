@@ -56,17 +56,19 @@ pub fn coverage_row(poly: &[(i32, i32)], y: i64, x0: i64, out: &mut [i32]) {
         // vertices): two edges. A closed outline crosses every line an even
         // number of times, so on each sub-scanline both cross or neither;
         // the pair is the span. The same crossings, sorted, as below.
-        let (e0, e1) = (edges[0], edges[1]);
-        for s in 0..SUBROWS {
-            let ys = (y << 16) + ((2 * s + 1) << 16) / (2 * SUBROWS);
-            if let (Some(a), Some(b)) = (crossing(e0, ys), crossing(e1, ys)) {
-                let (a, b) = if a <= b { (a, b) } else { (b, a) };
-                add_span(a, b, x0, x_end, out);
-            }
-        }
-        prefix_alpha(out);
-        return;
+        pair_spans(edges[0], edges[1], y, x0, x_end, out);
+    } else {
+        general_spans(&edges, y, x0, x_end, out);
     }
+    prefix_alpha(out);
+}
+
+/// One edge `(ax, ay, bx, by)`, Q15.16.
+type Edge = (i32, i32, i32, i32);
+
+/// The spans of any edges crossing row `y`: per sub-scanline the
+/// crossings, sorted, paired (even-odd).
+fn general_spans(edges: &[Edge], y: i64, x0: i64, x_end: i64, out: &mut [i32]) {
     for s in 0..SUBROWS {
         // Sub-scanline position, Q16: y + (s + 1/2) / 16.
         let ys = (y << 16) + ((2 * s + 1) << 16) / (2 * SUBROWS);
@@ -89,7 +91,138 @@ pub fn coverage_row(poly: &[(i32, i32)], y: i64, x0: i64, out: &mut [i32]) {
             add_span(pair[0], pair[1], x0, x_end, out);
         }
     }
-    prefix_alpha(out);
+}
+
+/// Distance in Q16 between sub-scanlines.
+const SUBSTEP: i64 = (1 << 16) / SUBROWS;
+
+/// [`general_spans`] for exactly two edges: on the sub-scanlines both
+/// cross (one range of them, found without a search), the span between the
+/// two crossings. The crossings are stepped from one sub-scanline to the
+/// next ([`Stepper`]) rather than divided out each time: the same
+/// integers as [`crossing`].
+fn pair_spans(e0: Edge, e1: Edge, y: i64, x0: i64, x_end: i64, out: &mut [i32]) {
+    // Sub-scanline 0, Q16: y + 1/32; sub-scanline s is SUBSTEP·s below.
+    let yb = (y << 16) + (1 << 16) / (2 * SUBROWS);
+    let (lo0, hi0) = sub_range(e0, yb);
+    let (lo1, hi1) = sub_range(e1, yb);
+    let (lo, hi) = (lo0.max(lo1), hi0.min(hi1));
+    if lo >= hi {
+        return;
+    }
+    match (Stepper::new(e0, yb, lo, hi), Stepper::new(e1, yb, lo, hi)) {
+        (Some(mut a), Some(mut b)) => {
+            for _ in lo..hi {
+                let (xa, xb) = (a.x(), b.x());
+                let (l, r) = if xa <= xb { (xa, xb) } else { (xb, xa) };
+                add_span(l, r, x0, x_end, out);
+                a.step();
+                b.step();
+            }
+        }
+        _ => {
+            for s in lo..hi {
+                let ys = yb + s * SUBSTEP;
+                if let (Some(a), Some(b)) = (crossing(e0, ys), crossing(e1, ys)) {
+                    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                    add_span(a, b, x0, x_end, out);
+                }
+            }
+        }
+    }
+}
+
+/// The sub-scanlines `lo..hi` (within `0..SUBROWS`) that edge `e` crosses,
+/// sub-scanline 0 at `yb`: those with `min(ay, by) ≤ ys < max(ay, by)`,
+/// the condition of [`crossing`], i.e. `s ≥ ⌈(min − yb)/SUBSTEP⌉` and
+/// `s < ⌈(max − yb)/SUBSTEP⌉`.
+#[inline(always)]
+fn sub_range((_, ay, _, by): Edge, yb: i64) -> (i64, i64) {
+    let (lo, hi) = if ay <= by { (ay, by) } else { (by, ay) };
+    // ⌈d / 2^12⌉ = −⌊−d / 2^12⌋ (arithmetic shift floors).
+    let ceil = |v: i32| (-((yb - v as i64) >> SUBSTEP.trailing_zeros())).clamp(0, SUBROWS);
+    (ceil(lo), ceil(hi))
+}
+
+/// An edge's crossings `ax + trunc(dx·t / dy)` (`t = ys − ay`) on
+/// consecutive sub-scanlines of its range. On the range `t / dy ≥ 0`, so
+/// the crossing is `ax + sign(dx)·⌊u·T / d⌋` with `u = |dx|`, `T = |t|`,
+/// `d = |dy|`; `T` moves by `SUBSTEP` a sub-scanline (up when `dy > 0`,
+/// down when `dy < 0`), so the quotient and remainder of `u·T` by `d` step
+/// by those of `u·SUBSTEP`. Bounds: built only when `u < 2^31` and
+/// `T < 2^31` on the whole range, so `u·T < 2^62` (the same guard under
+/// which [`crossing`] divides in `i64`); `0 ≤ r < d ≤ 2^32`.
+struct Stepper {
+    ax: i64,
+    /// −1, 0 or 1: the sign of `dx`.
+    sign: i64,
+    /// `⌊u·T / d⌋` and its remainder at the current sub-scanline.
+    q: i64,
+    r: i64,
+    /// `u·SUBSTEP` divided by `d`: quotient and remainder.
+    dq: i64,
+    dr: i64,
+    d: i64,
+    /// `T` grows (`dy > 0`) or shrinks (`dy < 0`).
+    up: bool,
+}
+
+impl Stepper {
+    /// At sub-scanline `lo` of the range `lo..hi` (non-empty, inside the
+    /// edge's [`sub_range`]); `None` outside the `i64` bound.
+    #[inline(always)]
+    fn new((ax, ay, bx, by): Edge, yb: i64, lo: i64, hi: i64) -> Option<Stepper> {
+        let (ax, ay, bx, by) = (ax as i64, ay as i64, bx as i64, by as i64);
+        let (dx, dy) = (bx - ax, by - ay);
+        let (t_lo, t_hi) = (yb + lo * SUBSTEP - ay, yb + (hi - 1) * SUBSTEP - ay);
+        let limit = 1u64 << 31;
+        if dy == 0
+            || dx.unsigned_abs() >= limit
+            || t_lo.unsigned_abs() >= limit
+            || t_hi.unsigned_abs() >= limit
+        {
+            return None;
+        }
+        let (u, d) = (dx.abs(), dy.abs());
+        let n = u * t_lo.abs();
+        let du = u * SUBSTEP;
+        Some(Stepper {
+            ax,
+            sign: dx.signum(),
+            q: n / d,
+            r: n % d,
+            dq: du / d,
+            dr: du % d,
+            d,
+            up: dy > 0,
+        })
+    }
+
+    /// The crossing at the current sub-scanline.
+    #[inline(always)]
+    fn x(&self) -> i64 {
+        self.ax + self.sign * self.q
+    }
+
+    /// On to the next sub-scanline.
+    #[inline(always)]
+    fn step(&mut self) {
+        if self.up {
+            self.q += self.dq;
+            self.r += self.dr;
+            if self.r >= self.d {
+                self.r -= self.d;
+                self.q += 1;
+            }
+        } else {
+            self.q -= self.dq;
+            self.r -= self.dr;
+            if self.r < 0 {
+                self.r += self.d;
+                self.q -= 1;
+            }
+        }
+    }
 }
 
 /// Where edge `(ax, ay, bx, by)` (Q15.16) crosses the sub-scanline at `ys`
@@ -243,5 +376,58 @@ mod tests {
         }
         coverage_row(&line[..2], 1, 0, &mut row);
         assert!(row.iter().all(|&a| a == 0));
+    }
+
+    /// The two-edge path (crossings stepped) gives the same difference
+    /// array as the general one (each crossing divided out) for random
+    /// pairs of edges: steep, flat, vertical, horizontal, far outside the
+    /// row and beyond the `i64` stepping bound, on rows at any offset.
+    #[test]
+    fn stepped_pairs_equal_divided_crossings() {
+        let mut st = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (st >> 33) as i64
+        };
+        const W: usize = 40;
+        for round in 0..100_000 {
+            let y = next() % 64 - 8;
+            let x0 = next() % 32 - 16;
+            // Coordinates near the row (most rounds) or anywhere in i32.
+            let coord = |next: &mut dyn FnMut() -> i64, around: i64| -> i32 {
+                match next() % 8 {
+                    0 => (next() << 1 ^ next()) as i32,
+                    1 => (around << 16) as i32,
+                    // On a 1/16 px grid: exact quotients, remainders that
+                    // reach the divisor.
+                    2 | 3 => ((around << 16) + ((next() % 97 - 48) << 12)) as i32,
+                    _ => ((around << 16) + next() % (6 << 16) - (3 << 16)) as i32,
+                }
+            };
+            let edge = |next: &mut dyn FnMut() -> i64| {
+                let (ax, ay) = (coord(next, x0 + 20), coord(next, y));
+                let (bx, by) = match next() % 6 {
+                    0 => (ax, coord(next, y)),
+                    1 => (coord(next, x0 + 20), ay),
+                    // Spanning a few sub-scanlines, with small divisors.
+                    2 => {
+                        let dy = (next() % 16 + 1) * 4096 + next() % 8;
+                        let dy = if next() % 2 == 0 { dy } else { -dy };
+                        (coord(next, x0 + 20), (ay as i64 + dy) as i32)
+                    }
+                    _ => (coord(next, x0 + 20), coord(next, y)),
+                };
+                (ax, ay, bx, by)
+            };
+            let (e0, e1) = (edge(&mut next), edge(&mut next));
+            let x_end = x0 + W as i64;
+            let mut a = [0i32; W];
+            let mut b = [0i32; W];
+            pair_spans(e0, e1, y, x0, x_end, &mut a);
+            general_spans(&[e0, e1], y, x0, x_end, &mut b);
+            assert_eq!(a, b, "round {round}: {e0:?} {e1:?} y {y} x0 {x0}");
+        }
     }
 }
