@@ -246,15 +246,67 @@ fn crossing((ax, ay, bx, by): (i32, i32, i32, i32), ys: i64) -> Option<i64> {
 }
 
 /// Prefix sum of the difference array: the covered length per pixel, as
-/// alpha.
+/// alpha. Four pixels at a time on SSE2 targets ([`prefix4`]), the rest
+/// (or all, elsewhere) by [`prefix_alpha_scalar`]; the same integers.
 #[inline(always)]
 fn prefix_alpha(out: &mut [i32]) {
-    let mut run = 0i32;
+    #[cfg(all(
+        any(target_arch = "x86", target_arch = "x86_64"),
+        target_feature = "sse2"
+    ))]
+    {
+        let (run, done) = prefix4(out);
+        prefix_alpha_scalar(run, &mut out[done..]);
+        return;
+    }
+    #[allow(unreachable_code)]
+    prefix_alpha_scalar(0, out);
+}
+
+/// [`prefix_alpha`] pixel by pixel, the running sum starting at `run`.
+#[inline(always)]
+fn prefix_alpha_scalar(mut run: i32, out: &mut [i32]) {
     for o in out.iter_mut() {
         run += *o;
         // Σ ≤ 2^20 → alpha in 0..=256, rounded.
         *o = ((run + (1 << 11)) >> 12).min(ALPHA_ONE as i32);
     }
+}
+
+/// [`prefix_alpha`] on whole groups of four (SSE2 through `safe_arch`): the
+/// in-register prefix sum (add the lanes shifted by one, then by two), plus
+/// the running sum carried in from the group before; rounded, and the
+/// `min` as a compare and select. Returns the running sum and the pixels
+/// done. The sums are the scalar path's (`≤ 2^20`, see [`coverage_row`]).
+#[cfg(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2"
+))]
+#[inline(always)]
+fn prefix4(out: &mut [i32]) -> (i32, usize) {
+    use safe_arch::{
+        add_i32_m128i, bitand_m128i, bitandnot_m128i, bitor_m128i, byte_shl_imm_u128_m128i,
+        cmp_gt_mask_i32_m128i, m128i, set_splat_i32_m128i, shr_imm_i32_m128i,
+        shuffle_ai_f32_all_m128i, zeroed_m128i,
+    };
+    let mut carry = zeroed_m128i();
+    let half = set_splat_i32_m128i(1 << 11);
+    let one = set_splat_i32_m128i(ALPHA_ONE as i32);
+    let done = out.len() / 4 * 4;
+    for c in out[..done].chunks_exact_mut(4) {
+        let x = m128i::from([c[0], c[1], c[2], c[3]]);
+        let x = add_i32_m128i(x, byte_shl_imm_u128_m128i::<4>(x));
+        let x = add_i32_m128i(x, byte_shl_imm_u128_m128i::<8>(x));
+        let x = add_i32_m128i(x, carry);
+        // The group's last running sum in every lane.
+        carry = shuffle_ai_f32_all_m128i::<0xFF>(x);
+        let v = shr_imm_i32_m128i::<12>(add_i32_m128i(x, half));
+        let over = cmp_gt_mask_i32_m128i(v, one);
+        let v: [i32; 4] = bitor_m128i(bitandnot_m128i(over, v), bitand_m128i(over, one)).into();
+        c.copy_from_slice(&v);
+    }
+    let run: [i32; 4] = carry.into();
+    (run[0], done)
 }
 
 /// Add the covered length of `[a, b)` (Q16 px) to the pixels it overlaps, as
@@ -428,6 +480,34 @@ mod tests {
             pair_spans(e0, e1, y, x0, x_end, &mut a);
             general_spans(&[e0, e1], y, x0, x_end, &mut b);
             assert_eq!(a, b, "round {round}: {e0:?} {e1:?} y {y} x0 {x0}");
+        }
+    }
+
+    /// Four at a time = pixel by pixel, for random difference arrays of
+    /// every length up to 23 whose prefix sums stay within the bound.
+    #[test]
+    fn prefix_alpha_simd_equals_scalar() {
+        let mut st = 0x51d_u64;
+        for round in 0..5_000 {
+            let n = round % 24;
+            let mut a = [0i32; 24];
+            for v in a.iter_mut().take(n) {
+                st = st
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                // Steps of up to 2^17 either way, sums clamped into 0..=2^20.
+                *v = ((st >> 40) as i32 % (1 << 17)) - (1 << 16);
+            }
+            let mut run = 0i32;
+            for v in a.iter_mut().take(n) {
+                let next = (run + *v).clamp(0, 1 << 20);
+                *v = next - run;
+                run = next;
+            }
+            let mut b = a;
+            prefix_alpha(&mut a[..n]);
+            prefix_alpha_scalar(0, &mut b[..n]);
+            assert_eq!(a, b, "round {round}");
         }
     }
 }
