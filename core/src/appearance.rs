@@ -558,8 +558,8 @@ mod simd {
     }
 
     /// [`super::reconstruct`] for an `i16` basis and at most [`MAX_K`]
-    /// components: tiles of 4 blocks of 8 elements, then one tile of the
-    /// 1–3 blocks left. A last partial block is computed whole when its
+    /// components: tiles of 5 blocks of 8 elements (10 accumulators), then
+    /// one tile of the 1–4 blocks left. A last partial block is computed whole when its
     /// elements exist (an element's value does not depend on its
     /// neighbours), else by the scalar path. Wrapping `i32` sums, as the
     /// scalar path.
@@ -582,12 +582,13 @@ mod simd {
         };
         let pairs = &pairs.v[..k.div_ceil(2)];
         let mut i = 0;
-        while i + 4 * BLOCK <= len {
-            one::<4, 64, 32>(raw, start + i, pairs, k, &mut out[i..], clamp);
-            i += 4 * BLOCK;
+        while i + 5 * BLOCK <= len {
+            one::<5, 80, 40>(raw, start + i, pairs, k, &mut out[i..], clamp);
+            i += 5 * BLOCK;
         }
         let e = start + i;
         match (len - i) / BLOCK {
+            4 => one::<4, 64, 32>(raw, e, pairs, k, &mut out[i..], clamp),
             3 => one::<3, 48, 24>(raw, e, pairs, k, &mut out[i..], clamp),
             2 => one::<2, 32, 16>(raw, e, pairs, k, &mut out[i..], clamp),
             1 => one::<1, 16, 8>(raw, e, pairs, k, &mut out[i..], clamp),
@@ -694,6 +695,8 @@ mod tests {
                     (1, 8),
                     (2, 40),
                     (7, 50),
+                    (1, 32),
+                    (3, 64),
                 ] {
                     let mut a = [0i32; V];
                     let mut b = [0i32; V];
