@@ -86,6 +86,33 @@ pub fn anchor_px(v: &VehicleModel, a: [f64; 2], t: f64) -> Option<[f64; 2]> {
     Some([w[0] + a[0] * (w[2] - w[0]), w[1] + a[1] * (w[3] - w[1])])
 }
 
+/// The frames of `v`'s fitted path from its drawn path outward to where
+/// the window leaves the `w × h` picture or shrinks below 2 px (at most
+/// 1500 frames each way): the lane's geometry. The drawn path stops where
+/// the vehicle's scale is no longer plausible, but the lane goes on to the
+/// picture's edge, where engine traffic enters and leaves.
+fn geometric_path(v: &VehicleModel, w: usize, h: usize) -> (i64, i64) {
+    let (w, h) = (w as f64, h as f64);
+    let ok = |t: i64| {
+        v.window(t as f64).is_some_and(|q| {
+            q[2] - q[0] >= 2.0
+                && q[3] - q[1] >= 2.0
+                && q[2] > 0.0
+                && q[0] < w
+                && q[3] > 0.0
+                && q[1] < h
+        })
+    };
+    let (mut p0, mut p1) = v.path;
+    while v.path.0 - p0 < 1500 && ok(p0 - 1) {
+        p0 -= 1;
+    }
+    while p1 - v.path.1 < 1500 && ok(p1 + 1) {
+        p1 += 1;
+    }
+    (p0, p1)
+}
+
 /// Body width in pixels of `v` at frame `t`.
 fn body_width_px(v: &VehicleModel, t: f64) -> Option<f64> {
     let n = v.vertices;
@@ -222,7 +249,8 @@ pub fn find_road_on(
                 width_px.push(bw);
             }
         }
-        let path_px = (v.path.0..=v.path.1)
+        let (p0, p1) = geometric_path(v, w, h);
+        let path_px = (p0..=p1)
             .filter_map(|t| anchor_px(v, a, t as f64))
             .collect();
         tracks.push(Track {
