@@ -10,6 +10,19 @@
 //! windscreen or roof a shadow test takes for road, and a vehicle seen from
 //! above is close to convex. An object with no body left (a dark vehicle in
 //! soft light) keeps the hull of all its pixels.
+//!
+//! **Box fill**: the object's pixels (shadow-like or not) inside the body
+//! part's bounding box join the body before the hull, when that part's
+//! hull already fills at least [`BodyRule::fill_box_min`] of the box. The
+//! cast shadow is what lies *beyond* the body's extent; inside it, the
+//! pixels the shadow test takes are the dark bumper, tyres and underside
+//! at the corner where body and shadow meet (the hull alone cut that corner
+//! off diagonally, from the far end of the body's bottom edge to the far
+//! end of its side). A body whose hull fills less of its box is a vehicle
+//! seen at an angle: its box corners are road or shadow, and it keeps the
+//! plain hull. Measured on cdnet-highway (hard low sun, shadows left and
+//! below): mask IoU at the hand keys 0.789 -> 0.803; uk-motorway-cctv
+//! (overcast) 0.843 -> 0.853.
 
 use super::binary::{self, Scratch};
 use super::components::{Component, Labeller};
@@ -27,6 +40,13 @@ pub struct BodyRule {
     pub close: usize,
     /// Most vertices of the body polygon.
     pub max_vertices: usize,
+    /// Whether the object's pixels inside the body part's bounding box
+    /// join the body (see [`object`]).
+    pub fill_box: bool,
+    /// ... only when the body part's hull fills at least this fraction of
+    /// that box (a box-like body missing a corner, not a vehicle seen at an
+    /// angle, whose box corners are road or shadow).
+    pub fill_box_min: f64,
 }
 
 impl Default for BodyRule {
@@ -36,6 +56,8 @@ impl Default for BodyRule {
             open: 2,
             close: 2,
             max_vertices: 16,
+            fill_box: true,
+            fill_box_min: 0.7,
         }
     }
 }
@@ -103,8 +125,19 @@ pub fn object(
     let (sel, body_pixels): (Box<dyn Fn(usize, usize) -> bool>, u32) = match best {
         Some(b) if b.pixels >= 4 => {
             let labels = &s.labels.labels;
+            let [bx0, by0, bx1, by1] = b.bbox.map(|v| v as usize);
+            let fill_box = rule.fill_box && {
+                let part = row_hull(bw, bh, &|x, y| labels[y * bw + x] == b.label);
+                hull_area(&part) >= rule.fill_box_min * ((bx1 - bx0) * (by1 - by0)) as f64
+            };
             (
-                Box::new(move |x, y| labels[y * bw + x] == b.label),
+                Box::new(move |x, y| {
+                    labels[y * bw + x] == b.label
+                        || (fill_box && (bx0..bx1).contains(&x) && (by0..by1).contains(&y) && {
+                            let i = (y0 + y) * w + x0 + x;
+                            groups.labels[i] == c.label && fg[i] != 0
+                        })
+                }),
                 b.pixels,
             )
         }
@@ -128,6 +161,17 @@ pub fn object(
         body_pixels,
         shadow_pixels: shadow,
     }
+}
+
+/// Shoelace area of a polygon (positive when counter-clockwise in the
+/// [`row_hull`] sense), px².
+fn hull_area(p: &[[f32; 2]]) -> f64 {
+    0.5 * (0..p.len())
+        .map(|i| {
+            let (a, b) = (p[i], p[(i + 1) % p.len()]);
+            f64::from(a[0]) * f64::from(b[1]) - f64::from(b[0]) * f64::from(a[1])
+        })
+        .sum::<f64>()
 }
 
 /// Convex hull (positive [`crate::analysis::polygon::signed_area`]) of the pixel squares `sel(x, y)` selects in a
@@ -294,5 +338,114 @@ mod tests {
         assert_eq!(s.len(), 4, "collinear vertex dropped: {s:?}");
         let oct = simplify_convex(&sq, 3, 0.0);
         assert_eq!(oct.len(), 3);
+    }
+
+    /// A bright 20 x 16 body whose lower-left 6 x 6 corner is dark (a
+    /// bumper the shadow test takes for shadow), with a cast shadow beyond
+    /// its left and bottom sides, on a flat grey road.
+    fn corner_scene() -> (WorkPlanes, Background) {
+        let (w, h) = (48, 40);
+        let flat = |v: u8| WorkPlanes {
+            w,
+            h,
+            y: vec![v; w * h],
+            cw: w / 2,
+            ch: h / 2,
+            u: vec![128; w * h / 4],
+            v: vec![128; w * h / 4],
+        };
+        let bg = Background::new(
+            flat(120),
+            &[],
+            &super::super::foreground::ForegroundRule::default(),
+        );
+        let mut f = flat(120);
+        // Shadow: x 8..32, y 10..34 (left of and below the body), ratio 0.5.
+        for y in 10..34 {
+            for x in 8..32 {
+                f.y[y * w + x] = 60;
+            }
+        }
+        // Body: x 12..32, y 10..26; its lower-left corner x 12..18, y 20..26
+        // darker than the shadow (ratio 0.25) and flat.
+        for y in 10..26 {
+            for x in 12..32 {
+                f.y[y * w + x] = if x < 18 && y >= 20 { 30 } else { 220 };
+            }
+        }
+        (f, bg)
+    }
+
+    fn corner_object(fill_box: bool) -> Object {
+        let (f, bg) = corner_scene();
+        let noise = super::super::foreground::frame_noise(&f, &bg.planes);
+        let mut fg = Vec::new();
+        super::super::foreground::foreground(
+            &f,
+            &bg,
+            &noise,
+            &super::super::foreground::ForegroundRule::default(),
+            &mut fg,
+        );
+        let mut groups = Labeller::default();
+        let comps = groups.label(&fg, f.w, f.h);
+        let c = *comps.iter().max_by_key(|c| c.pixels).unwrap();
+        let rule = BodyRule {
+            fill_box,
+            ..BodyRule::default()
+        };
+        object(
+            &f,
+            &bg,
+            &noise,
+            &fg,
+            &groups,
+            &c,
+            &rule,
+            &mut BodyScratch::default(),
+        )
+    }
+
+    #[test]
+    fn box_fill_keeps_the_dark_corner_and_drops_the_shadow() {
+        let poly = |o: &Object| -> Vec<[f64; 2]> {
+            o.body
+                .iter()
+                .map(|p| [f64::from(p[0]), f64::from(p[1])])
+                .collect()
+        };
+        let filled = corner_object(true);
+        let plain = corner_object(false);
+        // The object box holds body and shadow.
+        assert_eq!(filled.bbox, [8.0, 10.0, 32.0, 34.0]);
+        assert!(filled.shadow_pixels > 0);
+        let (a_fill, a_plain) = (signed_area(&poly(&filled)), signed_area(&poly(&plain)));
+        // The body is 20 x 16 = 320 px, and the Sobel edge of its bright
+        // part reaches one pixel into the shadow (those pixels fail the
+        // texture test): at most 21 x 17. The plain hull cuts the dark
+        // corner off diagonally.
+        assert!(
+            (320.0..=357.0).contains(&a_fill),
+            "filled body area {a_fill}"
+        );
+        assert!(a_plain < a_fill - 12.0, "plain {a_plain}, filled {a_fill}");
+        // None of the shadow beyond that is taken.
+        for p in &filled.body {
+            assert!(
+                (11.0..=32.0).contains(&p[0]) && (10.0..=27.0).contains(&p[1]),
+                "{:?}",
+                filled.body
+            );
+        }
+    }
+
+    #[test]
+    fn box_fill_leaves_an_angled_body_alone() {
+        // A diagonal band (a vehicle seen at 45 degrees) fills half its
+        // box: shadow-like pixels in its box corners stay out.
+        let rule = BodyRule::default();
+        let band = |x: usize, y: usize| (x as i32 - y as i32).abs() <= 3;
+        let part = row_hull(20, 20, &band);
+        assert!(hull_area(&part) < rule.fill_box_min * 400.0);
     }
 }
