@@ -41,7 +41,7 @@ fn grown(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<f32> {
 
 /// The appearance vector of one frame (with the shadow part always
 /// present; the caller drops it when the vehicle casts none), and whether
-/// the shadow map shows a cast shadow. `exposure` is the frame's gain
+/// the shadow map shows a cast shadow ([`SHADOW_RMS`]). `exposure` is the frame's gain
 /// ([`crate::analysis::exposure`]): the vehicle is modelled at exposure 1,
 /// its brightness planes (luma, or every RGB channel) divided by it.
 #[allow(clippy::too_many_arguments)]
@@ -181,7 +181,8 @@ pub fn appearance_vector(
         let r = reach(cw, win[2] - win[0]).max(reach(ch, win[3] - win[1]));
         blur_out(&mut ratio, &grown(&through, cw, ch, r), cw, ch);
     }
-    let mut dark = 0usize;
+    // Sum of (1 - r)^2 outside the body (at most cw * ch * SHADOW_MAX^2).
+    let mut dark = 0.0f64;
     let mut outside = 0usize;
     for i in 0..cw * ch {
         let a = luma_alpha[i] as f64;
@@ -200,12 +201,26 @@ pub fn appearance_vector(
         r = 1.0 + (r - 1.0) * g;
         if a < 0.01 && !in_margin {
             outside += 1;
-            dark += (r < 0.8) as usize;
+            dark += (1.0 - r) * (1.0 - r);
         }
         v.push(r as f32);
     }
-    (v, outside > 0 && dark * 50 >= outside)
+    (
+        v,
+        outside > 0 && dark >= SHADOW_RMS * SHADOW_RMS * outside as f64,
+    )
 }
+
+/// A frame shows a cast shadow when the shadow map darkens the window
+/// outside the body (the drawn margin left out) by at least this RMS
+/// ratio: 2 % is about 2.5 grey levels on a mid-grey road, what dropping
+/// the map would leave as error, near the footage's compression noise.
+/// (The vote was "2 % of those pixels below 0.8", which an overcast soft
+/// shadow fails: on uk-motorway-cctv an automatic key set with the dark
+/// underside inside its masks had 0.2-0.5 % of its pixels below 0.8 but
+/// 30 % below 0.95, RMS 0.05-0.06; without its map that car replayed at
+/// 31.6 dB instead of 38.8. Anything the old vote passed has RMS >= 0.028.)
+pub const SHADOW_RMS: f64 = 0.02;
 
 /// How much of the shadow ratio grid sample `i` of a `cw × ch` grid over
 /// `win` keeps: its distance (window pixels) from the window's border over
@@ -249,6 +264,57 @@ mod tests {
     /// saturated on the right: over black the ratio is meaningless and must
     /// come out as exactly 1, never a division by zero or a wild ratio; over
     /// white it is what the frame shows (a shadow darkens white road too).
+    /// The shadow vote on a flat 16×16 window over a 100 road, body in the
+    /// top-left quarter: the frame as the background is no shadow, a soft
+    /// shadow (ratio 0.94, nothing below 0.8) over the rest is one, and so
+    /// is a hard one (0.5) over a tenth of it.
+    #[test]
+    fn shadow_vote_counts_soft_shadows() {
+        let (w, h) = (16, 16);
+        let background = Frame {
+            layout: Layout::Mono,
+            width: w,
+            height: h,
+            planes: vec![vec![100; w * h]],
+        };
+        let win = [0.0, 0.0, w as f64, h as f64];
+        let timed = vec![(0.0, vec![[0.0, 0.0], [0.5, 0.0], [0.5, 0.5], [0.0, 0.5]])];
+        let opts = AnalyzeOptions {
+            resample: Resample::Nearest,
+            window_margin: 0.0,
+            ..AnalyzeOptions::default()
+        };
+        let vote = |img: &[u8]| {
+            let crops = vec![Crop::take(img, w, h, win, 3.0)];
+            appearance_vector(
+                0.0,
+                win,
+                &crops,
+                1.0,
+                &background,
+                &timed,
+                (w, h),
+                &opts,
+                false,
+            )
+            .1
+        };
+        let plain = vec![100u8; w * h];
+        assert!(!vote(&plain));
+        let soft: Vec<u8> = (0..w * h)
+            .map(|i| if i % w < 8 && i / w < 8 { 100 } else { 94 })
+            .collect();
+        assert!(vote(&soft));
+        let hard: Vec<u8> = (0..w * h)
+            .map(|i| if i / w >= 14 && i % w < 10 { 50 } else { 100 })
+            .collect();
+        assert!(vote(&hard));
+        // A speck (one pixel at 0.8): no shadow.
+        let mut speck = plain.clone();
+        speck[15 * w + 15] = 80;
+        assert!(!vote(&speck));
+    }
+
     #[test]
     fn shadow_guard_on_black_and_saturated_background() {
         let (w, h) = (8, 8);
