@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The automatic keys against the hand keys of fixtures/annotations/, per clip:
 # recall and mask IoU (lanesprite annotate --score-against), then replay PSNR
-# of the pack built from the automatic keys and of the pack built from the
-# hand keys, both scored by the independent ../shared/reference/replay_psnr.py
+# of the pack built from the video alone (analyze without -a) and of the
+# pack built from the hand keys, both scored by the independent ../shared/reference/replay_psnr.py
 # with the hand keys of the vehicles the detector found, and how many
 # vehicles each pack models.
 #
@@ -45,9 +45,11 @@ with open(dst, "w") as f:
         f.write("]\n\n")
 EOF
   for which in hand auto; do
-    keys=$hand
-    [ $which = auto ] && keys=$out/$clip-auto.toml
-    "$bin" analyze -i "$video" -a "$keys" -o "$out/$clip-$which.lspk" "${fps[@]}" > "$out/$clip-$which-analyze.log"
+    # The hand pack from the hand keys; the automatic one from the video
+    # alone (analyze without -a runs the proposer).
+    keys=(-a "$hand")
+    [ $which = auto ] && keys=()
+    "$bin" analyze -i "$video" "${keys[@]}" -o "$out/$clip-$which.lspk" "${fps[@]}" > "$out/$clip-$which-analyze.log"
     n=$(grep -o '[0-9]* vehicles' "$out/$clip-$which-analyze.log" | head -1)
     "$bin" render --scene "$out/$clip-$which.lspk" --scenario replay --output "$out/$clip-$which.y4m" > /dev/null
     db=$(python3 "$scorer" "$video" "$out/$clip-$which.y4m" "$out/$clip-found.toml" | tail -1)

@@ -36,9 +36,17 @@ pub struct SelectRule {
     pub min_travel: f32,
     /// Window margin around the object's box, working pixels: the blur of
     /// the vehicle's edge and a soft shadow's penumbra fall below the
-    /// foreground threshold for a pixel or two beyond the box, and a key
-    /// window must hold them (2 px: at the hand keys, uk-motorway-cctv's
-    /// replay 37.06 -> 37.46 dB against 1 px, cdnet-highway 33.33 -> 33.38).
+    /// foreground threshold a pixel or two beyond the box, and a key
+    /// window must hold them. The analysis grows every key window by its
+    /// own drawn margin (`AnalyzeOptions::window_margin`, 2 px) over which
+    /// the shadow map fades to 1, so 1 px here makes the window the hand
+    /// keys' convention (box plus 1-2 px) and the drawn window theirs too.
+    /// Measured (automatic pack, `analyze` without `-a`, scored by
+    /// replay_psnr.py on the hand keys): uk-motorway-cctv 0 / 1 / 2 / 3 px
+    /// 34.68 / 38.12 / 37.86 / 37.75 dB (hand pack 38.88; at 3 px car-1's
+    /// windows fall under IoU 0.7 with the hand ones), cdnet-highway 1 / 2 px 34.32 / 34.35
+    /// (hand 34.38). Before the drawn margin, 2 px had beaten 1 (uk 37.06
+    /// -> 37.46 dB).
     pub margin: f32,
 }
 
@@ -49,7 +57,7 @@ impl Default for SelectRule {
             min_size: 8.0,
             max_fit_error: 0.05,
             min_travel: 0.5,
-            margin: 2.0,
+            margin: 1.0,
         }
     }
 }

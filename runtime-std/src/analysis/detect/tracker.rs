@@ -79,7 +79,7 @@ impl Default for TrackRule {
             max_lost: 3,
             history: 6,
             split_fraction: 0.3,
-            margin: 2.0,
+            margin: 1.0,
             fragment_gap: 0.25,
             stitch_gap: 30,
         }
