@@ -606,6 +606,7 @@ mod simd {
 mod tests {
     use super::*;
     use crate::frame::Layout;
+    use crate::testpack::Lcg;
     use crate::testpack::{build, scene};
 
     /// Element `e` by the formula in the module docs: the exact sum in
@@ -617,29 +618,6 @@ mod tests {
             sum += wk as i64 * model.basis(k, e) as i64;
         }
         model.mean(e) as i32 + (sum >> shift) as i32
-    }
-
-    /// A deterministic pseudo-random stream (64-bit LCG, high bits).
-    struct Lcg(u64);
-
-    impl Lcg {
-        fn next(&mut self) -> u32 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 32) as u32
-        }
-
-        /// An `i16`, often one of the extremes.
-        fn i16(&mut self) -> i16 {
-            match self.next() % 8 {
-                0 => i16::MIN,
-                1 => i16::MAX,
-                2 => 0,
-                _ => self.next() as i16,
-            }
-        }
     }
 
     /// The dispatched path (SIMD where the target has it) and the scalar

@@ -436,13 +436,8 @@ mod tests {
     /// row and beyond the `i64` stepping bound, on rows at any offset.
     #[test]
     fn stepped_pairs_equal_divided_crossings() {
-        let mut st = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            st = st
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (st >> 33) as i64
-        };
+        let mut rng = crate::testpack::Lcg(0x9e37_79b9_7f4a_7c15);
+        let mut next = move || (rng.step() >> 33) as i64;
         const W: usize = 40;
         for round in 0..100_000 {
             let y = next() % 64 - 8;
@@ -487,16 +482,13 @@ mod tests {
     /// every length up to 23 whose prefix sums stay within the bound.
     #[test]
     fn prefix_alpha_simd_equals_scalar() {
-        let mut st = 0x51d_u64;
+        let mut rng = crate::testpack::Lcg(0x51d);
         for round in 0..5_000 {
             let n = round % 24;
             let mut a = [0i32; 24];
             for v in a.iter_mut().take(n) {
-                st = st
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
                 // Steps of up to 2^17 either way, sums clamped into 0..=2^20.
-                *v = ((st >> 40) as i32 % (1 << 17)) - (1 << 16);
+                *v = ((rng.step() >> 40) as i32 % (1 << 17)) - (1 << 16);
             }
             let mut run = 0i32;
             for v in a.iter_mut().take(n) {

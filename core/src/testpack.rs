@@ -159,16 +159,38 @@ fn put(b: &mut [u8], at: usize, v: &[u8]) {
     b[at..at + v.len()].copy_from_slice(v);
 }
 
-struct Lcg(u64);
+/// The tests' deterministic pseudo-random stream: a 64-bit LCG (Knuth's
+/// MMIX constants), one copy for every test module of the crate.
+pub(crate) struct Lcg(pub(crate) u64);
 
 impl Lcg {
-    /// Uniform in `lo..=hi`.
-    fn range(&mut self, lo: i32, hi: i32) -> i32 {
+    /// The next state, all 64 bits (callers take the high ones).
+    pub(crate) fn step(&mut self) -> u64 {
         self.0 = self
             .0
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        lo + ((self.0 >> 33) % (hi - lo + 1) as u64) as i32
+        self.0
+    }
+
+    /// The high 32 bits of the next state.
+    pub(crate) fn next(&mut self) -> u32 {
+        (self.step() >> 32) as u32
+    }
+
+    /// An `i16`, often one of the extremes.
+    pub(crate) fn i16(&mut self) -> i16 {
+        match self.next() % 8 {
+            0 => i16::MIN,
+            1 => i16::MAX,
+            2 => 0,
+            _ => self.next() as i16,
+        }
+    }
+
+    /// Uniform in `lo..=hi`.
+    pub(crate) fn range(&mut self, lo: i32, hi: i32) -> i32 {
+        lo + ((self.step() >> 33) % (hi - lo + 1) as u64) as i32
     }
 }
 

@@ -138,19 +138,7 @@ pub(super) fn part_values(
 mod tests {
     use super::*;
     use crate::resample::Resample;
-
-    /// A deterministic pseudo-random stream (64-bit LCG, high bits).
-    struct Lcg(u64);
-
-    impl Lcg {
-        fn next(&mut self) -> u32 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 32) as u32
-        }
-    }
+    use crate::testpack::Lcg;
 
     /// Four pixels at a time = pixel by pixel, for random cached rows (the
     /// extremes included), random bilinear taps folded as the renderer
