@@ -52,10 +52,14 @@ pub struct VehicleReport {
     pub fit: crate::analysis::FitKind,
     /// The key the fitted window passes farthest from (`t` is its frame).
     pub worst_key: crate::analysis::trajectory_fit::KeyResidual,
-    /// Every fit tried and its worst key, in the order tried.
+    /// Every fit tried, in the order tried: its worst key, or why a fit
+    /// that exists was not kept.
     pub fits_tried: Vec<(
         crate::analysis::FitKind,
-        crate::analysis::trajectory_fit::KeyResidual,
+        Result<
+            crate::analysis::trajectory_fit::KeyResidual,
+            crate::analysis::trajectory_fit::FitError,
+        >,
     )>,
     /// Whether a shadow map was modelled.
     pub shadow: bool,

@@ -4,7 +4,7 @@
 
 use crate::analysis::crop::Crop;
 use crate::analysis::trajectory_fit::{
-    fit_independent, fit_joint, fit_joint_keyed, FitError, KeyResidual, TimedWindow, TrajectoryFit,
+    fit_independent, fit_joint, keyed_from, FitError, KeyResidual, TimedWindow, TrajectoryFit,
 };
 use crate::analysis::{AnalyzeError, AnalyzeOptions, FitKind, KEY_TOLERANCE};
 use crate::annotation::{self, VehicleAnnotation};
@@ -32,8 +32,9 @@ pub struct Track {
     pub fit_kind: FitKind,
     /// The key it passes farthest from.
     pub worst_key: KeyResidual,
-    /// Every fit tried and its worst key, in the order tried.
-    pub fits_tried: Vec<(FitKind, KeyResidual)>,
+    /// Every fit tried, in the order tried: its worst key, or why a fit
+    /// that exists was not kept (undrawable, or straying from joint).
+    pub fits_tried: Vec<(FitKind, Result<KeyResidual, FitError>)>,
     /// Drawable path, first and last input frame.
     pub path: (i64, i64),
     /// The keys, sorted by frame.
@@ -170,18 +171,22 @@ pub fn choose_fit(
         TrajectoryFit,
         FitKind,
         KeyResidual,
-        Vec<(FitKind, KeyResidual)>,
+        Vec<(FitKind, Result<KeyResidual, FitError>)>,
     ),
     FitError,
 > {
+    // The joint fit once: the keyed fit starts from it and is checked
+    // against it, and it is the keyed fit's fallback.
+    let joint = std::cell::OnceCell::new();
+    let joint = || *joint.get_or_init(|| fit_joint(keys, path, 5));
+    let span = (path.0.floor() as i64, path.1.ceil() as i64);
     let one = |k: FitKind| -> Result<(TrajectoryFit, KeyResidual), FitError> {
         let fit = match k {
             FitKind::Independent => fit_independent(keys, path)?,
-            FitKind::Keyed => fit_joint_keyed(keys, path, 5, KEY_TOLERANCE)?,
-            _ => fit_joint(keys, path, 5)?,
+            FitKind::Keyed => keyed_from(joint()?, keys, path, KEY_TOLERANCE)?,
+            _ => joint()?,
         };
         let worst = fit.worst_key(keys).ok_or(FitError::TooFewKeys { got: 0 })?;
-        let span = (path.0.floor() as i64, path.1.ceil() as i64);
         if fit
             .extent_range(frame.0, frame.1, span.0, span.1, 0)
             .is_none()
@@ -189,10 +194,11 @@ pub fn choose_fit(
             return Err(FitError::Undrawable);
         }
         if k == FitKind::Keyed {
-            strays_from_joint(&fit, &fit_joint(keys, path, 5)?, frame, span)?;
+            strays_from_joint(&fit, &joint()?, frame, span)?;
         }
         Ok((fit, worst))
     };
+    // Keyed falls back to joint only when it is not kept at all.
     let order: &[FitKind] = match kind {
         FitKind::Auto => &[FitKind::Keyed, FitKind::Independent],
         FitKind::Joint => &[FitKind::Joint],
@@ -203,12 +209,12 @@ pub fn choose_fit(
     let mut best: Option<(TrajectoryFit, FitKind, KeyResidual)> = None;
     let mut first_err = None;
     for &k in order {
-        if kind == FitKind::Keyed && k == FitKind::Joint && best.is_some() {
+        if kind == FitKind::Keyed && best.is_some() {
             break;
         }
         match one(k) {
             Ok((fit, worst)) => {
-                tried.push((k, worst));
+                tried.push((k, Ok(worst)));
                 let better = best.as_ref().is_none_or(|b| worst.distance < b.2.distance);
                 if better {
                     best = Some((fit, k, worst));
@@ -218,22 +224,9 @@ pub fn choose_fit(
                 }
             }
             Err(e) => {
-                // Named in analyze's fit note by an infinite distance, at
-                // the frame where it strays (NaN: not drawable).
-                let t = match e {
-                    FitError::Undrawable => Some(f64::NAN),
-                    FitError::Strays { frame, .. } => Some(frame as f64),
-                    _ => None,
-                };
-                if let Some(t) = t {
-                    tried.push((
-                        k,
-                        KeyResidual {
-                            key: 0,
-                            t,
-                            distance: f64::INFINITY,
-                        },
-                    ));
+                // A fit that exists but is not kept is named in analyze's note.
+                if matches!(e, FitError::Undrawable | FitError::Strays { .. }) {
+                    tried.push((k, Err(e)));
                 }
                 first_err.get_or_insert(e);
             }
@@ -291,6 +284,7 @@ fn strays_from_joint(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::trajectory_fit::fit_joint_keyed;
 
     /// A picture the test windows lie in.
     const FRAME: (f64, f64) = (640.0, 480.0);
@@ -383,14 +377,14 @@ mod tests {
         assert!(worst.distance > KEY_TOLERANCE);
         assert_eq!(tried.len(), 2, "{tried:?}");
         assert_eq!(tried[0].0, FitKind::Keyed);
-        assert!(tried[0].1.distance.is_infinite() && tried[0].1.t.is_finite());
+        assert!(matches!(tried[0].1, Err(FitError::Strays { .. })));
         let keyed = fit_joint_keyed(&keys, (0.0, 60.0), 5, KEY_TOLERANCE).unwrap();
         let joint = fit_joint(&keys, (0.0, 60.0), 5).unwrap();
         assert!(keyed.worst_key(&keys).unwrap().distance <= KEY_TOLERANCE);
-        assert!(matches!(
-            strays_from_joint(&keyed, &joint, FRAME, (0, 60)),
-            Err(FitError::Strays { frame, .. }) if frame as f64 == tried[0].1.t
-        ));
+        assert_eq!(
+            strays_from_joint(&keyed, &joint, FRAME, (0, 60)).err(),
+            tried[0].1.err()
+        );
         // A pinhole path with 1.5 px of key noise: the keyed fit meets the
         // keys by parting the poles by ±19 %, and 1200 frames before the
         // keys its window is 12 px from the joint fit's (a few px wide
@@ -398,7 +392,10 @@ mod tests {
         let keys = noisy_pinhole(1.0);
         let (_, kind, _, tried) = choose_fit(&keys, (10.0, 90.0), FitKind::Keyed, FRAME).unwrap();
         assert_eq!(kind, FitKind::Joint);
-        assert!(tried[0].1.distance.is_infinite());
+        assert!(matches!(
+            tried[0].1,
+            Err(FitError::Undrawable | FitError::Strays { .. })
+        ));
     }
 
     #[test]
@@ -433,15 +430,16 @@ mod tests {
         keys[3].window[2] += 8.0;
         let (_, kind, worst, tried) = choose_fit(&keys, (0.0, 60.0), FitKind::Auto, FRAME).unwrap();
         assert_eq!(tried.len(), 2);
-        assert!(tried.iter().all(|(_, w)| w.distance > KEY_TOLERANCE));
+        let distance = |w: &Result<KeyResidual, FitError>| w.map_or(f64::INFINITY, |w| w.distance);
+        assert!(tried.iter().all(|(_, w)| distance(w) > KEY_TOLERANCE));
         assert_eq!(worst.key, 3);
         assert_eq!(worst.t, 45.0);
         // The kept fit is the one nearer its worst key.
         let best = tried
             .iter()
-            .min_by(|a, b| a.1.distance.total_cmp(&b.1.distance))
+            .min_by(|a, b| distance(&a.1).total_cmp(&distance(&b.1)))
             .unwrap();
         assert_eq!(kind, best.0);
-        assert_eq!(worst.distance, best.1.distance);
+        assert_eq!(worst.distance, distance(&best.1));
     }
 }

@@ -537,7 +537,16 @@ pub fn fit_joint_keyed(
     refine_iters: usize,
     tol: f64,
 ) -> Result<TrajectoryFit, FitError> {
-    let start = fit_joint(keys, path, refine_iters)?;
+    keyed_from(fit_joint(keys, path, refine_iters)?, keys, path, tol)
+}
+
+/// [`fit_joint_keyed`] started from the joint fit `start` of the same keys.
+pub fn keyed_from(
+    start: TrajectoryFit,
+    keys: &[TimedWindow],
+    path: (f64, f64),
+    tol: f64,
+) -> Result<TrajectoryFit, FitError> {
     let worst = |f: &TrajectoryFit| f.worst_key(keys).map_or(f64::INFINITY, |w| w.distance);
     if worst(&start) <= tol || start.refitted.iter().any(|&r| r) {
         return Ok(start);

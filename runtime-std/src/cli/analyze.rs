@@ -4,6 +4,7 @@
 use super::progress::Bars;
 use crate::analysis::ar::ArMethod;
 use crate::analysis::detect::source::DetectedKeys;
+use crate::analysis::trajectory_fit::FitError;
 use crate::analysis::{analyze, analyze_with, AnalyzeOptions, FitKind};
 use crate::cli::error::CliError;
 use crate::io::{check_distinct, encode_gray_png, Named, Outputs};
@@ -518,19 +519,18 @@ pub fn fit_note(r: &crate::analysis::VehicleReport) -> Option<String> {
     let tried: Vec<String> = r
         .fits_tried
         .iter()
-        .map(|(k, w)| {
-            if w.distance.is_finite() {
-                format!(
-                    "{} {:.2} px from the key at frame {}",
-                    k.name(),
-                    w.distance,
-                    w.t
-                )
-            } else if w.t.is_nan() {
-                format!("{} not drawable between the keys", k.name())
-            } else {
-                format!("{} strays from the joint fit at frame {}", k.name(), w.t)
+        .map(|(k, w)| match w {
+            Ok(w) => format!(
+                "{} {:.2} px from the key at frame {}",
+                k.name(),
+                w.distance,
+                w.t
+            ),
+            Err(FitError::Strays { frame, .. }) => {
+                format!("{} strays from the joint fit at frame {frame}", k.name())
             }
+            Err(FitError::Undrawable) => format!("{} not drawable between the keys", k.name()),
+            Err(e) => format!("{} {e}", k.name()),
         })
         .collect();
     if r.worst_key.distance > crate::analysis::KEY_TOLERANCE && r.fits_tried.len() == 1 {
@@ -601,7 +601,7 @@ mod tests {
             fit_rms: 0.0,
             fit,
             worst_key: res(worst),
-            fits_tried: tried.iter().map(|&(k, d)| (k, res(d))).collect(),
+            fits_tried: tried.iter().map(|&(k, d)| (k, Ok(res(d)))).collect(),
             shadow: false,
         }
     }
