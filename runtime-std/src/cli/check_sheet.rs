@@ -262,11 +262,12 @@ pub fn write_sheets(
         ));
     }
     let mut written = Vec::new();
-    for (vi, v) in ann.vehicles.iter().enumerate() {
+    let stems = super::inspect::file_stems(ann.vehicles.iter().map(|v| v.name.as_str()));
+    for ((vi, v), stem) in ann.vehicles.iter().enumerate().zip(stems) {
         let t: Vec<Frame> = (0..v.keys.len())
             .filter_map(|ki| tiles.remove(&(vi, ki)))
             .collect();
-        let path = dir.join(format!("{}-keys.png", super::inspect::sanitize(&v.name)));
+        let path = dir.join(format!("{stem}-keys.png"));
         write_png(&path, &row(&v.name, &t))?;
         written.push(path);
     }

@@ -168,14 +168,16 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
         ));
     }
 
-    for v in 0..pack.vehicle_count() {
-        let Some(m) = pack.vehicle(v) else { continue };
+    let models: Vec<VehicleView<'_>> = (0..pack.vehicle_count())
+        .filter_map(|v| pack.vehicle(v))
+        .collect();
+    let stems = file_stems(models.iter().map(|m| m.name()));
+    for (m, name) in models.iter().zip(stems) {
         let (first, len) = m.track_range();
         let mid = (first + len as i64 / 2) * FRAME;
-        let sheet = sprite_sheet(&pack, &m, mid);
-        let name = sanitize(m.name());
+        let sheet = sprite_sheet(&pack, m, mid);
         write_png(&out(&format!("{name}-sprite.png")), &sheet)?;
-        let levels = levels_strip(&pack, &m, mid);
+        let levels = levels_strip(&pack, m, mid);
         write_png(&out(&format!("{name}-levels.png")), &levels)?;
         written.push(format!("{name}-sprite.png, {name}-levels.png"));
     }
@@ -225,6 +227,35 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
         crate::say!("  {wr}");
     }
     Ok(())
+}
+
+/// File-name stems for `names`, one each: [`sanitize`]d, and where two
+/// names clean up to the same stem (or to nothing) the later gets its index,
+/// `NAME-vI`, so that no vehicle's picture overwrites another's.
+pub fn file_stems<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    let mut taken = std::collections::HashSet::new();
+    let mut stems = Vec::new();
+    for (i, name) in names.into_iter().enumerate() {
+        let clean = sanitize(name);
+        let mut stem = if clean.is_empty() {
+            format!("vehicle-v{i}")
+        } else {
+            clean.clone()
+        };
+        let mut n = 0;
+        while !taken.insert(stem.to_ascii_lowercase()) {
+            // Case folded: two stems differing only in case are one file on
+            // case-insensitive file systems.
+            n += 1;
+            stem = if n == 1 {
+                format!("{clean}-v{i}")
+            } else {
+                format!("{clean}-v{i}-{n}")
+            };
+        }
+        stems.push(stem);
+    }
+    stems
 }
 
 /// A name made safe for a file name.
@@ -456,4 +487,36 @@ fn zoom(f: &Frame, z: usize) -> Frame {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::file_stems;
+
+    #[test]
+    fn names_that_clean_up_alike_get_distinct_stems() {
+        let stems = file_stems(["car 1", "car_1", "Car_1", "", "van", "car?1"]);
+        assert_eq!(
+            stems,
+            [
+                "car_1",
+                "car_1-v1",
+                "Car_1-v2",
+                "vehicle-v3",
+                "van",
+                "car_1-v5"
+            ]
+        );
+    }
+
+    #[test]
+    fn an_index_suffix_that_is_itself_taken_is_skipped() {
+        // "a-v1" is a real name; the second "a" must not take it.
+        let stems = file_stems(["a-v1", "a", "a"]);
+        assert_eq!(stems, ["a-v1", "a", "a-v2"]);
+        let stems = file_stems(["a", "a-v1", "a"]);
+        assert_eq!(stems, ["a", "a-v1", "a-v2"]);
+        let stems = file_stems(["a", "a-v2", "a"]);
+        assert_eq!(stems, ["a", "a-v2", "a-v2-2"]);
+    }
 }

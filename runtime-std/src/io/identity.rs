@@ -52,18 +52,39 @@ pub struct AliasError {
     pub other: (&'static str, String),
     /// Whether `other` is an input (else another output).
     pub other_is_input: bool,
+    /// How the two paths meet.
+    pub relation: Relation,
+}
+
+/// How an output meets another path of the same command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Relation {
+    /// Both name one file (after symlinks, `..` and hard links).
+    SameFile,
+    /// The output is a numbered frame inside the other path's folder.
+    OutputInsideOther,
+    /// The other path is a picture or frame inside the output's folder.
+    OtherInsideOutput,
 }
 
 impl fmt::Display for AliasError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (o, op) = &self.output;
         let (a, ap) = &self.other;
-        let why = if self.other_is_input {
-            "writing it would overwrite an input"
-        } else {
-            "two outputs cannot share a file"
+        let why = match (self.other_is_input, self.relation) {
+            (true, _) => "writing it would overwrite an input",
+            (false, Relation::SameFile) => "two outputs cannot share a file",
+            (false, _) => "one output would overwrite the other",
         };
-        write!(f, "{o} {op} and {a} {ap} are the same file: {why}")
+        match self.relation {
+            Relation::SameFile => write!(f, "{o} {op} and {a} {ap} are the same file: {why}"),
+            Relation::OutputInsideOther => {
+                write!(f, "{o} {op} lies inside the folder {a} {ap}: {why}")
+            }
+            Relation::OtherInsideOutput => {
+                write!(f, "{a} {ap} lies inside the output folder {o} {op}: {why}")
+            }
+        }
     }
 }
 
@@ -167,14 +188,15 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
         if *oid == Identity::Skip {
             continue;
         }
-        let clash = |other: &Named<'_>, input: bool| AliasError {
+        let clash = |other: &Named<'_>, input: bool, relation| AliasError {
             output: (o.option, o.spec.to_string()),
             other: (other.option, other.spec.to_string()),
             other_is_input: input,
+            relation,
         };
         for (i, (iid, iparent)) in &ins {
             if oid == iid {
-                return Err(clash(i, true));
+                return Err(clash(i, true, Relation::SameFile));
             }
             // A numbered frame written into an input folder of frames, or
             // an input frame inside an output folder of frames.
@@ -186,8 +208,11 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
                 && *iparent == inode(oid)
                 && folder(o.spec)
                 && is_picture_file(i.spec);
-            if into_input_folder || input_in_output {
-                return Err(clash(i, true));
+            if into_input_folder {
+                return Err(clash(i, true, Relation::OutputInsideOther));
+            }
+            if input_in_output {
+                return Err(clash(i, true, Relation::OtherInsideOutput));
             }
         }
         for (other, (id, parent)) in &outs[k + 1..] {
@@ -199,11 +224,14 @@ pub fn check_distinct(inputs: &[Named<'_>], outputs: &[Named<'_>]) -> Result<(),
                     && folder(dir)
                     && is_frame_file(file.spec)
             };
-            if oid == id
-                || in_folder(o, oparent, other.spec, id)
-                || in_folder(other, parent, o.spec, oid)
-            {
-                return Err(clash(other, false));
+            if oid == id {
+                return Err(clash(other, false, Relation::SameFile));
+            }
+            if in_folder(o, oparent, other.spec, id) {
+                return Err(clash(other, false, Relation::OutputInsideOther));
+            }
+            if in_folder(other, parent, o.spec, oid) {
+                return Err(clash(other, false, Relation::OtherInsideOutput));
             }
         }
     }
@@ -308,11 +336,18 @@ mod tests {
         std::fs::create_dir(&out).unwrap();
         std::fs::write(out.join("paths.png"), b"a pack").unwrap();
         std::fs::write(out.join("scene.lspk"), b"a pack").unwrap();
-        assert!(check_distinct(
+        let e = check_distinct(
             &[Named::new("--scene", s(&out.join("paths.png")))],
-            &[Named::new("--output", s(&out))]
+            &[Named::new("--output", s(&out))],
         )
-        .is_err());
+        .unwrap_err();
+        assert_eq!(e.relation, Relation::OtherInsideOutput);
+        let msg = e.to_string();
+        assert!(
+            msg.contains("paths.png lies inside the output folder --output"),
+            "{msg}"
+        );
+        assert!(!msg.contains("same file"), "{msg}");
         assert!(check_distinct(
             &[Named::new("--scene", s(&out.join("scene.lspk")))],
             &[Named::new("--output", s(&out))]
@@ -333,7 +368,9 @@ mod tests {
                     Named::new("--labels", s(&frames.join(labels))),
                 ],
             );
-            assert!(e.is_err(), "{labels}");
+            let e = e.unwrap_err();
+            assert_eq!(e.relation, Relation::OtherInsideOutput, "{labels}");
+            assert!(e.to_string().contains("inside the output folder"), "{e}");
             let e = check_distinct(
                 &[],
                 &[
@@ -341,7 +378,9 @@ mod tests {
                     Named::new("--output", s(&frames)),
                 ],
             );
-            assert!(e.is_err(), "{labels}, the other order");
+            let e = e.unwrap_err();
+            assert_eq!(e.relation, Relation::OutputInsideOther, "{labels}");
+            assert!(e.to_string().contains("lies inside the folder"), "{e}");
         }
         assert!(check_distinct(
             &[],
@@ -366,7 +405,13 @@ mod tests {
                 s(&frames.join("000003.png")),
             )],
         );
-        assert!(e.is_err());
+        let e = e.unwrap_err();
+        assert_eq!(e.relation, Relation::OutputInsideOther);
+        assert!(
+            e.to_string()
+                .contains("000003.png lies inside the folder --input"),
+            "{e}"
+        );
         let e = check_distinct(
             &[Named::new("--input", s(&frames))],
             &[Named::new(
