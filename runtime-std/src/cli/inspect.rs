@@ -15,7 +15,7 @@ use std::path::PathBuf;
 /// Arguments of `inspect`.
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Examples:\n  lanesprite inspect --scene scene.lspk --output inspect/\n  lanesprite inspect --keys keys.toml -i clip.avi          (check sheet into keys-check/)\n\nWith --scene: writes background.png, occlusion.png (when stored), paths.png, lanes.png (when\nthe pack has a road), and per vehicle NAME-sprite.png (mean | mask | shadow map) and\nNAME-levels.png (K = 0, 1, 2, 5, 10, 20, all).\nWith --keys: per vehicle NAME-keys.png, every key's window (yellow) and mask (green) on its\nreal frame, enlarged."
+    after_help = "Examples:\n  lanesprite inspect --scene scene.lspk --output inspect/\n  lanesprite inspect --keys keys.toml -i clip.avi          (check sheet into keys-check/)\n\nWith --scene: writes background.png, occlusion.png (when stored), paths.png, lanes.png (when\nthe pack has a road), and per vehicle NAME-sprite.png (mean | mask | shadow map) and\nNAME-levels.png (K = 0, 1, 2, 5, 10, 20, all). NAME keeps letters, digits, - and _ (others\nbecome _); names that clean up alike get -vI, I the vehicle index.\nWith --keys: per vehicle NAME-keys.png, every key's window (yellow) and mask (green) on its\nreal frame, enlarged."
 )]
 pub struct InspectArgs {
     /// Scene pack to inspect.
