@@ -6,6 +6,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# With the shared footage beside the checkout (as in CI), a footage test that
+# cannot run (no clip, no ffmpeg) fails instead of skipping.
+if [ -d ../shared/footage ]; then
+    export LANESPRITE_REQUIRE_FOOTAGE=1
+fi
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo clippy --workspace --all-targets --features lanesprite/v4l2 -- -D warnings

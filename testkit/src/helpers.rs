@@ -112,6 +112,32 @@ pub fn psnr(a: &[u8], b: &[u8]) -> f64 {
 /// FNV-1a 64 of bytes: golden checksums of rendered frames (the core's).
 pub use lanesprite_core::checksum::fnv64;
 
+/// Set (to anything but `0`) to make a missing footage clip or ffmpeg a test
+/// failure instead of a skip: `scripts/test.sh` sets it when `../shared`
+/// is there, so CI cannot go green without testing the footage.
+pub const REQUIRE_FOOTAGE: &str = "LANESPRITE_REQUIRE_FOOTAGE";
+
+/// The shared footage clip `name` (`../shared/footage/NAME`, read in
+/// place), or `None`, said on stderr, when it or ffmpeg is missing; a panic
+/// instead when [`REQUIRE_FOOTAGE`] is set.
+pub fn shared_footage(name: &str) -> Option<PathBuf> {
+    let video = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/footage")
+        .join(name);
+    let ffmpeg = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if video.exists() && ffmpeg {
+        return Some(video);
+    }
+    let why = format!("{} or ffmpeg not available", video.display());
+    let required = std::env::var_os(REQUIRE_FOOTAGE).is_some_and(|v| v != "0");
+    assert!(!required, "{why}, and {REQUIRE_FOOTAGE} is set");
+    eprintln!("skipped: {why}");
+    None
+}
+
 /// Where test pictures go: `target/test-pictures/`.
 pub fn picture_dir() -> PathBuf {
     let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/test-pictures");

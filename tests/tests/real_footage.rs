@@ -19,16 +19,7 @@ struct Clip {
 
 fn clip(name: &str, ann: &str, fps: Option<(u32, u32)>) -> Option<Clip> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let video = root.join("../shared/footage").join(name);
-    if !video.exists()
-        || std::process::Command::new("ffmpeg")
-            .arg("-version")
-            .output()
-            .is_err()
-    {
-        eprintln!("skipped: {} or ffmpeg not available", video.display());
-        return None;
-    }
+    let video = lanesprite_testkit::shared_footage(name)?;
     Some(Clip {
         video,
         annotations: root.join("fixtures/annotations").join(ann),

@@ -32,17 +32,7 @@ fn root() -> PathBuf {
 }
 
 fn footage() -> Option<PathBuf> {
-    let video = root().join("../shared/footage/intersection-poles.mp4");
-    if !video.exists()
-        || std::process::Command::new("ffmpeg")
-            .arg("-version")
-            .output()
-            .is_err()
-    {
-        eprintln!("skipped: {} or ffmpeg not available", video.display());
-        return None;
-    }
-    Some(video)
+    lanesprite_testkit::shared_footage("intersection-poles.mp4")
 }
 
 /// Even-odd point-in-polygon test.

@@ -147,15 +147,7 @@ fn footage_median_kmh(video: &str, ann: &str, fps: Option<(u32, u32)>) -> Option
     use lanesprite::analysis::road::{median_speed, observed_speeds_kmh};
     use lanesprite::analysis::{analyze, AnalyzeOptions};
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let path = root.join("../shared/footage").join(video);
-    let ffmpeg = std::process::Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok();
-    if !path.exists() || !ffmpeg {
-        eprintln!("skipped: {} or ffmpeg not available", path.display());
-        return None;
-    }
+    let path = lanesprite_testkit::shared_footage(video)?;
     let opts = AnalyzeOptions {
         fps,
         ..AnalyzeOptions::default()

@@ -45,15 +45,7 @@ fn scenario_text(name: &str) -> String {
 /// A pack analysed from footage clip `video` with its fixture annotations,
 /// or `None` (said) when the clip or ffmpeg is missing.
 fn footage_pack(video: &str, ann: &str, fps: Option<(u32, u32)>) -> Option<Vec<u8>> {
-    let path = root().join("../shared/footage").join(video);
-    let ffmpeg = std::process::Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok();
-    if !path.exists() || !ffmpeg {
-        eprintln!("skipped: {} or ffmpeg not available", path.display());
-        return None;
-    }
+    let path = lanesprite_testkit::shared_footage(video)?;
     let opts = AnalyzeOptions {
         fps,
         ..AnalyzeOptions::default()
