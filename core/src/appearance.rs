@@ -434,11 +434,11 @@ mod simd {
     /// row; `row` = bytes from one component's row to the next, `k`
     /// components, `pairs` their weight pairs. Components two at a time.
     ///
-    /// The bytes of all full pairs are bounds-checked once (one slice,
-    /// walked a pair at a time: `2·row` bytes a step, the pair's two rows at
-    /// offsets 0 and `row`); an odd last component (partner zeros) and
-    /// spans that leave the basis (never, for a parsed pack's elements)
-    /// are read pair by pair with zeros past the end.
+    /// Full pairs are read in steps of exactly `2·row` bytes from `at`
+    /// (`chunks_exact`: no bounds check a pair past the step's); a last
+    /// pair whose step would pass the basis's end, an odd last component
+    /// (partner zeros) and spans that leave the basis (never, for a parsed
+    /// pack's elements) are read pair by pair with zeros past the end.
     #[inline(always)]
     fn tile<const M: usize, const B: usize>(
         basis: &[u8],
@@ -452,24 +452,27 @@ mod simd {
         let z = [0u8; B];
         let full = k / 2;
         let np = k.div_ceil(2).min(pairs.len());
-        let seg = match full.checked_sub(1) {
-            // `row ≥ B`: a step of `2·row` holds both rows' `B` bytes.
-            Some(last) if row >= B => basis.get(at..at + last * 2 * row + row + B),
-            _ => None,
-        };
-        // Pairs done by the fast path (all full ones: a step always holds
-        // both rows; were one short, the pair-by-pair loop takes over).
+        // Pairs done by the fast path: the basis from `at` in steps of
+        // exactly `2·row` bytes (`chunks_exact`, indexed by the zip), a
+        // pair's rows at offsets 0 and `row` of its step (`row ≥ B`: both
+        // rows' `B` bytes inside). A last pair whose step would pass the
+        // basis's end, and an odd last component, are left to the
+        // pair-by-pair loop.
         let mut p0 = 0;
-        if let Some(seg) = seg {
-            for (c, &wv) in seg.chunks(2 * row).zip(&pairs[..full.min(np)]) {
-                let (Some(r0), Some(r1)) = (
-                    c.first_chunk::<B>(),
-                    c.get(row..).and_then(|s| s.first_chunk::<B>()),
-                ) else {
-                    break;
-                };
-                madd(&mut acc, r0, r1, wv);
-                p0 += 1;
+        if row >= B {
+            if let Some(rest) = basis.get(at..) {
+                for (c, &wv) in rest
+                    .chunks_exact(2 * row)
+                    .zip(pairs.iter().take(full.min(np)))
+                {
+                    let (r0, r1) = c.split_at(row);
+                    let (Some(r0), Some(r1)) = (r0.first_chunk::<B>(), r1.first_chunk::<B>())
+                    else {
+                        break;
+                    };
+                    madd(&mut acc, r0, r1, wv);
+                    p0 += 1;
+                }
             }
         }
         for (p, &wv) in pairs.iter().enumerate().take(np).skip(p0) {

@@ -38,14 +38,12 @@ pub(crate) fn pair(a: i32, b: i32) -> i32 {
 }
 
 /// Values `fe`, `fe + 1` of a cached row as the low two `i32` lanes (one
-/// 64-bit load; zeros were they past the row, which folded taps never
-/// are).
+/// 64-bit load). The caller keeps `fe + 1 < r.len()` (it clamps `fe` to
+/// `r.len() − 2`, which folded taps never pass), so neither index is
+/// checked again.
 #[inline(always)]
 fn two(r: &[i32], fe: usize) -> m128i {
-    match r.get(fe..fe + 2) {
-        Some(&[a, b]) => set_i64_m128i_s((a as u32 as i64) | ((b as i64) << 32)),
-        _ => zeroed_m128i(),
-    }
+    set_i64_m128i_s((r[fe] as u32 as i64) | ((r[fe + 1] as i64) << 32))
 }
 
 /// [`super::plane::part_values`] for two taps: `rows` the two cached
@@ -74,6 +72,15 @@ pub(super) fn part_values(
     );
     let zero = zeroed_m128i();
     let (r0, r1) = (rows[0], rows[1]);
+    // Both rows cut to one length; a pixel's first column clamped to
+    // `len − 2` (a no-op for folded taps, which stay inside the row) so
+    // that its two values are read without a bounds check each.
+    let len = r0.len().min(r1.len());
+    let (r0, r1) = (&r0[..len], &r1[..len]);
+    let Some(lim) = len.checked_sub(2) else {
+        part_values_scalar::<2>(rows, cols, wy, &alpha[..m], &mut out[..m], keep);
+        return;
+    };
     let mut i = 0;
     for (q, (o, a)) in out[..m / 4 * 4]
         .chunks_exact_mut(4)
@@ -85,7 +92,7 @@ pub(super) fn part_values(
         let mut q1 = [zero; 4];
         let mut gw = [0i32; 4];
         for (l, col) in c.chunks_exact(COL_STRIDE).take(4).enumerate() {
-            let fe = col[0] as usize;
+            let fe = (col[0] as usize).min(lim);
             q0[l] = two(r0, fe);
             q1[l] = two(r1, fe);
             gw[l] = col[3];
