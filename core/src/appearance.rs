@@ -461,10 +461,7 @@ mod simd {
         let mut p0 = 0;
         if row >= B {
             if let Some(rest) = basis.get(at..) {
-                for (c, &wv) in rest
-                    .chunks_exact(2 * row)
-                    .zip(pairs.iter().take(full.min(np)))
-                {
+                for (c, &wv) in rest.chunks_exact(2 * row).zip(&pairs[..full.min(np)]) {
                     let (r0, r1) = c.split_at(row);
                     let (Some(r0), Some(r1)) = (r0.first_chunk::<B>(), r1.first_chunk::<B>())
                     else {

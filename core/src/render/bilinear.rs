@@ -82,20 +82,20 @@ pub(super) fn part_values(
         return;
     };
     let mut i = 0;
-    for (q, (o, a)) in out[..m / 4 * 4]
-        .chunks_exact_mut(4)
-        .zip(alpha.chunks_exact(4))
-        .enumerate()
-    {
-        let c = &cols[4 * q * COL_STRIDE..];
+    // Groups of four pixels as arrays (`as_chunks`): their outputs, alphas
+    // and column taps, walked by one index.
+    let (groups, _) = out[..m].as_chunks_mut::<4>();
+    let (alphas, _) = alpha[..m].as_chunks::<4>();
+    let (taps, _) = cols.as_chunks::<{ 4 * COL_STRIDE }>();
+    for ((o, a), c) in groups.iter_mut().zip(alphas).zip(taps) {
         let mut q0 = [zero; 4];
         let mut q1 = [zero; 4];
         let mut gw = [0i32; 4];
-        for (l, col) in c.chunks_exact(COL_STRIDE).take(4).enumerate() {
-            let fe = (col[0] as usize).min(lim);
+        for l in 0..4 {
+            let fe = (c[l * COL_STRIDE] as usize).min(lim);
             q0[l] = two(r0, fe);
             q1[l] = two(r1, fe);
-            gw[l] = col[3];
+            gw[l] = c[l * COL_STRIDE + 3];
         }
         // The four pixels' pairs of each row: `packssdw` of their `i32`
         // pairs gives the `i16` pairs in pixel order (exact: the cached
@@ -118,7 +118,7 @@ pub(super) fn part_values(
         ));
         let v = pack_i32_to_i16_m128i(v, v);
         let v = min_i16_m128i(max_i16_m128i(v, zero), hiv);
-        let av = m128i::from([a[0], a[1], a[2], a[3]]);
+        let av = m128i::from(*a);
         let keep_mask = match keep {
             Keep::Sprite => cmp_gt_mask_i32_m128i(av, zero),
             Keep::Shadow => bitand_m128i(
@@ -128,7 +128,7 @@ pub(super) fn part_values(
         };
         let k = pack_i32_to_i16_m128i(keep_mask, keep_mask);
         let r: [i16; 8] = bitor_m128i(bitand_m128i(k, v), bitandnot_m128i(k, otherv)).into();
-        o.copy_from_slice(&r[..4]);
+        *o = [r[0], r[1], r[2], r[3]];
         i += 4;
     }
     part_values_scalar::<2>(
