@@ -187,6 +187,9 @@ impl<'a> DrawPlane<'_, 'a> {
         let c = self.region;
         let n = (c.cx1 - c.cx0) as usize;
         let alpha = &mut alpha[..n];
+        // The uncached rows' values, in chunks of `SPAN` pixels: one stack
+        // buffer for all rows (every value a chunk reads is written first).
+        let mut buf = [0i16; 3 * SPAN];
         for y in c.cy0..c.cy1 {
             let row = self.plane + (y as usize - self.r0) * self.pw + c.cx0 as usize;
             let mut rec = None;
@@ -211,11 +214,10 @@ impl<'a> DrawPlane<'_, 'a> {
                 continue;
             }
             // Outside `u0..u1` no pixel changes. In chunks of `SPAN` pixels
-            // through a stack buffer.
-            let mut rec = [0i16; 3 * SPAN];
+            // through the stack buffer.
             let (out, alpha) = (&mut out[u0..u1], &alpha[u0..u1]);
             for (k, (out, al)) in out.chunks_mut(SPAN).zip(alpha.chunks(SPAN)).enumerate() {
-                let rec = &mut rec[..3 * out.len()];
+                let rec = &mut buf[..3 * out.len()];
                 sampler.values(self, u0 + k * SPAN, al, rec);
                 composite_row(out, rec);
             }
