@@ -319,12 +319,14 @@ fn add_span(a: i64, b: i64, x0: i64, x_end: i64, out: &mut [i32]) {
     if b <= a {
         return;
     }
-    let first = (a >> 16) - x0;
-    let last = ((b - 1) >> 16) - x0;
-    let len = out.len() as i64;
-    let mut add = |i: i64, v: i32| {
-        if i < len {
-            out[i as usize] += v;
+    // `0 ≤ first ≤ last` (`a ≥ x0·2^16`, `b > a`); `last < out.len()` and
+    // the entries after them at most `out.len()`, where nothing is added
+    // (`b ≤ x_end·2^16`). One check an entry.
+    let first = ((a >> 16) - x0) as usize;
+    let last = (((b - 1) >> 16) - x0) as usize;
+    let mut add = |i: usize, v: i32| {
+        if let Some(o) = out.get_mut(i) {
+            *o += v;
         }
     };
     if first == last {
@@ -333,8 +335,8 @@ fn add_span(a: i64, b: i64, x0: i64, x_end: i64, out: &mut [i32]) {
         add(first + 1, -v);
         return;
     }
-    let head = (((first + x0 + 1) << 16) - a) as i32;
-    let tail = (b - ((last + x0) << 16)) as i32;
+    let head = (((first as i64 + x0 + 1) << 16) - a) as i32;
+    let tail = (b - ((last as i64 + x0) << 16)) as i32;
     add(first, head);
     add(first + 1, (1 << 16) - head);
     add(last, tail - (1 << 16));
