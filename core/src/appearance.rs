@@ -472,14 +472,31 @@ mod simd {
                 }
             }
         }
-        for (p, &wv) in pairs.iter().enumerate().take(np).skip(p0) {
-            let o = at + 2 * p * row;
-            let r0 = basis.get(o..).and_then(|s| s.first_chunk::<B>());
-            // An odd last component's partner has weight 0: zeros.
-            let r1 = (2 * p + 1 < k)
-                .then(|| basis.get(o + row..).and_then(|s| s.first_chunk::<B>()))
-                .flatten();
-            madd(&mut acc, r0.unwrap_or(&z), r1.unwrap_or(&z), wv);
+        // The last full pair, when its step passed the basis's end (with
+        // an even K, every tile but one at element 0): its `row + B` bytes
+        // as one slice.
+        if p0 + 1 == full.min(np) && row >= B {
+            let c = basis
+                .get(at + 2 * p0 * row..)
+                .and_then(|s| s.get(..row + B))
+                .map(|c| c.split_at(row));
+            if let (Some((r0, r1)), Some(&wv)) = (c, pairs.get(p0)) {
+                if let (Some(r0), Some(r1)) = (r0.first_chunk::<B>(), r1.first_chunk::<B>()) {
+                    madd(&mut acc, r0, r1, wv);
+                    p0 += 1;
+                }
+            }
+        }
+        if p0 < np {
+            for (p, &wv) in pairs.iter().enumerate().take(np).skip(p0) {
+                let o = at + 2 * p * row;
+                let r0 = basis.get(o..).and_then(|s| s.first_chunk::<B>());
+                // An odd last component's partner has weight 0: zeros.
+                let r1 = (2 * p + 1 < k)
+                    .then(|| basis.get(o + row..).and_then(|s| s.first_chunk::<B>()))
+                    .flatten();
+                madd(&mut acc, r0.unwrap_or(&z), r1.unwrap_or(&z), wv);
+            }
         }
         acc
     }
