@@ -227,7 +227,7 @@ mod tests {
     fn simd_and_scalar_composite_agree() {
         let mut rng = crate::testpack::Lcg(0xc0c0);
         let pick = |rng: &mut crate::testpack::Lcg, vals: &[i16], lo: i32, hi: i32| {
-            if rng.next() % 3 == 0 {
+            if rng.next().is_multiple_of(3) {
                 vals[(rng.next() as usize) % vals.len()]
             } else {
                 (lo + (rng.next() % (hi - lo + 1) as u32) as i32) as i16
