@@ -62,6 +62,7 @@ pub mod frame;
 pub mod lod;
 pub mod pack;
 pub mod plan;
+pub mod pyramid;
 pub mod raster;
 pub mod render;
 pub mod resample;

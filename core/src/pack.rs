@@ -6,15 +6,17 @@
 //! that, every accessor is infallible and in bounds, so rendering a parsed
 //! pack has no data-dependent failure.
 //!
-//! # Layout, version 3
+//! # Layout, version 4
 //!
 //! Versions: 1 is the base layout; 2 adds the road section (header flag bit
 //! 1: lanes and ground plane); 3 adds, each optional and flagged, the
 //! camera's exposure per input frame (header flag bit 2: a replay is drawn at
 //! its source frame's exposure) and each vehicle's registration corrections
 //! (vehicle flag bit 2: an array after its coefficient track, added to the
-//! trajectory's window where the model is drawn). All three are read; a
-//! field is only valid in the version that introduced it or later.
+//! trajectory's window where the model is drawn); 4 adds a vehicle's mip
+//! pyramid (vehicle flag bit 3: levels `1..=N` of its mean and basis after
+//! everything else, [`crate::pyramid`]). All are read; a field is only
+//! valid in the version that introduced it or later.
 //!
 //! All integers little-endian. Offsets are from the start of the pack. The
 //! offsets below are named in [`layout`]; code uses those names.
@@ -50,8 +52,8 @@
 //! | 24 | `u16`,`u16` | common sprite width `W`, height `H` |
 //! | 28 | `u16` | polygon vertex count `nv` |
 //! | 30 | `u16` | stored components `K` |
-//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`), bit 2 corrections present |
-//! | 34 | `u16` | reserved |
+//! | 32 | `u16` | flags: bit 0 shadow part present, bit 1 basis is `i8` (else `i16`), bit 2 corrections present, bit 3 pyramid present (version 4) |
+//! | 34 | `u16` | pyramid levels `N` above level 0 (flag bit 3: `1..=8`; else 0; reserved before version 4) |
 //! | 36 | `i32` | `t_ref`: the input frame at trajectory time 0 |
 //! | 40 | 4 × (`i32` p Q15.16, `i32` q Q15.16, `i32` r Q1.30) | trajectory of x0, y0, x1, y1 |
 //! | 88 | `i32`,`i32` | drawable path, first and last input frame (inclusive; observed plus extrapolated) |
@@ -65,6 +67,7 @@
 //! | … | `K × f32` | eigenvalues, descending, for tools |
 //! | … | `len × K × i16` | coefficient track: per frame the weights `w_k` |
 //! | … | `len × 4 × i16` | when flagged, corrections: per track frame the registration's shift of the window's edges `x0, y0, x1, y1`, luma pixels Q7.8 ([`CORRECTION_BITS`]), linear between frames like the weights |
+//! | … | per level `L = 1..=N`: `V_L × i16`, `K × V_L × (i16 or i8)` | when flagged, the pyramid: level `L`'s mean and basis (component-major), `V_L` elements at the common size `⌈W/2^L⌉ × ⌈H/2^L⌉` ([`crate::pyramid::level_elements`]); the weights, scales and eigenvalues above serve every level |
 //!
 //! The appearance vector of `V` elements is, in order: the polygon (`2·nv`
 //! values `u0, v0, u1, v1, …`, window-normalised, Q2.13), the sprite planes of
@@ -84,7 +87,7 @@ pub mod layout;
 /// Magic bytes at the start of every pack.
 pub const MAGIC: [u8; 4] = *b"LSPK";
 /// The pack version this reader understands.
-pub const VERSION: u16 = 3;
+pub const VERSION: u16 = 4;
 /// Bytes of the pack header ([`layout::header::BYTES`]).
 pub const HEADER_BYTES: usize = hd::BYTES;
 /// Bytes of a vehicle record's fixed header ([`layout::vehicle::ARRAYS`]).
@@ -126,6 +129,9 @@ pub const VFLAG_SHADOW: u16 = 1;
 pub const VFLAG_BASIS_I8: u16 = 2;
 /// Vehicle flag: window corrections follow the coefficient track.
 pub const VFLAG_CORRECTIONS: u16 = 4;
+/// Vehicle flag: a mip pyramid of the mean and basis ends the record
+/// (version 4; [`crate::pyramid`]).
+pub const VFLAG_PYRAMID: u16 = 8;
 
 /// What is wrong with a pack. The CLI prints it after the file name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -245,9 +251,12 @@ pub struct ScenePack<'a> {
     road: Option<(usize, usize)>,
     max_common_width: usize,
     /// Bit `v`: vehicle `v`'s reconstruction sum could pass `i32` (its
-    /// [`crate::appearance::accumulator_bound`] does), so it is summed in
-    /// `i64`.
+    /// [`crate::appearance::accumulator_bound`] does, at some pyramid
+    /// level), so it is summed in `i64`.
     wide: [u64; MAX_VEHICLES / 64],
+    /// Whether stored pyramid levels are offered (see
+    /// [`ScenePack::without_pyramid`]).
+    pyramid: bool,
 }
 
 fn section(data: &[u8], name: &'static str, off: u64, len: u64) -> Result<(), PackError> {
@@ -315,18 +324,98 @@ struct Arrays {
     track: usize,
     /// Offset of the window corrections, when the vehicle flags them.
     corrections: Option<usize>,
+    /// Offset of pyramid level 1 (the end of level 0's arrays).
+    pyramid: usize,
     /// Bytes of the whole record, in `u64`: compared with the record's
     /// length before any offset is used.
     total: u64,
 }
 
+/// One level's arrays inside a record: its common size, plane lengths,
+/// elements, and where its mean and basis sit.
+#[derive(Clone, Copy)]
+struct LevelArrays {
+    size: (usize, usize),
+    plane_len: [usize; 3],
+    elements: usize,
+    mean: usize,
+    basis: usize,
+}
+
+/// Bytes of one element of the basis: 1 for `i8`, else 2.
+fn basis_bytes_per(vflags: u16) -> u64 {
+    if vflags & VFLAG_BASIS_I8 != 0 {
+        1
+    } else {
+        2
+    }
+}
+
+/// Plane lengths and elements of a `(width, height)` appearance vector.
+fn vector_geometry(
+    layout: Layout,
+    (width, height): (usize, usize),
+    vertices: usize,
+    shadow: bool,
+) -> ([usize; 3], u64) {
+    let mut plane_len = [0usize; 3];
+    let mut elements = 2 * vertices as u64;
+    for (p, pl) in plane_len.iter_mut().enumerate().take(layout.planes()) {
+        let (w, h) = layout.plane_size(p, width, height);
+        *pl = w * h;
+        elements += (w * h) as u64;
+    }
+    if shadow {
+        elements += (width * height) as u64;
+    }
+    (plane_len, elements)
+}
+
+/// Level `level` (`1..=levels`) of a record whose pyramid starts at
+/// `pyramid`, and the offset just past it. Bound as in [`Arrays::of`]: a
+/// level is at most level 0's size, so eight of them stay below `2^36`
+/// bytes in `u64`.
+fn level_arrays(
+    layout: Layout,
+    common: (usize, usize),
+    vertices: usize,
+    components: usize,
+    vflags: u16,
+    pyramid: u64,
+    level: usize,
+) -> (LevelArrays, u64) {
+    let shadow = vflags & VFLAG_SHADOW != 0;
+    let es = basis_bytes_per(vflags);
+    let mut at = pyramid;
+    let mut l = 1;
+    loop {
+        let size = crate::pyramid::level_size(common.0, common.1, l);
+        let (plane_len, elements) = vector_geometry(layout, size, vertices, shadow);
+        let basis = at + 2 * elements;
+        let end = basis + es * components as u64 * elements;
+        if l >= level {
+            let arrays = LevelArrays {
+                size,
+                plane_len,
+                elements: elements as usize,
+                mean: at as usize,
+                basis: basis as usize,
+            };
+            return (arrays, end);
+        }
+        at = end;
+        l += 1;
+    }
+}
+
 impl Arrays {
     /// Called only after the limits are checked (`W, H ≤ 1024`, `nv ≤ 64`,
-    /// `K ≤ 512`, track `≤ 2^20`). Bound: `V ≤ 128 + 3·2^20`, so the basis is
-    /// at most `512 · V · 2 < 2^32` bytes and the track `2 · 2^20 · 512 =
-    /// 2^30`: the sums are made in `u64`, which cannot overflow. The `usize`
-    /// offsets are only used once `total` has matched the record's length,
-    /// so they fit the platform's `usize`.
+    /// `K ≤ 512`, track `≤ 2^20`, pyramid levels `≤ 8`). Bound: `V ≤ 128 +
+    /// 3·2^20`, so the basis is at most `512 · V · 2 < 2^32` bytes, the
+    /// track `2 · 2^20 · 512 = 2^30` and the pyramid at most eight more
+    /// level-0 sizes: the sums are made in `u64`, which cannot overflow.
+    /// The `usize` offsets are only used once `total` has matched the
+    /// record's length, so they fit the platform's `usize`.
     fn of(
         layout: Layout,
         (width, height): (usize, usize),
@@ -334,18 +423,11 @@ impl Arrays {
         components: usize,
         vflags: u16,
         track_len: usize,
+        levels: usize,
     ) -> Arrays {
-        let mut plane_len = [0usize; 3];
-        let mut elements = 2 * vertices as u64;
-        for (p, pl) in plane_len.iter_mut().enumerate().take(layout.planes()) {
-            let (w, h) = layout.plane_size(p, width, height);
-            *pl = w * h;
-            elements += (w * h) as u64;
-        }
-        if vflags & VFLAG_SHADOW != 0 {
-            elements += (width * height) as u64;
-        }
-        let es = if vflags & VFLAG_BASIS_I8 != 0 { 1 } else { 2 };
+        let shadow = vflags & VFLAG_SHADOW != 0;
+        let (plane_len, elements) = vector_geometry(layout, (width, height), vertices, shadow);
+        let es = basis_bytes_per(vflags);
         let (k, len) = (components as u64, track_len as u64);
         let mean = VEHICLE_HEADER_BYTES as u64;
         let basis = mean + 2 * elements;
@@ -354,7 +436,21 @@ impl Arrays {
         let track = eigen + 4 * k;
         let after_track = track + 2 * len * k;
         let corrected = vflags & VFLAG_CORRECTIONS != 0;
-        let total = after_track + if corrected { 8 * len } else { 0 };
+        let pyramid = after_track + if corrected { 8 * len } else { 0 };
+        let total = if levels == 0 {
+            pyramid
+        } else {
+            level_arrays(
+                layout,
+                (width, height),
+                vertices,
+                components,
+                vflags,
+                pyramid,
+                levels,
+            )
+            .1
+        };
         Arrays {
             plane_len,
             elements: elements as usize,
@@ -364,21 +460,40 @@ impl Arrays {
             eigen: eigen as usize,
             track: track as usize,
             corrections: corrected.then_some(after_track as usize),
+            pyramid: pyramid as usize,
             total,
         }
     }
 }
 
+/// Pyramid levels of record `r` with flags `vflags`: the field when the
+/// flag is set, else 0 (the field is reserved before version 4).
+fn levels_of(r: &[u8], vflags: u16) -> usize {
+    if vflags & VFLAG_PYRAMID != 0 {
+        u16_at(r, vh::PYRAMID_LEVELS) as usize
+    } else {
+        0
+    }
+}
+
 /// The reconstruction bound of record `r` (arrays at `a`): the largest
 /// stored `|w_k|` per component over the track, then
-/// [`crate::appearance::accumulator_bound`] over its basis.
+/// [`crate::appearance::accumulator_bound`] over its basis and over every
+/// pyramid level's basis (`levels` of them, `common` the record's common
+/// size, `vflags` its flags); the largest.
+#[allow(clippy::too_many_arguments)]
 fn accumulator_bound_of(
     r: &[u8],
     a: &Arrays,
-    i8_basis: bool,
+    layout: Layout,
+    common: (usize, usize),
+    vertices: usize,
+    vflags: u16,
     components: usize,
     track_len: usize,
+    levels: usize,
 ) -> u64 {
+    let i8_basis = vflags & VFLAG_BASIS_I8 != 0;
     let mut wmax = [0u32; MAX_COMPONENTS];
     let track = &r[a.track..a.track + 2 * track_len * components];
     for frame in track.chunks_exact(2 * components.max(1)) {
@@ -386,13 +501,32 @@ fn accumulator_bound_of(
             *m = (*m).max(i16::from_le_bytes([w[0], w[1]]).unsigned_abs() as u32);
         }
     }
-    crate::appearance::accumulator_bound(
+    let mut worst = crate::appearance::accumulator_bound(
         &r[a.basis..a.scale],
         i8_basis,
         components,
         a.elements,
         &wmax[..components],
-    )
+    );
+    for l in 1..=levels {
+        let (la, end) = level_arrays(
+            layout,
+            common,
+            vertices,
+            components,
+            vflags,
+            a.pyramid as u64,
+            l,
+        );
+        worst = worst.max(crate::appearance::accumulator_bound(
+            &r[la.basis..end as usize],
+            i8_basis,
+            components,
+            la.elements,
+            &wmax[..components],
+        ));
+    }
+    worst
 }
 
 impl<'a> ScenePack<'a> {
@@ -579,6 +713,7 @@ impl<'a> ScenePack<'a> {
             road,
             max_common_width: 0,
             wide: [0; MAX_VEHICLES / 64],
+            pyramid: true,
         };
         for v in 0..vehicles {
             let (width, wide) = pack.check_vehicle(v)?;
@@ -651,15 +786,31 @@ impl<'a> ScenePack<'a> {
         let components = u16_at(r, vh::COMPONENTS) as usize;
         limit("component count", components, MAX_COMPONENTS)?;
         let vflags = u16_at(r, vh::FLAGS);
-        let allowed = if self.version >= 3 {
-            VFLAG_SHADOW | VFLAG_BASIS_I8 | VFLAG_CORRECTIONS
-        } else {
-            VFLAG_SHADOW | VFLAG_BASIS_I8
+        let allowed = match self.version {
+            1 | 2 => VFLAG_SHADOW | VFLAG_BASIS_I8,
+            3 => VFLAG_SHADOW | VFLAG_BASIS_I8 | VFLAG_CORRECTIONS,
+            _ => VFLAG_SHADOW | VFLAG_BASIS_I8 | VFLAG_CORRECTIONS | VFLAG_PYRAMID,
         };
         if vflags & !allowed != 0 {
             return Err(PackError::Invalid {
                 field: "vehicle flags",
                 value: vflags as i64,
+            });
+        }
+        let levels_field = u16_at(r, vh::PYRAMID_LEVELS) as usize;
+        let levels = levels_of(r, vflags);
+        if vflags & VFLAG_PYRAMID != 0 {
+            if levels == 0 {
+                return Err(PackError::Invalid {
+                    field: "pyramid levels",
+                    value: 0,
+                });
+            }
+            limit("pyramid levels", levels, crate::pyramid::MAX_LEVELS)?;
+        } else if self.version >= 4 && levels_field != 0 {
+            return Err(PackError::Invalid {
+                field: "pyramid levels",
+                value: levels_field as i64,
             });
         }
         let t_ref = i32_at(r, vh::T_REF) as i64;
@@ -709,6 +860,7 @@ impl<'a> ScenePack<'a> {
             components,
             vflags,
             track_len,
+            levels,
         );
         let need = arrays.total;
         if need != len as u64 {
@@ -720,10 +872,20 @@ impl<'a> ScenePack<'a> {
         }
         // Either precision can pass the i32 sum at K ≤ 512 (appearance.rs):
         // such a vehicle is summed in i64, exactly (a full-rank model of a
-        // long track on real footage does pass the worst-case bound).
-        let i8_basis = vflags & VFLAG_BASIS_I8 != 0;
-        let wide =
-            accumulator_bound_of(r, &arrays, i8_basis, components, track_len) > i32::MAX as u64;
+        // long track on real footage does pass the worst-case bound). The
+        // bound is taken over every pyramid level too: a level's basis is
+        // free data in a hostile pack.
+        let wide = accumulator_bound_of(
+            r,
+            &arrays,
+            self.layout,
+            (width, height),
+            vertices,
+            vflags,
+            components,
+            track_len,
+            levels,
+        ) > i32::MAX as u64;
         let trajectory = trajectory_of(r);
         for (c, rat) in trajectory.coords.iter().enumerate() {
             for end in [path.0, path.1] {
@@ -738,10 +900,11 @@ impl<'a> ScenePack<'a> {
         Ok((width, wide))
     }
 
-    /// The view of vehicle `v` (`v` < the count): its record read without
-    /// checks, which [`ScenePack::parse`] made once. Cheap: a few header
-    /// fields and offset sums.
-    fn view(&self, v: usize) -> VehicleView<'a> {
+    /// The view of vehicle `v` (`v` < the count) at pyramid level `level`
+    /// (at most its stored levels): its record read without checks, which
+    /// [`ScenePack::parse`] made once. Cheap: a few header fields and
+    /// offset sums.
+    fn view(&self, v: usize, level: usize) -> VehicleView<'a> {
         let (off, len) = self.record_span(v);
         let r = &self.data[off..off + len];
         let width = u16_at(r, vh::COMMON_WIDTH) as usize;
@@ -750,6 +913,11 @@ impl<'a> ScenePack<'a> {
         let components = u16_at(r, vh::COMPONENTS) as usize;
         let vflags = u16_at(r, vh::FLAGS);
         let track_len = u32_at(r, vh::TRACK_LEN) as usize;
+        let levels = if self.pyramid {
+            levels_of(r, vflags)
+        } else {
+            0
+        };
         let arrays = Arrays::of(
             self.layout,
             (width, height),
@@ -757,34 +925,71 @@ impl<'a> ScenePack<'a> {
             components,
             vflags,
             track_len,
+            0,
         );
+        let mut at = LevelArrays {
+            size: (width, height),
+            plane_len: arrays.plane_len,
+            elements: arrays.elements,
+            mean: arrays.mean,
+            basis: arrays.basis,
+        };
+        let level = level.min(levels);
+        if level > 0 {
+            at = level_arrays(
+                self.layout,
+                (width, height),
+                vertices,
+                components,
+                vflags,
+                arrays.pyramid as u64,
+                level,
+            )
+            .0;
+        }
         let frame_at = |at: usize| i32_at(r, at) as i64;
         VehicleView {
             record: r,
             index: v,
             name_len: name_len(r),
-            width,
-            height,
+            width: at.size.0,
+            height: at.size.1,
+            levels,
+            level,
             vertices,
             components,
             shadow: vflags & VFLAG_SHADOW != 0,
             basis_i8: vflags & VFLAG_BASIS_I8 != 0,
             wide: self.wide[v / 64] & (1 << (v % 64)) != 0,
-            elements: arrays.elements,
-            plane_len: arrays.plane_len,
+            elements: at.elements,
+            plane_len: at.plane_len,
             layout: self.layout,
             trajectory: trajectory_of(r),
             path: (frame_at(vh::PATH_START), frame_at(vh::PATH_END)),
             observed: (frame_at(vh::OBSERVED_START), frame_at(vh::OBSERVED_END)),
             track_first: frame_at(vh::TRACK_START),
             track_len,
-            mean: arrays.mean,
-            basis: arrays.basis,
+            mean: at.mean,
+            basis: at.basis,
             scale: arrays.scale,
             eigen: arrays.eigen,
             track: arrays.track,
             corrections: arrays.corrections,
         }
+    }
+
+    /// The same pack with its mip pyramids hidden: every vehicle reports
+    /// 0 [`VehicleView::pyramid_levels`], so the plan draws level 0 (what
+    /// `render --no-pyramid` uses). A view, not a setting, so that the plan
+    /// and every band read one source.
+    pub fn without_pyramid(mut self) -> ScenePack<'a> {
+        self.pyramid = false;
+        self
+    }
+
+    /// Whether some vehicle offers pyramid levels (stored, not hidden).
+    pub fn has_pyramid(&self) -> bool {
+        (0..self.vehicles).any(|v| self.view(v, 0).levels > 0)
     }
 
     /// Pixel layout of frames and sprites.
@@ -890,7 +1095,23 @@ impl<'a> ScenePack<'a> {
         if v >= self.vehicles {
             return None;
         }
-        Some(self.view(v))
+        Some(self.view(v, 0))
+    }
+
+    /// Vehicle model `v` at pyramid level `level` ([`crate::pyramid`]):
+    /// the same weights, trajectory and track, the level's common size,
+    /// mean and basis. `None` past the count or past its stored levels;
+    /// level 0 is [`ScenePack::vehicle`].
+    pub fn vehicle_level(&self, v: usize, level: usize) -> Option<VehicleView<'a>> {
+        let view = self.vehicle(v)?;
+        if level > view.levels {
+            return None;
+        }
+        Some(if level == 0 {
+            view
+        } else {
+            self.view(v, level)
+        })
     }
 
     /// The index of the vehicle named `name`.
@@ -905,8 +1126,13 @@ pub struct VehicleView<'a> {
     record: &'a [u8],
     index: usize,
     name_len: usize,
+    /// Common size of this view's level.
     width: usize,
     height: usize,
+    /// Pyramid levels stored above level 0.
+    levels: usize,
+    /// The level this view shows (0 = the full-size model).
+    level: usize,
     vertices: usize,
     components: usize,
     shadow: bool,
@@ -949,9 +1175,17 @@ impl<'a> VehicleView<'a> {
     pub fn name(&self) -> &'a str {
         core::str::from_utf8(&self.record[..self.name_len]).unwrap_or("")
     }
-    /// Common sprite size `(W, H)`.
+    /// Common sprite size `(W, H)` (of this view's pyramid level).
     pub fn common_size(&self) -> (usize, usize) {
         (self.width, self.height)
+    }
+    /// Pyramid levels stored above level 0 (0 without a pyramid).
+    pub fn pyramid_levels(&self) -> usize {
+        self.levels
+    }
+    /// The pyramid level this view shows (0: the full-size model).
+    pub fn level(&self) -> usize {
+        self.level
     }
     /// Polygon vertex count.
     pub fn vertices(&self) -> usize {
@@ -1297,7 +1531,17 @@ mod tests {
             "vehicle name padding"
         );
         assert_eq!(field(&|d| d[r + vh::VERTICES] = 2), "polygon vertex count");
-        assert_eq!(field(&|d| d[r + vh::FLAGS] |= 8), "vehicle flags");
+        assert_eq!(field(&|d| d[r + vh::FLAGS] |= 16), "vehicle flags");
+        // The pyramid is a version-4 field, and a flagged one has levels.
+        assert_eq!(
+            field(&|d| {
+                d[r + vh::FLAGS] |= 8;
+                d[hd::VERSION..hd::VERSION + 2].copy_from_slice(&3u16.to_le_bytes());
+            }),
+            "vehicle flags"
+        );
+        assert_eq!(field(&|d| d[r + vh::FLAGS] |= 8), "pyramid levels");
+        assert_eq!(field(&|d| d[r + vh::PYRAMID_LEVELS] = 1), "pyramid levels");
         // Corrections are a version-3 field: a version-2 pack may not flag them.
         assert_eq!(
             field(&|d| {

@@ -225,6 +225,8 @@ pub struct InstancePlan {
     /// All stored components at the model's time; truncated at use.
     weights: Weights,
     clips: [PlaneClip; 3],
+    /// Pyramid level drawn ([`crate::pyramid::choose_level`]).
+    level: u8,
 }
 
 impl InstancePlan {
@@ -256,6 +258,12 @@ impl InstancePlan {
     /// Draw-order key: drawn before every instance with a larger key.
     pub fn draw_key(&self) -> (i32, u32) {
         (self.placement.window.y1, self.index)
+    }
+
+    /// The model's pyramid level this instance is drawn from at its window
+    /// ([`crate::pyramid::choose_level`]; 0 without a pyramid).
+    pub fn pyramid_level(&self) -> usize {
+        self.level as usize
     }
 
     /// PCA weights with `levels` levels (at most what the model stores).
@@ -378,6 +386,11 @@ impl<const N: usize> FramePlan<N> {
                 placement: pl,
                 weights: Weights::at(&model, pl.model_time, usize::MAX),
                 clips,
+                level: crate::pyramid::choose_level(
+                    model.common_size(),
+                    &pl.window,
+                    model.pyramid_levels(),
+                ) as u8,
             };
             if self.entries.push(entry).is_err() {
                 let visible = N

@@ -384,13 +384,19 @@ fn draw_instance(
 ) {
     let layout = pack.layout();
     let levels = crate::lod::drawn_levels(opts.lod, model, &ip.window(), opts.levels);
+    // The planned pyramid level's model (the same weights; level 0 is
+    // `model`): what is sampled below. Level of detail reads level 0.
+    let drawn = pack
+        .vehicle_level(model.index(), ip.pyramid_level())
+        .unwrap_or(*model);
+    let model = &drawn;
     let mut clips = [PlaneClip::default(); 3];
     for (p, c) in clips.iter_mut().enumerate() {
         *c = ip.clip(p);
     }
     let slot_layout = SlotLayout::of(&clips[..layout.planes()]);
     let mut slot = still.and_then(|(c, data)| {
-        let key = Key::new(pack, ip, levels, opts.resample);
+        let key = Key::new(pack, ip, levels, opts.resample, model.level());
         c.slot(data, key, frame, slot_layout)
     });
     if let Some(s) = &mut slot {

@@ -44,17 +44,20 @@ pub(crate) struct Key {
     window: Window,
     levels: usize,
     resample: Resample,
+    /// Pyramid level drawn.
+    level: usize,
 }
 
 impl Key {
     /// The key of planned instance `ip` of `pack` drawn with `levels`
-    /// effective PCA levels (already capped at what the model stores) and
-    /// kernel `resample`.
+    /// effective PCA levels (already capped at what the model stores),
+    /// kernel `resample`, from pyramid level `level`.
     pub(crate) fn new(
         pack: &ScenePack<'_>,
         ip: &InstancePlan,
         levels: usize,
         resample: Resample,
+        level: usize,
     ) -> Key {
         Key {
             pack: pack.checksum(),
@@ -63,6 +66,7 @@ impl Key {
             window: ip.window(),
             levels,
             resample,
+            level,
         }
     }
 }

@@ -1,4 +1,4 @@
-//! The scene pack's byte layout (version 3) as named constants: where each
+//! The scene pack's byte layout (version 4) as named constants: where each
 //! field sits, in bytes. The reader ([`super::ScenePack::parse`]), the
 //! writer (runtime-std `pack_writer`), the fuzzer and the tests use these
 //! names instead of raw offsets.
@@ -114,10 +114,12 @@ groups! {
         /// `u16` stored PCA components `K`.
         COMPONENTS = 30;
         /// `u16` flags (bit 0 shadow part, bit 1 `i8` basis, bit 2 window
-        /// corrections after the coefficient track, version 3).
+        /// corrections after the coefficient track, version 3; bit 3 mip
+        /// pyramid after them, version 4).
         FLAGS = 32;
-        /// `u16` reserved, zero.
-        RESERVED_U16 = 34;
+        /// `u16` pyramid levels above level 0 (version 4 with flag bit 3,
+        /// `1..=8`; else 0, reserved before version 4).
+        PYRAMID_LEVELS = 34;
         /// `i32` input frame at trajectory time 0.
         T_REF = 36;
         /// Four trajectory coordinates (x0, y0, x1, y1), each laid out as
@@ -195,7 +197,7 @@ mod tests {
                 (vehicle::VERTICES, 2),
                 (vehicle::COMPONENTS, 2),
                 (vehicle::FLAGS, 2),
-                (vehicle::RESERVED_U16, 2),
+                (vehicle::PYRAMID_LEVELS, 2),
                 (vehicle::T_REF, 4),
                 (vehicle::TRAJECTORY, 4 * rational::BYTES),
                 (vehicle::PATH_START, 4),
