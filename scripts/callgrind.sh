@@ -10,6 +10,9 @@
 #   (a 7th argument `still` holds every vehicle still at its frame-0 place
 #   and renders through a filled still cache: examples/frame_cost.rs --still)
 #
+#   PYRAMID=3 scripts/callgrind.sh pal 50 20 i16 bilinear 0
+#        the same with a 3-level mip pyramid in the bench pack (default 0)
+#
 # Caveat: these are x86-64 instructions (the host's SSE2 baseline); a
 # Thumb-2 build differs in count. The MCU figure is an estimate, not a
 # measurement.
@@ -26,9 +29,11 @@ point() {
   local scene=$1 veh=$2 k=$3 prec=$4 rs=$5 band=$6 motion=${7:-moving}
   local still=0
   [ "$motion" = still ] && still=1
+  local pyr=${PYRAMID:-0}
   local pack=target/bench-packs/$scene-$prec.lspk
+  [ "$pyr" != 0 ] && pack=target/bench-packs/$scene-$prec-pyramid$pyr.lspk
   # Build the pack cache outside valgrind.
-  [ -f "$pack" ] || "$bin" --scene "$scene" --precision "$prec" --pack "$pack" --frames 0 >/dev/null
+  [ -f "$pack" ] || "$bin" --scene "$scene" --precision "$prec" --pyramid "$pyr" --pack "$pack" --frames 0 >/dev/null
   valgrind --tool=callgrind --callgrind-out-file="$out/cg" --toggle-collect='*render_frames*' \
     "$bin" --scene "$scene" --vehicles "$veh" --levels "$k" --precision "$prec" \
     --resample "$rs" --band "$band" --still "$still" --frames "$FRAMES" --pack "$pack" >"$out/stdout" 2>"$out/stderr"

@@ -118,6 +118,7 @@ pub fn downsample(
 /// planes, shadow) of a `common`-sized model: `read(e)` gives level-0
 /// element `e`, `write(e, value)` takes level element `e`; values clamped
 /// to `range`. Level 0 copies.
+#[allow(clippy::too_many_arguments)]
 pub fn downsample_vector(
     layout: Layout,
     common: (usize, usize),

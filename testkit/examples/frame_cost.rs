@@ -28,7 +28,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use lanesprite::fixed::{SourceTime, Q16};
-use lanesprite::scene::writer::{pack_bytes, Precision};
+use lanesprite::scene::writer::{pack_bytes_with, Precision};
 use lanesprite_core::lod::Lod;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::FramePlan;
@@ -57,6 +57,7 @@ struct Args {
     windows: Option<String>,
     motion: Option<String>,
     lod: Option<Lod>,
+    pyramid: usize,
 }
 
 fn parse() -> Result<Args, String> {
@@ -76,6 +77,7 @@ fn parse() -> Result<Args, String> {
         windows: None,
         motion: None,
         lod: None,
+        pyramid: 0,
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
@@ -113,6 +115,7 @@ fn parse() -> Result<Args, String> {
             "--scenario" => a.scenario = Some(v),
             "--windows" => a.windows = Some(v),
             "--motion" => a.motion = Some(v),
+            "--pyramid" => a.pyramid = num(&v)?,
             _ => return Err(format!("unknown option {k}")),
         }
     }
@@ -258,7 +261,8 @@ fn main() {
             std::fs::read(path).expect("read pack")
         }
         other => {
-            let b = pack_bytes(&bench_model(a.scene), a.precision).expect("bench pack");
+            let b =
+                pack_bytes_with(&bench_model(a.scene), a.precision, a.pyramid).expect("bench pack");
             if let Some(path) = other {
                 std::fs::write(path, &b).expect("write pack cache");
             }
@@ -404,6 +408,27 @@ fn main() {
         std::fs::write(path, pgm).expect("write dump");
     }
     let hits = still.as_ref().map_or(0, |(c, _)| c.hits());
+    // Outside the measured region: the appearance elements of the models
+    // drawn (at their planned pyramid level), per frame, and how many
+    // instances each level drew.
+    let (mut model_elements, mut at_level) = (0usize, [0usize; 9]);
+    let mut p = FramePlan::<1024>::new();
+    for f in 0..a.frames {
+        p.update(&pack, &inst, f).expect("plan");
+        for ip in p.in_draw_order() {
+            let l = ip.pyramid_level();
+            let m = pack.vehicle_level(ip.model() as usize, l).expect("level");
+            model_elements += m.elements();
+            at_level[l.min(8)] += 1;
+        }
+    }
+    let frames = a.frames.max(1) as usize;
+    let used = at_level.iter().rposition(|&n| n > 0).map_or(1, |i| i + 1);
+    eprintln!(
+        "model_elements/frame {} instances_at_level {:?}",
+        model_elements / frames,
+        &at_level[..used]
+    );
     println!(
         "frames {} drawn {} ms/frame {:.3} fps {:.1} hash {:016x} scratch_bytes {} band_bytes {} pack_bytes {} still_rows {hits}",
         a.frames,

@@ -8,7 +8,7 @@ use crate::analysis::trajectory_fit::FitError;
 use crate::analysis::{analyze, analyze_with, AnalyzeOptions, FitKind};
 use crate::cli::error::CliError;
 use crate::io::{check_distinct, encode_gray_png, Named, Outputs};
-use crate::scene::writer::{pack_bytes, Precision};
+use crate::scene::writer::{pack_bytes_with, Precision};
 use clap::{Args, ValueEnum};
 use lanesprite_core::resample::Resample;
 use std::io::Write;
@@ -54,6 +54,12 @@ pub struct AnalyzeArgs {
     /// Basis precision in the pack.
     #[arg(long, value_enum, default_value_t = PrecisionArg::I16)]
     pub precision: PrecisionArg,
+    /// Also store a mip pyramid of each vehicle's mean and basis with up to
+    /// N levels above the common size (half the size each; 0 = none, the
+    /// default). `render` draws a far vehicle from the smallest level not
+    /// smaller than its window (changes bytes; pack version 4).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=8))]
+    pub pyramid: u16,
     /// Trajectory fit: one shared denominator held within 1 px of every key
     /// (keyed, the default), the same by plain least squares (joint), auto
     /// (keyed where it passes within 1 px of every key, else independent
@@ -365,7 +371,8 @@ pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
         PrecisionArg::I16 => Precision::I16,
         PrecisionArg::I8 => Precision::I8,
     };
-    let bytes = pack_bytes(&a.model, precision).map_err(|e| CliError::bad_input(&origin, e))?;
+    let bytes = pack_bytes_with(&a.model, precision, args.pyramid as usize)
+        .map_err(|e| CliError::bad_input(&origin, e))?;
     // Check what we wrote reads back before it replaces anything.
     lanesprite_core::pack::ScenePack::parse(&bytes)
         .map_err(|e| CliError::failure(format!("internal: pack does not parse: {e}")))?;

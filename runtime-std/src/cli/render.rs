@@ -81,6 +81,10 @@ pub struct RenderArgs {
     /// window area / common area is below this (changes bytes; default off).
     #[arg(long)]
     pub lod: Option<f32>,
+    /// Draw every vehicle from its full-size model even when the pack
+    /// stores a mip pyramid (`analyze --pyramid`; used by default).
+    #[arg(long)]
+    pub no_pyramid: bool,
     /// Frames to render (default: the scenario's, from --start; endless with --loop).
     #[arg(long)]
     pub frames: Option<u64>,
@@ -169,6 +173,11 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     let bytes = video::read_pack(&args.scene)?;
     let pack = ScenePack::parse(&bytes)
         .map_err(|e| CliError::bad_input(&args.scene, format!("bad scene pack: {e}")))?;
+    let pack = if args.no_pyramid {
+        pack.without_pyramid()
+    } else {
+        pack
+    };
     let sc = scenario::load(&args.scenario, &pack)?;
     let fps = sc.fps.unwrap_or(pack.fps());
     if !args.looping && args.start >= sc.frames {

@@ -13,6 +13,12 @@
 //! `q` round to Q15.16, `r` to Q1.30. Window corrections round to Q7.8 pixels
 //! and exposure gains to Q2.13, both saturated to `i16` (gains at 0 from
 //! below).
+//!
+//! Pyramid ([`pack_bytes_with`]): levels `1..=N` are made from the stored
+//! (quantised) level-0 mean and basis by `lanesprite_core::pyramid`'s
+//! exact integer area average, rounded to nearest once and saturated to
+//! the stored type, in the same Q formats and with the same basis scales;
+//! a vehicle gets at most the levels that still shrink its common size.
 
 use crate::scene::model::{PartKind, SceneModel};
 use lanesprite_core::checksum::Crc32;
@@ -21,8 +27,9 @@ use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, v
 use lanesprite_core::pack::{
     CORRECTION_BITS, FLAG_EXPOSURE, FLAG_OCCLUSION, FLAG_ROAD, HEADER_BYTES, MAGIC, MAX_COMPONENTS,
     MAX_VERTICES, NAME_BYTES, VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_CORRECTIONS,
-    VFLAG_SHADOW,
+    VFLAG_PYRAMID, VFLAG_SHADOW,
 };
+use lanesprite_core::pyramid;
 use std::fmt;
 
 /// How the basis is stored.
@@ -99,8 +106,20 @@ fn sat16(x: f64) -> i16 {
     x.round().clamp(i16::MIN as f64, i16::MAX as f64) as i16
 }
 
-/// Serialise `model` into pack bytes.
+/// Serialise `model` into pack bytes (no pyramid).
 pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, PackWriteError> {
+    pack_bytes_with(model, precision, 0)
+}
+
+/// Serialise `model` into pack bytes with a mip pyramid of up to `pyramid`
+/// levels above level 0 per vehicle (0: none, the bytes of
+/// [`pack_bytes`]; at most `lanesprite_core::pyramid::MAX_LEVELS`).
+pub fn pack_bytes_with(
+    model: &SceneModel,
+    precision: Precision,
+    pyramid: usize,
+) -> Result<Vec<u8>, PackWriteError> {
+    let pyramid = pyramid.min(pyramid::MAX_LEVELS);
     let layout = model.layout;
     let scene_err = |what| PackWriteError::Shape {
         vehicle: String::new(),
@@ -156,7 +175,7 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     let table = out.len();
     out.resize(table + tb::BYTES * model.vehicles.len(), 0);
     for i in 0..model.vehicles.len() {
-        let rec = vehicle_record(model, i, precision)?;
+        let rec = vehicle_record(model, i, precision, pyramid)?;
         let off = out.len() as u32;
         let entry = table + tb::BYTES * i;
         put(&mut out, entry + tb::RECORD, &off.to_le_bytes());
@@ -201,10 +220,16 @@ pub fn pack_bytes(model: &SceneModel, precision: Precision) -> Result<Vec<u8>, P
     put(h, hd::MAGIC, &MAGIC);
     // The lowest version that holds the content, so that a pack without the
     // newer sections keeps its bytes (and older readers): a road needs
-    // version 2, an exposure track or window corrections version 3.
-    let version: u16 = if exposure != 0 || model.vehicles.iter().any(|v| !v.corrections.is_empty())
-    {
+    // version 2, an exposure track or window corrections version 3, a
+    // pyramid version 4.
+    let pyramids = model
+        .vehicles
+        .iter()
+        .any(|v| useful_levels(v.common, pyramid) > 0);
+    let version: u16 = if pyramids {
         VERSION
+    } else if exposure != 0 || model.vehicles.iter().any(|v| !v.corrections.is_empty()) {
+        3
     } else if model.road.is_some() {
         2
     } else {
@@ -249,10 +274,19 @@ fn put(buf: &mut [u8], at: usize, bytes: &[u8]) {
     buf[at..at + bytes.len()].copy_from_slice(bytes);
 }
 
+/// Pyramid levels (at most `wanted`) that still shrink a `common`-sized
+/// model: level `L` is stored while level `L − 1` is larger than 1 × 1.
+fn useful_levels(common: (usize, usize), wanted: usize) -> usize {
+    (1..=wanted)
+        .take_while(|&l| pyramid::level_size(common.0, common.1, l - 1) != (1, 1))
+        .count()
+}
+
 fn vehicle_record(
     model: &SceneModel,
     i: usize,
     precision: Precision,
+    pyramid: usize,
 ) -> Result<Vec<u8>, PackWriteError> {
     let layout = model.layout;
     let v = &model.vehicles[i];
@@ -313,6 +347,11 @@ fn vehicle_record(
     }
     if !v.corrections.is_empty() {
         flags |= VFLAG_CORRECTIONS;
+    }
+    let levels = useful_levels(v.common, pyramid);
+    if levels > 0 {
+        flags |= VFLAG_PYRAMID;
+        put(&mut r, vh::PYRAMID_LEVELS, &(levels as u16).to_le_bytes());
     }
     put(&mut r, vh::FLAGS, &flags.to_le_bytes());
     put(&mut r, vh::T_REF, &(v.t_ref as i32).to_le_bytes());
@@ -392,5 +431,92 @@ fn vehicle_record(
             r.extend_from_slice(&sat16(x as f64 * unit).to_le_bytes());
         }
     }
+    for l in 1..=levels {
+        let level = level_vectors(
+            &r,
+            layout,
+            v.common,
+            v.vertices,
+            v.has_shadow,
+            k,
+            n,
+            precision,
+            l,
+        );
+        r.extend_from_slice(&level);
+    }
     Ok(r)
+}
+
+/// Level `level` of a record `r` whose level-0 mean (`n` elements) and
+/// basis (`k` rows, `precision`) follow its header: the level's mean and
+/// basis bytes, area-averaged from the stored values
+/// (`lanesprite_core::pyramid::downsample_vector`).
+#[allow(clippy::too_many_arguments)]
+fn level_vectors(
+    r: &[u8],
+    layout: lanesprite_core::frame::Layout,
+    common: (usize, usize),
+    vertices: usize,
+    shadow: bool,
+    k: usize,
+    n: usize,
+    precision: Precision,
+    level: usize,
+) -> Vec<u8> {
+    let nl = pyramid::level_elements(layout, common, vertices, shadow, level);
+    let mean_at = VEHICLE_HEADER_BYTES;
+    let basis_at = mean_at + 2 * n;
+    let i16_at = |o: usize| i16::from_le_bytes([r[o], r[o + 1]]) as i32;
+    let mut vals = vec![0i32; nl];
+    let mut out = Vec::new();
+    let full = (i16::MIN as i32, i16::MAX as i32);
+    pyramid::downsample_vector(
+        layout,
+        common,
+        vertices,
+        shadow,
+        level,
+        full,
+        |e| i16_at(mean_at + 2 * e),
+        |e, x| vals[e] = x,
+    );
+    for &x in &vals {
+        out.extend_from_slice(&(x as i16).to_le_bytes());
+    }
+    for c in 0..k {
+        match precision {
+            Precision::I16 => {
+                let row = basis_at + 2 * c * n;
+                pyramid::downsample_vector(
+                    layout,
+                    common,
+                    vertices,
+                    shadow,
+                    level,
+                    (-32767, 32767),
+                    |e| i16_at(row + 2 * e),
+                    |e, x| vals[e] = x,
+                );
+                for &x in &vals {
+                    out.extend_from_slice(&(x as i16).to_le_bytes());
+                }
+            }
+            Precision::I8 => {
+                let row = basis_at + c * n;
+                pyramid::downsample_vector(
+                    layout,
+                    common,
+                    vertices,
+                    shadow,
+                    level,
+                    (-127, 127),
+                    |e| r[row + e] as i8 as i32,
+                    |e, x| vals[e] = x,
+                );
+                out.extend(vals.iter().map(|&x| x as i8 as u8));
+            }
+        }
+    }
+    out
 }
