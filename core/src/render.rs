@@ -386,9 +386,10 @@ fn draw_instance(
     let levels = crate::lod::drawn_levels(opts.lod, model, &ip.window(), opts.levels);
     // The planned pyramid level's model (the same weights; level 0 is
     // `model`): what is sampled below. Level of detail reads level 0.
-    let drawn = pack
-        .vehicle_level(model.index(), ip.pyramid_level())
-        .unwrap_or(*model);
+    let drawn = match ip.pyramid_level() {
+        0 => *model,
+        l => pack.vehicle_level(model.index(), l).unwrap_or(*model),
+    };
     let model = &drawn;
     let mut clips = [PlaneClip::default(); 3];
     for (p, c) in clips.iter_mut().enumerate() {

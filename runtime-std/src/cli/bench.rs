@@ -13,7 +13,7 @@ use crate::analysis::{analyze, AnalyzeOptions};
 use crate::cli::error::CliError;
 use crate::io::{check_distinct, Named, Outputs, Scratch};
 use crate::measure::eval::{evaluate, Score, Setting};
-use crate::scene::writer::{pack_bytes, Precision};
+use crate::scene::writer::{pack_bytes_with, Precision};
 use clap::Args;
 use lanesprite_core::lod::Lod;
 use lanesprite_core::pack::ScenePack;
@@ -60,6 +60,10 @@ pub struct BenchArgs {
     /// Basis precisions to run (comma-separated `i16`, `i8`; default both).
     #[arg(long, value_delimiter = ',', value_parser = parse_precision)]
     pub precisions: Vec<Precision>,
+    /// Also run every setting on a pack with a mip pyramid of N levels
+    /// (`analyze --pyramid N`; column `pyramid`; default 0: none).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=8))]
+    pub pyramid: u16,
 }
 
 fn parse_kernel(s: &str) -> Result<Resample, String> {
@@ -81,6 +85,8 @@ fn parse_precision(s: &str) -> Result<Precision, String> {
 
 struct Row {
     precision: Precision,
+    /// Pyramid levels of the pack (0: none).
+    pyramid: usize,
     levels: usize,
     resample: Resample,
     lod: Option<Lod>,
@@ -224,8 +230,17 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     };
     let scene = scratch.as_ref().map(|s| s.file("scene.lspk"));
     let mut rows = Vec::new();
-    for &precision in &precisions {
-        let bytes = pack_bytes(&a.model, precision).map_err(CliError::failure)?;
+    let pyramids: Vec<usize> = if args.pyramid > 0 {
+        vec![0, args.pyramid as usize]
+    } else {
+        vec![0]
+    };
+    let packs: Vec<(Precision, usize)> = precisions
+        .iter()
+        .flat_map(|&p| pyramids.iter().map(move |&l| (p, l)))
+        .collect();
+    for &(precision, pyramid) in &packs {
+        let bytes = pack_bytes_with(&a.model, precision, pyramid).map_err(CliError::failure)?;
         let pack =
             ScenePack::parse(&bytes).map_err(|e| CliError::failure(format!("internal: {e}")))?;
         let lods = &lods;
@@ -265,7 +280,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                     format!(
                         " after {} of {} settings; nothing written",
                         rows.len(),
-                        2 * settings.len()
+                        packs.len() * settings.len()
                     ),
                 ));
             }
@@ -336,6 +351,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             scores.scores[s].iter().for_each(|x| real.add(x));
             rows.push(Row {
                 precision,
+                pyramid,
                 levels: set.levels,
                 resample: set.resample,
                 lod: set.lod,
@@ -353,16 +369,17 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     drop(scratch);
     let front = pareto(&rows);
     let mut csv = String::from(
-        "precision,levels,resample,lod,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
+        "precision,levels,resample,lod,pyramid,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
     );
     for (i, r) in rows.iter().enumerate() {
         let _ = writeln!(
             csv,
-            "{:?},{},{},{},{:.1},{},{},{},{:.3},{:.4},{},{}",
+            "{:?},{},{},{},{},{:.1},{},{},{},{:.3},{:.4},{},{}",
             r.precision,
             r.levels,
             kernel_name(r.resample),
             r.lod.map_or(String::new(), |l| l.threshold().to_string()),
+            r.pyramid,
             r.fps,
             r.instructions.map_or(String::new(), |v| format!("{v:.0}")),
             r.pack_bytes,
