@@ -254,9 +254,9 @@ pub struct ScenePack<'a> {
     /// [`crate::appearance::accumulator_bound`] does, at some pyramid
     /// level), so it is summed in `i64`.
     wide: [u64; MAX_VEHICLES / 64],
-    /// Whether stored pyramid levels are offered (see
-    /// [`ScenePack::without_pyramid`]).
-    pyramid: bool,
+    /// How much larger than a window a pyramid level must stay to be drawn,
+    /// Q4 (0: levels hidden; see [`ScenePack::with_pyramid_margin`]).
+    pyramid_margin: u16,
 }
 
 fn section(data: &[u8], name: &'static str, off: u64, len: u64) -> Result<(), PackError> {
@@ -713,7 +713,7 @@ impl<'a> ScenePack<'a> {
             road,
             max_common_width: 0,
             wide: [0; MAX_VEHICLES / 64],
-            pyramid: true,
+            pyramid_margin: crate::pyramid::DEFAULT_MARGIN_Q4,
         };
         for v in 0..vehicles {
             let (width, wide) = pack.check_vehicle(v)?;
@@ -913,7 +913,7 @@ impl<'a> ScenePack<'a> {
         let components = u16_at(r, vh::COMPONENTS) as usize;
         let vflags = u16_at(r, vh::FLAGS);
         let track_len = u32_at(r, vh::TRACK_LEN) as usize;
-        let levels = if self.pyramid {
+        let levels = if self.pyramid_margin > 0 {
             levels_of(r, vflags)
         } else {
             0
@@ -983,8 +983,22 @@ impl<'a> ScenePack<'a> {
     /// `render --no-pyramid` uses). A view, not a setting, so that the plan
     /// and every band read one source.
     pub fn without_pyramid(mut self) -> ScenePack<'a> {
-        self.pyramid = false;
+        self.pyramid_margin = 0;
         self
+    }
+
+    /// The same pack drawing a pyramid level only while it is at least
+    /// `margin_q4 / 16` times the window in both axes (Q4, at least 16 =
+    /// 1×; default [`crate::pyramid::DEFAULT_MARGIN_Q4`]): larger margins
+    /// keep more detail and save less (`render --pyramid-margin`).
+    pub fn with_pyramid_margin(mut self, margin_q4: u16) -> ScenePack<'a> {
+        self.pyramid_margin = margin_q4.max(16);
+        self
+    }
+
+    /// The pyramid margin in force, Q4 (0: pyramid hidden).
+    pub fn pyramid_margin(&self) -> u16 {
+        self.pyramid_margin
     }
 
     /// Whether some vehicle offers pyramid levels (stored, not hidden).

@@ -390,6 +390,7 @@ impl<const N: usize> FramePlan<N> {
                     model.common_size(),
                     &pl.window,
                     model.pyramid_levels(),
+                    pack.pyramid_margin(),
                 ) as u8,
             };
             if self.entries.push(entry).is_err() {

@@ -39,6 +39,11 @@ use crate::trajectory::Window;
 /// Most pyramid levels above level 0 a pack may store.
 pub const MAX_LEVELS: usize = 8;
 
+/// The default of how much larger than the window a level must stay, in
+/// both axes, to be drawn, Q4 (16 = 1×): see docs/performance.md "Mip
+/// pyramid" for the measured trade.
+pub const DEFAULT_MARGIN_Q4: u16 = 16;
+
 /// Size of level `level` of a `w × h` part: `⌈w / 2^L⌉ × ⌈h / 2^L⌉` (at
 /// least 1 × 1 for a non-empty part).
 pub const fn level_size(w: usize, h: usize, level: usize) -> (usize, usize) {
@@ -156,16 +161,22 @@ pub fn downsample_vector(
 
 /// The pyramid level to draw a `common`-sized model into `window` when
 /// `levels` levels above 0 are stored: the largest `L ≤ levels` whose
-/// luma size is still at least the window's in both axes (`W_L ≥ ww`,
-/// `H_L ≥ wh`, Q15.16 compared exactly), so the kernel never minifies a
-/// level more than level 0 would be at the next level's scale. 0 when no
-/// level is small enough, or without levels.
-pub fn choose_level(common: (usize, usize), window: &Window, levels: usize) -> usize {
-    let (ww, wh) = (window.width() as i64, window.height() as i64);
+/// luma size is still at least `margin_q4 / 16` times the window's in both
+/// axes (`16·W_L ≥ margin·ww`, Q15.16 compared exactly in `i64`: `|ww| <
+/// 2^31`, margin `< 2^16`), so a level is never magnified. 0 when no level
+/// is small enough, or without levels.
+pub fn choose_level(
+    common: (usize, usize),
+    window: &Window,
+    levels: usize,
+    margin_q4: u16,
+) -> usize {
+    let m = margin_q4.max(16) as i64;
+    let (ww, wh) = (window.width() as i64 * m, window.height() as i64 * m);
     let mut best = 0;
     for l in 1..=levels.min(MAX_LEVELS) {
         let (w, h) = level_size(common.0, common.1, l);
-        let one = PIXEL as i64;
+        let one = 16 * PIXEL as i64;
         if (w as i64) * one < ww || (h as i64) * one < wh {
             break;
         }
@@ -223,11 +234,16 @@ mod tests {
             x1: w << 16,
             y1: h << 16,
         };
-        assert_eq!(choose_level((80, 40), &win(80, 40), 3), 0);
-        assert_eq!(choose_level((80, 40), &win(40, 20), 3), 1);
-        assert_eq!(choose_level((80, 40), &win(41, 20), 3), 0);
-        assert_eq!(choose_level((80, 40), &win(10, 5), 3), 3);
-        assert_eq!(choose_level((80, 40), &win(10, 5), 2), 2);
-        assert_eq!(choose_level((80, 40), &win(3, 2), 0), 0);
+        assert_eq!(choose_level((80, 40), &win(80, 40), 3, 16), 0);
+        assert_eq!(choose_level((80, 40), &win(40, 20), 3, 16), 1);
+        assert_eq!(choose_level((80, 40), &win(41, 20), 3, 16), 0);
+        assert_eq!(choose_level((80, 40), &win(10, 5), 3, 16), 3);
+        assert_eq!(choose_level((80, 40), &win(10, 5), 2, 16), 2);
+        assert_eq!(choose_level((80, 40), &win(3, 2), 0, 16), 0);
+        // A margin of 1.5: level 1 (40 × 20) needs a window of 26.7 × 13.3.
+        assert_eq!(choose_level((80, 40), &win(27, 13), 3, 24), 0);
+        assert_eq!(choose_level((80, 40), &win(26, 13), 3, 24), 1);
+        // Below 1× counts as 1×.
+        assert_eq!(choose_level((80, 40), &win(40, 20), 3, 0), 1);
     }
 }

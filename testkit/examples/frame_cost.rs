@@ -58,6 +58,8 @@ struct Args {
     motion: Option<String>,
     lod: Option<Lod>,
     pyramid: usize,
+    /// Pyramid margin, Q4 (`ScenePack::with_pyramid_margin`).
+    margin: Option<u16>,
 }
 
 fn parse() -> Result<Args, String> {
@@ -78,6 +80,7 @@ fn parse() -> Result<Args, String> {
         motion: None,
         lod: None,
         pyramid: 0,
+        margin: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
@@ -116,6 +119,7 @@ fn parse() -> Result<Args, String> {
             "--windows" => a.windows = Some(v),
             "--motion" => a.motion = Some(v),
             "--pyramid" => a.pyramid = num(&v)?,
+            "--pyramid-margin-q4" => a.margin = Some(num(&v)?.min(u16::MAX as usize) as u16),
             _ => return Err(format!("unknown option {k}")),
         }
     }
@@ -270,6 +274,7 @@ fn main() {
         }
     };
     let pack = ScenePack::parse(&bytes).expect("parse");
+    let pack = a.margin.map_or(pack, |m| pack.with_pyramid_margin(m));
     let mut inst = bench_instances(a.vehicles);
     let mut still = None;
     if a.still {
@@ -424,11 +429,13 @@ fn main() {
     }
     let frames = a.frames.max(1) as usize;
     let used = at_level.iter().rposition(|&n| n > 0).map_or(1, |i| i + 1);
-    eprintln!(
-        "model_elements/frame {} instances_at_level {:?}",
-        model_elements / frames,
-        &at_level[..used]
-    );
+    if a.frames > 0 {
+        eprintln!(
+            "model_elements/frame {} instances_at_level {:?}",
+            model_elements / frames,
+            &at_level[..used]
+        );
+    }
     println!(
         "frames {} drawn {} ms/frame {:.3} fps {:.1} hash {:016x} scratch_bytes {} band_bytes {} pack_bytes {} still_rows {hits}",
         a.frames,

@@ -85,6 +85,11 @@ pub struct RenderArgs {
     /// stores a mip pyramid (`analyze --pyramid`; used by default).
     #[arg(long)]
     pub no_pyramid: bool,
+    /// Draw a pyramid level only while it is at least this many times the
+    /// window in both axes (1 to 16; default 1: the smallest level not
+    /// smaller than the window). Larger keeps more detail, saves less.
+    #[arg(long, conflicts_with = "no_pyramid")]
+    pub pyramid_margin: Option<f32>,
     /// Frames to render (default: the scenario's, from --start; endless with --loop).
     #[arg(long)]
     pub frames: Option<u64>,
@@ -173,10 +178,17 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     let bytes = video::read_pack(&args.scene)?;
     let pack = ScenePack::parse(&bytes)
         .map_err(|e| CliError::bad_input(&args.scene, format!("bad scene pack: {e}")))?;
-    let pack = if args.no_pyramid {
-        pack.without_pyramid()
-    } else {
-        pack
+    let pack = match (args.no_pyramid, args.pyramid_margin) {
+        (true, _) => pack.without_pyramid(),
+        (false, Some(m)) if (1.0..=16.0).contains(&m) => {
+            pack.with_pyramid_margin((m * 16.0).round() as u16)
+        }
+        (false, Some(m)) => {
+            return Err(CliError::usage(format!(
+                "--pyramid-margin {m}: must be within 1 to 16"
+            )))
+        }
+        (false, None) => pack,
     };
     let sc = scenario::load(&args.scenario, &pack)?;
     let fps = sc.fps.unwrap_or(pack.fps());
