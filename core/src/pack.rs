@@ -989,7 +989,7 @@ impl<'a> ScenePack<'a> {
 
     /// The same pack drawing a pyramid level only while it is at least
     /// `margin_q4 / 16` times the window in both axes (Q4, at least 16 =
-    /// 1×; default [`crate::pyramid::DEFAULT_MARGIN_Q4`]): larger margins
+    /// 1×; default [`crate::pyramid::DEFAULT_MARGIN_Q4`], 1.5×): larger margins
     /// keep more detail and save less (`render --pyramid-margin`).
     pub fn with_pyramid_margin(mut self, margin_q4: u16) -> ScenePack<'a> {
         self.pyramid_margin = margin_q4.max(16);

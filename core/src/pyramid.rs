@@ -40,9 +40,10 @@ use crate::trajectory::Window;
 pub const MAX_LEVELS: usize = 8;
 
 /// The default of how much larger than the window a level must stay, in
-/// both axes, to be drawn, Q4 (16 = 1×): see docs/performance.md "Mip
-/// pyramid" for the measured trade.
-pub const DEFAULT_MARGIN_Q4: u16 = 16;
+/// both axes, to be drawn, Q4 (16 = 1×): 1.5×, which cost no measurable
+/// PSNR on either footage clip where 1× cost 0.52 dB on one (see
+/// docs/performance.md "Mip pyramid" for the measured trade).
+pub const DEFAULT_MARGIN_Q4: u16 = 24;
 
 /// Size of level `level` of a `w × h` part: `⌈w / 2^L⌉ × ⌈h / 2^L⌉` (at
 /// least 1 × 1 for a non-empty part).

@@ -86,8 +86,9 @@ pub struct RenderArgs {
     #[arg(long)]
     pub no_pyramid: bool,
     /// Draw a pyramid level only while it is at least this many times the
-    /// window in both axes (1 to 16; default 1: the smallest level not
-    /// smaller than the window). Larger keeps more detail, saves less.
+    /// window in both axes (1 to 16; default 1.5). 1 draws the smallest
+    /// level not smaller than the window: fewer instructions, a little
+    /// blur (docs/performance.md "Mip pyramid").
     #[arg(long, conflicts_with = "no_pyramid")]
     pub pyramid_margin: Option<f32>,
     /// Frames to render (default: the scenario's, from --start; endless with --loop).
