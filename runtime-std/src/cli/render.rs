@@ -81,6 +81,16 @@ pub struct RenderArgs {
     /// window area / common area is below this (changes bytes; default off).
     #[arg(long)]
     pub lod: Option<f32>,
+    /// Draw every vehicle from its full-size model even when the pack
+    /// stores a mip pyramid (`analyze --pyramid`; used by default).
+    #[arg(long)]
+    pub no_pyramid: bool,
+    /// Draw a pyramid level only while it is at least this many times the
+    /// window in both axes (1 to 16; default 1.5). 1 draws the smallest
+    /// level not smaller than the window: fewer instructions, a little
+    /// blur (docs/performance.md "Mip pyramid").
+    #[arg(long, conflicts_with = "no_pyramid")]
+    pub pyramid_margin: Option<f32>,
     /// Frames to render (default: the scenario's, from --start; endless with --loop).
     #[arg(long)]
     pub frames: Option<u64>,
@@ -169,6 +179,18 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     let bytes = video::read_pack(&args.scene)?;
     let pack = ScenePack::parse(&bytes)
         .map_err(|e| CliError::bad_input(&args.scene, format!("bad scene pack: {e}")))?;
+    let pack = match (args.no_pyramid, args.pyramid_margin) {
+        (true, _) => pack.without_pyramid(),
+        (false, Some(m)) if (1.0..=16.0).contains(&m) => {
+            pack.with_pyramid_margin((m * 16.0).round() as u16)
+        }
+        (false, Some(m)) => {
+            return Err(CliError::usage(format!(
+                "--pyramid-margin {m}: must be within 1 to 16"
+            )))
+        }
+        (false, None) => pack,
+    };
     let sc = scenario::load(&args.scenario, &pack)?;
     let fps = sc.fps.unwrap_or(pack.fps());
     if !args.looping && args.start >= sc.frames {
