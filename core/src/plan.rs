@@ -258,6 +258,12 @@ impl InstancePlan {
         (self.placement.window.y1, self.index)
     }
 
+    /// All stored PCA weights at the model's time (what level of detail
+    /// reads).
+    pub fn all_weights(&self) -> &Weights {
+        &self.weights
+    }
+
     /// PCA weights with `levels` levels (at most what the model stores).
     pub fn weights(&self, levels: usize) -> Weights {
         self.weights.truncated(levels)

@@ -121,8 +121,9 @@ pub struct RenderOptions {
     /// Fill the band with the pack's background first (else composite onto
     /// what the band holds: an incoming camera frame).
     pub fill_background: bool,
-    /// Level of detail: per instance, drop the components its window is
-    /// too small to show ([`Lod`]); `None` (the default) draws `levels`.
+    /// Level of detail: per instance and frame, drop the trailing
+    /// components that together add less than a threshold in grey levels
+    /// RMS to its luma ([`Lod`]); `None` (the default) draws `levels`.
     pub lod: Option<Lod>,
 }
 
@@ -383,7 +384,7 @@ fn draw_instance(
     still: Option<(&mut StillCache, &mut [i16])>,
 ) {
     let layout = pack.layout();
-    let levels = crate::lod::drawn_levels(opts.lod, model, &ip.window(), opts.levels);
+    let levels = crate::lod::drawn_levels(opts.lod, model, ip.all_weights(), opts.levels);
     let mut clips = [PlaneClip::default(); 3];
     for (p, c) in clips.iter_mut().enumerate() {
         *c = ip.clip(p);

@@ -87,7 +87,7 @@ fn parse() -> Result<Args, String> {
             "--levels" => a.levels = num(&v)?,
             "--lod" => {
                 let t = v.parse::<f32>().map_err(|e| format!("{k} {v}: {e}"))?;
-                a.lod = Some(Lod::new(t).ok_or("--lod must be positive")?);
+                a.lod = Some(Lod::new(t).ok_or("--lod: grey levels, finite and above 0")?);
             }
             "--precision" => {
                 a.precision = match v.as_str() {

@@ -91,7 +91,7 @@ fn bands_equal_whole_frames() {
 }
 
 #[test]
-fn level_of_detail_drops_components_per_window() {
+fn level_of_detail_drops_components_per_instance() {
     use lanesprite_core::lod::Lod;
     use lanesprite_testkit::benchscene::{bench_instances, bench_model, BenchSize};
     let bytes = pack_of(&bench_model(BenchSize::Pal), Precision::I16);
@@ -106,16 +106,18 @@ fn level_of_detail_drops_components_per_window() {
     };
     let full = render_core_with(&pack, &inst, 3, &at(20, None), h, None);
     let mean = render_core_with(&pack, &inst, 3, &at(0, None), h, None);
-    // A threshold no eigenvalue reaches: the mean only; one every
-    // eigenvalue passes at any window size: all 20 levels.
+    // A threshold (grey levels) no tail reaches: the mean only; one every
+    // non-zero tail passes: all 20 levels.
     let none = render_core_with(&pack, &inst, 3, &at(20, Some(f32::MAX)), h, None);
     let all = render_core_with(&pack, &inst, 3, &at(20, Some(f32::MIN_POSITIVE)), h, None);
     assert!(none == mean, "no component kept must be the mean");
     assert!(all == full, "every component kept must be K = 20");
     // In between, something else, and different from both.
-    let mid = render_core_with(&pack, &inst, 3, &at(20, Some(1e4)), h, None);
+    // The bench's component k adds about 6/(k+1) grey levels: 1 grey level
+    // drops some.
+    let mid = render_core_with(&pack, &inst, 3, &at(20, Some(1.0)), h, None);
     assert!(mid != full && mid != mean);
     // Bands give the same bytes with LOD on.
-    let banded = render_core_with(&pack, &inst, 3, &at(20, Some(1e4)), 16, None);
+    let banded = render_core_with(&pack, &inst, 3, &at(20, Some(1.0)), 16, None);
     assert!(banded == mid);
 }

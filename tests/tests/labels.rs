@@ -46,8 +46,8 @@ fn replay_labels_have_boxes_inside_and_sane_visibility() {
 }
 
 /// Under level of detail a label measures the polygon that was drawn: with
-/// a threshold above every eigenvalue, the mean polygon (as levels 0); with
-/// one below every eigenvalue, all levels.
+/// a threshold above anything a component adds (10³⁰ grey levels), the mean
+/// polygon (as levels 0); with one below it (10⁻³⁰), all levels.
 #[test]
 fn labels_under_level_of_detail_describe_the_drawn_polygon() {
     use lanesprite_core::lod::Lod;

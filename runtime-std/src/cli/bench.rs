@@ -50,10 +50,15 @@ pub struct BenchArgs {
     /// SVG plot to write.
     #[arg(long)]
     pub svg: Option<PathBuf>,
-    /// Level-of-detail thresholds (comma-separated, the pack's eigenvalue
-    /// unit): extra rows at K = 20 with `--lod T` on.
-    #[arg(long, value_delimiter = ',')]
-    pub lod: Vec<f32>,
+    /// Level-of-detail thresholds (comma-separated, grey levels RMS, see
+    /// `render --lod`): extra rows at K = 20 with `--lod T` on.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "GREY",
+        allow_hyphen_values = true
+    )]
+    pub lod: Vec<String>,
     /// Resamplers to run (comma-separated; default all three).
     #[arg(long, value_delimiter = ',', value_parser = parse_kernel)]
     pub kernels: Vec<Resample>,
@@ -181,6 +186,12 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         ),
         None => None,
     };
+    // Refused before the analysis, not minutes into it.
+    let lods = args
+        .lod
+        .iter()
+        .map(|t| super::render::parse_lod(t))
+        .collect::<Result<Vec<Lod>, CliError>>()?;
     let mut bars = Bars::default();
     let a = analyze(
         &args.input,
@@ -208,12 +219,6 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     } else {
         args.precisions.clone()
     };
-    let mut lods = Vec::new();
-    for &t in &args.lod {
-        lods.push(Lod::new(t).ok_or_else(|| {
-            CliError::usage(format!("--lod {t}: expected a finite threshold above 0"))
-        })?);
-    }
     // The pack the callgrind child renders: in a private scratch folder
     // (made exclusively, mode 0700, never a predictable path), removed on
     // any exit: drop, error, or the termination-signal cleanup.

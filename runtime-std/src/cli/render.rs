@@ -77,10 +77,11 @@ pub struct RenderArgs {
     /// PCA levels used per vehicle (default: all stored).
     #[arg(long)]
     pub levels: Option<usize>,
-    /// Level of detail: per vehicle, drop the components whose eigenvalue ×
-    /// window area / common area is below this (changes bytes; default off).
-    #[arg(long)]
-    pub lod: Option<f32>,
+    /// Level of detail, in grey levels: per vehicle and frame, drop the
+    /// trailing PCA components that together change its luma by less than
+    /// this RMS per pixel (e.g. 1.5; changes bytes; default off).
+    #[arg(long, value_name = "GREY", allow_hyphen_values = true)]
+    pub lod: Option<String>,
     /// Frames to render (default: the scenario's, from --start; endless with --loop).
     #[arg(long)]
     pub frames: Option<u64>,
@@ -122,6 +123,20 @@ pub struct RenderArgs {
     /// No progress bar and no summary line.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// A `--lod` value: a finite number of grey levels above 0 (as typed in
+/// the error, so that `1e-50`, which is 0 as an `f32`, is named as given).
+pub fn parse_lod(s: &str) -> Result<Lod, CliError> {
+    s.trim()
+        .parse::<f32>()
+        .ok()
+        .and_then(Lod::new)
+        .ok_or_else(|| {
+            CliError::usage(format!(
+                "--lod {s}: expected a finite number of grey levels above 0"
+            ))
+        })
 }
 
 /// A progress bar on stderr when it is a terminal (hidden otherwise).
@@ -196,13 +211,7 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
             "--threads must be 1 to {MAX_THREADS}"
         )));
     }
-    let lod = match args.lod {
-        Some(t) => Some(
-            Lod::new(t)
-                .ok_or_else(|| CliError::usage(format!("--lod {t}: must be a positive number")))?,
-        ),
-        None => None,
-    };
+    let lod = args.lod.as_deref().map(parse_lod).transpose()?;
     if args.band == Some(0) {
         return Err(CliError::usage("--band must be at least 1 row"));
     }

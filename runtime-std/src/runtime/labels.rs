@@ -309,7 +309,7 @@ impl Labeller {
             let mut total = 0f64;
             let mut visible = 0f64;
             let levels = pack.vehicle(ip.model() as usize).map_or(self.levels, |m| {
-                drawn_levels(self.lod, &m, &win, self.levels)
+                drawn_levels(self.lod, &m, ip.all_weights(), self.levels)
             });
             if let Some(poly) = ip.polygon(pack, levels) {
                 let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
