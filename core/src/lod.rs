@@ -19,6 +19,10 @@
 //! pack's eigenvalue scale: a PSNR cost of at most `10·log10(1 + T²/MSE)`
 //! dB where the rest of the error is uncorrelated with the tail.
 //!
+//! `L` is then rounded up to an even count (at most `K`): the
+//! reconstruction does components in pairs, so an odd count is slower than
+//! the next even one; the tail dropped is then shorter, still below `T`.
+//!
 //! **No window factor.** The renderer point-samples the common-size sprite
 //! (nearest, bilinear or bicubic taps, no prefilter), so a component's
 //! mean square per output pixel is its mean square at the common size at
@@ -98,7 +102,10 @@ impl Lod {
                 e += q * q;
             }
             if e as f64 >= need {
-                return c + 1;
+                // Rounded up to even: the reconstruction does components
+                // in pairs, and an odd count costs more than the next even
+                // one (PAL bench, K 19: 64.3 M, K 20: 63.6 M).
+                return (c + 1 + ((c + 1) & 1)).min(k);
             }
         }
         0
@@ -175,14 +182,21 @@ mod tests {
                     for c in l..k {
                         assert!(tail_ms(&m, &w, c, k) < hi * hi, "v {v} f {f} t {t} c {c}");
                     }
+                    // Even, or all of them; the tail one (or, rounded up,
+                    // two) longer reaches T.
+                    assert!(l % 2 == 0 || l == k, "v {v} f {f} t {t}: {l} of {k}");
                     if l > 0 {
-                        assert!(tail_ms(&m, &w, l - 1, k) >= lo * lo, "v {v} f {f} t {t}");
+                        let reach = |c: usize| tail_ms(&m, &w, c, k) >= lo * lo;
+                        assert!(
+                            reach(l - 1) || (l % 2 == 0 && l >= 2 && reach(l - 2)),
+                            "v {v} f {f} t {t}"
+                        );
                     }
                     // Capped by the levels asked for: the same rule on the
                     // first `cap` components.
                     for cap in 0..k {
                         let lc = Lod::new(t).unwrap().levels(&m, &w, cap);
-                        assert!(lc <= cap);
+                        assert!(lc <= cap && (lc % 2 == 0 || lc == cap));
                         for c in lc..cap {
                             assert!(tail_ms(&m, &w, c, cap) < hi * hi);
                         }
@@ -190,10 +204,9 @@ mod tests {
                 }
             }
         }
-        assert!(
-            seen.iter().all(|&s| s),
-            "thresholds reach every level: {seen:?}"
-        );
+        // Every even level and the full K = 3 are reached; an odd count
+        // below K never is.
+        assert_eq!(seen, [true, false, true, true], "levels reached");
     }
 
     #[test]
