@@ -184,11 +184,14 @@ mod tests {
                     }
                     // Even, or all of them; the tail one (or, rounded up,
                     // two) longer reaches T.
-                    assert!(l % 2 == 0 || l == k, "v {v} f {f} t {t}: {l} of {k}");
+                    assert!(
+                        l.is_multiple_of(2) || l == k,
+                        "v {v} f {f} t {t}: {l} of {k}"
+                    );
                     if l > 0 {
                         let reach = |c: usize| tail_ms(&m, &w, c, k) >= lo * lo;
                         assert!(
-                            reach(l - 1) || (l % 2 == 0 && l >= 2 && reach(l - 2)),
+                            reach(l - 1) || (l.is_multiple_of(2) && l >= 2 && reach(l - 2)),
                             "v {v} f {f} t {t}"
                         );
                     }
@@ -196,7 +199,7 @@ mod tests {
                     // first `cap` components.
                     for cap in 0..k {
                         let lc = Lod::new(t).unwrap().levels(&m, &w, cap);
-                        assert!(lc <= cap && (lc % 2 == 0 || lc == cap));
+                        assert!(lc <= cap && (lc.is_multiple_of(2) || lc == cap));
                         for c in lc..cap {
                             assert!(tail_ms(&m, &w, c, cap) < hi * hi);
                         }
