@@ -266,6 +266,12 @@ impl InstancePlan {
         self.level as usize
     }
 
+    /// All stored PCA weights at the model's time (what level of detail
+    /// reads).
+    pub fn all_weights(&self) -> &Weights {
+        &self.weights
+    }
+
     /// PCA weights with `levels` levels (at most what the model stores).
     pub fn weights(&self, levels: usize) -> Weights {
         self.weights.truncated(levels)
