@@ -279,9 +279,10 @@ fn demo_writes_four_scenarios_with_labels_and_contact_sheets() {
     assert_eq!(sheet.layout, lanesprite::io::Layout::Rgb);
 }
 
-/// The engine's warm-up (1.5 × the longest lane at the slowest flow's
-/// speed, in frames) would be hundreds of thousands of steps before the
-/// first frame at 1 km/h and 1000 fps; it is capped, counted in steps.
+/// The engine's warm-up (windows of 1.5 × the longest lane at the slowest
+/// flow's speed, in frames, until the occupancy settles) would be hundreds
+/// of thousands of steps before the first frame at 1 km/h and 1000 fps; it
+/// is capped, counted in steps.
 #[test]
 fn the_traffic_warm_up_is_bounded_whatever_the_speeds() {
     use lanesprite::scenario::traffic::MAX_WARM_UP;
@@ -299,6 +300,43 @@ fn the_traffic_warm_up_is_bounded_whatever_the_speeds() {
     assert_eq!(warm_up(1000, 1.0), MAX_WARM_UP);
     // Slower still is no longer (the cap, not the speed, decides).
     assert_eq!(warm_up(1000, 0.001), MAX_WARM_UP);
+}
+
+/// Normal traffic fed faster than the entries admit it (0.8 arrivals/s
+/// per lane on the demo pack) fills the road for thousands of frames after
+/// one traversal; the warm-up runs until the road's occupancy has settled,
+/// so frame 0 shows the steady road: the vehicles on the road over frames
+/// 0-1000 average within 3 % of frames 15 000-16 000 (main before this
+/// rule: 39 against 47.5), and every run steps the same warm-up.
+#[test]
+fn generated_traffic_starts_at_its_steady_occupancy() {
+    let bytes = std::fs::read(fixtures().join("demo/demo.lspk")).expect("demo pack");
+    let pack = lanesprite_core::pack::ScenePack::parse(&bytes).expect("pack");
+    let text = "frames = 100000\nseed = 1\n[generate]\nkind = \"normal\"\nrate = 0.8\n";
+    let sc = scenario::parse(text, &pack).expect("compiles");
+    let t = sc.traffic.as_ref().expect("the demo pack has a road");
+    assert!(
+        t.warm_up > t.warm_up_window,
+        "{} {}",
+        t.warm_up,
+        t.warm_up_window
+    );
+    let mut run = t.run();
+    let mut mean = |from: u64| {
+        let mut sum = 0usize;
+        for f in from..from + 1000 {
+            run.frame(f);
+            sum += run.engine().vehicles().len();
+        }
+        sum as f64 / 1000.0
+    };
+    let (start, steady) = (mean(0), mean(15_000));
+    assert!(
+        (start - steady).abs() < 0.03 * steady,
+        "{start} at frame 0, {steady} at 15 000"
+    );
+    let again = scenario::parse(text, &pack).expect("compiles");
+    assert_eq!(again.traffic.expect("road").warm_up, t.warm_up);
 }
 
 /// A scenario's start-up cost is known before any work: the vehicles

@@ -292,6 +292,40 @@ impl<'a, M: Math, const N: usize> Traffic<'a, M, N> {
         self.set_frame(0);
     }
 
+    /// Steps with no events until the road's occupancy has settled, then
+    /// sets the frame counter back to 0; the frames stepped. Occupancy is
+    /// the vehicle count summed over a window of `window` frames (at most
+    /// `window · N`: no overflow in u64); it stops after the first window
+    /// whose sum is not above the window's before it (so at least two
+    /// windows), or after `max` frames in all, whichever comes first.
+    ///
+    /// An entry fed faster than it admits fills slowly: each arrival is let
+    /// in at its leader's speed with the IDM's desired gap `s0 + vT`, short
+    /// of the equilibrium gap, so it brakes and the next is let in slower;
+    /// the entry's speed falls over about a hundred arrivals per lane, far
+    /// longer than one traversal, and the road fills as it falls.
+    pub fn warm_up_settled(&mut self, window: u64, max: u64) -> u64 {
+        let window = window.max(1);
+        let mut stepped = 0u64;
+        let mut before: Option<u64> = None;
+        while stepped < max {
+            let n = window.min(max - stepped);
+            let mut sum = 0u64;
+            for _ in 0..n {
+                self.step_inner(false);
+                sum = sum.saturating_add(self.vehicles.len() as u64);
+            }
+            stepped += n;
+            // A short last window is not compared (it ends at `max` anyway).
+            if n == window && before.is_some_and(|b| sum <= b) {
+                break;
+            }
+            before = Some(sum);
+        }
+        self.set_frame(0);
+        stepped
+    }
+
     /// Sets the frame counter (events are rescheduled to their next firing
     /// at or after `frame`). The dynamics do not depend on it: a road run
     /// from frame 10⁹ evolves exactly as one run from 0.

@@ -578,3 +578,38 @@ fn bad_configurations_are_refused() {
     c.idm.min_gap_m = 3.0;
     assert_eq!(err(c), Some(ConfigError::Idm("min_gap_m")));
 }
+
+/// The settling warm-up: an entry fed above what it admits fills for many
+/// traversals, and the warm-up runs until a window's occupancy no longer
+/// rises (so the next window holds as many vehicles), within its bound;
+/// it leaves the state a fixed warm-up of as many frames leaves.
+#[test]
+fn the_settling_warm_up_runs_until_the_occupancy_stops_rising_and_is_bounded() {
+    let r = road(&straight(2, 360.0), &[0, 0]);
+    let (m, f) = (models(&[0]), flows(2, 0.8, 90.0));
+    let cfg = config(1, &f, &m, &[]);
+    let window = 650; // 1.5 × 360 m at 90 km/h, 30 fps
+    let mut t = T::new(&r, &cfg).unwrap();
+    let steps = t.warm_up_settled(window, 50_000);
+    assert!(steps >= 2 * window && steps < 50_000, "{steps}");
+    assert_eq!(t.frame(), 0);
+    let mut fixed = T::new(&r, &cfg).unwrap();
+    fixed.warm_up(steps);
+    assert_eq!(fixed.state_hash(), t.state_hash());
+    // One traversal is not enough here: the road keeps filling after it.
+    let mut short = T::new(&r, &cfg).unwrap();
+    short.warm_up(window);
+    let occupancy = |t: &mut T<'_>| {
+        let mut n = 0;
+        for _ in 0..window {
+            t.step();
+            n += t.vehicles().len();
+        }
+        n as f64 / window as f64
+    };
+    let (settled, after_one) = (occupancy(&mut t), occupancy(&mut short));
+    assert!(after_one < 0.95 * settled, "{after_one} vs {settled}");
+    // The bound holds, whatever the window.
+    let mut capped = T::new(&r, &cfg).unwrap();
+    assert_eq!(capped.warm_up_settled(window, 1000), 1000);
+}

@@ -100,9 +100,13 @@ pub struct TrafficScene {
     pub fps: f32,
     /// Car following.
     pub idm: Idm,
-    /// Frames stepped before output frame 0 so the road is busy (at most
-    /// [`MAX_WARM_UP`]).
+    /// Frames stepped before output frame 0 so the road is busy and its
+    /// occupancy settled ([`Traffic::warm_up_settled`] in windows of
+    /// [`TrafficScene::warm_up_window`]; at most [`MAX_WARM_UP`]).
     pub warm_up: u64,
+    /// The warm-up's window: 1.5 × the longest lane at the slowest flow's
+    /// speed, in frames (at most [`MAX_WARM_UP`]).
+    pub warm_up_window: u64,
     /// Frames stepped after the warm-up and before output frame 0 with the
     /// events running (event times count from their start): so an event
     /// that takes the road long to show can be sent before the output starts.
@@ -110,9 +114,11 @@ pub struct TrafficScene {
 }
 
 /// Most engine steps of the warm-up (before output frame 0 and at each
-/// restart of a `--loop`): 1.5 × the longest lane at the slowest flow's
-/// speed is 540 000 steps for a 100 m lane at 1 km/h and 1000 fps, 40 s
-/// before the first frame. Capped, such a road is not yet full at frame 0.
+/// restart of a `--loop`): one window of 1.5 × the longest lane at the
+/// slowest flow's speed is 540 000 steps for a 100 m lane at 1 km/h and
+/// 1000 fps, 40 s before the first frame. Capped, such a road is not yet
+/// full at frame 0. The demo pack at 0.8 arrivals/s settles in 6 000 to
+/// 8 500 steps (docs/performance.md).
 pub const MAX_WARM_UP: u64 = 20_000;
 
 /// The road, lanes and models of `pack`, or `None` when it has no road.
@@ -294,7 +300,7 @@ impl TrafficScene {
             .fold(f32::MAX, f32::min)
             .max(1.0);
         let longest = lane_lengths.iter().copied().fold(0.0, f32::max);
-        let scene = TrafficScene {
+        let mut scene = TrafficScene {
             road: basis.road,
             flows,
             models: basis.models,
@@ -304,12 +310,17 @@ impl TrafficScene {
             seed,
             fps,
             idm,
-            warm_up: ((1.5 * longest / (slowest / 3.6) * fps) as u64).min(MAX_WARM_UP),
+            warm_up: 0,
+            warm_up_window: ((1.5 * longest / (slowest / 3.6) * fps) as u64).min(MAX_WARM_UP),
             lead: 0,
         };
-        // Validate now: the run cannot fail later.
-        let t: Result<Engine<'_>, _> = Traffic::new(&scene.road, &scene.config());
-        t.map(|_| ())?;
+        // Validate now: the run cannot fail later. The warm-up's length is
+        // found once, here; every run (and restart) steps exactly as many.
+        let steps = {
+            let mut t: Engine<'_> = Traffic::new(&scene.road, &scene.config())?;
+            t.warm_up_settled(scene.warm_up_window, MAX_WARM_UP)
+        };
+        scene.warm_up = steps;
         Ok(scene)
     }
 
