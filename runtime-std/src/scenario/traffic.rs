@@ -386,6 +386,7 @@ impl TrafficScene {
         }
         TrafficRun {
             scene: self,
+            start: engine.clone(),
             engine,
             instances: Vec::new(),
             labels: Vec::new(),
@@ -396,6 +397,10 @@ impl TrafficScene {
 /// A running engine and this frame's instances.
 pub struct TrafficRun<'a> {
     scene: &'a TrafficScene,
+    /// The engine before output frame 0 (warmed up, lead stepped): a
+    /// restart (a `--loop`, a jump back) copies it instead of warming up
+    /// again.
+    start: Engine<'a>,
     engine: Engine<'a>,
     instances: Vec<Instance>,
     labels: Vec<RoadLabel>,
@@ -414,7 +419,7 @@ impl<'a> TrafficRun<'a> {
     pub fn frame(&mut self, f: u64) -> (&[Instance], &[RoadLabel]) {
         let f_engine = f.saturating_add(self.scene.lead);
         if f_engine + 1 < self.engine.frame() {
-            *self = self.scene.run();
+            self.engine = self.start.clone();
         }
         while self.engine.frame() <= f_engine {
             self.engine.step();
