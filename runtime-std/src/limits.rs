@@ -8,14 +8,14 @@
 //! | pack frame size, vehicles, components, vertices, track | `lanesprite_core::pack::MAX_*` | `ScenePack::parse` |
 //! | video frame width/height | [`crate::io::MAX_DIMENSION`] (8192), from the header | video readers |
 //! | video frames | [`MAX_VIDEO_FRAMES`] (2^24, the pack's frame-number range) | `pipeline::analyze` |
-//! | annotation file | [`MAX_ANNOTATION_BYTES`] (8 MiB) per file, from `stat` | `annotation::load` |
+//! | annotation file | [`MAX_ANNOTATION_TOML_BYTES`] (2 MiB) a TOML file, [`MAX_ANNOTATION_BYTES`] (8 MiB) a LabelMe JSON file, from `stat` | `annotation::load` |
 //! | annotated vehicles | [`MAX_ANNOTATED_VEHICLES`] (the pack's vehicle limit) | `annotation::load` |
 //! | keys per vehicle | [`MAX_KEYS`] | `annotation::load` |
 //! | mask vertices per key | [`MAX_MASK_VERTICES`] | `annotation::load` |
 //! | LabelMe files in a folder | [`MAX_LABELME_FILES`] | `annotation::load` |
 //! | key windows | at most the frame's own width/height beyond its edges ([`MAX_WINDOW_MARGIN`]), \|coordinate\| ≤ [`MAX_COORDINATE`] | `annotation::load`, `check_against_video` |
 //! | vehicle names | 1 to 24 bytes, no control character | `annotation::load` |
-//! | scenario file | [`MAX_SCENARIO_BYTES`] (4 MiB), from `stat` (and a cut-off read, for `/dev/zero`) | `scenario::load` |
+//! | scenario file | [`MAX_SCENARIO_BYTES`] (1 MiB), from `stat` (and a cut-off read, for `/dev/zero`) | `scenario::load` |
 //! | scenario length | [`MAX_SCENARIO_FRAMES`] | `scenario::parse` |
 //! | `--start` on a scenario the traffic engine drives | [`MAX_ENGINE_START`] frames (the engine steps through every earlier frame) | `cli::render` |
 //! | the traffic engine's warm-up before frame 0 | `scenario::traffic::MAX_WARM_UP` steps | `scenario::traffic` |
@@ -30,8 +30,15 @@ use std::path::Path;
 
 /// Largest scene pack file read (the format's own limit is 4 GiB).
 pub const MAX_PACK_BYTES: u64 = 1 << 30;
-/// Largest annotation file (TOML or one LabelMe JSON).
+/// Largest LabelMe JSON annotation file (LabelMe embeds the frame's image,
+/// base64, unless saved without it).
 pub const MAX_ANNOTATION_BYTES: u64 = 8 << 20;
+/// Largest TOML annotation file: the TOML parser takes up to ~80 bytes per
+/// byte (`memory::TOML_PARSE_BYTES_PER_BYTE`), so 2 MiB parse within
+/// 192 MiB and 0.3 s. The largest real ones are 5 KB (fixtures/annotations)
+/// and `lanesprite annotate`'s proposals for the footage clips (docs/performance.md,
+/// issue 13); 2 MiB holds about 12 000 keys with 12-vertex masks.
+pub const MAX_ANNOTATION_TOML_BYTES: u64 = 2 << 20;
 /// Most vehicles in one annotation set: what a pack can hold.
 pub const MAX_ANNOTATED_VEHICLES: usize = lanesprite_core::pack::MAX_VEHICLES;
 /// Most key windows of one vehicle.
@@ -44,8 +51,10 @@ pub const MAX_LABELME_FILES: usize = 100_000;
 /// pack's range (`lanesprite_core::pack::MAX_FRAME_NUMBER`).
 pub const MAX_VIDEO_FRAMES: usize = lanesprite_core::pack::MAX_FRAME_NUMBER as usize;
 
-/// Largest scenario file read.
-pub const MAX_SCENARIO_BYTES: u64 = 4 << 20;
+/// Largest scenario file read: 1 MiB holds about 15 000 instances with an
+/// event each (the fixtures' scenarios are under 1 KB); the TOML parser
+/// takes it within 96 MiB and 0.2 s.
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 /// Longest scenario (output frames): four billion frames, over four years at
 /// 30 fps; longer runs use `--loop`. Generated traffic is produced frame by
 /// frame, but the generators fix vehicle ids by counting each lane's

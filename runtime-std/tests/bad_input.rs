@@ -244,7 +244,7 @@ fn command_folder(d: &Path) {
         d.join("long-name.toml"),
         format!(
             "frames = 10\n[[instance]]\nmodel = \"{}\"\n",
-            "x".repeat(3 << 20)
+            "x".repeat(1000 << 10)
         ),
     )
     .unwrap();
@@ -375,9 +375,9 @@ fn an_annotation_file_over_the_size_limit_is_refused() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path().join("huge.toml");
     let f = std::fs::File::create(&p).unwrap();
-    f.set_len(lanesprite::limits::MAX_ANNOTATION_BYTES + 1)
+    f.set_len(lanesprite::limits::MAX_ANNOTATION_TOML_BYTES + 1)
         .unwrap();
-    expect_bad(&p, Role::Annotations, "MAX_ANNOTATION_BYTES");
+    expect_bad(&p, Role::Annotations, "MAX_ANNOTATION_TOML_BYTES");
 }
 
 #[test]

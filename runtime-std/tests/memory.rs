@@ -142,17 +142,18 @@ fn limited(kib: u64, args: &str) -> (Option<i32>, String) {
 /// of its input: a file within the size limits under a memory limit is a
 /// clean exit 1 naming the file (an 8 MiB annotation file under 300 MB
 /// aborted inside the parser, status 134), and the same file with the
-/// memory is refused for what it holds (exit 2).
+/// memory is refused for what it holds (exit 2). At their limits (2 MiB
+/// and 1 MiB) they need about 200 MB and 100 MB to parse.
 #[test]
 fn toml_files_at_their_size_limit_under_ulimit_v_fail_cleanly() {
     let d = tempfile::tempdir().unwrap();
     let clip = block_clip(d.path(), "clip.y4m");
-    // Just under MAX_ANNOTATION_BYTES (8 MiB) of small keys.
+    // Just under MAX_ANNOTATION_TOML_BYTES (2 MiB) of small keys.
     let ann = d.path().join("big.toml");
     let mut text = String::from("[[vehicle]]\nname = \"b\"\nkeys = [\n");
     let key =
         "  { frame = 2, window = [3, 3, 13, 11], mask = [[4, 4], [12, 4], [12, 10], [4, 10]] },\n";
-    while text.len() + key.len() + 2 < 8 << 20 {
+    while text.len() + key.len() + 2 < 2 << 20 {
         text.push_str(key);
     }
     text.push_str("]\n");
@@ -164,7 +165,7 @@ fn toml_files_at_their_size_limit_under_ulimit_v_fail_cleanly() {
         ann.display(),
         pack.display()
     );
-    let (code, err) = limited(300_000, &analyze);
+    let (code, err) = limited(150_000, &analyze);
     assert_eq!(code, Some(1), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("big.toml: out of memory: "), "{err}");
@@ -172,11 +173,11 @@ fn toml_files_at_their_size_limit_under_ulimit_v_fail_cleanly() {
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("(MAX_KEYS)"), "{err}");
 
-    // Just under MAX_SCENARIO_BYTES (4 MiB) of instances.
+    // Just under MAX_SCENARIO_BYTES (1 MiB) of instances.
     let sc = d.path().join("big-scenario.toml");
     let mut text = String::from("frames = 10\n");
     let inst = "[[instance]]\nmodel = \"toy-0\"\nevents = [{ at = 1, speed = 0.5 }]\n";
-    while text.len() + inst.len() < 4 << 20 {
+    while text.len() + inst.len() < 1 << 20 {
         text.push_str(inst);
     }
     std::fs::write(&sc, &text).unwrap();
@@ -187,7 +188,7 @@ fn toml_files_at_their_size_limit_under_ulimit_v_fail_cleanly() {
         sc.display(),
         out.display()
     );
-    let (code, err) = limited(150_000, &render);
+    let (code, err) = limited(80_000, &render);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("big-scenario.toml: out of memory: "), "{err}");
     assert!(!out.exists());
@@ -197,4 +198,55 @@ fn toml_files_at_their_size_limit_under_ulimit_v_fail_cleanly() {
         .filter(|n| n.contains(".lanesprite-"))
         .collect();
     assert!(names.is_empty(), "{names:?}");
+}
+
+/// The densest TOML there is, a flat array of one-digit numbers (two bytes
+/// a value, 78 bytes of parser memory per byte: 163 MB peak resident for
+/// 2 MiB), just under each size limit, is refused for what it holds within
+/// the fuzzers' bound of 256 MB: under `ulimit -v` of 300 MB (annotations,
+/// 2 MiB) and 150 MB (scenarios, 1 MiB) of address space.
+#[test]
+fn the_densest_toml_at_its_size_limit_parses_within_the_memory_bound() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = block_clip(d.path(), "clip.y4m");
+    let dense = |limit: u64| {
+        let n = (limit as usize - 8) / 2;
+        format!("x = [{}]\n", "0,".repeat(n))
+    };
+    let ann = d.path().join("dense.toml");
+    let text = dense(lanesprite::limits::MAX_ANNOTATION_TOML_BYTES);
+    assert!(text.len() as u64 <= lanesprite::limits::MAX_ANNOTATION_TOML_BYTES);
+    std::fs::write(&ann, &text).unwrap();
+    let pack = d.path().join("o.lspk");
+    let (code, err) = limited(
+        300_000,
+        &format!(
+            "analyze -i {} -a {} -o {}",
+            clip.display(),
+            ann.display(),
+            pack.display()
+        ),
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("dense.toml:1: unknown field `x`"), "{err}");
+    let sc = d.path().join("dense-scenario.toml");
+    let text = dense(lanesprite::limits::MAX_SCENARIO_BYTES);
+    assert!(text.len() as u64 <= lanesprite::limits::MAX_SCENARIO_BYTES);
+    std::fs::write(&sc, &text).unwrap();
+    let out = d.path().join("o.y4m");
+    let (code, err) = limited(
+        150_000,
+        &format!(
+            "render --scene {} --scenario {} -o {}",
+            toy_pack().display(),
+            sc.display(),
+            out.display()
+        ),
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("dense-scenario.toml:1: unknown field `x`"),
+        "{err}"
+    );
+    assert!(!out.exists() && !pack.exists());
 }

@@ -61,8 +61,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::limits::{
-    self, TooLarge, MAX_ANNOTATED_VEHICLES, MAX_ANNOTATION_BYTES, MAX_KEYS, MAX_LABELME_FILES,
-    MAX_MASK_VERTICES,
+    self, TooLarge, MAX_ANNOTATED_VEHICLES, MAX_ANNOTATION_BYTES, MAX_ANNOTATION_TOML_BYTES,
+    MAX_KEYS, MAX_LABELME_FILES, MAX_MASK_VERTICES,
 };
 
 mod labelme;
@@ -478,15 +478,20 @@ fn has_extension(p: &Path, ext: &str) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case(ext))
 }
 
-/// Reads a text file of at most [`MAX_ANNOTATION_BYTES`], refused from its
-/// size before it is read.
+/// Reads a text file of at most [`MAX_ANNOTATION_BYTES`] (JSON) or
+/// [`MAX_ANNOTATION_TOML_BYTES`] (anything else), refused from its size
+/// before it is read.
 fn read_text(path: &Path) -> Result<String, AnnotationError> {
     let io_err = |source| AnnotationError::Io {
         file: path.to_path_buf(),
         source,
     };
-    let bytes = limits::read_file_limited(path, MAX_ANNOTATION_BYTES, "MAX_ANNOTATION_BYTES")
-        .map_err(io_err)?;
+    let (limit, name) = if has_extension(path, "json") {
+        (MAX_ANNOTATION_BYTES, "MAX_ANNOTATION_BYTES")
+    } else {
+        (MAX_ANNOTATION_TOML_BYTES, "MAX_ANNOTATION_TOML_BYTES")
+    };
+    let bytes = limits::read_file_limited(path, limit, name).map_err(io_err)?;
     String::from_utf8(bytes).map_err(|_| {
         io_err(std::io::Error::new(
             std::io::ErrorKind::InvalidData,
