@@ -12,7 +12,7 @@
 //! | annotated vehicles | [`MAX_ANNOTATED_VEHICLES`] (the pack's vehicle limit) | `annotation::load` |
 //! | keys per vehicle | [`MAX_KEYS`] | `annotation::load` |
 //! | mask vertices per key | [`MAX_MASK_VERTICES`] | `annotation::load` |
-//! | LabelMe files in a folder | [`MAX_LABELME_FILES`] | `annotation::load` |
+//! | LabelMe files in a folder | [`MAX_LABELME_FILES`], [`MAX_LABELME_FOLDER_BYTES`] (1 GiB) in all, from `stat` | `annotation::load` |
 //! | key windows | at most the frame's own width/height beyond its edges ([`MAX_WINDOW_MARGIN`]), \|coordinate\| ≤ [`MAX_COORDINATE`] | `annotation::load`, `check_against_video` |
 //! | vehicle names | 1 to 24 bytes, no control character | `annotation::load` |
 //! | scenario file | [`MAX_SCENARIO_BYTES`] (1 MiB), from `stat` (and a cut-off read, for `/dev/zero`) | `scenario::load` |
@@ -45,6 +45,10 @@ pub const MAX_ANNOTATED_VEHICLES: usize = lanesprite_core::pack::MAX_VEHICLES;
 pub const MAX_KEYS: usize = 10_000;
 /// Most vertices of one key's mask polygon.
 pub const MAX_MASK_VERTICES: usize = 1024;
+/// Most bytes of LabelMe JSON in one annotation folder, summed from `stat`
+/// before any is read (they are held together while imported): 128 files
+/// at the per-file limit.
+pub const MAX_LABELME_FOLDER_BYTES: u64 = 1 << 30;
 /// Most LabelMe JSON files in one annotation folder.
 pub const MAX_LABELME_FILES: usize = 100_000;
 /// Most frames of an analysed video: frame numbers must stay inside the

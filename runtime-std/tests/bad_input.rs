@@ -380,6 +380,22 @@ fn an_annotation_file_over_the_size_limit_is_refused() {
     expect_bad(&p, Role::Annotations, "MAX_ANNOTATION_TOML_BYTES");
 }
 
+/// A LabelMe folder is held whole while imported: its JSON files' sizes
+/// are summed before any is read (129 sparse files at the per-file limit).
+#[test]
+fn a_labelme_folder_over_its_total_size_is_refused_before_reading() {
+    use lanesprite::limits::{MAX_ANNOTATION_BYTES, MAX_LABELME_FOLDER_BYTES};
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("labelme");
+    std::fs::create_dir(&dir).unwrap();
+    let n = MAX_LABELME_FOLDER_BYTES / MAX_ANNOTATION_BYTES + 1;
+    for i in 0..n {
+        let f = std::fs::File::create(dir.join(format!("frame_{i:06}.json"))).unwrap();
+        f.set_len(MAX_ANNOTATION_BYTES).unwrap();
+    }
+    expect_bad(&dir, Role::Annotations, "(MAX_LABELME_FOLDER_BYTES)");
+}
+
 #[test]
 fn annotation_counts_over_their_limits_are_refused() {
     use lanesprite::limits::{MAX_ANNOTATED_VEHICLES, MAX_KEYS, MAX_MASK_VERTICES};

@@ -62,7 +62,7 @@ use std::path::{Path, PathBuf};
 
 use crate::limits::{
     self, TooLarge, MAX_ANNOTATED_VEHICLES, MAX_ANNOTATION_BYTES, MAX_ANNOTATION_TOML_BYTES,
-    MAX_KEYS, MAX_LABELME_FILES, MAX_MASK_VERTICES,
+    MAX_KEYS, MAX_LABELME_FILES, MAX_LABELME_FOLDER_BYTES, MAX_MASK_VERTICES,
 };
 
 mod labelme;
@@ -405,6 +405,7 @@ pub fn load_for_video(
 pub fn load_with_sources(path: &Path) -> Result<(Annotations, SourceMap), AnnotationError> {
     if path.is_dir() {
         let mut files = Vec::new();
+        let mut bytes = 0u64;
         let entries = std::fs::read_dir(path).map_err(|source| AnnotationError::Io {
             file: path.to_path_buf(),
             source,
@@ -416,20 +417,29 @@ pub fn load_with_sources(path: &Path) -> Result<(Annotations, SourceMap), Annota
             })?;
             let p = entry.path();
             if p.is_file() && has_extension(&p, "json") {
+                bytes = bytes.saturating_add(std::fs::metadata(&p).map_or(0, |m| m.len()));
                 files.push(p);
+                let too_large = |limit| AnnotationError::TooLarge {
+                    at: Location {
+                        file: path.to_path_buf(),
+                        line: None,
+                    },
+                    limit,
+                };
                 limits::check(
                     "LabelMe files",
                     files.len() as u64,
                     MAX_LABELME_FILES as u64,
                     "MAX_LABELME_FILES",
                 )
-                .map_err(|limit| AnnotationError::TooLarge {
-                    at: Location {
-                        file: path.to_path_buf(),
-                        line: None,
-                    },
-                    limit,
-                })?;
+                .map_err(too_large)?;
+                limits::check(
+                    "LabelMe bytes in the folder",
+                    bytes,
+                    MAX_LABELME_FOLDER_BYTES,
+                    "MAX_LABELME_FOLDER_BYTES",
+                )
+                .map_err(too_large)?;
             }
         }
         if files.is_empty() {
