@@ -12,6 +12,8 @@
 #
 #   PYRAMID=3 scripts/callgrind.sh pal 50 20 i16 bilinear 0
 #        the same with a 3-level mip pyramid in the bench pack (default 0)
+#   LOD=1.25 MARGIN_Q4=16 ...   level of detail in grey levels (default off),
+#        pyramid margin in 1/16 (default the renderer's 1.5)
 #
 # Caveat: these are x86-64 instructions (the host's SSE2 baseline); a
 # Thumb-2 build differs in count. The MCU figure is an estimate, not a
@@ -36,7 +38,8 @@ point() {
   [ -f "$pack" ] || "$bin" --scene "$scene" --precision "$prec" --pyramid "$pyr" --pack "$pack" --frames 0 >/dev/null
   valgrind --tool=callgrind --callgrind-out-file="$out/cg" --toggle-collect='*render_frames*' \
     "$bin" --scene "$scene" --vehicles "$veh" --levels "$k" --precision "$prec" \
-    --resample "$rs" --band "$band" --still "$still" --frames "$FRAMES" --pack "$pack" >"$out/stdout" 2>"$out/stderr"
+    --resample "$rs" --band "$band" --still "$still" --frames "$FRAMES" --pack "$pack" \
+    ${LOD:+--lod "$LOD"} ${MARGIN_Q4:+--pyramid-margin-q4 "$MARGIN_Q4"} >"$out/stdout" 2>"$out/stderr"
   local ir
   ir=$(grep -E '^summary:|^totals:' "$out/cg" | head -1 | awk '{print $2}')
   local hash
