@@ -468,52 +468,36 @@ fn level_vectors(
     let mean_at = VEHICLE_HEADER_BYTES;
     let basis_at = mean_at + 2 * n;
     let i16_at = |o: usize| i16::from_le_bytes([r[o], r[o + 1]]) as i32;
-    let mut vals = vec![0i32; nl];
+    // One stored vector (read element by element) downsampled to level
+    // `level`, saturated to `range`.
+    let down = |range: (i32, i32), read: &dyn Fn(usize) -> i32| {
+        let mut vals = vec![0i32; nl];
+        pyramid::downsample_vector(
+            layout,
+            common,
+            vertices,
+            shadow,
+            level,
+            range,
+            read,
+            |e, x| vals[e] = x,
+        );
+        vals
+    };
     let mut out = Vec::new();
-    let full = (i16::MIN as i32, i16::MAX as i32);
-    pyramid::downsample_vector(
-        layout,
-        common,
-        vertices,
-        shadow,
-        level,
-        full,
-        |e| i16_at(mean_at + 2 * e),
-        |e, x| vals[e] = x,
-    );
-    for &x in &vals {
-        out.extend_from_slice(&(x as i16).to_le_bytes());
-    }
+    let i16_bytes = |vals: Vec<i32>| vals.into_iter().flat_map(|x| (x as i16).to_le_bytes());
+    out.extend(i16_bytes(down((i16::MIN as i32, i16::MAX as i32), &|e| {
+        i16_at(mean_at + 2 * e)
+    })));
     for c in 0..k {
         match precision {
             Precision::I16 => {
                 let row = basis_at + 2 * c * n;
-                pyramid::downsample_vector(
-                    layout,
-                    common,
-                    vertices,
-                    shadow,
-                    level,
-                    (-32767, 32767),
-                    |e| i16_at(row + 2 * e),
-                    |e, x| vals[e] = x,
-                );
-                for &x in &vals {
-                    out.extend_from_slice(&(x as i16).to_le_bytes());
-                }
+                out.extend(i16_bytes(down((-32767, 32767), &|e| i16_at(row + 2 * e))));
             }
             Precision::I8 => {
                 let row = basis_at + c * n;
-                pyramid::downsample_vector(
-                    layout,
-                    common,
-                    vertices,
-                    shadow,
-                    level,
-                    (-127, 127),
-                    |e| r[row + e] as i8 as i32,
-                    |e, x| vals[e] = x,
-                );
+                let vals = down((-127, 127), &|e| r[row + e] as i8 as i32);
                 out.extend(vals.iter().map(|&x| x as i8 as u8));
             }
         }
