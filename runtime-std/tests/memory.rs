@@ -63,19 +63,16 @@ fn under_limits(d: &Path, clip: &Path, frames: [usize; 3], limits: &[u64]) -> Ve
     let pack = d.join("out.lspk");
     let mut outcomes = Vec::new();
     for &kib in limits {
-        let o = Command::new("sh")
-            .arg("-c")
-            .arg(format!(
-                "ulimit -v {kib} && exec \"$0\" analyze -i {} -a {} -o {}",
+        let (code, err) = limited(
+            kib,
+            &format!(
+                "analyze -i {} -a {} -o {}",
                 clip.display(),
                 ann.display(),
                 pack.display()
-            ))
-            .arg(env!("CARGO_BIN_EXE_lanesprite"))
-            .output()
-            .unwrap();
-        let err = stderr(&o);
-        match o.status.code() {
+            ),
+        );
+        match code {
             Some(0) => assert!(pack.exists(), "{kib}: {err}"),
             Some(1) => {
                 assert_eq!(err.trim_end().lines().count(), 1, "{kib}: {err}");
@@ -90,7 +87,7 @@ fn under_limits(d: &Path, clip: &Path, frames: [usize; 3], limits: &[u64]) -> Ve
             .filter(|n| n.contains(".lanesprite-"))
             .collect();
         assert!(left.is_empty(), "{kib}: {left:?}");
-        outcomes.push(o.status.code());
+        outcomes.push(code);
         let _ = std::fs::remove_file(&pack);
     }
     println!("{limits:?} KiB: {outcomes:?}");
@@ -115,8 +112,10 @@ fn a_720p_analysis_under_ulimit_v_finishes_or_fails_cleanly() {
 fn a_4k_analysis_out_of_memory_fails_cleanly_at_every_step() {
     let d = tempfile::tempdir().unwrap();
     let clip = clip(d.path(), 4096, 2304, 8, true);
+    // 210 MB aborted in the occlusion map's contrast frame and 280 MB in
+    // the exposure meter's per-frame sample list, both infallible then.
     let limits = [
-        100_000, 150_000, 200_000, 250_000, 280_000, 300_000, 600_000,
+        100_000, 150_000, 200_000, 210_000, 230_000, 250_000, 260_000, 280_000, 300_000, 600_000,
     ];
     let got = under_limits(d.path(), &clip, [1, 4, 7], &limits);
     assert_eq!(
@@ -128,8 +127,15 @@ fn a_4k_analysis_out_of_memory_fails_cleanly_at_every_step() {
 }
 
 /// Runs `lanesprite ARGS` under `ulimit -v kib`; (status, stderr).
+///
+/// `MALLOC_ARENA_MAX=1`: glibc gives a thread that allocates its own arena,
+/// 64 MB of reserved address space, which `ulimit -v` counts as if used.
+/// Whether the interrupt thread's arena is reserved before the main
+/// thread's probe is a race, so without this the same limit passed on one
+/// run and failed on the next (the 150 MB scenario case, CI of 0a2cb72).
 fn limited(kib: u64, args: &str) -> (Option<i32>, String) {
     let o = Command::new("sh")
+        .env("MALLOC_ARENA_MAX", "1")
         .arg("-c")
         .arg(format!("ulimit -v {kib} && exec \"$0\" {args}"))
         .arg(env!("CARGO_BIN_EXE_lanesprite"))

@@ -39,6 +39,7 @@
 //! radius 1) are starting points, to be justified on footage.
 
 use super::morph;
+use crate::memory::OutOfMemory;
 use thiserror::Error;
 
 /// Parameters of the occlusion rule.
@@ -96,7 +97,7 @@ pub enum OcclusionError {
     },
     /// Its counts or calibration frames could not be allocated.
     #[error("{0}")]
-    OutOfMemory(crate::memory::OutOfMemory),
+    OutOfMemory(OutOfMemory),
 }
 
 /// Streaming occlusion-map builder.
@@ -148,7 +149,7 @@ impl OcclusionBuilder {
         // the per-pixel limits in place.
         let mut range = Vec::new();
         crate::memory::reserve(&mut range, n, WHAT).map_err(oom)?;
-        range.extend(local_range(bg, w, h).into_iter().map(u16::from));
+        range.extend(local_range(bg, w, h).map(u16::from));
         Ok(OcclusionBuilder {
             bg: own_bg,
             w,
@@ -196,15 +197,24 @@ impl OcclusionBuilder {
     }
 
     /// The map, `true` = static. With no frames every pixel is static.
-    pub fn finish(mut self) -> Vec<bool> {
+    ///
+    /// The statistics are freed before the morphology, and the memory it
+    /// takes (at most three more masks beside the raw one) is probed first.
+    pub fn finish(mut self) -> Result<Vec<bool>, OutOfMemory> {
         if self.threshold.is_none() {
             self.calibrate();
         }
+        const WHAT: &str = "the occlusion map";
         let limit = self.params.frac.max(0.0) * self.frames as f64;
-        let raw: Vec<bool> = self.counts.iter().map(|&c| f64::from(c) <= limit).collect();
-        let r = self.params.radius;
-        let opened = morph::open(&raw, self.w, self.h, r);
-        morph::close(&opened, self.w, self.h, r)
+        let mut raw = Vec::new();
+        crate::memory::reserve(&mut raw, self.counts.len(), WHAT)?;
+        raw.extend(self.counts.iter().map(|&c| f64::from(c) <= limit));
+        let (w, h, r) = (self.w, self.h, self.params.radius);
+        drop(self);
+        crate::memory::probe(raw.len().saturating_mul(3), WHAT)?;
+        let opened = morph::open(&raw, w, h, r);
+        drop(raw);
+        Ok(morph::close(&opened, w, h, r))
     }
 
     fn calibrate(&mut self) {
@@ -250,13 +260,13 @@ impl OcclusionBuilder {
     }
 }
 
-/// Per pixel, `max - min` of `plane` (`w * h`) over the pixel's 3x3
-/// neighbourhood, clipped at the frame's edges.
-pub fn local_range(plane: &[u8], w: usize, h: usize) -> Vec<u8> {
-    let mut out = vec![0u8; plane.len()];
-    for y in 0..h {
+/// Per pixel in row order, `max - min` of `plane` (`w * h`) over the
+/// pixel's 3x3 neighbourhood, clipped at the frame's edges: an iterator, so
+/// a caller stores it at the width it needs without a temporary frame.
+pub fn local_range(plane: &[u8], w: usize, h: usize) -> impl Iterator<Item = u8> + '_ {
+    (0..h).flat_map(move |y| {
         let (ya, yb) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        for x in 0..w {
+        (0..w).map(move |x| {
             let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
             let (mut lo, mut hi) = (u8::MAX, u8::MIN);
             for yy in ya..=yb {
@@ -265,10 +275,9 @@ pub fn local_range(plane: &[u8], w: usize, h: usize) -> Vec<u8> {
                     hi = hi.max(v);
                 }
             }
-            out[y * w + x] = hi - lo;
-        }
-    }
-    out
+            hi - lo
+        })
+    })
 }
 
 /// `1.4826 * median(|d - median(d)|)` of `d = frame - bg` over all pixels of
@@ -381,7 +390,7 @@ mod tests {
         let sigma = b.sigma().unwrap();
         assert!((1.0..3.5).contains(&sigma), "sigma {sigma}");
         let t = b.threshold().unwrap();
-        let map = b.finish();
+        let map = b.finish().unwrap();
         let iou = mask_iou(&map, &truth);
         println!("occlusion: sigma {sigma:.2}, T {t:.2}, IoU {iou:.4}");
         assert!(iou > 0.99, "iou {iou}");
@@ -437,7 +446,7 @@ mod tests {
             };
             let mut b = OcclusionBuilder::new(&bg, w, h, params).unwrap();
             frames.iter().for_each(|f| b.push(f).unwrap());
-            b.finish()
+            b.finish().unwrap()
         };
         // A cap above the drift (8) keeps the pole; one below it does not.
         let pole_px = |m: &[bool]| (8..24).filter(|&y| (22..25).all(|x| m[y * w + x])).count();
@@ -457,16 +466,19 @@ mod tests {
     #[test]
     fn local_range_of_a_step() {
         let plane = [10u8, 10, 90, 10, 10, 90];
-        assert_eq!(local_range(&plane, 3, 2), vec![0, 80, 80, 0, 80, 80]);
-        assert_eq!(local_range(&[7], 1, 1), vec![0]);
-        assert!(local_range(&[], 0, 0).is_empty());
+        assert_eq!(
+            local_range(&plane, 3, 2).collect::<Vec<_>>(),
+            vec![0, 80, 80, 0, 80, 80]
+        );
+        assert_eq!(local_range(&[7], 1, 1).collect::<Vec<_>>(), vec![0]);
+        assert!(local_range(&[], 0, 0).next().is_none());
     }
 
     #[test]
     fn degenerate_inputs() {
         assert!(OcclusionBuilder::new(&[0; 3], 2, 2, OcclusionParams::default()).is_err());
         let b = OcclusionBuilder::new(&[5; 4], 2, 2, OcclusionParams::default()).unwrap();
-        assert_eq!(b.finish(), vec![true; 4]);
+        assert_eq!(b.finish().unwrap(), vec![true; 4]);
         assert_eq!(mask_iou(&[], &[]), 1.0);
         assert_eq!(mask_iou(&[true], &[true, false]), 0.0);
         assert!((mask_iou(&[true, true, false], &[true, false, false]) - 0.5).abs() < 1e-12);

@@ -3,7 +3,7 @@
 //! window crops.
 
 use crate::analysis::crop::Crop;
-use crate::analysis::exposure::frame_gain;
+use crate::analysis::exposure::ExposureMeter;
 use crate::analysis::median::{MedianBuilder, MedianMode};
 use crate::analysis::occlusion::OcclusionBuilder;
 use crate::analysis::repeat::RepeatDetector;
@@ -159,6 +159,7 @@ pub fn window_pass(
         crops.saturating_add(2 * layout.frame_bytes(w, h)),
         "the vehicle window crops",
     )?;
+    let mut meter = ExposureMeter::new()?;
     let mut f = 0i64;
     let mut exposure = Vec::new();
     let mut frame = Frame::empty(&bg.info);
@@ -172,7 +173,7 @@ pub fn window_pass(
         }
         occ.push(&frame.planes[0]).ok();
         let gain = if opts.exposure {
-            let g = frame_gain(&frame.planes[0], &bg.frame.planes[0], w);
+            let g = meter.gain(&frame.planes[0], &bg.frame.planes[0], w);
             exposure.push(g);
             g
         } else {
@@ -206,7 +207,7 @@ pub fn window_pass(
     let threshold = occ.threshold();
     Ok(WindowPass {
         exposure,
-        occlusion: occ.finish(),
+        occlusion: occ.finish()?,
         threshold,
     })
 }

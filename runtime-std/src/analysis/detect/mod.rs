@@ -36,7 +36,7 @@ pub mod source;
 pub mod tracker;
 
 use crate::analysis::mask::rasterize_soft;
-use crate::analysis::occlusion::{OcclusionBuilder, OcclusionParams};
+use crate::analysis::occlusion::{OcclusionBuilder, OcclusionError, OcclusionParams};
 use crate::analysis::trajectory_fit::{fit_joint, TimedWindow, TrajectoryFit};
 use crate::analysis::Progress;
 use crate::annotation::{Annotations, VehicleAnnotation};
@@ -187,6 +187,8 @@ pub enum DetectError {
     Video(VideoError),
     /// The video has no frames.
     EmptyVideo(PathBuf),
+    /// A buffer of the detection could not be allocated (exit status 1).
+    OutOfMemory(crate::memory::OutOfMemory),
 }
 
 impl fmt::Display for DetectError {
@@ -194,6 +196,7 @@ impl fmt::Display for DetectError {
         match self {
             DetectError::Video(e) => write!(f, "{e}"),
             DetectError::EmptyVideo(p) => write!(f, "{}: the video has no frames", p.display()),
+            DetectError::OutOfMemory(e) => write!(f, "{e}"),
         }
     }
 }
@@ -206,6 +209,7 @@ impl DetectError {
         match self {
             DetectError::Video(e) => e.is_bad_input(),
             DetectError::EmptyVideo(_) => true,
+            DetectError::OutOfMemory(_) => false,
         }
     }
 }
@@ -346,8 +350,11 @@ pub fn detect(
     // Pass 2: detect and track.
     let mut src = crate::io::open_with(input, &open_opts)?;
     progress.start("vehicles (detect and track)", Some(frames as u64));
-    let mut occ = OcclusionBuilder::new(&bg.planes.y, w, h, opts.occlusion)
-        .map_err(|e| malformed(e.to_string()))?;
+    let mut occ =
+        OcclusionBuilder::new(&bg.planes.y, w, h, opts.occlusion).map_err(|e| match e {
+            OcclusionError::OutOfMemory(m) => DetectError::OutOfMemory(m),
+            e => malformed(e.to_string()),
+        })?;
     let mut tracker = Tracker::new(opts.track, w, h);
     let mut fg = Vec::new();
     let mut groups_mask = Vec::new();
@@ -416,7 +423,7 @@ pub fn detect(
     progress.finish();
     drop(src);
     let occ_bytes = 4 * w * h + opts.occlusion.calib_frames * w * h;
-    let statics = occluder_candidates(&occ.finish(), w, h);
+    let statics = occluder_candidates(&occ.finish().map_err(DetectError::OutOfMemory)?, w, h);
     let mut tracks = tracker.finish();
     mark_occluded(&mut tracks, &statics, w, h, opts.max_occluded);
     let tracks = tracker::stitch(tracks, opts.track.stitch_gap);

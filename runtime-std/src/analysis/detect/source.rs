@@ -34,6 +34,7 @@ impl From<DetectError> for AnalyzeError {
         match e {
             DetectError::Video(v) => AnalyzeError::Video(v),
             DetectError::EmptyVideo(p) => AnalyzeError::EmptyVideo(p),
+            DetectError::OutOfMemory(m) => AnalyzeError::from(m),
         }
     }
 }
