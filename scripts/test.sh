@@ -2,7 +2,8 @@
 # The whole test suite: installs what the tests need (ffmpeg; cargo-fuzz for
 # the nightly fuzz smoke run), then format, lints (with and without the v4l2
 # feature), the defmt feature build, the bare no_std build, every workspace
-# test in release mode, and 30 s of each fuzz target on the committed corpus.
+# test in release mode, the AVX2 build against the SSE2 one (same bytes),
+# and 30 s of each fuzz target on the committed corpus.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -17,6 +18,7 @@ cargo clippy --workspace --all-targets --features lanesprite/v4l2 -- -D warnings
 cargo build --quiet -p lanesprite-core --features defmt
 bash scripts/nostd-check.sh
 cargo test --workspace --release
+bash scripts/simd-check.sh
 cargo bench --workspace --no-run --quiet
 if ! cargo +nightly --version >/dev/null 2>&1; then
     echo "fuzz: no nightly toolchain on this machine; fuzz smoke run skipped"

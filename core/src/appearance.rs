@@ -142,7 +142,7 @@ pub struct Prepared<'w> {
         any(target_arch = "x86", target_arch = "x86_64"),
         target_feature = "sse2"
     ))]
-    pairs: simd::Pairs,
+    pairs: simd::Prepared,
 }
 
 impl<'w> Prepared<'w> {
@@ -155,7 +155,7 @@ impl<'w> Prepared<'w> {
                 any(target_arch = "x86", target_arch = "x86_64"),
                 target_feature = "sse2"
             ))]
-            pairs: simd::Pairs::new(weights.as_slice()),
+            pairs: simd::Prepared::new(weights.as_slice()),
         }
     }
 
@@ -358,7 +358,8 @@ pub fn accumulator_bound(
     worst + half
 }
 
-/// The explicit SIMD path (SSE2 through `safe_arch`, no `unsafe`).
+/// The explicit SIMD path (SSE2 through `safe_arch`, no `unsafe`; AVX2
+/// blocks of 16 elements where the build targets it, the same integers).
 #[cfg(all(
     any(target_arch = "x86", target_arch = "x86_64"),
     target_feature = "sse2"
@@ -366,73 +367,209 @@ pub fn accumulator_bound(
 mod simd {
     use super::{clamp_all, scalar, Raw};
     use safe_arch::{
-        add_i32_m128i, load_unaligned_m128i, m128i, max_i16_m128i, min_i16_m128i,
-        mul_i16_horizontal_add_m128i, pack_i32_to_i16_m128i, set_splat_i16_m128i,
-        set_splat_i32_m128i, shr_imm_i32_m128i, unpack_high_i16_m128i, unpack_low_i16_m128i,
-        zeroed_m128i,
+        add_i32_m128i, m128i, max_i16_m128i, min_i16_m128i, mul_i16_horizontal_add_m128i,
+        pack_i32_to_i16_m128i, set_splat_i16_m128i, set_splat_i32_m128i, shr_imm_i32_m128i,
+        unpack_high_i16_m128i, unpack_low_i16_m128i,
     };
 
-    /// Elements per block: two registers of four `i32` sums.
+    /// Elements per SSE2 block: two registers of four `i32` sums.
     const BLOCK: usize = 8;
 
     /// Most components the SIMD path takes (32 pairs).
     pub(super) const MAX_K: usize = 64;
 
+    /// A register width the reconstruction runs at: `BYTES` bytes of one
+    /// basis row (`BYTES / 2` elements) a block, its sums in two registers
+    /// of `i32`. Every width computes the same wrapping `i32` sums, pair by
+    /// pair in the same order, so their bytes are the same.
+    pub(super) trait Lanes: Copy {
+        /// Bytes of a register.
+        const BYTES: usize;
+        /// `x` in every `i32` lane.
+        fn splat_i32(x: i32) -> Self;
+        /// `BYTES` bytes from `b[at..]` (the caller's arrays hold them).
+        fn load(b: &[u8], at: usize) -> Self;
+        /// `acc + w_0·b0 + w_1·b1` of one block, rows `b0`, `b1`
+        /// interleaved against the pair `wv` (`pmaddwd`), in the lane order
+        /// [`Lanes::store`] undoes.
+        fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2];
+        /// `mean + (acc >> 15)` of one block, clamped to `clamp` when given
+        /// (saturated to `i16`, then `lo`/`hi`: the same as clamping the
+        /// `i32` because `lo..=hi` lies inside `i16`), into `dst`
+        /// (`BYTES / 2` values, element order).
+        fn store(acc: [Self; 2], mean: Self, dst: &mut [i32], clamp: Option<(i16, i16)>);
+    }
+
+    impl Lanes for m128i {
+        const BYTES: usize = 16;
+
+        #[inline(always)]
+        fn splat_i32(x: i32) -> Self {
+            set_splat_i32_m128i(x)
+        }
+
+        #[inline(always)]
+        fn load(b: &[u8], at: usize) -> Self {
+            let mut r = [0u8; 16];
+            r.copy_from_slice(&b[at..at + 16]);
+            m128i::from(r)
+        }
+
+        #[inline(always)]
+        fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2] {
+            let lo = mul_i16_horizontal_add_m128i(unpack_low_i16_m128i(b0, b1), wv);
+            let hi = mul_i16_horizontal_add_m128i(unpack_high_i16_m128i(b0, b1), wv);
+            [add_i32_m128i(acc[0], lo), add_i32_m128i(acc[1], hi)]
+        }
+
+        #[inline(always)]
+        fn store(acc: [Self; 2], mv: Self, dst: &mut [i32], clamp: Option<(i16, i16)>) {
+            // Sign-extend the mean's i16 lanes to i32: (m << 16) >> 16.
+            let mlo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(mv, mv));
+            let mhi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(mv, mv));
+            let mut lo = add_i32_m128i(mlo, shr_imm_i32_m128i::<15>(acc[0]));
+            let mut hi = add_i32_m128i(mhi, shr_imm_i32_m128i::<15>(acc[1]));
+            if let Some((cl, ch)) = clamp {
+                let p = pack_i32_to_i16_m128i(lo, hi);
+                let p = min_i16_m128i(
+                    max_i16_m128i(p, set_splat_i16_m128i(cl)),
+                    set_splat_i16_m128i(ch),
+                );
+                lo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(p, p));
+                hi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(p, p));
+            }
+            let lo: [i32; 4] = lo.into();
+            let hi: [i32; 4] = hi.into();
+            if let Some(d) = dst.get_mut(..8) {
+                d[..4].copy_from_slice(&lo);
+                d[4..].copy_from_slice(&hi);
+            }
+        }
+    }
+
+    /// AVX2: 16 elements a block. `vpunpck*wd`, `vpmaddwd` and `vpackssdw`
+    /// work within each 128-bit half, so the sums of a block sit as
+    /// elements 0–3, 8–11 (low register) and 4–7, 12–15 (high register);
+    /// the store puts them back in order.
+    #[cfg(target_feature = "avx2")]
+    mod wide {
+        use safe_arch::{
+            add_i32_m256i, m256i, max_i16_m256i, min_i16_m256i, mul_i16_horizontal_add_m256i,
+            pack_i32_to_i16_m256i, set_splat_i16_m256i, set_splat_i32_m256i, shr_imm_i32_m256i,
+            unpack_high_i16_m256i, unpack_low_i16_m256i,
+        };
+
+        impl super::Lanes for m256i {
+            const BYTES: usize = 32;
+
+            #[inline(always)]
+            fn splat_i32(x: i32) -> Self {
+                set_splat_i32_m256i(x)
+            }
+
+            #[inline(always)]
+            fn load(b: &[u8], at: usize) -> Self {
+                let mut r = [0u8; 32];
+                r.copy_from_slice(&b[at..at + 32]);
+                m256i::from(r)
+            }
+
+            #[inline(always)]
+            fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2] {
+                let lo = mul_i16_horizontal_add_m256i(unpack_low_i16_m256i(b0, b1), wv);
+                let hi = mul_i16_horizontal_add_m256i(unpack_high_i16_m256i(b0, b1), wv);
+                [add_i32_m256i(acc[0], lo), add_i32_m256i(acc[1], hi)]
+            }
+
+            #[inline(always)]
+            fn store(acc: [Self; 2], mv: Self, dst: &mut [i32], clamp: Option<(i16, i16)>) {
+                let mlo = shr_imm_i32_m256i::<16>(unpack_low_i16_m256i(mv, mv));
+                let mhi = shr_imm_i32_m256i::<16>(unpack_high_i16_m256i(mv, mv));
+                let mut lo = add_i32_m256i(mlo, shr_imm_i32_m256i::<15>(acc[0]));
+                let mut hi = add_i32_m256i(mhi, shr_imm_i32_m256i::<15>(acc[1]));
+                if let Some((cl, ch)) = clamp {
+                    let p = pack_i32_to_i16_m256i(lo, hi);
+                    let p = min_i16_m256i(
+                        max_i16_m256i(p, set_splat_i16_m256i(cl)),
+                        set_splat_i16_m256i(ch),
+                    );
+                    lo = shr_imm_i32_m256i::<16>(unpack_low_i16_m256i(p, p));
+                    hi = shr_imm_i32_m256i::<16>(unpack_high_i16_m256i(p, p));
+                }
+                let lo: [i32; 8] = lo.into();
+                let hi: [i32; 8] = hi.into();
+                if let Some(d) = dst.get_mut(..16) {
+                    d[..4].copy_from_slice(&lo[..4]);
+                    d[4..8].copy_from_slice(&hi[..4]);
+                    d[8..12].copy_from_slice(&lo[4..]);
+                    d[12..].copy_from_slice(&hi[4..]);
+                }
+            }
+        }
+    }
+
     /// The weight pairs `(w_2p, w_2p+1)` of up to [`MAX_K`] components,
     /// each splat into the `pmaddwd` operand (an odd last component's
     /// partner weight is 0).
     #[derive(Clone, Copy)]
-    pub(super) struct Pairs {
-        v: [m128i; MAX_K / 2],
+    pub(super) struct Pairs<L> {
+        v: [L; MAX_K / 2],
     }
 
-    impl Pairs {
+    impl<L: Lanes> Pairs<L> {
         /// The pairs of `ws` (components past [`MAX_K`] are not laid out:
         /// the SIMD path is not taken for them).
         #[inline]
-        pub(super) fn new(ws: &[i16]) -> Pairs {
-            let mut v = [zeroed_m128i(); MAX_K / 2];
+        pub(super) fn new(ws: &[i16]) -> Pairs<L> {
+            let mut v = [L::splat_i32(0); MAX_K / 2];
             for (wv, w) in v.iter_mut().zip(ws.chunks(2)) {
                 let lo = w[0] as u16 as u32;
                 let hi = w.get(1).map_or(0, |&x| x as u16 as u32);
-                *wv = set_splat_i32_m128i((lo | (hi << 16)) as i32);
+                *wv = L::splat_i32((lo | (hi << 16)) as i32);
             }
             Pairs { v }
         }
     }
 
-    /// 16 bytes from `b[at..]` as a register.
-    #[inline(always)]
-    fn reg(b: &[u8], at: usize) -> m128i {
-        let mut r = [0u8; 16];
-        r.copy_from_slice(&b[at..at + 16]);
-        load_unaligned_m128i(&r)
+    /// The pairs of both widths the build has.
+    #[derive(Clone, Copy)]
+    pub(super) struct Prepared {
+        narrow: Pairs<m128i>,
+        #[cfg(target_feature = "avx2")]
+        wide: Pairs<safe_arch::m256i>,
     }
 
-    /// One pair's terms of `M` blocks: rows `r0`, `r1` (`B = 16·M` bytes of
-    /// two components' basis rows) interleaved, one `pmaddwd` against the
-    /// pair `wv` gives both terms of 4 elements.
-    #[inline(always)]
-    fn madd<const M: usize, const B: usize>(
-        acc: &mut [[m128i; 2]; M],
-        r0: &[u8; B],
-        r1: &[u8; B],
-        wv: m128i,
-    ) {
-        for (m, acc) in acc.iter_mut().enumerate() {
-            let b0 = reg(r0, 16 * m);
-            let b1 = reg(r1, 16 * m);
-            let lo = mul_i16_horizontal_add_m128i(unpack_low_i16_m128i(b0, b1), wv);
-            let hi = mul_i16_horizontal_add_m128i(unpack_high_i16_m128i(b0, b1), wv);
-            acc[0] = add_i32_m128i(acc[0], lo);
-            acc[1] = add_i32_m128i(acc[1], hi);
+    impl Prepared {
+        /// The pairs of `ws`.
+        #[inline]
+        pub(super) fn new(ws: &[i16]) -> Prepared {
+            Prepared {
+                narrow: Pairs::new(ws),
+                #[cfg(target_feature = "avx2")]
+                wide: Pairs::new(ws),
+            }
         }
     }
 
-    /// The sums `Σ_k w_k·b_k + 2^14` of `M` blocks of 8 elements
-    /// (`B = 16·M` bytes of each basis row) from byte `at` of component 0's
-    /// row; `row` = bytes from one component's row to the next, `k`
-    /// components, `pairs` their weight pairs. Components two at a time.
+    /// One pair's terms of `M` blocks: rows `r0`, `r1` (`B = L::BYTES·M`
+    /// bytes of two components' basis rows).
+    #[inline(always)]
+    fn madd<L: Lanes, const M: usize, const B: usize>(
+        acc: &mut [[L; 2]; M],
+        r0: &[u8; B],
+        r1: &[u8; B],
+        wv: L,
+    ) {
+        for (m, acc) in acc.iter_mut().enumerate() {
+            let at = L::BYTES * m;
+            *acc = L::madd(*acc, L::load(r0, at), L::load(r1, at), wv);
+        }
+    }
+
+    /// The sums `Σ_k w_k·b_k + 2^14` of `M` blocks (`B = L::BYTES·M` bytes
+    /// of each basis row) from byte `at` of component 0's row; `row` =
+    /// bytes from one component's row to the next, `k` components, `pairs`
+    /// their weight pairs. Components two at a time.
     ///
     /// Full pairs are read in steps of exactly `2·row` bytes from `at`
     /// (`chunks_exact`: no bounds check a pair past the step's); a last
@@ -440,14 +577,14 @@ mod simd {
     /// (partner zeros) and spans that leave the basis (never, for a parsed
     /// pack's elements) are read pair by pair with zeros past the end.
     #[inline(always)]
-    fn tile<const M: usize, const B: usize>(
+    fn tile<L: Lanes, const M: usize, const B: usize>(
         basis: &[u8],
         row: usize,
         at: usize,
-        pairs: &[m128i],
+        pairs: &[L],
         k: usize,
-    ) -> [[m128i; 2]; M] {
-        let half = set_splat_i32_m128i(1 << 14);
+    ) -> [[L; 2]; M] {
+        let half = L::splat_i32(1 << 14);
         let mut acc = [[half; 2]; M];
         let z = [0u8; B];
         let full = k / 2;
@@ -501,90 +638,99 @@ mod simd {
         acc
     }
 
-    /// Mean (`16·M` bytes from `mean`) plus the shifted sums, clamped to
-    /// `clamp` when given, into `out` (at most `E = 8·M` values; a shorter
-    /// `out` takes the first ones). The clamp saturates to `i16`
-    /// (`packssdw`), then applies `lo`/`hi` (`pmaxsw`/`pminsw`) and widens
-    /// back: the same as clamping the `i32` because `lo..=hi` lies inside
-    /// `i16`. An `out` of at least `E` values is stored straight into,
-    /// else through a buffer.
+    /// Mean (`B` bytes from `mean`) plus the shifted sums, clamped to
+    /// `clamp` when given, into `out` (at most `E = B / 2` values; a
+    /// shorter `out` takes the first ones). An `out` of at least `E`
+    /// values is stored straight into, else through a buffer.
     #[inline(always)]
-    fn finish<const M: usize, const E: usize>(
-        acc: [[m128i; 2]; M],
+    fn finish<L: Lanes, const M: usize, const E: usize>(
+        acc: [[L; 2]; M],
         mean: &[u8],
         out: &mut [i32],
         clamp: Option<(i16, i16)>,
     ) {
+        let values = |dst: &mut [i32; E]| {
+            let n = L::BYTES / 2;
+            for (m, a) in acc.iter().enumerate() {
+                let mv = L::load(mean, L::BYTES * m);
+                if let Some(d) = dst.get_mut(n * m..n * m + n) {
+                    L::store(*a, mv, d, clamp);
+                }
+            }
+        };
         match out.first_chunk_mut::<E>() {
-            Some(d) => values::<M, E>(acc, mean, d, clamp),
+            Some(d) => values(d),
             None => {
                 let mut all = [0i32; E];
-                values::<M, E>(acc, mean, &mut all, clamp);
+                values(&mut all);
                 let n = out.len().min(E);
                 out[..n].copy_from_slice(&all[..n]);
             }
         }
     }
 
-    /// [`finish`] into exactly `E = 8·M` values.
+    /// One tile of `M` blocks (`B = L::BYTES·M` bytes, `E = B / 2`
+    /// elements) at element `e` into `out`.
     #[inline(always)]
-    fn values<const M: usize, const E: usize>(
-        acc: [[m128i; 2]; M],
-        mean: &[u8],
-        dst: &mut [i32; E],
-        clamp: Option<(i16, i16)>,
-    ) {
-        for (m, a) in acc.iter().enumerate() {
-            let mv = reg(mean, 16 * m);
-            // Sign-extend the mean's i16 lanes to i32: (m << 16) >> 16.
-            let mlo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(mv, mv));
-            let mhi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(mv, mv));
-            let mut lo = add_i32_m128i(mlo, shr_imm_i32_m128i::<15>(a[0]));
-            let mut hi = add_i32_m128i(mhi, shr_imm_i32_m128i::<15>(a[1]));
-            if let Some((cl, ch)) = clamp {
-                let p = pack_i32_to_i16_m128i(lo, hi);
-                let p = min_i16_m128i(
-                    max_i16_m128i(p, set_splat_i16_m128i(cl)),
-                    set_splat_i16_m128i(ch),
-                );
-                lo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(p, p));
-                hi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(p, p));
-            }
-            let lo: [i32; 4] = lo.into();
-            let hi: [i32; 4] = hi.into();
-            if let Some(d) = dst.get_mut(8 * m..8 * m + 8) {
-                d[..4].copy_from_slice(&lo);
-                d[4..].copy_from_slice(&hi);
-            }
-        }
-    }
-
-    /// One tile of `M` blocks (`B = 16·M` bytes, `E = 8·M` elements) at
-    /// element `e` into `out`.
-    #[inline(always)]
-    fn one<const M: usize, const B: usize, const E: usize>(
+    fn one<L: Lanes, const M: usize, const B: usize, const E: usize>(
         raw: &Raw<'_>,
         e: usize,
-        pairs: &[m128i],
+        pairs: &[L],
         k: usize,
         out: &mut [i32],
         clamp: Option<(i16, i16)>,
     ) {
-        let acc = tile::<M, B>(raw.basis, 2 * raw.elements, 2 * e, pairs, k);
-        finish::<M, E>(acc, &raw.mean[2 * e..2 * e + B], out, clamp);
+        let acc = tile::<L, M, B>(raw.basis, 2 * raw.elements, 2 * e, pairs, k);
+        finish::<L, M, E>(acc, &raw.mean[2 * e..2 * e + B], out, clamp);
+    }
+
+    /// The first elements of `out` (`start` onwards) in AVX2 blocks of 16
+    /// while `len` (a multiple of [`BLOCK`]) holds them: tiles of 5 blocks,
+    /// then one of the 1–4 left. Returns how many were done (`len` or
+    /// `len − 8`).
+    #[cfg(target_feature = "avx2")]
+    #[inline(always)]
+    fn wide_blocks(
+        raw: &Raw<'_>,
+        start: usize,
+        len: usize,
+        k: usize,
+        pairs: &Prepared,
+        out: &mut [i32],
+        clamp: Option<(i16, i16)>,
+    ) -> usize {
+        use safe_arch::m256i;
+        let wide = &pairs.wide.v[..k.div_ceil(2)];
+        let mut i = 0;
+        while i + 80 <= len {
+            one::<m256i, 5, 160, 80>(raw, start + i, wide, k, &mut out[i..], clamp);
+            i += 80;
+        }
+        // `i` may pass `out`'s end (a last block computed whole): sliced
+        // only where a block is left.
+        let e = start + i;
+        match (len - i) / 16 {
+            4 => one::<m256i, 4, 128, 64>(raw, e, wide, k, &mut out[i..], clamp),
+            3 => one::<m256i, 3, 96, 48>(raw, e, wide, k, &mut out[i..], clamp),
+            2 => one::<m256i, 2, 64, 32>(raw, e, wide, k, &mut out[i..], clamp),
+            1 => one::<m256i, 1, 32, 16>(raw, e, wide, k, &mut out[i..], clamp),
+            _ => {}
+        }
+        i + (len - i) / 16 * 16
     }
 
     /// [`super::reconstruct`] for an `i16` basis and at most [`MAX_K`]
-    /// components: tiles of 5 blocks of 8 elements (10 accumulators), then
-    /// one tile of the 1–4 blocks left. A last partial block is computed whole when its
-    /// elements exist (an element's value does not depend on its
-    /// neighbours), else by the scalar path. Wrapping `i32` sums, as the
-    /// scalar path.
+    /// components: AVX2 blocks first where the build has it
+    /// ([`wide_blocks`]), then SSE2 tiles of
+    /// up to 5 blocks of 8 elements. A last partial block is computed
+    /// whole when its elements exist (an element's value does not depend
+    /// on its neighbours), else by the scalar path. Wrapping `i32` sums, as
+    /// the scalar path.
     pub(super) fn reconstruct_i16(
         raw: &Raw<'_>,
         start: usize,
         ws: &[i16],
-        pairs: &Pairs,
+        pairs: &Prepared,
         out: &mut [i32],
         clamp: Option<(i16, i16)>,
     ) {
@@ -597,18 +743,21 @@ mod simd {
         } else {
             n / BLOCK * BLOCK
         };
-        let pairs = &pairs.v[..k.div_ceil(2)];
+        #[cfg(target_feature = "avx2")]
+        let mut i = wide_blocks(raw, start, len, k, pairs, out, clamp);
+        #[cfg(not(target_feature = "avx2"))]
         let mut i = 0;
+        let narrow = &pairs.narrow.v[..k.div_ceil(2)];
         while i + 5 * BLOCK <= len {
-            one::<5, 80, 40>(raw, start + i, pairs, k, &mut out[i..], clamp);
+            one::<m128i, 5, 80, 40>(raw, start + i, narrow, k, &mut out[i..], clamp);
             i += 5 * BLOCK;
         }
         let e = start + i;
         match (len - i) / BLOCK {
-            4 => one::<4, 64, 32>(raw, e, pairs, k, &mut out[i..], clamp),
-            3 => one::<3, 48, 24>(raw, e, pairs, k, &mut out[i..], clamp),
-            2 => one::<2, 32, 16>(raw, e, pairs, k, &mut out[i..], clamp),
-            1 => one::<1, 16, 8>(raw, e, pairs, k, &mut out[i..], clamp),
+            4 => one::<m128i, 4, 64, 32>(raw, e, narrow, k, &mut out[i..], clamp),
+            3 => one::<m128i, 3, 48, 24>(raw, e, narrow, k, &mut out[i..], clamp),
+            2 => one::<m128i, 2, 32, 16>(raw, e, narrow, k, &mut out[i..], clamp),
+            1 => one::<m128i, 1, 16, 8>(raw, e, narrow, k, &mut out[i..], clamp),
             _ => {}
         }
         if len < n {
@@ -644,7 +793,8 @@ mod tests {
     /// sum wraps (which a parsed pack rules out), since both wrap alike.
     #[test]
     fn simd_and_scalar_agree_on_every_input() {
-        const V: usize = 67;
+        // Past 160 elements: two of the widest tiles (AVX2, 80 each).
+        const V: usize = 211;
         let mut rng = Lcg(0x5eed);
         let mut mean = [0u8; 2 * V];
         let mut basis = [0u8; 2 * MAX_COMPONENTS * V];
@@ -692,6 +842,13 @@ mod tests {
                     (7, 50),
                     (1, 32),
                     (3, 64),
+                    (1, 80),
+                    (0, 96),
+                    (4, 120),
+                    (0, 160),
+                    (9, 200),
+                    (V - 97, 97),
+                    (V - 88, 88),
                 ] {
                     let mut a = [0i32; V];
                     let mut b = [0i32; V];
