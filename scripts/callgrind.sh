@@ -15,14 +15,23 @@
 #   LOD=1.25 MARGIN_Q4=16 ...   level of detail in grey levels (default off),
 #        pyramid margin in 1/16 (default the renderer's 1.5)
 #
-# Caveat: these are x86-64 instructions (the host's SSE2 baseline); a
+#   CPU=x86-64-v3 scripts/callgrind.sh ...   the same built for that CPU level
+#        (AVX2 reconstruction; target/x86-64-v3). Not `native`: valgrind
+#        3.19 does not run AVX-512.
+#
+# Caveat: these are x86-64 instructions (the SSE2 baseline unless CPU=); a
 # Thumb-2 build differs in count. The MCU figure is an estimate, not a
 # measurement.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FRAMES=${FRAMES:-4}
-cargo build --quiet --release -p lanesprite-testkit --example frame_cost
-bin=target/release/examples/frame_cost
+if [ -n "${CPU:-}" ]; then
+  RUSTFLAGS="-C target-cpu=$CPU" CARGO_TARGET_DIR=target/$CPU cargo build --quiet --release -p lanesprite-testkit --example frame_cost
+  bin=target/$CPU/release/examples/frame_cost
+else
+  cargo build --quiet --release -p lanesprite-testkit --example frame_cost
+  bin=target/release/examples/frame_cost
+fi
 mkdir -p target/bench-packs
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT

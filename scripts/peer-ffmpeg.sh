@@ -34,6 +34,12 @@ LS_FRAMES=${LS_FRAMES:-60}
 command -v ffmpeg >/dev/null || { echo "ffmpeg not installed" >&2; exit 2; }
 cargo build --quiet --release -p lanesprite-testkit --example frame_cost -p lanesprite --bin lanesprite
 bin=target/release/examples/frame_cost
+# CPU=x86-64-v3 times a lanesprite built for that CPU level (AVX2).
+lsbin=target/release/lanesprite
+if [ -n "${CPU:-}" ]; then
+  RUSTFLAGS="-C target-cpu=$CPU" CARGO_TARGET_DIR=target/$CPU cargo build --quiet --release -p lanesprite --bin lanesprite
+  lsbin=target/$CPU/release/lanesprite
+fi
 mkdir -p target/bench-packs
 pack=target/bench-packs/pal-i16.lspk
 scen=target/bench-packs/pal-50.toml
@@ -47,6 +53,11 @@ motion=target/bench-packs/pal-50-motion.txt
 # the last line is for the moving ones.
 still=target/bench-packs/pal-50-still.toml
 sed -E 's/^speed = .*/speed = 0/' "$scen" >"$still"
+# The same pack with a 3-level mip pyramid, drawn with level of detail:
+# the fast setting (LOD 1.25 grey levels, pyramid margin 1.25).
+pyr_pack=target/bench-packs/pal-i16-pyramid3.lspk
+[ -f "$pyr_pack" ] || "$bin" --scene pal --precision i16 --pyramid 3 --pack "$pyr_pack" --frames 0 >/dev/null
+fast=(--lod 1.25 --pyramid-margin 1.25)
 
 # The sprite source: an 8-frame clip with a car-shaped alpha mask.
 sprite="testsrc2=s=160x96:r=25,trim=end_frame=8,format=yuva420p,geq=lum='lum(X,Y)':cb='cb(X,Y)':cr='cr(X,Y)':a='if(lt(abs(X-80)*0.55+abs(Y-48),46),255,0)'"
@@ -113,9 +124,12 @@ ffmpeg_fps() { # GRAPH
   awk -v n="$FF_FRAMES" -v t="$rt" 'BEGIN { printf "%.2f\n", n / t }'
 }
 
+# ls_fps [SCENARIO [PACK [RENDER ARGS...]]]
 ls_fps() {
-  target/release/lanesprite render --scene "$pack" --scenario "${1:-$scen}" --levels 20 \
-    --resample bilinear --frames "$LS_FRAMES" -o - 2>&1 >/dev/null \
+  local sc=${1:-$scen} pk=${2:-$pack}
+  shift $(($# < 2 ? $# : 2))
+  "$lsbin" render --scene "$pk" --scenario "$sc" --levels 20 \
+    --resample bilinear --frames "$LS_FRAMES" "$@" -o - 2>&1 >/dev/null \
     | sed -nE 's/.*\(([0-9.]+) fps.*/\1/p' | tail -1
 }
 
@@ -125,16 +139,18 @@ if [ -n "${DUMP:-}" ]; then
   ff_run "$graph_moving" -frames:v 1 -y "$DUMP" >/dev/null
 fi
 
-ff=(); ffm=(); ls=(); lss=()
+ff=(); ffm=(); ls=(); lss=(); lsf=()
 for r in $(seq 1 "$ROUNDS"); do
   ls+=("$(ls_fps)")
   lss+=("$(ls_fps "$still")")
+  lsf+=("$(ls_fps "$scen" "$pyr_pack" "${fast[@]}")")
   ffm+=("$(ffmpeg_fps "$graph_moving")")
   ff+=("$(ffmpeg_fps "$graph_same")")
-  echo "round $r: lanesprite ${ls[-1]} fps (standing still ${lss[-1]}), ffmpeg overlay moving ${ffm[-1]} fps, static ${ff[-1]} fps"
+  echo "round $r: lanesprite ${ls[-1]} fps (standing still ${lss[-1]}, LOD + pyramid ${lsf[-1]}), ffmpeg overlay moving ${ffm[-1]} fps, static ${ff[-1]} fps"
 done
 lsm=$(printf '%s\n' "${ls[@]}" | median)
 lssm=$(printf '%s\n' "${lss[@]}" | median)
+lsfm=$(printf '%s\n' "${lsf[@]}" | median)
 ffsm=$(printf '%s\n' "${ff[@]}" | median)
 ffmm=$(printf '%s\n' "${ffm[@]}" | median)
 n=$(wc -l <"$motion")
@@ -142,4 +158,5 @@ echo "lanesprite (50 vehicles moving, K=20, bilinear, i16, 720x576 4:2:0, 1 thre
 echo "ffmpeg overlay static ($(wc -l <"$wins") sprites at lanesprite's frame-0 windows, 1 thread): $ffsm fps (median of $ROUNDS), ratio $(awk -v a="$lsm" -v b="$ffsm" 'BEGIN { printf "%.2f", a / b }')"
 echo "ffmpeg overlay moving ($n animated 8-frame sprites, scaled and placed per frame along lanesprite's windows, 1 thread): $ffmm fps (median of $ROUNDS)"
 awk -v a="$lssm" -v b="$ffmm" -v n="$ROUNDS" 'BEGIN { printf "lanesprite, the same 50 vehicles standing still (still cache): %s fps (median of %d), ratio %.2f to moving ffmpeg\n", a, n, a / b }'
+awk -v a="$lsfm" -v b="$ffmm" -v n="$ROUNDS" -v f="${fast[*]}" 'BEGIN { printf "lanesprite moving, pyramid 3 pack, %s: %s fps (median of %d), ratio %.2f to moving ffmpeg\n", f, a, n, a / b }'
 awk -v a="$lsm" -v b="$ffmm" 'BEGIN { printf "ratio %.2f\n", a / b }'

@@ -518,7 +518,22 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
             "circle"
         };
         let (cx, cy) = (x(speed(r)), y(r.real.psnr()));
-        if r.lod.is_some() {
+        if r.pyramid > 0 {
+            // A pyramid pack: a diamond, outlined with --lod.
+            let fill = if r.lod.is_some() { "none" } else { colour };
+            let _ = writeln!(
+                s,
+                "<polygon points=\"{:.1},{:.1} {:.1},{:.1} {:.1},{:.1} {:.1},{:.1}\" fill=\"{fill}\" stroke=\"{colour}\" stroke-width=\"1.5\"/>",
+                cx,
+                cy - 5.0,
+                cx + 5.0,
+                cy,
+                cx,
+                cy + 5.0,
+                cx - 5.0,
+                cy
+            );
+        } else if r.lod.is_some() {
             // Level of detail: a ring.
             let _ = writeln!(
                 s,
@@ -537,21 +552,101 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
                 cy - 3.5
             );
         }
-        if front.contains(&i) {
+        if let Some(rank) = pts.iter().position(|&&p| p == i) {
+            // Neighbours on the front are often close: labels alternate
+            // above and below their points.
+            let dy = if rank % 2 == 0 { -4.0 } else { 14.0 };
             let _ = writeln!(
                 s,
-                "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#d33\">K{} {:?} {}{}</text>",
+                "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#d33\">K{} {:?} {}{}{}</text>",
                 cx + 6.0,
-                cy - 4.0,
+                cy + dy,
                 r.levels,
                 r.precision,
                 kernel_name(r.resample),
                 r.lod
-                    .map_or(String::new(), |l| format!(" lod {}", l.threshold()))
+                    .map_or(String::new(), |l| format!(" lod {}", l.threshold())),
+                if r.pyramid > 0 {
+                    format!(" pyramid {}", r.pyramid)
+                } else {
+                    String::new()
+                }
             );
         }
     }
-    let _ = writeln!(s, "<text x=\"{}\" y=\"40\">circles i16, squares i8, rings K20 with --lod; grey nearest, blue bilinear, green bicubic; red: Pareto front</text>", m);
+    let _ = writeln!(s, "<text x=\"{}\" y=\"40\">circles i16, squares i8, rings --lod, diamonds pyramid pack (outlined with --lod); grey nearest, blue bilinear, green bicubic; red: Pareto front</text>", m);
     s.push_str("</svg>\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(pyramid: usize, lod: Option<f32>, instructions: f64, sse: f64) -> Row {
+        Row {
+            precision: Precision::I16,
+            pyramid,
+            levels: 20,
+            resample: Resample::Bilinear,
+            lod: lod.and_then(Lod::new),
+            fps: 0.0,
+            instructions: Some(instructions),
+            pack_bytes: 0,
+            scratch_bytes: 0,
+            real: Score {
+                frames: 1,
+                samples: 1000,
+                sse,
+                ssim: 0.9,
+            },
+            reference_db: 60.0,
+        }
+    }
+
+    /// Pyramid rows are diamonds (outlined with LOD) and say so in their
+    /// labels; neighbouring labels on the front alternate above and below.
+    #[test]
+    fn the_plot_marks_pyramid_rows_and_staggers_labels() {
+        let rows = [
+            row(0, None, 4e6, 100.0),
+            row(3, None, 3e6, 200.0),
+            row(3, Some(1.25), 2e6, 400.0),
+        ];
+        let front = pareto(&rows);
+        assert_eq!(front.len(), 3, "{front:?}");
+        let svg = plot(&rows, &front, "t");
+        assert_eq!(svg.matches("<polygon").count(), 2, "{svg}");
+        assert_eq!(svg.matches("fill=\"none\" stroke=\"#27c\"").count(), 1);
+        assert!(svg.contains("K20 I16 bilinear lod 1.25 pyramid 3</text>"));
+        assert!(svg.contains("K20 I16 bilinear pyramid 3</text>"));
+        let num = |l: &str, key: &str| -> f64 {
+            let v = l.split(key).nth(1).unwrap();
+            let end = v.find(|c: char| c != '.' && c != '-' && !c.is_ascii_digit());
+            v[..end.unwrap_or(v.len())].parse().unwrap()
+        };
+        // Marker centres (a circle's cy, a diamond's second vertex's y) and
+        // label baselines, both in row order.
+        let marks: Vec<f64> = svg
+            .lines()
+            .filter_map(|l| {
+                if l.starts_with("<circle") {
+                    Some(num(l, "cy=\""))
+                } else if l.starts_with("<polygon") {
+                    Some(num(l.split(' ').nth(2).unwrap(), ","))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let labels: Vec<f64> = svg
+            .lines()
+            .filter(|l| l.starts_with("<text") && l.contains("#d33"))
+            .map(|l| num(l, "y=\""))
+            .collect();
+        assert_eq!((marks.len(), labels.len()), (3, 3), "{svg}");
+        // Slowest first along the front: above, below, above.
+        let dy: Vec<f64> = labels.iter().zip(&marks).map(|(l, m)| l - m).collect();
+        assert_eq!(dy, [-4.0, 14.0, -4.0], "{svg}");
+    }
 }
