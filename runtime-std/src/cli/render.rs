@@ -135,6 +135,17 @@ pub struct RenderArgs {
     pub quiet: bool,
 }
 
+/// A `--pyramid-margin` value in 1/16 (the pack view's unit): 1 to 16.
+fn margin_q4(m: f32) -> Result<u16, CliError> {
+    if (1.0..=16.0).contains(&m) {
+        Ok((m * 16.0).round() as u16)
+    } else {
+        Err(CliError::usage(format!(
+            "--pyramid-margin {m}: must be within 1 to 16"
+        )))
+    }
+}
+
 /// A `--lod` value: a finite number of grey levels above 0 (as typed in
 /// the error, so that `1e-50`, which is 0 as an `f32`, is named as given).
 pub fn parse_lod(s: &str) -> Result<Lod, CliError> {
@@ -191,19 +202,16 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     video::check_distinct(&inputs, &outputs)?;
     let output = Output::parse(&args.output)?;
 
+    // Option values first: a bad one is named before any file is read.
+    let lod = args.lod.as_deref().map(parse_lod).transpose()?;
+    let margin_q4 = args.pyramid_margin.map(margin_q4).transpose()?;
+
     let bytes = video::read_pack(&args.scene)?;
     let pack = ScenePack::parse(&bytes)
         .map_err(|e| CliError::bad_input(&args.scene, format!("bad scene pack: {e}")))?;
-    let pack = match (args.no_pyramid, args.pyramid_margin) {
+    let pack = match (args.no_pyramid, margin_q4) {
         (true, _) => pack.without_pyramid(),
-        (false, Some(m)) if (1.0..=16.0).contains(&m) => {
-            pack.with_pyramid_margin((m * 16.0).round() as u16)
-        }
-        (false, Some(m)) => {
-            return Err(CliError::usage(format!(
-                "--pyramid-margin {m}: must be within 1 to 16"
-            )))
-        }
+        (false, Some(q4)) => pack.with_pyramid_margin(q4),
         (false, None) => pack,
     };
     let sc = scenario::load(&args.scenario, &pack)?;
@@ -233,7 +241,6 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
             "--threads must be 1 to {MAX_THREADS}"
         )));
     }
-    let lod = args.lod.as_deref().map(parse_lod).transpose()?;
     if args.band == Some(0) {
         return Err(CliError::usage("--band must be at least 1 row"));
     }
