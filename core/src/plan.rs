@@ -16,6 +16,7 @@
 
 use crate::appearance::{reconstruct, Weights};
 use crate::fixed::{Time, UNIT_BITS};
+use crate::lod::{drawn_levels, Lod};
 use crate::pack::{ScenePack, VehicleView, MAX_VERTICES};
 use crate::render::RenderError;
 use crate::scenario::Instance;
@@ -227,6 +228,9 @@ pub struct InstancePlan {
     clips: [PlaneClip; 3],
     /// Pyramid level drawn ([`crate::pyramid::choose_level`]).
     level: u8,
+    /// PCA levels drawn at the plan's [`Detail`]
+    /// ([`crate::lod::drawn_levels`]; at most the model's components).
+    levels: u16,
 }
 
 impl InstancePlan {
@@ -264,6 +268,12 @@ impl InstancePlan {
     /// ([`crate::pyramid::choose_level`]; 0 without a pyramid).
     pub fn pyramid_level(&self) -> usize {
         self.level as usize
+    }
+
+    /// PCA levels it is drawn with at the plan's [`Detail`]: level of
+    /// detail found once per frame, not once per band.
+    pub fn levels(&self) -> usize {
+        self.levels as usize
     }
 
     /// All stored PCA weights at the model's time (what level of detail
@@ -304,6 +314,27 @@ impl InstancePlan {
     }
 }
 
+/// The PCA levels a plan draws: a cap and level of detail, as in
+/// [`crate::render::RenderOptions`]. A renderer whose options differ from
+/// its plan's finds each instance's levels itself.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Detail {
+    /// Level of detail (`None`: off).
+    pub lod: Option<Lod>,
+    /// At most this many PCA levels.
+    pub levels: usize,
+}
+
+impl Default for Detail {
+    /// Every stored level, no level of detail.
+    fn default() -> Self {
+        Detail {
+            lod: None,
+            levels: usize::MAX,
+        }
+    }
+}
+
 /// Every drawn instance of one output frame, planned once, in draw order.
 /// See the module docs.
 #[derive(Clone, Debug)]
@@ -311,6 +342,8 @@ pub struct FramePlan<const N: usize = MAX_INSTANCES> {
     /// The pack planned with: checksum and frame size.
     pack: (u32, usize, usize),
     frame: u64,
+    /// The levels each instance's [`InstancePlan::levels`] is found at.
+    detail: Detail,
     /// Drawn instances in instance order.
     entries: Vec<InstancePlan, N>,
     /// Positions in `entries`, back to front.
@@ -330,6 +363,10 @@ impl<const N: usize> FramePlan<N> {
         FramePlan {
             pack: (0, 0, 0),
             frame: 0,
+            detail: Detail {
+                lod: None,
+                levels: usize::MAX,
+            },
             entries: Vec::new(),
             order: Vec::new(),
         }
@@ -385,12 +422,15 @@ impl<const N: usize> FramePlan<N> {
             for (p, c) in clips.iter_mut().enumerate().take(layout.planes()) {
                 *c = PlaneClip::of(&pl.window, layout.shift(p), layout.plane_size(p, w, h));
             }
+            let weights = Weights::at(&model, pl.model_time, usize::MAX);
+            let levels = drawn_levels(self.detail.lod, &model, &weights, self.detail.levels);
             let entry = InstancePlan {
                 index: i.min(u32::MAX as usize) as u32,
                 model: inst.model,
                 lane: inst.lane,
                 placement: pl,
-                weights: Weights::at(&model, pl.model_time, usize::MAX),
+                weights,
+                levels: levels.min(u16::MAX as usize) as u16,
                 clips,
                 level: crate::pyramid::choose_level(
                     model.common_size(),
@@ -420,6 +460,17 @@ impl<const N: usize> FramePlan<N> {
         self.order
             .sort_unstable_by_key(|&p| entries[p as usize].draw_key());
         Ok(self.entries.len())
+    }
+
+    /// Plan the PCA levels of `detail` from the next [`FramePlan::update`]
+    /// on (the render options' `lod` and `levels`).
+    pub fn set_detail(&mut self, detail: Detail) {
+        self.detail = detail;
+    }
+
+    /// The levels this plan's instances are drawn at.
+    pub fn detail(&self) -> Detail {
+        self.detail
     }
 
     /// The output frame planned.

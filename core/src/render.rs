@@ -27,7 +27,7 @@ use crate::appearance::Prepared;
 use crate::band::{band_planes, BandPlane};
 use crate::lod::Lod;
 use crate::pack::{ScenePack, VehicleView, MAX_VERTICES};
-use crate::plan::{normalised_polygon, window_polygon, FramePlan, InstancePlan, PlaneClip};
+use crate::plan::{normalised_polygon, window_polygon, Detail, FramePlan, InstancePlan, PlaneClip};
 use crate::resample::Resample;
 use crate::scenario::Instance;
 use crate::still::{Key, SlotLayout, StillCache};
@@ -127,6 +127,16 @@ pub struct RenderOptions {
     pub lod: Option<Lod>,
 }
 
+impl RenderOptions {
+    /// The PCA levels these options draw, for [`FramePlan::set_detail`].
+    pub fn detail(&self) -> Detail {
+        Detail {
+            lod: self.lod,
+            levels: self.levels,
+        }
+    }
+}
+
 impl Default for RenderOptions {
     fn default() -> Self {
         RenderOptions {
@@ -177,6 +187,7 @@ pub fn render_band_with(
         return Err(RenderError::TooManyInstances(instances.len()));
     }
     let mut plan = FramePlan::<MAX_INSTANCES>::new();
+    plan.set_detail(opts.detail());
     plan.update(pack, instances, frame)?;
     Ok(draw_band(pack, &plan, opts, band, scratch, still))
 }
@@ -341,6 +352,9 @@ fn draw_band<const N: usize>(
         }
     }
     let mut scratch = Scratch::split(scratch, pack.max_common_width(), w);
+    // The plan found each instance's levels once for the frame when it was
+    // made at these options (every renderer here sets them); else per band.
+    let planned = plan.detail() == opts.detail();
     for ip in plan.in_draw_order() {
         let meets = planes.iter().any(|bp| {
             let (lo, hi) = ip.clip(bp.plane).rows_in(bp.rows.0, bp.rows.1);
@@ -353,10 +367,16 @@ fn draw_band<const N: usize>(
             continue;
         };
         let still = still.as_mut().map(|(c, d)| (&mut **c, &mut **d));
+        let levels = if planned {
+            ip.levels()
+        } else {
+            crate::lod::drawn_levels(opts.lod, &model, ip.all_weights(), opts.levels)
+        };
         draw_instance(
             pack,
             &model,
             ip,
+            levels,
             opts,
             plan.frame(),
             planes,
@@ -376,6 +396,7 @@ fn draw_instance(
     pack: &ScenePack<'_>,
     model: &VehicleView<'_>,
     ip: &InstancePlan,
+    levels: usize,
     opts: &RenderOptions,
     frame: u64,
     planes: &[BandPlane],
@@ -384,7 +405,6 @@ fn draw_instance(
     still: Option<(&mut StillCache, &mut [i16])>,
 ) {
     let layout = pack.layout();
-    let levels = crate::lod::drawn_levels(opts.lod, model, ip.all_weights(), opts.levels);
     // The planned pyramid level's model (the same weights; level 0 is
     // `model`): what is sampled below. Level of detail reads level 0.
     let drawn = match ip.pyramid_level() {
@@ -532,6 +552,41 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Level of detail found once in the plan (options set on it) draws
+    /// the same bytes as found per band (a plan made without them), and
+    /// the plan's levels are the rule's.
+    #[test]
+    fn planned_level_of_detail_equals_per_band() {
+        let mut dropped = false;
+        for layout in LAYOUTS {
+            let b = build(&scene(layout));
+            let pack = b.pack();
+            let inst = replay(&pack);
+            for (t, levels) in [(0.05f32, usize::MAX), (0.5, 3), (2.0, usize::MAX), (8.0, 2)] {
+                let o = RenderOptions {
+                    lod: Lod::new(t),
+                    levels,
+                    ..opts(Resample::Bilinear)
+                };
+                for f in [0, 7, 19] {
+                    let mut plan = FramePlan::<8>::new();
+                    plan.set_detail(o.detail());
+                    plan.update(&pack, &inst, f).expect("plan");
+                    for ip in plan.instances() {
+                        let m = pack.vehicle(ip.model() as usize).expect("model");
+                        let want = crate::lod::drawn_levels(o.lod, &m, ip.all_weights(), levels);
+                        assert_eq!(ip.levels(), want, "{layout:?} T {t} frame {f}");
+                        dropped |= want < m.components().min(levels);
+                    }
+                    let planned = whole(&pack, &inst, f, &o);
+                    let per_band = banded(&pack, &inst, f, &o, 7);
+                    assert!(planned == per_band, "{layout:?} T {t} frame {f}");
+                }
+            }
+        }
+        assert!(dropped, "some threshold drops components");
     }
 
     #[test]

@@ -165,6 +165,7 @@ fn frame_loop(
     for f in 0..frames {
         let f = f % BENCH_RUN as u64;
         if let Some(plan) = plan.as_mut() {
+            plan.set_detail(opts.detail());
             plan.update(pack, inst, f).expect("plan");
         }
         // One band: from the frame's plan, or planned by the call.

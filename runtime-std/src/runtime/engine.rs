@@ -202,6 +202,7 @@ impl<'p> Renderer<'p> {
     /// bytes are the same for any number of threads and any band size.
     pub fn render(&mut self, instances: &[Instance], f: u64) -> Result<(), RuntimeError> {
         let h = self.pack.height();
+        self.plan.set_detail(self.opts.detail());
         self.plan.update(&self.pack, instances, f)?;
         let gain = self
             .pack
