@@ -449,8 +449,13 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
     let (pmin, pmax) = ((pmin - 0.5).floor(), (pmax + 0.5).ceil());
     let x = |f: f64| m + (w - 2.0 * m) * f / fmax;
     let y = |p: f64| h - m - (h - 2.0 * m) * (p - pmin) / (pmax - pmin);
+    // The Pareto front's settings are listed in a key right of the plot,
+    // numbered; the plot marks each front point with its number only
+    // (close settings' full labels overlapped).
+    let key_w = 280.0;
     let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n",
+        w + key_w
     );
     let _ = writeln!(s, "<text x=\"{m}\" y=\"20\" font-size=\"13\">Replay PSNR in vehicle windows vs render speed — {title}</text>");
     let _ = writeln!(
@@ -553,28 +558,47 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
             );
         }
         if let Some(rank) = pts.iter().position(|&&p| p == i) {
-            // Neighbours on the front are often close: labels alternate
+            // Neighbours on the front are often close: numbers alternate
             // above and below their points.
             let dy = if rank % 2 == 0 { -4.0 } else { 14.0 };
             let _ = writeln!(
                 s,
-                "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#d33\">K{} {:?} {}{}{}</text>",
+                "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#d33\">{}</text>",
                 cx + 6.0,
                 cy + dy,
-                r.levels,
-                r.precision,
-                kernel_name(r.resample),
-                r.lod
-                    .map_or(String::new(), |l| format!(" lod {}", l.threshold())),
-                if r.pyramid > 0 {
-                    format!(" pyramid {}", r.pyramid)
-                } else {
-                    String::new()
-                }
+                rank + 1
             );
         }
     }
-    let _ = writeln!(s, "<text x=\"{}\" y=\"40\">circles i16, squares i8, rings --lod, diamonds pyramid pack (outlined with --lod); grey nearest, blue bilinear, green bicubic; red: Pareto front</text>", m);
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"{m}\" font-weight=\"bold\">Pareto front, slowest first</text>",
+        w
+    );
+    // 16 px a line, closer when the front is long (the key stays inside).
+    let step = (16.0f64).min((h - m - 10.0) / (pts.len() as f64 + 1.0));
+    for (rank, &&i) in pts.iter().enumerate() {
+        let r = &rows[i];
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{:.1}\">{}. K{} {:?} {}{}{}</text>",
+            w,
+            m + step * (rank + 1) as f64,
+            rank + 1,
+            r.levels,
+            r.precision,
+            kernel_name(r.resample),
+            r.lod
+                .map_or(String::new(), |l| format!(" lod {}", l.threshold())),
+            if r.pyramid > 0 {
+                format!(" pyramid {}", r.pyramid)
+            } else {
+                String::new()
+            }
+        );
+    }
+    let _ = writeln!(s, "<text x=\"{m}\" y=\"36\">circles i16, squares i8, rings --lod, diamonds a pyramid pack (outlined with --lod);</text>");
+    let _ = writeln!(s, "<text x=\"{m}\" y=\"50\">grey nearest, blue bilinear, green bicubic; red: the Pareto front, numbered as in the key</text>");
     s.push_str("</svg>\n");
     s
 }
