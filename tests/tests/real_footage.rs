@@ -52,6 +52,7 @@ fn levels(c: &Clip) {
             levels: k,
             resample: Resample::Bicubic,
             lod: None,
+            margin_q4: None,
         })
         .collect();
     let e = evaluate(&bytes, &c.video, c.fps, &frames, &settings).unwrap();
@@ -97,6 +98,7 @@ fn extrapolation(c: &Clip) {
             levels: usize::MAX,
             resample: Resample::Bicubic,
             lod: None,
+            margin_q4: None,
         };
         pooled(
             &evaluate(&bytes, &c.video, c.fps, &held, &[full])

@@ -69,6 +69,11 @@ pub struct BenchArgs {
     /// (`analyze --pyramid N`; column `pyramid`; default 0: none).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=8))]
     pub pyramid: u16,
+    /// With `--pyramid`: extra rows on the pyramid pack at K = 20 (plain
+    /// and each `--lod`) drawn at this `render --pyramid-margin` (1 to 16;
+    /// column `pyramid_margin`, empty for the default 1.5).
+    #[arg(long, requires = "pyramid")]
+    pub pyramid_margin: Option<f32>,
 }
 
 fn parse_kernel(s: &str) -> Result<Resample, String> {
@@ -92,6 +97,8 @@ struct Row {
     precision: Precision,
     /// Pyramid levels of the pack (0: none).
     pyramid: usize,
+    /// Pyramid margin in 1/16 (`None`: the default).
+    margin_q4: Option<u16>,
     levels: usize,
     resample: Resample,
     lod: Option<Lod>,
@@ -101,6 +108,11 @@ struct Row {
     scratch_bytes: usize,
     real: Score,
     reference_db: f64,
+}
+
+/// A margin in 1/16 as `render --pyramid-margin` takes it (`20` → `1.25`).
+fn margin_text(q4: u16) -> String {
+    (f64::from(q4) / 16.0).to_string()
 }
 
 fn kernel_name(r: Resample) -> &'static str {
@@ -116,10 +128,13 @@ fn kernel_name(r: Resample) -> &'static str {
 /// callgrind: the whole command, so the caller subtracts a 0-frame run.
 fn callgrind(scene: &std::path::Path, set: &Setting, start: u64, frames: u64) -> Option<f64> {
     let (levels, r) = (set.levels, set.resample);
-    let lod: Vec<String> = set
+    let mut lod: Vec<String> = set
         .lod
         .map(|l| vec!["--lod".into(), l.threshold().to_string()])
         .unwrap_or_default();
+    if let Some(q) = set.margin_q4 {
+        lod.extend(["--pyramid-margin".into(), margin_text(q)]);
+    }
     let exe = std::env::current_exe().ok()?;
     // No gdb server: valgrind would otherwise leave its FIFOs in $TMPDIR
     // when stopped.
@@ -198,6 +213,10 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         .iter()
         .map(|t| super::render::parse_lod(t))
         .collect::<Result<Vec<Lod>, CliError>>()?;
+    let margin = args
+        .pyramid_margin
+        .map(super::render::margin_q4)
+        .transpose()?;
     let mut bars = Bars::default();
     let a = analyze(
         &args.input,
@@ -256,13 +275,30 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                     levels: k,
                     resample: r,
                     lod: None,
+                    margin_q4: None,
                 });
                 let lod = lods.iter().map(move |&l| Setting {
                     levels: 20,
                     resample: r,
                     lod: Some(l),
+                    margin_q4: None,
                 });
-                plain.chain(lod)
+                // The margin's rows: K = 20 plain and at each LOD, on the
+                // pyramid pack only.
+                let at_margin = margin
+                    .filter(|_| pyramid > 0)
+                    .into_iter()
+                    .flat_map(move |q| {
+                        core::iter::once(None)
+                            .chain(lods.iter().map(|&l| Some(l)))
+                            .map(move |lod| Setting {
+                                levels: 20,
+                                resample: r,
+                                lod,
+                                margin_q4: Some(q),
+                            })
+                    });
+                plain.chain(lod).chain(at_margin)
             })
             .collect();
         let scores = evaluate(&bytes, &args.input, fps, &frames, &settings)?;
@@ -295,6 +331,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                 fill_background: true,
                 lod: set.lod,
             };
+            let pack = set.margin_q4.map_or(pack, |q| pack.with_pyramid_margin(q));
             // Speed: three passes over the sample frames, the median.
             let mut times = Vec::new();
             for _ in 0..3 {
@@ -357,6 +394,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             rows.push(Row {
                 precision,
                 pyramid,
+                margin_q4: set.margin_q4,
                 levels: set.levels,
                 resample: set.resample,
                 lod: set.lod,
@@ -374,17 +412,18 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     drop(scratch);
     let front = pareto(&rows);
     let mut csv = String::from(
-        "precision,levels,resample,lod,pyramid,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
+        "precision,levels,resample,lod,pyramid,pyramid_margin,fps,instructions_per_frame,pack_bytes,scratch_bytes,psnr_real_db,ssim_real,psnr_reference_db,pareto\n",
     );
     for (i, r) in rows.iter().enumerate() {
         let _ = writeln!(
             csv,
-            "{:?},{},{},{},{},{:.1},{},{},{},{:.3},{:.4},{},{}",
+            "{:?},{},{},{},{},{},{:.1},{},{},{},{:.3},{:.4},{},{}",
             r.precision,
             r.levels,
             kernel_name(r.resample),
             r.lod.map_or(String::new(), |l| l.threshold().to_string()),
             r.pyramid,
+            r.margin_q4.map_or(String::new(), margin_text),
             r.fps,
             r.instructions.map_or(String::new(), |v| format!("{v:.0}")),
             r.pack_bytes,
@@ -581,7 +620,7 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
         let r = &rows[i];
         let _ = writeln!(
             s,
-            "<text x=\"{}\" y=\"{:.1}\">{}. K{} {:?} {}{}{}</text>",
+            "<text x=\"{}\" y=\"{:.1}\">{}. K{} {:?} {}{}{}{}</text>",
             w,
             m + step * (rank + 1) as f64,
             rank + 1,
@@ -594,7 +633,9 @@ fn plot(rows: &[Row], front: &[usize], title: &str) -> String {
                 format!(" pyramid {}", r.pyramid)
             } else {
                 String::new()
-            }
+            },
+            r.margin_q4
+                .map_or(String::new(), |q| format!(" margin {}", margin_text(q)))
         );
     }
     let _ = writeln!(s, "<text x=\"{m}\" y=\"36\">circles i16, squares i8, rings --lod, diamonds a pyramid pack (outlined with --lod);</text>");
@@ -611,6 +652,7 @@ mod tests {
         Row {
             precision: Precision::I16,
             pyramid,
+            margin_q4: None,
             levels: 20,
             resample: Resample::Bilinear,
             lod: lod.and_then(Lod::new),

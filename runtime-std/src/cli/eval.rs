@@ -124,6 +124,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         levels: usize::MAX,
         resample: r,
         lod: None,
+        margin_q4: None,
     };
     let mut rows: Vec<Row> = Vec::new();
     let mut names: Vec<String> = Vec::new();
@@ -146,6 +147,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
                     levels: k,
                     resample: Resample::Bicubic,
                     lod: None,
+                    margin_q4: None,
                 })
                 .collect();
             let e = score(&args, fps, &a, Precision::I16, &frames, &settings)?;

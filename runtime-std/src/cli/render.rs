@@ -136,7 +136,7 @@ pub struct RenderArgs {
 }
 
 /// A `--pyramid-margin` value in 1/16 (the pack view's unit): 1 to 16.
-fn margin_q4(m: f32) -> Result<u16, CliError> {
+pub fn margin_q4(m: f32) -> Result<u16, CliError> {
     if (1.0..=16.0).contains(&m) {
         Ok((m * 16.0).round() as u16)
     } else {

@@ -19,6 +19,9 @@ pub struct Setting {
     pub resample: Resample,
     /// Level of detail (`None`: off, every instance at `levels`).
     pub lod: Option<lanesprite_core::lod::Lod>,
+    /// Pyramid margin in 1/16 (`render --pyramid-margin`; `None`: the
+    /// renderer's default).
+    pub margin_q4: Option<u16>,
 }
 
 /// Accumulated error of one vehicle under one setting.
@@ -84,6 +87,7 @@ pub fn evaluate(
 ) -> Result<Evaluation, VideoError> {
     let mut run = Replay::open(pack_bytes, input, fps)?;
     let (pack, w) = (run.pack, run.pack.width());
+    let at_margin = |q: Option<u16>| q.map_or(pack, |q| pack.with_pyramid_margin(q));
     let inst = replay_instances(&pack);
     let n = inst.len();
     let mut scores = vec![vec![Score::default(); n]; settings.len()];
@@ -106,6 +110,7 @@ pub fn evaluate(
                     fill_background: true,
                     lod: set.lod,
                 };
+                run.pack = at_margin(set.margin_q4);
                 let Some(replay) = run.draw(&inst, f as u64, &opts) else {
                     continue;
                 };
