@@ -890,3 +890,55 @@ fn labels_are_exactly_what_is_drawn_on_a_road_pack() {
     );
     assert!(drawn > 10_000 && labelled > 100);
 }
+
+/// Arrivals the lanes could not take are reported with the run's summary:
+/// the demo road at 0.8 arrivals a second per lane (above what a lane
+/// carries at its speeds) and in a jam, not at 0.1.
+#[test]
+fn arrivals_refused_at_full_lane_entries_are_reported() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let normal = std::fs::read_to_string(example("normal")).expect("normal.toml");
+    let low = dir.path().join("low.toml");
+    let lowered: Vec<String> = normal
+        .lines()
+        .map(|l| {
+            if l.starts_with("rate = ") {
+                "rate = 0.1".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(&low, lowered.join("\n")).expect("w");
+    assert!(
+        normal.contains("\nrate = 0.8"),
+        "normal.toml's rate changed"
+    );
+    for (sc, reported) in [
+        (example("normal"), true),
+        (example("jam"), true),
+        (low, false),
+    ] {
+        let o = bin()
+            .arg("render")
+            .arg("--scene")
+            .arg(fixtures().join("demo/demo.lspk"))
+            .arg("--scenario")
+            .arg(&sc)
+            .args(["--frames", "400", "-o", "/dev/null"])
+            .output()
+            .expect("run");
+        let err = stderr(&o);
+        assert!(o.status.success(), "{}: {err}", sc.display());
+        let line = err.lines().find(|l| l.starts_with("traffic: "));
+        assert_eq!(line.is_some(), reported, "{}: {err}", sc.display());
+        if let Some(l) = line {
+            // "traffic: D of A arrivals (P %) ...", D > 0, D ≤ A.
+            let n: Vec<u64> = l
+                .split(|c: char| !c.is_ascii_digit())
+                .filter_map(|t| t.parse().ok())
+                .collect();
+            assert!(n.len() >= 2 && n[0] > 0 && n[0] <= n[1], "{l}");
+        }
+    }
+}

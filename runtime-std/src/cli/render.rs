@@ -350,6 +350,18 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
     if let Some(t) = &s.timing {
         eprintln!("{t}");
     }
+    // Arrivals the lanes could not take: the flow drawn is less than the
+    // rate asked for (a jam's by design; a free-flow scenario's a sign the
+    // rate is above the road's capacity at its speeds).
+    if let Some(d) = s.demand.filter(|d| d.dropped > 0 && !args.quiet) {
+        eprintln!(
+            "traffic: {} of {} arrivals ({:.0} %) found their lane's entry full and were not let in: \
+             the rate asked for is above what the lanes carry at these speeds",
+            d.dropped,
+            d.arrivals,
+            100.0 * d.dropped as f64 / d.arrivals.max(1) as f64
+        );
+    }
     // Vehicles asked for and none ever in the picture: an instance's
     // start, t0 or offset, or a run too short for its path, keeps every
     // frame background only (and its labels empty).

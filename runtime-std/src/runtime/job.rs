@@ -75,6 +75,9 @@ pub struct Summary {
     /// Frames in which at least one vehicle was drawn (a run with
     /// vehicles whose every frame is background only is warned about).
     pub drawn_frames: u64,
+    /// The traffic engine's arrivals in the output frames, when it drives
+    /// the scenario.
+    pub demand: Option<crate::scenario::traffic::Demand>,
 }
 
 /// Everything a run needs besides the pack.
@@ -283,5 +286,6 @@ pub fn run_job(
         base_ended: base_ended && job.count.is_some_and(|c| sent < c),
         timing: job.report_timing.then(|| timing.report()),
         drawn_frames,
+        demand: traffic.as_ref().map(|t| t.demand()),
     })
 }

@@ -388,6 +388,7 @@ impl TrafficScene {
             scene: self,
             start: engine.clone(),
             engine,
+            earlier: Demand::default(),
             instances: Vec::new(),
             labels: Vec::new(),
         }
@@ -402,11 +403,43 @@ pub struct TrafficRun<'a> {
     /// again.
     start: Engine<'a>,
     engine: Engine<'a>,
+    /// Arrivals of the output run before the last restart.
+    earlier: Demand,
     instances: Vec<Instance>,
     labels: Vec<RoadLabel>,
 }
 
+/// Arrivals of an output run (warm-up and lead excluded): how many the
+/// flows drew, and how many found their lane's entry queue full and were
+/// never let in (the rate asked for is above what the lane carries).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Demand {
+    /// Arrivals drawn.
+    pub arrivals: u64,
+    /// Arrivals dropped at a full entry.
+    pub dropped: u64,
+}
+
+impl Demand {
+    fn between(from: &Engine<'_>, to: &Engine<'_>) -> Demand {
+        let (a, b) = (from.stats(), to.stats());
+        Demand {
+            arrivals: b.arrivals.saturating_sub(a.arrivals),
+            dropped: b.dropped.saturating_sub(a.dropped),
+        }
+    }
+}
+
 impl<'a> TrafficRun<'a> {
+    /// The arrivals of the output frames so far (every loop of a `--loop`).
+    pub fn demand(&self) -> Demand {
+        let run = Demand::between(&self.start, &self.engine);
+        Demand {
+            arrivals: self.earlier.arrivals.saturating_add(run.arrivals),
+            dropped: self.earlier.dropped.saturating_add(run.dropped),
+        }
+    }
+
     /// The engine, at the frame [`TrafficRun::frame`] last placed (every
     /// vehicle, drawn or not: for checks against the labels).
     pub fn engine(&self) -> &Traffic<'a> {
@@ -419,6 +452,9 @@ impl<'a> TrafficRun<'a> {
     pub fn frame(&mut self, f: u64) -> (&[Instance], &[RoadLabel]) {
         let f_engine = f.saturating_add(self.scene.lead);
         if f_engine + 1 < self.engine.frame() {
+            let run = Demand::between(&self.start, &self.engine);
+            self.earlier.arrivals = self.earlier.arrivals.saturating_add(run.arrivals);
+            self.earlier.dropped = self.earlier.dropped.saturating_add(run.dropped);
             self.engine = self.start.clone();
         }
         while self.engine.frame() <= f_engine {
