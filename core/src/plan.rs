@@ -342,7 +342,10 @@ pub struct FramePlan<const N: usize = MAX_INSTANCES> {
     /// The pack planned with: checksum and frame size.
     pack: (u32, usize, usize),
     frame: u64,
-    /// The levels each instance's [`InstancePlan::levels`] is found at.
+    /// The levels the next [`FramePlan::update`] finds each instance's
+    /// [`InstancePlan::levels`] at.
+    next_detail: Detail,
+    /// The levels the entries were found at (by the last update).
     detail: Detail,
     /// Drawn instances in instance order.
     entries: Vec<InstancePlan, N>,
@@ -363,6 +366,10 @@ impl<const N: usize> FramePlan<N> {
         FramePlan {
             pack: (0, 0, 0),
             frame: 0,
+            next_detail: Detail {
+                lod: None,
+                levels: usize::MAX,
+            },
             detail: Detail {
                 lod: None,
                 levels: usize::MAX,
@@ -397,6 +404,7 @@ impl<const N: usize> FramePlan<N> {
     ) -> Result<usize, RenderError> {
         self.pack = (pack.checksum(), pack.width(), pack.height());
         self.frame = frame;
+        self.detail = self.next_detail;
         self.entries.clear();
         self.order.clear();
         for inst in instances {
@@ -465,10 +473,12 @@ impl<const N: usize> FramePlan<N> {
     /// Plan the PCA levels of `detail` from the next [`FramePlan::update`]
     /// on (the render options' `lod` and `levels`).
     pub fn set_detail(&mut self, detail: Detail) {
-        self.detail = detail;
+        self.next_detail = detail;
     }
 
-    /// The levels this plan's instances are drawn at.
+    /// The levels this plan's instances were planned at (by the last
+    /// [`FramePlan::update`]; a later [`FramePlan::set_detail`] does not
+    /// count until the next).
     pub fn detail(&self) -> Detail {
         self.detail
     }

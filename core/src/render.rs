@@ -580,6 +580,9 @@ mod tests {
                         assert_eq!(ip.levels(), want, "{layout:?} T {t} frame {f}");
                         dropped |= want < m.components().min(levels);
                     }
+                    // A new detail counts from the next update only.
+                    plan.set_detail(RenderOptions::default().detail());
+                    assert_eq!(plan.detail(), o.detail());
                     let planned = whole(&pack, &inst, f, &o);
                     let per_band = banded(&pack, &inst, f, &o, 7);
                     assert!(planned == per_band, "{layout:?} T {t} frame {f}");
