@@ -325,13 +325,18 @@ pub struct Detail {
     pub levels: usize,
 }
 
-impl Default for Detail {
+impl Detail {
     /// Every stored level, no level of detail.
+    pub const ALL: Detail = Detail {
+        lod: None,
+        levels: usize::MAX,
+    };
+}
+
+impl Default for Detail {
+    /// [`Detail::ALL`].
     fn default() -> Self {
-        Detail {
-            lod: None,
-            levels: usize::MAX,
-        }
+        Detail::ALL
     }
 }
 
@@ -366,14 +371,8 @@ impl<const N: usize> FramePlan<N> {
         FramePlan {
             pack: (0, 0, 0),
             frame: 0,
-            next_detail: Detail {
-                lod: None,
-                levels: usize::MAX,
-            },
-            detail: Detail {
-                lod: None,
-                levels: usize::MAX,
-            },
+            next_detail: Detail::ALL,
+            detail: Detail::ALL,
             entries: Vec::new(),
             order: Vec::new(),
         }
@@ -481,6 +480,18 @@ impl<const N: usize> FramePlan<N> {
     /// count until the next).
     pub fn detail(&self) -> Detail {
         self.detail
+    }
+
+    /// The PCA levels `ip` (one of this plan's, of `model`) is drawn with
+    /// at `detail`: its planned count when the plan was made at `detail`,
+    /// else found now ([`drawn_levels`]). What the renderer and the
+    /// labeller both ask, so that a label describes the polygon drawn.
+    pub fn levels_at(&self, ip: &InstancePlan, model: &VehicleView<'_>, detail: Detail) -> usize {
+        if self.detail == detail {
+            ip.levels()
+        } else {
+            drawn_levels(detail.lod, model, ip.all_weights(), detail.levels)
+        }
     }
 
     /// The output frame planned.

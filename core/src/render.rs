@@ -352,9 +352,9 @@ fn draw_band<const N: usize>(
         }
     }
     let mut scratch = Scratch::split(scratch, pack.max_common_width(), w);
-    // The plan found each instance's levels once for the frame when it was
-    // made at these options (every renderer here sets them); else per band.
-    let planned = plan.detail() == opts.detail();
+    // Found once for the frame by the plan when it was made at these
+    // options (every renderer here sets them), else per band.
+    let detail = opts.detail();
     for ip in plan.in_draw_order() {
         let meets = planes.iter().any(|bp| {
             let (lo, hi) = ip.clip(bp.plane).rows_in(bp.rows.0, bp.rows.1);
@@ -367,11 +367,7 @@ fn draw_band<const N: usize>(
             continue;
         };
         let still = still.as_mut().map(|(c, d)| (&mut **c, &mut **d));
-        let levels = if planned {
-            ip.levels()
-        } else {
-            crate::lod::drawn_levels(opts.lod, &model, ip.all_weights(), opts.levels)
-        };
+        let levels = plan.levels_at(ip, &model, detail);
         draw_instance(
             pack,
             &model,

@@ -27,7 +27,7 @@
 use crate::fixed::Q16;
 use crate::io::{TempFile, VideoError};
 use lanesprite_core::fixed::ALPHA_ONE;
-use lanesprite_core::lod::{drawn_levels, Lod};
+use lanesprite_core::lod::Lod;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::plan::{Detail, FramePlan};
 use lanesprite_core::raster::coverage_row;
@@ -294,11 +294,10 @@ impl Labeller {
         self.nearer.iter_mut().for_each(|v| *v = 0.0);
         let first = out.len();
         // Nearest first, so `nearer` holds what covers each one.
-        let planned = plan.detail()
-            == Detail {
-                lod: self.lod,
-                levels: self.levels,
-            };
+        let detail = Detail {
+            lod: self.lod,
+            levels: self.levels,
+        };
         for ip in plan.in_draw_order().rev() {
             let i = ip.index();
             let Some(inst) = instances.get(i) else {
@@ -313,15 +312,9 @@ impl Labeller {
             }
             let mut total = 0f64;
             let mut visible = 0f64;
-            // The plan's levels when it was made at the labeller's options
-            // (the renderer's), else found here.
-            let levels = if planned {
-                ip.levels()
-            } else {
-                pack.vehicle(ip.model() as usize).map_or(self.levels, |m| {
-                    drawn_levels(self.lod, &m, ip.all_weights(), self.levels)
-                })
-            };
+            let levels = pack
+                .vehicle(ip.model() as usize)
+                .map_or(self.levels, |m| plan.levels_at(ip, &m, detail));
             if let Some(poly) = ip.polygon(pack, levels) {
                 let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
                 for &(x, y) in poly.iter() {
