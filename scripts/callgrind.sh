@@ -15,6 +15,8 @@
 #   LOD=1.25 MARGIN_Q4=16 ...   level of detail in grey levels (default off),
 #        pyramid margin in 1/16 (default the renderer's 1.5)
 #
+#   CULL=0 ...   without hidden-surface removal (default on)
+#
 #   CPU=x86-64-v3 scripts/callgrind.sh ...   the same built for that CPU level
 #        (AVX2 reconstruction; target/x86-64-v3). Not `native`: valgrind
 #        3.19 does not run AVX-512.
@@ -48,7 +50,7 @@ point() {
   valgrind --tool=callgrind --callgrind-out-file="$out/cg" --toggle-collect='*render_frames*' \
     "$bin" --scene "$scene" --vehicles "$veh" --levels "$k" --precision "$prec" \
     --resample "$rs" --band "$band" --still "$still" --frames "$FRAMES" --pack "$pack" \
-    ${LOD:+--lod "$LOD"} ${MARGIN_Q4:+--pyramid-margin-q4 "$MARGIN_Q4"} >"$out/stdout" 2>"$out/stderr"
+    ${LOD:+--lod "$LOD"} ${MARGIN_Q4:+--pyramid-margin-q4 "$MARGIN_Q4"} ${CULL:+--cull "$CULL"} >"$out/stdout" 2>"$out/stderr"
   local ir
   ir=$(grep -E '^summary:|^totals:' "$out/cg" | head -1 | awk '{print $2}')
   local hash

@@ -17,6 +17,7 @@
 //! [`FramePlan`] and calls [`render_plan`] per band.
 
 mod bilinear;
+mod hidden;
 mod occlusion;
 mod plane;
 
@@ -33,6 +34,7 @@ use crate::scenario::Instance;
 use crate::still::{Key, SlotLayout, StillCache};
 use core::fmt;
 use embedded_io::Error as _;
+use hidden::{Hidden, MAX_OCCLUDERS};
 use plane::{DrawPlane, Region, Scratch};
 
 /// Caller misuse the renderer reports instead of panicking, and a failing
@@ -125,6 +127,10 @@ pub struct RenderOptions {
     /// components that together add less than a threshold in grey levels
     /// RMS to its luma ([`Lod`]); `None` (the default) draws `levels`.
     pub lod: Option<Lod>,
+    /// Skip the pixels a nearer instance paints over at full alpha, and
+    /// the rows it covers whole (the same bytes: `render/hidden.rs`); on by
+    /// default, off only to measure what it saves.
+    pub cull_hidden: bool,
 }
 
 impl RenderOptions {
@@ -144,6 +150,7 @@ impl Default for RenderOptions {
             resample: Resample::Bicubic,
             fill_background: true,
             lod: None,
+            cull_hidden: true,
         }
     }
 }
@@ -355,12 +362,14 @@ fn draw_band<const N: usize>(
     // Found once for the frame by the plan when it was made at these
     // options (every renderer here sets them), else per band.
     let detail = opts.detail();
-    for ip in plan.in_draw_order() {
-        let meets = planes.iter().any(|bp| {
+    let meets = |ip: &InstancePlan| {
+        planes.iter().any(|bp| {
             let (lo, hi) = ip.clip(bp.plane).rows_in(bp.rows.0, bp.rows.1);
             lo < hi
-        });
-        if !meets {
+        })
+    };
+    for (d, ip) in plan.in_draw_order().enumerate() {
+        if !meets(ip) {
             continue;
         }
         let Some(model) = pack.vehicle(ip.model() as usize) else {
@@ -368,6 +377,24 @@ fn draw_band<const N: usize>(
         };
         let still = still.as_mut().map(|(c, d)| (&mut **c, &mut **d));
         let levels = plan.levels_at(ip, &model, detail);
+        // The nearer instances drawn over this one in the band (the first
+        // few in draw order whose luma clip meets its own).
+        let mut occluders: heapless::Vec<Occluder, MAX_OCCLUDERS> = heapless::Vec::new();
+        if opts.cull_hidden {
+            let v = ip.visible();
+            for f in plan.in_draw_order().skip(d + 1) {
+                let c = f.visible();
+                let overlaps = c.x0 < v.x1 && v.x0 < c.x1 && c.y0 < v.y1 && v.y0 < c.y1;
+                if !overlaps || !meets(f) {
+                    continue;
+                }
+                if let Some(o) = Occluder::of(pack, plan, f, detail) {
+                    if occluders.push(o).is_err() {
+                        break;
+                    }
+                }
+            }
+        }
         draw_instance(
             pack,
             &model,
@@ -379,9 +406,59 @@ fn draw_band<const N: usize>(
             band,
             &mut scratch,
             still,
+            &occluders,
         );
     }
     plan.len()
+}
+
+/// A nearer instance as [`draw_instance`] draws it: its outline
+/// (window-normalised vertices of its drawn model at its drawn levels),
+/// window and clips.
+struct Occluder {
+    outline: [i32; 2 * MAX_VERTICES],
+    n: usize,
+    win: crate::trajectory::Window,
+    clips: [PlaneClip; 3],
+}
+
+impl Occluder {
+    /// `ip`'s outline as drawn, or `None` when it is not drawn (no model).
+    fn of<const N: usize>(
+        pack: &ScenePack<'_>,
+        plan: &FramePlan<N>,
+        ip: &InstancePlan,
+        detail: Detail,
+    ) -> Option<Occluder> {
+        let model = pack.vehicle(ip.model() as usize)?;
+        let levels = plan.levels_at(ip, &model, detail);
+        let drawn = drawn_model(pack, &model, ip);
+        let mut outline = [0i32; 2 * MAX_VERTICES];
+        let n = normalised_polygon(&drawn, &ip.weights(levels), &mut outline).len();
+        let mut clips = [PlaneClip::default(); 3];
+        for (p, c) in clips.iter_mut().enumerate() {
+            *c = ip.clip(p);
+        }
+        Some(Occluder {
+            outline,
+            n,
+            win: ip.window(),
+            clips,
+        })
+    }
+}
+
+/// The model an instance is sampled from: its planned pyramid level's
+/// (the same weights; level 0 is `model`).
+fn drawn_model<'a>(
+    pack: &ScenePack<'a>,
+    model: &VehicleView<'a>,
+    ip: &InstancePlan,
+) -> VehicleView<'a> {
+    match ip.pyramid_level() {
+        0 => *model,
+        l => pack.vehicle_level(model.index(), l).unwrap_or(*model),
+    }
 }
 
 /// Draw one planned instance's rows of the band: from its still-cache slot
@@ -399,14 +476,12 @@ fn draw_instance(
     band: &mut [u8],
     scratch: &mut Scratch<'_>,
     still: Option<(&mut StillCache, &mut [i16])>,
+    occluders: &[Occluder],
 ) {
     let layout = pack.layout();
-    // The planned pyramid level's model (the same weights; level 0 is
-    // `model`): what is sampled below. Level of detail reads level 0.
-    let drawn = match ip.pyramid_level() {
-        0 => *model,
-        l => pack.vehicle_level(model.index(), l).unwrap_or(*model),
-    };
+    // The planned pyramid level's model: what is sampled below. Level of
+    // detail reads level 0.
+    let drawn = drawn_model(pack, model, ip);
     let model = &drawn;
     let mut clips = [PlaneClip::default(); 3];
     for (p, c) in clips.iter_mut().enumerate() {
@@ -427,6 +502,11 @@ fn draw_instance(
     let mut poly_n = [0i32; 2 * MAX_VERTICES];
     let poly_n = normalised_polygon(model, &weights, &mut poly_n);
     let win = ip.window();
+    // What nearer instances cover of the last plane's region (shared by
+    // planes of the same geometry: U and V). Not with a still-cache slot,
+    // whose rows must hold every pixel.
+    let cull = slot.is_none() && !occluders.is_empty();
+    let mut covered: Option<(u32, Region, Hidden)> = None;
     for bp in planes {
         let p = bp.plane;
         let fc = ip.clip(p);
@@ -448,6 +528,17 @@ fn draw_instance(
             wh: (win.height() as i64) >> s,
         };
         let poly = window_polygon(poly_n, &win, s);
+        if cull && !matches!(&covered, Some((cs, cr, _)) if *cs == s && *cr == region) {
+            let mut h = Hidden::new(region.cx0, region.cx1, region.cy0, region.cy1);
+            for o in occluders {
+                h.add(&window_polygon(&o.outline[..o.n], &o.win, s), o.clips[p]);
+            }
+            covered = Some((s, region, h));
+        }
+        let hidden = covered
+            .as_ref()
+            .map(|(_, _, h)| h)
+            .filter(|h| cull && !h.is_empty());
         let dp = DrawPlane {
             pack,
             model,
@@ -464,6 +555,7 @@ fn draw_instance(
             } else {
                 None
             },
+            hidden,
         };
         dp.draw(
             opts.resample,

@@ -51,6 +51,8 @@ struct Args {
     frames: u64,
     still: bool,
     plan: bool,
+    /// Hidden-surface removal (`RenderOptions::cull_hidden`).
+    cull: bool,
     pack: Option<String>,
     dump: Option<String>,
     scenario: Option<String>,
@@ -73,6 +75,7 @@ fn parse() -> Result<Args, String> {
         frames: 10,
         still: false,
         plan: true,
+        cull: true,
         pack: None,
         dump: None,
         scenario: None,
@@ -113,6 +116,7 @@ fn parse() -> Result<Args, String> {
             "--frames" => a.frames = num(&v)? as u64,
             "--still" => a.still = num(&v)? != 0,
             "--plan" => a.plan = num(&v)? != 0,
+            "--cull" => a.cull = num(&v)? != 0,
             "--pack" => a.pack = Some(v),
             "--dump" => a.dump = Some(v),
             "--scenario" => a.scenario = Some(v),
@@ -366,6 +370,7 @@ fn main() {
         resample: a.resample,
         fill_background: true,
         lod: a.lod,
+        cull_hidden: a.cull,
     };
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut frame = vec![0u8; layout.frame_bytes(w, h)];

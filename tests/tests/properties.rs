@@ -473,11 +473,16 @@ proptest! {
                 })
             })
             .collect();
-        let opts = RenderOptions { levels, resample: resample_of(resample), fill_background: fill, lod: None };
+        let opts = RenderOptions { levels, resample: resample_of(resample), fill_background: fill, lod: None, cull_hidden: true };
         let mut buf = vec![77u8; pack.layout().frame_bytes(w, h)];
         let before = buf.clone();
         let mut scratch = vec![0i32; scratch_words(&pack)];
         let drawn = render_frame(&pack, &inst, frame, &opts, &mut buf, &mut scratch).unwrap();
+        // Skipping what nearer instances cover changes no byte.
+        let mut every = before.clone();
+        let all = RenderOptions { cull_hidden: false, ..opts };
+        render_frame(&pack, &inst, frame, &all, &mut every, &mut scratch).unwrap();
+        prop_assert!(buf == every, "hidden-surface removal changed the frame");
         let windows: Vec<_> = inst.iter().filter_map(|i| place(&pack, i, frame)).map(|p| p.window).collect();
         prop_assert_eq!(drawn, windows.len());
         let bg = if fill { pack.background(0).to_vec() } else { before[..w * h].to_vec() };

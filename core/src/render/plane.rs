@@ -19,7 +19,8 @@
 //! - [`Clamped`], the reference, for smaller common sizes: taps clamped per
 //!   pixel, whole rows reconstructed ([`RowCache`]).
 
-use super::occlusion::mark_static;
+use super::hidden::Hidden;
+use super::occlusion::{mark_static, STATIC};
 use crate::appearance::{reconstruct_prepared, Prepared};
 use crate::composite::{composite_row, SHADOW_MAX};
 use crate::fixed::{ALPHA_ONE, SAMPLE_MAX, UNIT};
@@ -83,7 +84,7 @@ impl<'s> Scratch<'s> {
 
 /// One plane's geometry of an instance in a band: the clipped output
 /// rectangle and the window it maps from, in the plane's pixels.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Region {
     /// Clipped output columns `cx0..cx1` and rows `cy0..cy1` (plane pixels;
     /// rows inside the band).
@@ -119,6 +120,9 @@ pub(crate) struct DrawPlane<'p, 'a> {
     pub(crate) sprite: Part,
     /// The shadow map, when it applies to this plane.
     pub(crate) shadow: Option<Part>,
+    /// What nearer instances paint over at full alpha (never with a
+    /// still-cache slot).
+    pub(crate) hidden: Option<&'p Hidden>,
 }
 
 impl<'a> DrawPlane<'_, 'a> {
@@ -202,9 +206,40 @@ impl<'a> DrawPlane<'_, 'a> {
                     SlotRow::Empty(r) => rec = Some(r),
                 }
             }
-            coverage_row(self.poly, y, c.cx0, alpha);
+            // Pixels a nearer instance paints over stay too: a row covered
+            // whole is skipped; the covered ends are not rasterised.
+            let covered = self.hidden.map_or(&[][..], |h| h.row(y));
+            let (mut v0, mut v1) = (0, n);
+            for &(a, b) in covered {
+                let (a, b) = ((a - c.cx0) as usize, (b - c.cx0) as usize);
+                if a <= v0 && b > v0 {
+                    v0 = b;
+                }
+            }
+            for &(a, b) in covered.iter().rev() {
+                let (a, b) = ((a - c.cx0) as usize, (b - c.cx0) as usize);
+                if b >= v1 && a < v1 {
+                    v1 = a;
+                }
+            }
+            if v0 >= v1 {
+                continue;
+            }
+            coverage_row(self.poly, y, c.cx0 + v0 as i64, &mut alpha[v0..v1]);
             // Static pixels stay: marked, never sampled.
-            mark_static(self.pack, self.s, y as usize, c.cx0 as usize, alpha);
+            mark_static(
+                self.pack,
+                self.s,
+                y as usize,
+                c.cx0 as usize + v0,
+                &mut alpha[v0..v1],
+            );
+            alpha[..v0].fill(STATIC);
+            alpha[v1..].fill(STATIC);
+            for &(a, b) in covered {
+                let (a, b) = ((a - c.cx0) as usize, (b - c.cx0) as usize);
+                alpha[a.max(v0)..b.min(v1).max(a.max(v0))].fill(STATIC);
+            }
             let (u0, u1) = sampler.prepare(self, y, alpha);
             let out = &mut band[row..row + n];
             if let Some(mut r) = rec {

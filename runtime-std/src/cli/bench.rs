@@ -330,6 +330,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
                 resample: set.resample,
                 fill_background: true,
                 lod: set.lod,
+                ..RenderOptions::default()
             };
             let pack = set.margin_q4.map_or(pack, |q| pack.with_pyramid_margin(q));
             // Speed: three passes over the sample frames, the median.

@@ -291,6 +291,7 @@ pub fn run(args: RenderArgs) -> Result<(), CliError> {
         resample: args.resample.into(),
         fill_background: base.is_none(),
         lod,
+        ..RenderOptions::default()
     };
     let info = VideoInfo {
         layout: pack.layout(),

@@ -109,6 +109,7 @@ pub fn evaluate(
                     resample: set.resample,
                     fill_background: true,
                     lod: set.lod,
+                    ..RenderOptions::default()
                 };
                 run.pack = at_margin(set.margin_q4);
                 let Some(replay) = run.draw(&inst, f as u64, &opts) else {

@@ -156,6 +156,7 @@ pub fn stage_scores(
                             resample: Resample::Bicubic,
                             fill_background: true,
                             lod: None,
+                            ..RenderOptions::default()
                         };
                         if render_frame(&pack, &inst, f as u64, &opts, &mut buf, &mut scratch)
                             .is_err()
