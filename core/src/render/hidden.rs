@@ -16,8 +16,12 @@ use crate::pack::MAX_VERTICES;
 use crate::plan::PlaneClip;
 use heapless::Vec;
 
-/// Slabs a region's rows are cut into (each at least one row).
+/// Most slabs a region's rows are cut into.
 pub(crate) const SLABS: usize = 16;
+
+/// Fewest rows a slab has (a small region has fewer slabs: each costs a
+/// pass over a nearer polygon's edges).
+const MIN_SLAB_ROWS: i64 = 8;
 
 /// Nearer instances looked at per farther instance and plane.
 pub(crate) const MAX_OCCLUDERS: usize = 4;
@@ -51,7 +55,7 @@ impl Hidden {
         let n = (y1 - y0).max(1);
         Hidden {
             y0,
-            rows: (n + SLABS as i64 - 1) / SLABS as i64,
+            rows: ((n + SLABS as i64 - 1) / SLABS as i64).max(MIN_SLAB_ROWS),
             y1,
             x0,
             x1,
