@@ -508,6 +508,67 @@ mod simd {
         }
     }
 
+    /// AVX-512 (F and BW): 32 elements a block, the same per-128-bit-lane
+    /// order as AVX2 over four lanes: the low register holds elements
+    /// `8j..8j + 4` and the high one `8j + 4..8j + 8` of lane `j`.
+    #[cfg(all(target_feature = "avx512f", target_feature = "avx512bw"))]
+    mod widest {
+        use safe_arch::{
+            add_i32_m512i, m512i, max_i16_m512i, min_i16_m512i, mul_i16_horizontal_add_m512i,
+            pack_i32_to_i16_m512i, set_splat_i16_m512i, set_splat_i32_m512i, shr_all_i32_m512i,
+            unpack_high_i16_m512i, unpack_low_i16_m512i,
+        };
+
+        impl super::Lanes for m512i {
+            const BYTES: usize = 64;
+
+            #[inline(always)]
+            fn splat_i32(x: i32) -> Self {
+                set_splat_i32_m512i(x)
+            }
+
+            #[inline(always)]
+            fn load(b: &[u8], at: usize) -> Self {
+                let mut r = [0u8; 64];
+                r.copy_from_slice(&b[at..at + 64]);
+                m512i::from(r)
+            }
+
+            #[inline(always)]
+            fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2] {
+                let lo = mul_i16_horizontal_add_m512i(unpack_low_i16_m512i(b0, b1), wv);
+                let hi = mul_i16_horizontal_add_m512i(unpack_high_i16_m512i(b0, b1), wv);
+                [add_i32_m512i(acc[0], lo), add_i32_m512i(acc[1], hi)]
+            }
+
+            #[inline(always)]
+            fn store(acc: [Self; 2], mv: Self, dst: &mut [i32], clamp: Option<(i16, i16)>) {
+                let sext = |v: m512i| shr_all_i32_m512i(v, 16);
+                let mlo = sext(unpack_low_i16_m512i(mv, mv));
+                let mhi = sext(unpack_high_i16_m512i(mv, mv));
+                let mut lo = add_i32_m512i(mlo, shr_all_i32_m512i(acc[0], 15));
+                let mut hi = add_i32_m512i(mhi, shr_all_i32_m512i(acc[1], 15));
+                if let Some((cl, ch)) = clamp {
+                    let p = pack_i32_to_i16_m512i(lo, hi);
+                    let p = min_i16_m512i(
+                        max_i16_m512i(p, set_splat_i16_m512i(cl)),
+                        set_splat_i16_m512i(ch),
+                    );
+                    lo = sext(unpack_low_i16_m512i(p, p));
+                    hi = sext(unpack_high_i16_m512i(p, p));
+                }
+                let lo: [i32; 16] = lo.into();
+                let hi: [i32; 16] = hi.into();
+                if let Some(d) = dst.get_mut(..32) {
+                    for j in 0..4 {
+                        d[8 * j..8 * j + 4].copy_from_slice(&lo[4 * j..4 * j + 4]);
+                        d[8 * j + 4..8 * j + 8].copy_from_slice(&hi[4 * j..4 * j + 4]);
+                    }
+                }
+            }
+        }
+    }
+
     /// The weight pairs `(w_2p, w_2p+1)` of up to [`MAX_K`] components,
     /// each splat into the `pmaddwd` operand (an odd last component's
     /// partner weight is 0).
@@ -537,6 +598,8 @@ mod simd {
         narrow: Pairs<m128i>,
         #[cfg(target_feature = "avx2")]
         wide: Pairs<safe_arch::m256i>,
+        #[cfg(all(target_feature = "avx512f", target_feature = "avx512bw"))]
+        widest: Pairs<safe_arch::m512i>,
     }
 
     impl Prepared {
@@ -547,6 +610,8 @@ mod simd {
                 narrow: Pairs::new(ws),
                 #[cfg(target_feature = "avx2")]
                 wide: Pairs::new(ws),
+                #[cfg(all(target_feature = "avx512f", target_feature = "avx512bw"))]
+                widest: Pairs::new(ws),
             }
         }
     }
@@ -719,9 +784,41 @@ mod simd {
         i + (len - i) / 16 * 16
     }
 
+    /// [`wide_blocks`] in AVX-512 blocks of 32: tiles of 5 blocks, then
+    /// one of the 1–4 left. Returns how many were done.
+    #[cfg(all(target_feature = "avx512f", target_feature = "avx512bw"))]
+    #[inline(always)]
+    fn widest_blocks(
+        raw: &Raw<'_>,
+        start: usize,
+        len: usize,
+        k: usize,
+        pairs: &Prepared,
+        out: &mut [i32],
+        clamp: Option<(i16, i16)>,
+    ) -> usize {
+        use safe_arch::m512i;
+        let w = &pairs.widest.v[..k.div_ceil(2)];
+        let mut i = 0;
+        while i + 160 <= len {
+            one::<m512i, 5, 320, 160>(raw, start + i, w, k, &mut out[i..], clamp);
+            i += 160;
+        }
+        let e = start + i;
+        match (len - i) / 32 {
+            4 => one::<m512i, 4, 256, 128>(raw, e, w, k, &mut out[i..], clamp),
+            3 => one::<m512i, 3, 192, 96>(raw, e, w, k, &mut out[i..], clamp),
+            2 => one::<m512i, 2, 128, 64>(raw, e, w, k, &mut out[i..], clamp),
+            1 => one::<m512i, 1, 64, 32>(raw, e, w, k, &mut out[i..], clamp),
+            _ => {}
+        }
+        i + (len - i) / 32 * 32
+    }
+
     /// [`super::reconstruct`] for an `i16` basis and at most [`MAX_K`]
-    /// components: AVX2 blocks first where the build has it
-    /// ([`wide_blocks`]), then SSE2 tiles of
+    /// components: AVX-512 blocks of 32 first where the build has it
+    /// ([`widest_blocks`]), then AVX2 blocks ([`wide_blocks`]), then SSE2
+    /// tiles of
     /// up to 5 blocks of 8 elements. A last partial block is computed
     /// whole when its elements exist (an element's value does not depend
     /// on its neighbours), else by the scalar path. Wrapping `i32` sums, as
@@ -743,10 +840,16 @@ mod simd {
         } else {
             n / BLOCK * BLOCK
         };
-        #[cfg(target_feature = "avx2")]
-        let mut i = wide_blocks(raw, start, len, k, pairs, out, clamp);
-        #[cfg(not(target_feature = "avx2"))]
+        #[cfg(all(target_feature = "avx512f", target_feature = "avx512bw"))]
+        let mut i = widest_blocks(raw, start, len, k, pairs, out, clamp);
+        #[cfg(not(all(target_feature = "avx512f", target_feature = "avx512bw")))]
         let mut i = 0;
+        // Past AVX-512 at most one block of 16 is left; `len − i ≥ 16`
+        // keeps `i` inside `out` (`len < n + 8`).
+        #[cfg(target_feature = "avx2")]
+        if len - i >= 16 {
+            i += wide_blocks(raw, start + i, len - i, k, pairs, &mut out[i..], clamp);
+        }
         let narrow = &pairs.narrow.v[..k.div_ceil(2)];
         while i + 5 * BLOCK <= len {
             one::<m128i, 5, 80, 40>(raw, start + i, narrow, k, &mut out[i..], clamp);
