@@ -195,7 +195,7 @@ fn dispatch(
         target_feature = "sse2"
     ))]
     {
-        if !raw.i8_basis && !raw.wide && ws.len() <= simd::MAX_K {
+        if !raw.wide && ws.len() <= simd::MAX_K {
             simd::reconstruct_i16(raw, start, ws, &w.pairs, out, clamp);
             return;
         }
@@ -368,8 +368,9 @@ mod simd {
     use super::{clamp_all, scalar, Raw};
     use safe_arch::{
         add_i32_m128i, m128i, max_i16_m128i, min_i16_m128i, mul_i16_horizontal_add_m128i,
-        pack_i32_to_i16_m128i, set_splat_i16_m128i, set_splat_i32_m128i, shr_imm_i32_m128i,
-        unpack_high_i16_m128i, unpack_low_i16_m128i,
+        pack_i32_to_i16_m128i, set_i64_m128i_s, set_splat_i16_m128i, set_splat_i32_m128i,
+        shr_imm_i16_m128i, shr_imm_i32_m128i, unpack_high_i16_m128i, unpack_low_i16_m128i,
+        unpack_low_i8_m128i,
     };
 
     /// Elements per SSE2 block: two registers of four `i32` sums.
@@ -389,15 +390,25 @@ mod simd {
         fn splat_i32(x: i32) -> Self;
         /// `BYTES` bytes from `b[at..]` (the caller's arrays hold them).
         fn load(b: &[u8], at: usize) -> Self;
+        /// `BYTES / 2` `i8` values from `b[at..]`, each sign-extended to
+        /// an `i16` lane: the register [`Lanes::load`] gives for the same
+        /// values stored as `i16`.
+        fn load_i8(b: &[u8], at: usize) -> Self;
         /// `acc + w_0·b0 + w_1·b1` of one block, rows `b0`, `b1`
         /// interleaved against the pair `wv` (`pmaddwd`), in the lane order
         /// [`Lanes::store`] undoes.
         fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2];
-        /// `mean + (acc >> 15)` of one block, clamped to `clamp` when given
+        /// `mean + (acc >> S)` of one block (`S` = 15 for an `i16` basis,
+        /// 7 for `i8`), clamped to `clamp` when given
         /// (saturated to `i16`, then `lo`/`hi`: the same as clamping the
         /// `i32` because `lo..=hi` lies inside `i16`), into `dst`
         /// (`BYTES / 2` values, element order).
-        fn store(acc: [Self; 2], mean: Self, dst: &mut [i32], clamp: Option<(i16, i16)>);
+        fn store<const S: i32>(
+            acc: [Self; 2],
+            mean: Self,
+            dst: &mut [i32],
+            clamp: Option<(i16, i16)>,
+        );
     }
 
     impl Lanes for m128i {
@@ -416,6 +427,15 @@ mod simd {
         }
 
         #[inline(always)]
+        fn load_i8(b: &[u8], at: usize) -> Self {
+            let mut r = [0u8; 8];
+            r.copy_from_slice(&b[at..at + 8]);
+            // Each byte twice in an i16 lane, then shifted down: sign-extended.
+            let x = set_i64_m128i_s(i64::from_le_bytes(r));
+            shr_imm_i16_m128i::<8>(unpack_low_i8_m128i(x, x))
+        }
+
+        #[inline(always)]
         fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2] {
             let lo = mul_i16_horizontal_add_m128i(unpack_low_i16_m128i(b0, b1), wv);
             let hi = mul_i16_horizontal_add_m128i(unpack_high_i16_m128i(b0, b1), wv);
@@ -423,12 +443,17 @@ mod simd {
         }
 
         #[inline(always)]
-        fn store(acc: [Self; 2], mv: Self, dst: &mut [i32], clamp: Option<(i16, i16)>) {
+        fn store<const S: i32>(
+            acc: [Self; 2],
+            mv: Self,
+            dst: &mut [i32],
+            clamp: Option<(i16, i16)>,
+        ) {
             // Sign-extend the mean's i16 lanes to i32: (m << 16) >> 16.
             let mlo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(mv, mv));
             let mhi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(mv, mv));
-            let mut lo = add_i32_m128i(mlo, shr_imm_i32_m128i::<15>(acc[0]));
-            let mut hi = add_i32_m128i(mhi, shr_imm_i32_m128i::<15>(acc[1]));
+            let mut lo = add_i32_m128i(mlo, shr_imm_i32_m128i::<S>(acc[0]));
+            let mut hi = add_i32_m128i(mhi, shr_imm_i32_m128i::<S>(acc[1]));
             if let Some((cl, ch)) = clamp {
                 let p = pack_i32_to_i16_m128i(lo, hi);
                 let p = min_i16_m128i(
@@ -454,9 +479,9 @@ mod simd {
     #[cfg(target_feature = "avx2")]
     mod wide {
         use safe_arch::{
-            add_i32_m256i, m256i, max_i16_m256i, min_i16_m256i, mul_i16_horizontal_add_m256i,
-            pack_i32_to_i16_m256i, set_splat_i16_m256i, set_splat_i32_m256i, shr_imm_i32_m256i,
-            unpack_high_i16_m256i, unpack_low_i16_m256i,
+            add_i32_m256i, convert_to_i16_m256i_from_i8_m128i, m256i, max_i16_m256i, min_i16_m256i,
+            mul_i16_horizontal_add_m256i, pack_i32_to_i16_m256i, set_splat_i16_m256i,
+            set_splat_i32_m256i, shr_imm_i32_m256i, unpack_high_i16_m256i, unpack_low_i16_m256i,
         };
 
         impl super::Lanes for m256i {
@@ -475,6 +500,13 @@ mod simd {
             }
 
             #[inline(always)]
+            fn load_i8(b: &[u8], at: usize) -> Self {
+                let mut r = [0u8; 16];
+                r.copy_from_slice(&b[at..at + 16]);
+                convert_to_i16_m256i_from_i8_m128i(safe_arch::m128i::from(r))
+            }
+
+            #[inline(always)]
             fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2] {
                 let lo = mul_i16_horizontal_add_m256i(unpack_low_i16_m256i(b0, b1), wv);
                 let hi = mul_i16_horizontal_add_m256i(unpack_high_i16_m256i(b0, b1), wv);
@@ -482,11 +514,16 @@ mod simd {
             }
 
             #[inline(always)]
-            fn store(acc: [Self; 2], mv: Self, dst: &mut [i32], clamp: Option<(i16, i16)>) {
+            fn store<const S: i32>(
+                acc: [Self; 2],
+                mv: Self,
+                dst: &mut [i32],
+                clamp: Option<(i16, i16)>,
+            ) {
                 let mlo = shr_imm_i32_m256i::<16>(unpack_low_i16_m256i(mv, mv));
                 let mhi = shr_imm_i32_m256i::<16>(unpack_high_i16_m256i(mv, mv));
-                let mut lo = add_i32_m256i(mlo, shr_imm_i32_m256i::<15>(acc[0]));
-                let mut hi = add_i32_m256i(mhi, shr_imm_i32_m256i::<15>(acc[1]));
+                let mut lo = add_i32_m256i(mlo, shr_imm_i32_m256i::<S>(acc[0]));
+                let mut hi = add_i32_m256i(mhi, shr_imm_i32_m256i::<S>(acc[1]));
                 if let Some((cl, ch)) = clamp {
                     let p = pack_i32_to_i16_m256i(lo, hi);
                     let p = min_i16_m256i(
@@ -514,9 +551,9 @@ mod simd {
     #[cfg(all(target_feature = "avx512f", target_feature = "avx512bw"))]
     mod widest {
         use safe_arch::{
-            add_i32_m512i, m512i, max_i16_m512i, min_i16_m512i, mul_i16_horizontal_add_m512i,
-            pack_i32_to_i16_m512i, set_splat_i16_m512i, set_splat_i32_m512i, shr_all_i32_m512i,
-            unpack_high_i16_m512i, unpack_low_i16_m512i,
+            add_i32_m512i, convert_to_i16_m512i_from_i8_m256i, m512i, max_i16_m512i, min_i16_m512i,
+            mul_i16_horizontal_add_m512i, pack_i32_to_i16_m512i, set_splat_i16_m512i,
+            set_splat_i32_m512i, shr_all_i32_m512i, unpack_high_i16_m512i, unpack_low_i16_m512i,
         };
 
         impl super::Lanes for m512i {
@@ -535,6 +572,13 @@ mod simd {
             }
 
             #[inline(always)]
+            fn load_i8(b: &[u8], at: usize) -> Self {
+                let mut r = [0u8; 32];
+                r.copy_from_slice(&b[at..at + 32]);
+                convert_to_i16_m512i_from_i8_m256i(safe_arch::m256i::from(r))
+            }
+
+            #[inline(always)]
             fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2] {
                 let lo = mul_i16_horizontal_add_m512i(unpack_low_i16_m512i(b0, b1), wv);
                 let hi = mul_i16_horizontal_add_m512i(unpack_high_i16_m512i(b0, b1), wv);
@@ -542,12 +586,17 @@ mod simd {
             }
 
             #[inline(always)]
-            fn store(acc: [Self; 2], mv: Self, dst: &mut [i32], clamp: Option<(i16, i16)>) {
+            fn store<const S: i32>(
+                acc: [Self; 2],
+                mv: Self,
+                dst: &mut [i32],
+                clamp: Option<(i16, i16)>,
+            ) {
                 let sext = |v: m512i| shr_all_i32_m512i(v, 16);
                 let mlo = sext(unpack_low_i16_m512i(mv, mv));
                 let mhi = sext(unpack_high_i16_m512i(mv, mv));
-                let mut lo = add_i32_m512i(mlo, shr_all_i32_m512i(acc[0], 15));
-                let mut hi = add_i32_m512i(mhi, shr_all_i32_m512i(acc[1], 15));
+                let mut lo = add_i32_m512i(mlo, shr_all_i32_m512i(acc[0], S as u32));
+                let mut hi = add_i32_m512i(mhi, shr_all_i32_m512i(acc[1], S as u32));
                 if let Some((cl, ch)) = clamp {
                     let p = pack_i32_to_i16_m512i(lo, hi);
                     let p = min_i16_m512i(
@@ -616,23 +665,31 @@ mod simd {
         }
     }
 
-    /// One pair's terms of `M` blocks: rows `r0`, `r1` (`B = L::BYTES·M`
-    /// bytes of two components' basis rows).
+    /// One pair's terms of `M` blocks: rows `r0`, `r1` (`B` bytes of two
+    /// components' basis rows: `L::BYTES·M` of `i16`, or half as many `i8`
+    /// when `I8`).
     #[inline(always)]
-    fn madd<L: Lanes, const M: usize, const B: usize>(
+    fn madd<L: Lanes, const M: usize, const B: usize, const I8: bool>(
         acc: &mut [[L; 2]; M],
         r0: &[u8; B],
         r1: &[u8; B],
         wv: L,
     ) {
         for (m, acc) in acc.iter_mut().enumerate() {
-            let at = L::BYTES * m;
-            *acc = L::madd(*acc, L::load(r0, at), L::load(r1, at), wv);
+            let (b0, b1) = if I8 {
+                let at = L::BYTES / 2 * m;
+                (L::load_i8(r0, at), L::load_i8(r1, at))
+            } else {
+                let at = L::BYTES * m;
+                (L::load(r0, at), L::load(r1, at))
+            };
+            *acc = L::madd(*acc, b0, b1, wv);
         }
     }
 
-    /// The sums `Σ_k w_k·b_k + 2^14` of `M` blocks (`B = L::BYTES·M` bytes
-    /// of each basis row) from byte `at` of component 0's row; `row` =
+    /// The sums `Σ_k w_k·b_k + 2^(S−1)` of `M` blocks (`B` bytes of each
+    /// basis row, see [`madd`]; `S` = 15 for `i16`, 7 for `i8`) from byte
+    /// `at` of component 0's row; `row` =
     /// bytes from one component's row to the next, `k` components, `pairs`
     /// their weight pairs. Components two at a time.
     ///
@@ -642,14 +699,14 @@ mod simd {
     /// (partner zeros) and spans that leave the basis (never, for a parsed
     /// pack's elements) are read pair by pair with zeros past the end.
     #[inline(always)]
-    fn tile<L: Lanes, const M: usize, const B: usize>(
+    fn tile<L: Lanes, const M: usize, const B: usize, const I8: bool>(
         basis: &[u8],
         row: usize,
         at: usize,
         pairs: &[L],
         k: usize,
     ) -> [[L; 2]; M] {
-        let half = L::splat_i32(1 << 14);
+        let half = L::splat_i32(if I8 { 1 << 6 } else { 1 << 14 });
         let mut acc = [[half; 2]; M];
         let z = [0u8; B];
         let full = k / 2;
@@ -669,7 +726,7 @@ mod simd {
                     else {
                         break;
                     };
-                    madd(&mut acc, r0, r1, wv);
+                    madd::<L, M, B, I8>(&mut acc, r0, r1, wv);
                     p0 += 1;
                 }
             }
@@ -684,7 +741,7 @@ mod simd {
                 .map(|c| c.split_at(row));
             if let (Some((r0, r1)), Some(&wv)) = (c, pairs.get(p0)) {
                 if let (Some(r0), Some(r1)) = (r0.first_chunk::<B>(), r1.first_chunk::<B>()) {
-                    madd(&mut acc, r0, r1, wv);
+                    madd::<L, M, B, I8>(&mut acc, r0, r1, wv);
                     p0 += 1;
                 }
             }
@@ -697,7 +754,7 @@ mod simd {
                 let r1 = (2 * p + 1 < k)
                     .then(|| basis.get(o + row..).and_then(|s| s.first_chunk::<B>()))
                     .flatten();
-                madd(&mut acc, r0.unwrap_or(&z), r1.unwrap_or(&z), wv);
+                madd::<L, M, B, I8>(&mut acc, r0.unwrap_or(&z), r1.unwrap_or(&z), wv);
             }
         }
         acc
@@ -708,7 +765,7 @@ mod simd {
     /// shorter `out` takes the first ones). An `out` of at least `E`
     /// values is stored straight into, else through a buffer.
     #[inline(always)]
-    fn finish<L: Lanes, const M: usize, const E: usize>(
+    fn finish<L: Lanes, const M: usize, const E: usize, const S: i32>(
         acc: [[L; 2]; M],
         mean: &[u8],
         out: &mut [i32],
@@ -719,7 +776,7 @@ mod simd {
             for (m, a) in acc.iter().enumerate() {
                 let mv = L::load(mean, L::BYTES * m);
                 if let Some(d) = dst.get_mut(n * m..n * m + n) {
-                    L::store(*a, mv, d, clamp);
+                    L::store::<S>(*a, mv, d, clamp);
                 }
             }
         };
@@ -734,8 +791,9 @@ mod simd {
         }
     }
 
-    /// One tile of `M` blocks (`B = L::BYTES·M` bytes, `E = B / 2`
-    /// elements) at element `e` into `out`.
+    /// One tile of `M` blocks (`E` elements: `B = L::BYTES·M = 2E` bytes
+    /// of an `i16` basis row, `E` of an `i8` one) at element `e` into
+    /// `out`.
     #[inline(always)]
     fn one<L: Lanes, const M: usize, const B: usize, const E: usize>(
         raw: &Raw<'_>,
@@ -745,8 +803,14 @@ mod simd {
         out: &mut [i32],
         clamp: Option<(i16, i16)>,
     ) {
-        let acc = tile::<L, M, B>(raw.basis, 2 * raw.elements, 2 * e, pairs, k);
-        finish::<L, M, E>(acc, &raw.mean[2 * e..2 * e + B], out, clamp);
+        let mean = &raw.mean[2 * e..2 * e + B];
+        if raw.i8_basis {
+            let acc = tile::<L, M, E, true>(raw.basis, raw.elements, e, pairs, k);
+            finish::<L, M, E, 7>(acc, mean, out, clamp);
+        } else {
+            let acc = tile::<L, M, B, false>(raw.basis, 2 * raw.elements, 2 * e, pairs, k);
+            finish::<L, M, E, 15>(acc, mean, out, clamp);
+        }
     }
 
     /// The first elements of `out` (`start` onwards) in AVX2 blocks of 16
