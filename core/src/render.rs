@@ -362,14 +362,8 @@ fn draw_band<const N: usize>(
     // Found once for the frame by the plan when it was made at these
     // options (every renderer here sets them), else per band.
     let detail = opts.detail();
-    let meets = |ip: &InstancePlan| {
-        planes.iter().any(|bp| {
-            let (lo, hi) = ip.clip(bp.plane).rows_in(bp.rows.0, bp.rows.1);
-            lo < hi
-        })
-    };
     for (d, ip) in plan.in_draw_order().enumerate() {
-        if !meets(ip) {
+        if !meets(ip, planes) {
             continue;
         }
         let Some(model) = pack.vehicle(ip.model() as usize) else {
@@ -377,24 +371,6 @@ fn draw_band<const N: usize>(
         };
         let still = still.as_mut().map(|(c, d)| (&mut **c, &mut **d));
         let levels = plan.levels_at(ip, &model, detail);
-        // The nearer instances drawn over this one in the band (the first
-        // few in draw order whose luma clip meets its own).
-        let mut occluders: heapless::Vec<Occluder, MAX_OCCLUDERS> = heapless::Vec::new();
-        if opts.cull_hidden {
-            let v = ip.visible();
-            for f in plan.in_draw_order().skip(d + 1) {
-                let c = f.visible();
-                let overlaps = c.x0 < v.x1 && v.x0 < c.x1 && c.y0 < v.y1 && v.y0 < c.y1;
-                if !overlaps || !meets(f) {
-                    continue;
-                }
-                if let Some(o) = Occluder::of(pack, plan, f, detail) {
-                    if occluders.push(o).is_err() {
-                        break;
-                    }
-                }
-            }
-        }
         draw_instance(
             pack,
             &model,
@@ -406,11 +382,66 @@ fn draw_band<const N: usize>(
             band,
             &mut scratch,
             still,
-            &occluders,
+            Nearer {
+                plan,
+                at: d,
+                detail,
+            },
         );
     }
     plan.len()
 }
+
+/// Whether `ip` has rows in the band's planes.
+fn meets(ip: &InstancePlan, planes: &[BandPlane]) -> bool {
+    planes.iter().any(|bp| {
+        let (lo, hi) = ip.clip(bp.plane).rows_in(bp.rows.0, bp.rows.1);
+        lo < hi
+    })
+}
+
+/// Where an instance is in its frame's draw order, to find what is drawn
+/// over it.
+struct Nearer<'p, const N: usize> {
+    plan: &'p FramePlan<N>,
+    /// Its place in the draw order.
+    at: usize,
+    detail: Detail,
+}
+
+impl<const N: usize> Nearer<'_, N> {
+    /// The instances drawn after `ip` in the band whose luma clip covers
+    /// at least [`MIN_OVERLAP`] of its own (the first few in draw order):
+    /// a smaller overlap cannot save what finding its cover costs.
+    fn occluders(
+        &self,
+        pack: &ScenePack<'_>,
+        ip: &InstancePlan,
+        planes: &[BandPlane],
+    ) -> heapless::Vec<Occluder, MAX_OCCLUDERS> {
+        let mut found = heapless::Vec::new();
+        let v = ip.visible();
+        let area = v.cols() * v.rows();
+        for f in self.plan.in_draw_order().skip(self.at + 1) {
+            let c = f.visible();
+            let w = c.x1.min(v.x1).saturating_sub(c.x0.max(v.x0)) as usize;
+            let h = c.y1.min(v.y1).saturating_sub(c.y0.max(v.y0)) as usize;
+            if w * h * MIN_OVERLAP.1 < area * MIN_OVERLAP.0 || !meets(f, planes) {
+                continue;
+            }
+            if let Some(o) = Occluder::of(pack, self.plan, f, self.detail) {
+                if found.push(o).is_err() {
+                    break;
+                }
+            }
+        }
+        found
+    }
+}
+
+/// Least share of an instance's luma clip a nearer clip must cover to be
+/// looked at as an occluder (numerator, denominator).
+const MIN_OVERLAP: (usize, usize) = (1, 8);
 
 /// A nearer instance as [`draw_instance`] draws it: its outline
 /// (window-normalised vertices of its drawn model at its drawn levels),
@@ -465,7 +496,7 @@ fn drawn_model<'a>(
 /// when every one is stored there, else plane by plane (storing into the
 /// slot when it has one).
 #[allow(clippy::too_many_arguments)]
-fn draw_instance(
+fn draw_instance<const N: usize>(
     pack: &ScenePack<'_>,
     model: &VehicleView<'_>,
     ip: &InstancePlan,
@@ -476,7 +507,7 @@ fn draw_instance(
     band: &mut [u8],
     scratch: &mut Scratch<'_>,
     still: Option<(&mut StillCache, &mut [i16])>,
-    occluders: &[Occluder],
+    nearer: Nearer<'_, N>,
 ) {
     let layout = pack.layout();
     // The planned pyramid level's model: what is sampled below. Level of
@@ -505,7 +536,11 @@ fn draw_instance(
     // What nearer instances cover of the last plane's region (shared by
     // planes of the same geometry: U and V). Not with a still-cache slot,
     // whose rows must hold every pixel.
-    let cull = slot.is_none() && !occluders.is_empty();
+    let occluders = match slot {
+        None if opts.cull_hidden => nearer.occluders(pack, ip, planes),
+        _ => heapless::Vec::new(),
+    };
+    let cull = !occluders.is_empty();
     let mut covered: Option<(u32, Region, Hidden)> = None;
     for bp in planes {
         let p = bp.plane;
@@ -530,7 +565,7 @@ fn draw_instance(
         let poly = window_polygon(poly_n, &win, s);
         if cull && !matches!(&covered, Some((cs, cr, _)) if *cs == s && *cr == region) {
             let mut h = Hidden::new(region.cx0, region.cx1, region.cy0, region.cy1);
-            for o in occluders {
+            for o in &occluders {
                 h.add(&window_polygon(&o.outline[..o.n], &o.win, s), o.clips[p]);
             }
             covered = Some((s, region, h));
