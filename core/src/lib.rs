@@ -33,7 +33,7 @@
 //! | [`trajectory`] | the rational window trajectories `(p·t + q) / (1 + r·t)` |
 //! | [`plan`] | placement: one [`plan::InstancePlan`] per drawn instance per frame (window, times, PCA weights, per-plane clips, draw-order key) in a [`plan::FramePlan`], read by every band, the still cache and label writers |
 //! | [`band`] | band geometry: which rows of each plane a band holds and where they sit in its buffer |
-//! | [`render`] | the API: check the band, fill the background, draw each planned instance back to front; the per-plane path (`render/plane.rs`: reconstruct, rasterise, sample, composite, one row loop for both samplers) and occlusion masking (`render/occlusion.rs`) live beside it |
+//! | [`render`] | the API: check the band, fill the background, draw each planned instance back to front; the per-plane path (`render/plane.rs`: reconstruct, rasterise, sample, composite, one row loop for both samplers) occlusion masking (`render/occlusion.rs`) and hidden-surface removal (`render/hidden.rs`: what a nearer instance paints over at full alpha is not drawn) live beside it |
 //! | [`appearance`] | mean plus `K` PCA levels, a row or a span at a time |
 //! | [`raster`] | polygon rows to soft-edged alpha |
 //! | [`resample`] | kernels, taps and their folding into range |
