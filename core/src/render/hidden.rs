@@ -121,15 +121,13 @@ fn insert(s: &mut Vec<(i64, i64), PER_SLAB>, iv: (i64, i64)) {
         }
     }
     if s.is_full() {
-        let (j, &(c, d)) = s
-            .iter()
-            .enumerate()
-            .min_by_key(|(_, &(c, d))| d - c)
-            .expect("full and PER_SLAB > 0");
-        if d - c >= b - a {
-            return;
+        let narrowest = s.iter().enumerate().min_by_key(|(_, &(c, d))| d - c);
+        match narrowest {
+            Some((j, &(c, d))) if d - c < b - a => {
+                s.remove(j);
+            }
+            _ => return,
         }
-        s.remove(j);
     }
     let at = s.iter().position(|&(c, _)| c > a).unwrap_or(s.len());
     let _ = s.insert(at, (a, b)); // not full: one removed or room left
