@@ -69,6 +69,7 @@ fuzz_target!(|data: &[u8]| {
         resample,
         fill_background: flags & 8 == 0,
         lod,
+        cull_hidden: true,
     };
     let offset = match flags >> 4 {
         0 => (0, 0),
@@ -91,6 +92,16 @@ fuzz_target!(|data: &[u8]| {
     let mut whole = vec![0x55u8; layout.frame_bytes(w, h)];
     render_frame(&pack, &instances, frame, &opts, &mut whole, &mut scratch)
         .expect("a parsed pack renders");
+
+    // Hidden-surface removal changes no byte.
+    let mut every = vec![0x55u8; layout.frame_bytes(w, h)];
+    let all = RenderOptions {
+        cull_hidden: false,
+        ..opts
+    };
+    render_frame(&pack, &instances, frame, &all, &mut every, &mut scratch)
+        .expect("a parsed pack renders");
+    assert!(whole == every, "culling hidden pixels changed the frame");
 
     let y0 = ctl[4] as usize % h;
     let y1 = y0 + 1 + ctl[5] as usize % (h - y0);
