@@ -465,10 +465,7 @@ mod simd {
             }
             let lo: [i32; 4] = lo.into();
             let hi: [i32; 4] = hi.into();
-            if let Some(d) = dst.get_mut(..8) {
-                d[..4].copy_from_slice(&lo);
-                d[4..].copy_from_slice(&hi);
-            }
+            unlane(&lo, &hi, dst);
         }
     }
 
@@ -535,12 +532,7 @@ mod simd {
                 }
                 let lo: [i32; 8] = lo.into();
                 let hi: [i32; 8] = hi.into();
-                if let Some(d) = dst.get_mut(..16) {
-                    d[..4].copy_from_slice(&lo[..4]);
-                    d[4..8].copy_from_slice(&hi[..4]);
-                    d[8..12].copy_from_slice(&lo[4..]);
-                    d[12..].copy_from_slice(&hi[4..]);
-                }
+                super::unlane(&lo, &hi, dst);
             }
         }
     }
@@ -608,12 +600,21 @@ mod simd {
                 }
                 let lo: [i32; 16] = lo.into();
                 let hi: [i32; 16] = hi.into();
-                if let Some(d) = dst.get_mut(..32) {
-                    for j in 0..4 {
-                        d[8 * j..8 * j + 4].copy_from_slice(&lo[4 * j..4 * j + 4]);
-                        d[8 * j + 4..8 * j + 8].copy_from_slice(&hi[4 * j..4 * j + 4]);
-                    }
-                }
+                super::unlane(&lo, &hi, dst);
+            }
+        }
+    }
+
+    /// A block's sums back in element order: every width's unpack and
+    /// `pmaddwd` work within 128-bit lanes, so lane `j` of the low
+    /// register holds elements `8j..8j + 4` and of the high one
+    /// `8j + 4..8j + 8`. Into `dst` (`2N` values; nothing when shorter).
+    #[inline(always)]
+    fn unlane<const N: usize>(lo: &[i32; N], hi: &[i32; N], dst: &mut [i32]) {
+        if let Some(d) = dst.get_mut(..2 * N) {
+            for j in 0..N / 4 {
+                d[8 * j..8 * j + 4].copy_from_slice(&lo[4 * j..4 * j + 4]);
+                d[8 * j + 4..8 * j + 8].copy_from_slice(&hi[4 * j..4 * j + 4]);
             }
         }
     }

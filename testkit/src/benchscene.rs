@@ -293,6 +293,22 @@ pub fn bench_instances(n: usize) -> Vec<Instance> {
         .collect()
 }
 
+/// [`bench_instances`] with every second one standing still at its
+/// frame-0 place (served by a still cache from its second frame on).
+pub fn half_stopped(n: usize) -> Vec<Instance> {
+    bench_instances(n)
+        .into_iter()
+        .enumerate()
+        .map(|(i, mut inst)| {
+            if i % 2 == 0 {
+                let t0 = inst.time.source_time(0).expect("on its path at frame 0");
+                inst.time = TimeMap::new(0, t0, 0, &[]).expect("no events");
+            }
+            inst
+        })
+        .collect()
+}
+
 /// The model with only the first `k` components kept (smaller packs for
 /// measuring bytes per vehicle at each `K`).
 pub fn truncated(model: &SceneModel, k: usize) -> SceneModel {

@@ -10,9 +10,8 @@ use lanesprite_core::lod::Lod;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use lanesprite_core::resample::Resample;
-use lanesprite_core::scenario::TimeMap;
 use lanesprite_core::still::StillCache;
-use lanesprite_testkit::benchscene::{bench_instances, bench_model, BenchSize};
+use lanesprite_testkit::benchscene::{bench_instances, bench_model, half_stopped, BenchSize};
 use lanesprite_testkit::*;
 
 #[test]
@@ -54,17 +53,7 @@ fn culling_with_the_still_cache_changes_no_byte() {
     let pack = ScenePack::parse(&bytes).unwrap();
     // Every second vehicle stands still: served from the cache (not culled)
     // in front of and behind moving ones (culled).
-    let inst: Vec<_> = bench_instances(40)
-        .into_iter()
-        .enumerate()
-        .map(|(i, mut inst)| {
-            if i % 2 == 0 {
-                let t0 = inst.time.source_time(0).unwrap();
-                inst.time = TimeMap::new(0, t0, 0, &[]).unwrap();
-            }
-            inst
-        })
-        .collect();
+    let inst = half_stopped(40);
     let on = RenderOptions {
         levels: 12,
         resample: Resample::Bilinear,

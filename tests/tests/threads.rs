@@ -8,25 +8,8 @@ use lanesprite::scene::writer::Precision;
 use lanesprite_core::pack::ScenePack;
 use lanesprite_core::render::RenderOptions;
 use lanesprite_core::resample::Resample;
-use lanesprite_core::scenario::{Instance, TimeMap};
-use lanesprite_testkit::benchscene::{bench_instances, bench_model, BenchSize};
+use lanesprite_testkit::benchscene::{bench_model, half_stopped, BenchSize};
 use lanesprite_testkit::*;
-
-/// Bench instances, every second one standing still (served by the still
-/// cache from its second frame on).
-fn half_stopped(n: usize) -> Vec<Instance> {
-    bench_instances(n)
-        .into_iter()
-        .enumerate()
-        .map(|(i, mut inst)| {
-            if i % 2 == 0 {
-                let t0 = inst.time.source_time(0).unwrap();
-                inst.time = TimeMap::new(0, t0, 0, &[]).unwrap();
-            }
-            inst
-        })
-        .collect()
-}
 
 /// The frame's planes, concatenated.
 fn bytes_of(r: &Renderer<'_>) -> Vec<u8> {
