@@ -26,6 +26,7 @@ pub use crate::plan::{place, polygon, Placement, MAX_INSTANCES};
 
 use crate::appearance::Prepared;
 use crate::band::{band_planes, BandPlane};
+use crate::frame::Layout;
 use crate::lod::Lod;
 use crate::pack::{ScenePack, VehicleView, MAX_VERTICES};
 use crate::plan::{normalised_polygon, window_polygon, Detail, FramePlan, InstancePlan, PlaneClip};
@@ -35,7 +36,7 @@ use crate::still::{Key, SlotLayout, StillCache};
 use core::fmt;
 use embedded_io::Error as _;
 use hidden::{Hidden, MAX_OCCLUDERS};
-use plane::{DrawPlane, Region, Scratch};
+use plane::{DrawPlane, Region, Scratch, Twin};
 
 /// Caller misuse the renderer reports instead of panicking, and a failing
 /// sink. Pack data never causes one: it was validated by
@@ -542,8 +543,25 @@ fn draw_instance<const N: usize>(
     };
     let cull = !occluders.is_empty();
     let mut covered: Option<(u32, Region, Hidden)> = None;
+    // 4:2:0 without a still-cache slot: V is drawn with U's alpha rows (the
+    // same geometry, no shadow), rasterised once ([`Twin`]).
+    let twin_v = match (layout, &slot, planes) {
+        (Layout::Yuv420, None, [_, u, v]) if u.plane == 1 && v.plane == 2 && u.rows == v.rows => {
+            let (su, sv) = (model.plane_part(1), model.plane_part(2));
+            (su.width == sv.width && su.height == sv.height && clips[1] == clips[2]).then_some(
+                Twin {
+                    plane: v.offset,
+                    sprite: sv,
+                },
+            )
+        }
+        _ => None,
+    };
     for bp in planes {
         let p = bp.plane;
+        if p == 2 && twin_v.is_some() {
+            continue;
+        }
         let fc = ip.clip(p);
         let (cy0, cy1) = fc.rows_in(bp.rows.0, bp.rows.1);
         // An empty clip (also what a degenerate window gives) draws nothing.
@@ -597,6 +615,7 @@ fn draw_instance<const N: usize>(
             band,
             scratch,
             slot.as_mut().map(|s| s.plane(p)),
+            twin_v.filter(|_| p == 1),
         );
     }
 }

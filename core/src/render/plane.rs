@@ -125,35 +125,69 @@ pub(crate) struct DrawPlane<'p, 'a> {
     pub(crate) hidden: Option<&'p Hidden>,
 }
 
+/// A second plane drawn with the first one's alpha: the V plane of 4:2:0,
+/// which has U's geometry (region, polygon, occlusion, hidden pixels) and
+/// no shadow, so its alpha rows are U's and are rasterised once for both.
+#[derive(Clone, Copy)]
+pub(crate) struct Twin {
+    /// Offset of the twin plane in the band buffer (same width and rows).
+    pub(crate) plane: usize,
+    /// The twin's sprite plane at the common size (the same size as the
+    /// first plane's).
+    pub(crate) sprite: Part,
+}
+
 impl<'a> DrawPlane<'_, 'a> {
     /// Draw the plane into `band`, storing rows into (or serving them from)
-    /// the instance's still-cache rows when given.
+    /// the instance's still-cache rows when given; and `twin` with the same
+    /// alpha (only without a still cache and a shadow, at the same sprite
+    /// size: the caller checks).
     pub(crate) fn draw(
         &self,
         resample: Resample,
         band: &mut [u8],
         scratch: &mut Scratch<'_>,
         still: Option<SlotRows<'_>>,
+        twin: Option<Twin>,
     ) {
         let (sprite, shadow) = (self.sprite, self.shadow);
         let sup = resample.support();
         if sprite.width >= sup && sprite.height >= sup {
             let sprite_cache = SpanCache::new(scratch.sprite_rows, sprite, 0, SAMPLE_MAX);
-            let shadow_cache =
-                shadow.map(|sp| SpanCache::new(scratch.shadow_rows, sp, 0, SHADOW_MAX));
-            let (alpha, cols) = (&mut *scratch.alpha, &mut *scratch.cols);
+            // The shadow's rows, or (no shadow) the twin's sprite rows.
+            let (shadow_cache, twin_cache) = match (shadow, twin) {
+                (Some(sp), _) => (
+                    Some(SpanCache::new(scratch.shadow_rows, sp, 0, SHADOW_MAX)),
+                    None,
+                ),
+                (None, Some(t)) => (
+                    None,
+                    Some((
+                        t.plane,
+                        SpanCache::new(scratch.shadow_rows, t.sprite, 0, SAMPLE_MAX),
+                    )),
+                ),
+                (None, None) => (None, None),
+            };
+            let alpha = &mut *scratch.alpha;
             match resample {
                 Resample::Nearest => {
-                    let f = Folded::<1>::new(self, resample, cols, sprite_cache, shadow_cache);
-                    self.rows(band, alpha, f, still)
+                    let cols = fill_cols::<1>(self, resample, scratch.cols);
+                    let f = Folded::<1>::new(resample, cols, sprite_cache, shadow_cache);
+                    let t = twin_cache.map(|(o, c)| (o, Folded::<1>::new(resample, cols, c, None)));
+                    self.rows(band, alpha, f, still, t)
                 }
                 Resample::Bilinear => {
-                    let f = Folded::<2>::new(self, resample, cols, sprite_cache, shadow_cache);
-                    self.rows(band, alpha, f, still)
+                    let cols = fill_cols::<2>(self, resample, scratch.cols);
+                    let f = Folded::<2>::new(resample, cols, sprite_cache, shadow_cache);
+                    let t = twin_cache.map(|(o, c)| (o, Folded::<2>::new(resample, cols, c, None)));
+                    self.rows(band, alpha, f, still, t)
                 }
                 Resample::Bicubic => {
-                    let f = Folded::<4>::new(self, resample, cols, sprite_cache, shadow_cache);
-                    self.rows(band, alpha, f, still)
+                    let cols = fill_cols::<4>(self, resample, scratch.cols);
+                    let f = Folded::<4>::new(resample, cols, sprite_cache, shadow_cache);
+                    let t = twin_cache.map(|(o, c)| (o, Folded::<4>::new(resample, cols, c, None)));
+                    self.rows(band, alpha, f, still, t)
                 }
             }
         } else {
@@ -172,14 +206,23 @@ impl<'a> DrawPlane<'_, 'a> {
                 )
             });
             let c = Clamped::new(self, resample, sprite_cache, shadow_cache);
-            self.rows(band, scratch.alpha, c, still)
+            self.rows(band, scratch.alpha, c, still, None);
+            // The reference path draws the twin on its own (same alpha).
+            if let Some(t) = twin {
+                let dv = DrawPlane {
+                    sprite: t.sprite,
+                    plane: t.plane,
+                    ..*self
+                };
+                dv.draw(resample, band, scratch, None, None);
+            }
         }
     }
 
     /// The row loop both samplers share: per row of the region, the stored
     /// row from the still cache, or coverage → static pixels → the
     /// sampler's composite-ready values (stored when the slot wants them) →
-    /// [`composite_row`].
+    /// [`composite_row`]; then the twin plane's values from the same alpha.
     #[inline(always)]
     fn rows<S: Sampler<'a>>(
         &self,
@@ -187,6 +230,7 @@ impl<'a> DrawPlane<'_, 'a> {
         alpha: &mut [i32],
         mut sampler: S,
         mut still: Option<SlotRows<'_>>,
+        mut twin: Option<(usize, S)>,
     ) {
         let c = self.region;
         let n = (c.cx1 - c.cx0) as usize;
@@ -195,7 +239,8 @@ impl<'a> DrawPlane<'_, 'a> {
         // buffer for all rows (every value a chunk reads is written first).
         let mut buf = [0i16; 3 * SPAN];
         for y in c.cy0..c.cy1 {
-            let row = self.plane + (y as usize - self.r0) * self.pw + c.cx0 as usize;
+            let at = (y as usize - self.r0) * self.pw + c.cx0 as usize;
+            let row = self.plane + at;
             let mut rec = None;
             if let Some(st) = &mut still {
                 match st.row(y as usize) {
@@ -240,7 +285,7 @@ impl<'a> DrawPlane<'_, 'a> {
                 let (a, b) = ((a - c.cx0) as usize, (b - c.cx0) as usize);
                 alpha[a.max(v0)..b.min(v1).max(a.max(v0))].fill(STATIC);
             }
-            let (u0, u1) = sampler.prepare(self, y, alpha);
+            let span = sampler.prepare(self, y, alpha);
             let out = &mut band[row..row + n];
             if let Some(mut r) = rec {
                 // Store this row's values in the slot, then composite them.
@@ -248,14 +293,31 @@ impl<'a> DrawPlane<'_, 'a> {
                 composite_row(out, r.store());
                 continue;
             }
-            // Outside `u0..u1` no pixel changes. In chunks of `SPAN` pixels
-            // through the stack buffer.
-            let (out, alpha) = (&mut out[u0..u1], &alpha[u0..u1]);
-            for (k, (out, al)) in out.chunks_mut(SPAN).zip(alpha.chunks(SPAN)).enumerate() {
-                let rec = &mut buf[..3 * out.len()];
-                sampler.values(self, u0 + k * SPAN, al, rec);
-                composite_row(out, rec);
+            self.composite_span(&mut sampler, span, alpha, out, &mut buf);
+            if let Some((plane, ts)) = &mut twin {
+                let span = ts.prepare(self, y, alpha);
+                let out = &mut band[*plane + at..*plane + at + n];
+                self.composite_span(ts, span, alpha, out, &mut buf);
             }
+        }
+    }
+
+    /// Composite the pixels `u0..u1` of a row (outside them no pixel
+    /// changes) in chunks of `SPAN` pixels through the stack buffer `buf`.
+    #[inline(always)]
+    fn composite_span<S: Sampler<'a>>(
+        &self,
+        sampler: &mut S,
+        (u0, u1): (usize, usize),
+        alpha: &[i32],
+        out: &mut [u8],
+        buf: &mut [i16; 3 * SPAN],
+    ) {
+        let (out, alpha) = (&mut out[u0..u1], &alpha[u0..u1]);
+        for (k, (out, al)) in out.chunks_mut(SPAN).zip(alpha.chunks(SPAN)).enumerate() {
+            let rec = &mut buf[..3 * out.len()];
+            sampler.values(self, u0 + k * SPAN, al, rec);
+            composite_row(out, rec);
         }
     }
 }
@@ -296,28 +358,41 @@ struct Folded<'c, const N: usize> {
     shadow_span: (usize, usize),
 }
 
+/// The column taps of `dp`'s region for kernel `N` into `cols` (per region
+/// column the first source column and `N` folded weights, [`COL_STRIDE`]
+/// words), computed once per plane and shared by planes of the same
+/// geometry ([`Twin`]).
+fn fill_cols<'c, const N: usize>(
+    dp: &DrawPlane<'_, '_>,
+    resample: Resample,
+    cols: &'c mut [i32],
+) -> &'c [i32] {
+    let c = dp.region;
+    let n = (c.cx1 - c.cx0) as usize;
+    let width = dp.sprite.width;
+    let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, width);
+    let cols = &mut cols[..n * COL_STRIDE];
+    for (i, col) in cols.chunks_exact_mut(COL_STRIDE).enumerate() {
+        let (fe, w) = resample.taps(sx0 + i as i64 * sx_step).folded::<N>(width);
+        col[0] = fe as i32;
+        col[1..1 + N].copy_from_slice(&w);
+        if N == 2 {
+            // The bilinear weights as one pmaddwd pair (super::bilinear).
+            col[3] = w[0] | (w.get(1).copied().unwrap_or(0) << 16);
+        }
+    }
+    cols
+}
+
 impl<'c, const N: usize> Folded<'c, N> {
+    /// A sampler of `sprite` (and `shadow`) at the column taps `cols`
+    /// ([`fill_cols`] for this sprite size).
     fn new(
-        dp: &DrawPlane<'_, '_>,
         resample: Resample,
-        cols: &'c mut [i32],
+        cols: &'c [i32],
         sprite: SpanCache<'c>,
         shadow: Option<SpanCache<'c>>,
     ) -> Self {
-        let c = dp.region;
-        let n = (c.cx1 - c.cx0) as usize;
-        let width = sprite.part.width;
-        let (sx0, sx_step) = mapping(c.cx0, c.wx0, c.ww, width);
-        let cols = &mut cols[..n * COL_STRIDE];
-        for (i, col) in cols.chunks_exact_mut(COL_STRIDE).enumerate() {
-            let (fe, w) = resample.taps(sx0 + i as i64 * sx_step).folded::<N>(width);
-            col[0] = fe as i32;
-            col[1..1 + N].copy_from_slice(&w);
-            if N == 2 {
-                // The bilinear weights as one pmaddwd pair (super::bilinear).
-                col[3] = w[0] | (w.get(1).copied().unwrap_or(0) << 16);
-            }
-        }
         Folded {
             resample,
             cols,
