@@ -92,8 +92,19 @@ pub const fn sat_i32(v: i64) -> i32 {
 
 /// `n / d` rounded to nearest, ties away from zero. `d` must be positive;
 /// `|n| + d/2` must not overflow (callers use `i128` operands well inside it).
+/// Operands inside `±2^62` are divided in `i64` (the same integers, a
+/// hardware division instead of a 128-bit one): `|n| + d/2 < 2^63`.
 #[inline]
 pub const fn div_round_i128(n: i128, d: i128) -> i128 {
+    const LIM: i128 = 1 << 62;
+    if n > -LIM && n < LIM && d < LIM {
+        let (n, d) = (n as i64, d as i64);
+        return if n >= 0 {
+            (n + d / 2) / d
+        } else {
+            -((-n + d / 2) / d)
+        } as i128;
+    }
     if n >= 0 {
         (n + d / 2) / d
     } else {
@@ -137,6 +148,42 @@ pub const fn time_floor(t: Time) -> i64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `div_round_i128` in 128 bits only, as it was before the `i64` path.
+    fn div_round_wide(n: i128, d: i128) -> i128 {
+        if n >= 0 {
+            (n + d / 2) / d
+        } else {
+            -((-n + d / 2) / d)
+        }
+    }
+
+    #[test]
+    fn division_in_i64_gives_the_i128_quotient() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let edge = [1i128, 2, 3, (1 << 62) - 1, 1 << 62, (1 << 62) + 1, 1 << 70];
+        for i in 0..50_000u32 {
+            let r = next();
+            // Magnitudes of every size, the edges of the i64 path included.
+            let n = if i % 8 == 0 {
+                edge[(r % 7) as usize] * if r & 8 == 0 { 1 } else { -1 } - ((r >> 4) % 3) as i128
+            } else {
+                (next() as i64 as i128) >> (r % 64) << (r % 9)
+            };
+            let d = if i % 5 == 0 {
+                edge[(r >> 8) as usize % 7] + ((r >> 12) % 2) as i128
+            } else {
+                1 + ((next() >> (r % 63)) as i128)
+            };
+            assert_eq!(div_round_i128(n, d), div_round_wide(n, d), "{n} / {d}");
+        }
+    }
 
     #[test]
     fn rounding_is_to_nearest_ties_up() {

@@ -112,10 +112,21 @@ fn pair_spans(e0: Edge, e1: Edge, y: i64, x0: i64, x_end: i64, out: &mut [i32]) 
     }
     match (Stepper::new(e0, yb, lo, hi), Stepper::new(e1, yb, lo, hi)) {
         (Some(mut a), Some(mut b)) => {
+            let (lo_q, hi_q) = (x0 << 16, x_end << 16);
+            // When one edge is provably left of the other on every
+            // sub-scanline, each edge's rises are added on their own (one
+            // stepper live at a time); else sorted per sub-scanline.
+            if let Some(side) = order(e0, e1, &a, &b, yb + (hi - 1) * SUBSTEP) {
+                rises(out, a, hi - lo, lo_q, hi_q, side);
+                rises(out, b, hi - lo, lo_q, hi_q, -side);
+                return;
+            }
             for _ in lo..hi {
-                let (xa, xb) = (a.x(), b.x());
-                let (l, r) = if xa <= xb { (xa, xb) } else { (xb, xa) };
-                add_span(l, r, x0, x_end, out);
+                let (l, r) = (a.x.min(b.x), a.x.max(b.x));
+                // The span [l, r) as a rise at l and a fall at r, each
+                // clamped to the row: the differences `add_span` adds.
+                rise(out, l.clamp(lo_q, hi_q) - lo_q, 1);
+                rise(out, r.clamp(lo_q, hi_q) - lo_q, -1);
                 a.step();
                 b.step();
             }
@@ -152,19 +163,21 @@ fn sub_range((_, ay, _, by): Edge, yb: i64) -> (i64, i64) {
 /// by those of `u·SUBSTEP`. Bounds: built only when `u < 2^31` and
 /// `T < 2^31` on the whole range, so `u·T < 2^62` (the same guard under
 /// which [`crossing`] divides in `i64`); `0 ≤ r < d ≤ 2^32`.
+///
+/// Kept as the crossing itself and one carry test a step, whichever way
+/// `T` moves: with `T` shrinking the remainder is kept as `d − 1 − r`, so
+/// that its borrow (`r − dr < 0`) is the same test as a carry.
 struct Stepper {
-    ax: i64,
-    /// −1, 0 or 1: the sign of `dx`.
-    sign: i64,
-    /// `⌊u·T / d⌋` and its remainder at the current sub-scanline.
-    q: i64,
+    /// The crossing at the current sub-scanline, Q16.
+    x: i64,
+    /// The remainder (`r`, or `d − 1 − r` when `T` shrinks), `0..d`.
     r: i64,
-    /// `u·SUBSTEP` divided by `d`: quotient and remainder.
-    dq: i64,
+    /// The remainder's step, `(u·SUBSTEP) mod d`.
     dr: i64,
     d: i64,
-    /// `T` grows (`dy > 0`) or shrinks (`dy < 0`).
-    up: bool,
+    /// The crossing's step without and with a carry.
+    dx: i64,
+    dx_carry: i64,
 }
 
 impl Stepper {
@@ -186,42 +199,33 @@ impl Stepper {
         let (u, d) = (dx.abs(), dy.abs());
         let n = u * t_lo.abs();
         let du = u * SUBSTEP;
+        let (q, r, dq, dr) = (n / d, n % d, du / d, du % d);
+        // T grows (dy > 0): q += dq, +1 on a carry; shrinks: q −= dq, −1
+        // on a borrow. The crossing moves by sign(dx) times that.
+        let (step, r) = if dy > 0 {
+            (dx.signum(), r)
+        } else {
+            (-dx.signum(), d - 1 - r)
+        };
         Some(Stepper {
-            ax,
-            sign: dx.signum(),
-            q: n / d,
-            r: n % d,
-            dq: du / d,
-            dr: du % d,
+            x: ax + dx.signum() * q,
+            r,
+            dr,
             d,
-            up: dy > 0,
+            dx: step * dq,
+            dx_carry: step * (dq + 1),
         })
-    }
-
-    /// The crossing at the current sub-scanline.
-    #[inline(always)]
-    fn x(&self) -> i64 {
-        self.ax + self.sign * self.q
     }
 
     /// On to the next sub-scanline.
     #[inline(always)]
     fn step(&mut self) {
-        if self.up {
-            self.q += self.dq;
-            self.r += self.dr;
-            if self.r >= self.d {
-                self.r -= self.d;
-                self.q += 1;
-            }
-        } else {
-            self.q -= self.dq;
-            self.r -= self.dr;
-            if self.r < 0 {
-                self.r += self.d;
-                self.q -= 1;
-            }
+        self.r += self.dr;
+        let carry = self.r >= self.d;
+        if carry {
+            self.r -= self.d;
         }
+        self.x += if carry { self.dx_carry } else { self.dx };
     }
 }
 
@@ -307,6 +311,82 @@ fn prefix4(out: &mut [i32]) -> (i32, usize) {
     }
     let run: [i32; 4] = carry.into();
     (run[0], done)
+}
+
+/// Which of two edges' crossings is left on every sub-scanline from the
+/// steppers' current one to the one at `ys_last` (both edges cross both):
+/// `1` when `a`'s, `−1` when `b`'s, `None` when that is not proven. Each
+/// crossing is the edge's exact crossing `X` (linear in the sub-scanline)
+/// truncated toward the edge's first vertex, so within 1 unit of it; a gap
+/// of at least 4 units at both ends puts the exact crossings at least 2
+/// apart at both ends, so everywhere between (their gap is linear), and
+/// the truncated ones in the same order.
+#[inline(always)]
+fn order(e0: Edge, e1: Edge, a: &Stepper, b: &Stepper, ys_last: i64) -> Option<i32> {
+    let (la, lb) = (crossing(e0, ys_last)?, crossing(e1, ys_last)?);
+    if b.x - a.x >= 4 && lb - la >= 4 {
+        Some(1)
+    } else if a.x - b.x >= 4 && la - lb >= 4 {
+        Some(-1)
+    } else {
+        None
+    }
+}
+
+/// An edge's crossings on `n` consecutive sub-scanlines from the
+/// stepper's current one, each a [`rise`] of `sign` clamped to the row
+/// `[lo_q, hi_q)` (Q16). A steep edge's consecutive crossings mostly fall
+/// in one pixel: their rises are summed while they do and added once, the
+/// same integers (`cnt ≤ 16`, `sum < 2^20`).
+#[inline(always)]
+fn rises(out: &mut [i32], mut e: Stepper, n: i64, lo_q: i64, hi_q: i64, sign: i32) {
+    let (mut p, mut cnt, mut sum) = (usize::MAX, 0i32, 0i32);
+    for _ in 0..n {
+        let at = e.x.clamp(lo_q, hi_q) - lo_q;
+        let q = (at >> 16) as usize;
+        if q != p {
+            add_rises(out, p, cnt, sum, sign);
+            (p, cnt, sum) = (q, 0, 0);
+        }
+        cnt += 1;
+        sum += (at & 0xffff) as i32;
+        e.step();
+    }
+    add_rises(out, p, cnt, sum, sign);
+}
+
+/// `cnt` rises of `sign` in pixel `p` whose fractions sum to `sum`: the
+/// sum of their [`rise`]s.
+#[inline(always)]
+fn add_rises(out: &mut [i32], p: usize, cnt: i32, sum: i32, sign: i32) {
+    if cnt == 0 {
+        return;
+    }
+    if let Some(o) = out.get_mut(p) {
+        *o += sign * ((cnt << 16) - sum);
+    }
+    if let Some(o) = out.get_mut(p.wrapping_add(1)) {
+        *o += sign * sum;
+    }
+}
+
+/// A span edge at `at` (Q16 px from the row's first pixel, `≥ 0`) as
+/// differences, times `sign` (1: the span starts there, −1: it ends): its
+/// pixel `p` gains the part right of it, `2^16 − f`, the next pixel `f`.
+/// A rise at `a` and a fall at `b ≥ a` are exactly what [`add_span`] adds
+/// for `[a, b)` (both clamped to the row; the entries past the row are not
+/// kept, as there). Entries stay within `add_span`'s bound: per
+/// sub-scanline each changes by at most `2^16` twice.
+#[inline(always)]
+fn rise(out: &mut [i32], at: i64, sign: i32) {
+    let p = (at >> 16) as usize;
+    let f = (at & 0xffff) as i32;
+    if let Some(o) = out.get_mut(p) {
+        *o += sign * ((1 << 16) - f);
+    }
+    if let Some(o) = out.get_mut(p + 1) {
+        *o += sign * f;
+    }
 }
 
 /// Add the covered length of `[a, b)` (Q16 px) to the pixels it overlaps, as
@@ -471,6 +551,41 @@ mod tests {
                 (ax, ay, bx, by)
             };
             let (e0, e1) = (edge(&mut next), edge(&mut next));
+            let x_end = x0 + W as i64;
+            let mut a = [0i32; W];
+            let mut b = [0i32; W];
+            pair_spans(e0, e1, y, x0, x_end, &mut a);
+            general_spans(&[e0, e1], y, x0, x_end, &mut b);
+            assert_eq!(a, b, "round {round}: {e0:?} {e1:?} y {y} x0 {x0}");
+        }
+    }
+
+    /// The same for pairs whose crossings nearly meet or cross inside the
+    /// row (an X, a sliver a few units wide, a shared vertex), where the
+    /// two edges' order is not provable and the sorted path must be taken.
+    #[test]
+    fn stepped_pairs_equal_divided_crossings_where_edges_meet() {
+        let mut rng = crate::testpack::Lcg(0x0dd_ba11);
+        let mut next = move || (rng.step() >> 33) as i64;
+        const W: usize = 24;
+        for round in 0..100_000 {
+            let y = next() % 8;
+            let x0 = next() % 8 - 4;
+            let (ax, ay) = (
+                (8 + next() % 8) << 16 | next() % 65536,
+                (y << 16) - next() % (1 << 17),
+            );
+            let dx = next() % (6 << 16) - (3 << 16);
+            let dy = 1 + next() % (3 << 16);
+            let e0 = (ax as i32, ay as i32, (ax + dx) as i32, (ay + dy) as i32);
+            // A copy a few units over, reversed or not, or mirrored into
+            // an X crossing near the middle of the row.
+            let off = next() % 9 - 4;
+            let e1 = match next() % 3 {
+                0 => (e0.0 + off as i32, e0.1, e0.2 + off as i32, e0.3),
+                1 => (e0.2 + off as i32, e0.3, e0.0 + off as i32, e0.1),
+                _ => (e0.2 + off as i32, e0.1, e0.0 + off as i32, e0.3),
+            };
             let x_end = x0 + W as i64;
             let mut a = [0i32; W];
             let mut b = [0i32; W];

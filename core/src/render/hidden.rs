@@ -166,10 +166,8 @@ pub(crate) fn opaque(poly: &[(i32, i32)], ya: i64, yb: i64) -> Option<(i64, i64)
         let (xa, xb) = if ay == by {
             (ax, bx)
         } else {
-            // x on the edge at y, exact rational truncated (|·| < 2^33 ·
-            // 2^33 in i128).
-            let at =
-                |y: i64| ax + ((bx - ax) as i128 * (y - ay) as i128 / (by - ay) as i128) as i64;
+            // x on the edge at y, exact rational truncated.
+            let at = |y: i64| ax + edge_step(bx - ax, y - ay, by - ay);
             (at(lo.max(top)), at(hi.min(bot)))
         };
         let _ = ext.push((xa.min(xb) - MARGIN, xa.max(xb) + MARGIN)); // ≤ n edges
@@ -225,7 +223,19 @@ fn crossing(a: (i32, i32), b: (i32, i32), ys: i64) -> Option<i64> {
     if (ay <= ys) == (by <= ys) {
         return None;
     }
-    Some(ax + ((bx - ax) as i128 * (ys - ay) as i128 / (by - ay) as i128) as i64)
+    Some(ax + edge_step(bx - ax, ys - ay, by - ay))
+}
+
+/// `trunc(dx·t / dy)` exactly (`dy ≠ 0`; each operand `|·| < 2^33`, from
+/// `i32` differences): in `i64` when the product fits (every real
+/// outline), else in `i128` (`|dx·t| < 2^66`). Both truncate toward zero,
+/// so the result is the same integer.
+#[inline(always)]
+fn edge_step(dx: i64, t: i64, dy: i64) -> i64 {
+    match dx.checked_mul(t) {
+        Some(p) => p / dy,
+        None => (dx as i128 * t as i128 / dy as i128) as i64,
+    }
 }
 
 #[cfg(test)]
@@ -259,6 +269,23 @@ mod tests {
     /// polygons of every kind (convex, star-shaped, self-intersecting,
     /// degenerate) at every scale; and on convex ones it names most of
     /// the interior.
+    #[test]
+    fn edge_step_is_the_i128_quotient_at_every_magnitude() {
+        let mut rng = Lcg(0x5eed_ed9e);
+        let wide = |r: &mut Lcg, bits: u32| {
+            let v = (r.next() as i64) << 32 | r.next() as i64;
+            v >> (64 - bits)
+        };
+        for i in 0..20_000 {
+            // Operands up to 2^33 (i32 differences); products past i64.
+            let bits = 1 + (i % 34) as u32;
+            let (dx, t) = (wide(&mut rng, bits), wide(&mut rng, 34));
+            let dy = wide(&mut rng, 1 + (i % 33) as u32).max(1) * if i % 2 == 0 { 1 } else { -1 };
+            let want = (dx as i128 * t as i128 / dy as i128) as i64;
+            assert_eq!(edge_step(dx, t, dy), want, "{dx} * {t} / {dy}");
+        }
+    }
+
     #[test]
     fn opaque_pixels_have_full_alpha_on_every_row() {
         let mut rng = Lcg(0x41de);
