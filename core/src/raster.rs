@@ -572,7 +572,7 @@ mod tests {
             let y = next() % 8;
             let x0 = next() % 8 - 4;
             let (ax, ay) = (
-                (8 + next() % 8) << 16 | next() % 65536,
+                ((8 + next() % 8) << 16) | (next() % 65536),
                 (y << 16) - next() % (1 << 17),
             );
             let dx = next() % (6 << 16) - (3 << 16);
