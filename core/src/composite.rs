@@ -52,6 +52,20 @@ pub(crate) fn composite_row(out: &mut [u8], rec: &[i16]) {
     ))]
     {
         let done = simd::composite8(out, a, sp, sh).min(n);
+        // The last 1–7 pixels as one group of eight through a copy, the
+        // padding static (alpha −1: left as it is, and not copied back).
+        let rest = n - done;
+        if rest > 0 && sh.len() >= n {
+            let mut o = [0u8; 8];
+            let mut v = [[-1i16; 8], [0; 8], [0; 8]];
+            o[..rest].copy_from_slice(&out[done..]);
+            v[0][..rest].copy_from_slice(&a[done..]);
+            v[1][..rest].copy_from_slice(&sp[done..]);
+            v[2][..rest].copy_from_slice(&sh[done..n]);
+            simd::composite8(&mut o, &v[0], &v[1], &v[2]);
+            out[done..].copy_from_slice(&o[..rest]);
+            return;
+        }
         composite_scalar(
             &mut out[done..],
             &a[done..],

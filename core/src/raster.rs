@@ -66,12 +66,60 @@ pub fn coverage_row(poly: &[(i32, i32)], y: i64, x0: i64, out: &mut [i32]) {
 /// One edge `(ax, ay, bx, by)`, Q15.16.
 type Edge = (i32, i32, i32, i32);
 
-/// The spans of any edges crossing row `y`: per sub-scanline the
-/// crossings, sorted, paired (even-odd).
+/// The spans of any edges crossing row `y`: the row's sub-scanlines cut
+/// where an edge starts or stops crossing, so that each piece has one set
+/// of crossing edges; a piece crossed by exactly two (most of a row through
+/// a vertex) is a pair ([`pair_segment`]), any other is sorted per
+/// sub-scanline ([`sorted_spans`]). The same integers as sorting on every
+/// sub-scanline.
 fn general_spans(edges: &[Edge], y: i64, x0: i64, x_end: i64, out: &mut [i32]) {
-    for s in 0..SUBROWS {
+    let yb = (y << 16) + (1 << 16) / (2 * SUBROWS);
+    let mut ranges: Vec<(i64, i64), MAX_VERTICES> = Vec::new();
+    // Cuts: 0, SUBROWS and every edge's range ends, sorted (≤ 2n + 2).
+    let mut cuts: Vec<i64, { 2 * MAX_VERTICES + 2 }> = Vec::new();
+    let _ = cuts.push(0);
+    let _ = cuts.push(SUBROWS);
+    for &e in edges {
+        let r = sub_range(e, yb);
+        let _ = ranges.push(r); // ≤ edges.len() ≤ MAX_VERTICES
+        let _ = cuts.push(r.0);
+        let _ = cuts.push(r.1);
+    }
+    cuts.sort_unstable();
+    for w in cuts.windows(2) {
+        let (s0, s1) = (w[0], w[1]);
+        if s0 >= s1 {
+            continue;
+        }
+        // An edge crosses all of `s0..s1` or none of it (no cut inside).
+        let mut on: Vec<Edge, MAX_VERTICES> = Vec::new();
+        for (&e, &(lo, hi)) in edges.iter().zip(&ranges) {
+            if lo <= s0 && s1 <= hi {
+                let _ = on.push(e);
+            }
+        }
+        match on.len() {
+            0 => {}
+            2 => pair_segment(on[0], on[1], yb, (s0, s1), x0, x_end, out),
+            _ => sorted_spans(&on, yb, (s0, s1), x0, x_end, out),
+        }
+    }
+}
+
+/// The spans of `edges` on sub-scanlines `s0..s1` (sub-scanline 0 at
+/// `yb`): per sub-scanline the crossings, sorted, paired (even-odd). The
+/// reference every other path equals.
+fn sorted_spans(
+    edges: &[Edge],
+    yb: i64,
+    (s0, s1): (i64, i64),
+    x0: i64,
+    x_end: i64,
+    out: &mut [i32],
+) {
+    for s in s0..s1 {
         // Sub-scanline position, Q16: y + (s + 1/2) / 16.
-        let ys = (y << 16) + ((2 * s + 1) << 16) / (2 * SUBROWS);
+        let ys = yb + s * SUBSTEP;
         let mut xs: Vec<i64, MAX_VERTICES> = Vec::new();
         for &e in edges.iter() {
             if let Some(x) = crossing(e, ys) {
@@ -98,9 +146,7 @@ const SUBSTEP: i64 = (1 << 16) / SUBROWS;
 
 /// [`general_spans`] for exactly two edges: on the sub-scanlines both
 /// cross (one range of them, found without a search), the span between the
-/// two crossings. The crossings are stepped from one sub-scanline to the
-/// next ([`Stepper`]) rather than divided out each time: the same
-/// integers as [`crossing`].
+/// two crossings ([`pair_segment`]).
 fn pair_spans(e0: Edge, e1: Edge, y: i64, x0: i64, x_end: i64, out: &mut [i32]) {
     // Sub-scanline 0, Q16: y + 1/32; sub-scanline s is SUBSTEP·s below.
     let yb = (y << 16) + (1 << 16) / (2 * SUBROWS);
@@ -110,6 +156,23 @@ fn pair_spans(e0: Edge, e1: Edge, y: i64, x0: i64, x_end: i64, out: &mut [i32]) 
     if lo >= hi {
         return;
     }
+    pair_segment(e0, e1, yb, (lo, hi), x0, x_end, out);
+}
+
+/// The spans between two edges that both cross every sub-scanline of
+/// `lo..hi` (non-empty; sub-scanline 0 at `yb`). The crossings are stepped
+/// from one sub-scanline to the next ([`Stepper`]) rather than divided out
+/// each time: the same integers as [`crossing`], so the same differences
+/// as [`sorted_spans`].
+fn pair_segment(
+    e0: Edge,
+    e1: Edge,
+    yb: i64,
+    (lo, hi): (i64, i64),
+    x0: i64,
+    x_end: i64,
+    out: &mut [i32],
+) {
     match (Stepper::new(e0, yb, lo, hi), Stepper::new(e1, yb, lo, hi)) {
         (Some(mut a), Some(mut b)) => {
             let (lo_q, hi_q) = (x0 << 16, x_end << 16);
@@ -555,7 +618,8 @@ mod tests {
             let mut a = [0i32; W];
             let mut b = [0i32; W];
             pair_spans(e0, e1, y, x0, x_end, &mut a);
-            general_spans(&[e0, e1], y, x0, x_end, &mut b);
+            let yb = (y << 16) + (1 << 16) / (2 * SUBROWS);
+            sorted_spans(&[e0, e1], yb, (0, SUBROWS), x0, x_end, &mut b);
             assert_eq!(a, b, "round {round}: {e0:?} {e1:?} y {y} x0 {x0}");
         }
     }
@@ -590,8 +654,48 @@ mod tests {
             let mut a = [0i32; W];
             let mut b = [0i32; W];
             pair_spans(e0, e1, y, x0, x_end, &mut a);
-            general_spans(&[e0, e1], y, x0, x_end, &mut b);
+            let yb = (y << 16) + (1 << 16) / (2 * SUBROWS);
+            sorted_spans(&[e0, e1], yb, (0, SUBROWS), x0, x_end, &mut b);
             assert_eq!(a, b, "round {round}: {e0:?} {e1:?} y {y} x0 {x0}");
+        }
+    }
+
+    /// Rows cut into pieces by the edges' ranges ([`general_spans`]) give
+    /// the same differences as sorting on every sub-scanline, for random
+    /// polygons of 3 to `MAX_VERTICES` vertices (self-intersecting ones
+    /// among them), vertices inside rows, on sub-scanlines and between.
+    #[test]
+    fn pieces_of_a_row_equal_sorting_every_sub_scanline() {
+        let mut rng = crate::testpack::Lcg(0x51ece5);
+        let mut next = move || (rng.step() >> 33) as i64;
+        const W: usize = 32;
+        for round in 0..40_000 {
+            let n = 3 + (next() as usize) % (MAX_VERTICES - 2);
+            let y = next() % 6;
+            let x0 = next() % 8 - 4;
+            let mut poly = [(0i32, 0i32); MAX_VERTICES];
+            for v in poly.iter_mut().take(n) {
+                let px = next() % (40 << 16) - (4 << 16);
+                let py = match next() % 3 {
+                    // On the sub-scanline grid, or anywhere near the row.
+                    0 => ((y << 16) + (next() % 20 - 2) * SUBSTEP + SUBSTEP / 2) as i32,
+                    _ => ((y << 16) + next() % (3 << 16) - (1 << 16)) as i32,
+                };
+                *v = (px as i32, py);
+            }
+            let mut edges: Vec<Edge, MAX_VERTICES> = Vec::new();
+            let mut prev = poly[n - 1];
+            for &v in &poly[..n] {
+                let _ = edges.push((prev.0, prev.1, v.0, v.1));
+                prev = v;
+            }
+            let x_end = x0 + W as i64;
+            let mut a = [0i32; W];
+            let mut b = [0i32; W];
+            general_spans(&edges, y, x0, x_end, &mut a);
+            let yb = (y << 16) + (1 << 16) / (2 * SUBROWS);
+            sorted_spans(&edges, yb, (0, SUBROWS), x0, x_end, &mut b);
+            assert_eq!(a, b, "round {round}: {:?} y {y} x0 {x0}", &poly[..n]);
         }
     }
 
