@@ -93,11 +93,27 @@ impl Lod {
         let t = f64::from(self.threshold()) * 128.0;
         let need = t * t * g as f64;
         let mut tail = [0i64; GRID * GRID];
+        // The samples' values of component `c` (all in the luma part).
+        let mut b = [0i64; GRID * GRID];
+        let n = luma.width * luma.height;
         for c in (0..k).rev() {
             let wc = i64::from(w[c]);
+            let bytes = model.basis_bytes(c, luma.start, n);
+            if model.basis_is_i8() {
+                for (b, &a) in b[..g].iter_mut().zip(&at[..g]) {
+                    *b = bytes.get(a - luma.start).map_or(0, |&x| i64::from(x as i8));
+                }
+            } else {
+                let (pairs, _) = bytes.as_chunks::<2>();
+                for (b, &a) in b[..g].iter_mut().zip(&at[..g]) {
+                    *b = pairs
+                        .get(a - luma.start)
+                        .map_or(0, |&x| i64::from(i16::from_le_bytes(x)));
+                }
+            }
             let mut e = 0i64;
-            for (v, &a) in tail[..g].iter_mut().zip(&at[..g]) {
-                *v += wc * i64::from(model.basis(c, a));
+            for (v, &b) in tail[..g].iter_mut().zip(&b[..g]) {
+                *v += wc * b;
                 let q = (*v + half) >> s;
                 e += q * q;
             }

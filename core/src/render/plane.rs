@@ -414,19 +414,32 @@ impl<'c, const N: usize> Folded<'c, N> {
 }
 
 /// The first and one past the last index of `alpha` with `keep(a)`;
-/// `(0, 0)` when none.
+/// `(0, 0)` when none. Scanned eight at a time from each end (a test of
+/// the whole group, which compiles to a few vector compares), then pixel
+/// by pixel inside the first group that holds one.
 #[inline(always)]
-fn span(alpha: &[i32], keep: impl Fn(i32) -> bool) -> (usize, usize) {
-    match alpha.iter().position(|&a| keep(a)) {
-        Some(i0) => {
-            let i1 = alpha
-                .iter()
-                .rposition(|&a| keep(a))
-                .map_or(i0 + 1, |i| i + 1);
-            (i0, i1)
+fn span(alpha: &[i32], keep: impl Fn(i32) -> bool + Copy) -> (usize, usize) {
+    let any = |g: &[i32; 8]| g.iter().fold(false, |h, &a| h | keep(a));
+    let (head, tail) = alpha.as_chunks::<8>();
+    let i0 = match head.iter().position(any) {
+        Some(j) => 8 * j + head[j].iter().position(|&a| keep(a)).unwrap_or(0),
+        None => match tail.iter().position(|&a| keep(a)) {
+            Some(i) => 8 * head.len() + i,
+            None => return (0, 0),
+        },
+    };
+    let (rest, whole) = alpha.as_rchunks::<8>();
+    // `as_rchunks`: the remainder first, the groups at the end.
+    let i1 = match whole.iter().rposition(any) {
+        Some(j) => {
+            rest.len() + 8 * j + whole[j].iter().rposition(|&a| keep(a)).map_or(1, |i| i + 1)
         }
-        None => (0, 0),
-    }
+        None => rest
+            .iter()
+            .rposition(|&a| keep(a))
+            .map_or(i0 + 1, |i| i + 1),
+    };
+    (i0, i1.max(i0 + 1))
 }
 
 impl<'a, const N: usize> Sampler<'a> for Folded<'_, N> {
@@ -847,5 +860,49 @@ impl<'s> SpanCache<'s> {
         let width = self.part.width;
         let slot = (r % CACHE_ROWS) * width;
         &self.rows[slot..slot + width]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testpack::Lcg;
+
+    /// The grouped scan finds the spans a plain scan from each end finds,
+    /// for rows of every length up to 40 and every alpha class.
+    #[test]
+    fn span_equals_a_plain_scan() {
+        let plain =
+            |alpha: &[i32], keep: &dyn Fn(i32) -> bool| match alpha.iter().position(|&a| keep(a)) {
+                Some(i0) => (
+                    i0,
+                    alpha
+                        .iter()
+                        .rposition(|&a| keep(a))
+                        .map_or(i0 + 1, |i| i + 1),
+                ),
+                None => (0, 0),
+            };
+        let mut rng = Lcg(0x5ba9);
+        for round in 0..20_000 {
+            let n = round % 41;
+            let mut alpha = [0i32; 40];
+            // Mostly one class, so that hits are sparse, at the ends or absent.
+            let common = [-1, 0, 256][round % 3];
+            for a in alpha.iter_mut().take(n) {
+                *a = match rng.next() % 10 {
+                    0 => -1,
+                    1 => 0,
+                    2 => 256,
+                    3 => (rng.next() % 256) as i32,
+                    _ => common,
+                };
+            }
+            let row = &alpha[..n];
+            let sprite = |a: i32| a > 0;
+            let shadow = |a: i32| (0..ALPHA_ONE as i32).contains(&a);
+            assert_eq!(span(row, sprite), plain(row, &sprite), "{row:?}");
+            assert_eq!(span(row, shadow), plain(row, &shadow), "{row:?}");
+        }
     }
 }
