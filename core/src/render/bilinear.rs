@@ -46,6 +46,117 @@ fn two(r: &[i32], fe: usize) -> m128i {
     set_i64_m128i_s((r[fe] as u32 as i64) | ((r[fe + 1] as i64) << 32))
 }
 
+/// The four pixels' source pairs of each row (`g0`, `g1`) and their packed
+/// column weights, from their column taps `c`: `packssdw` of each pixel's
+/// two `i32` values gives the `i16` pairs in pixel order (exact: the
+/// cached values lie in `0..=i16::MAX`), as [`pair`] packs them. A first
+/// column is clamped to `lim` (see [`two`]).
+#[inline(always)]
+fn gather4(r0: &[i32], r1: &[i32], lim: usize, c: &[i32; 4 * COL_STRIDE]) -> (m128i, m128i, m128i) {
+    let zero = zeroed_m128i();
+    let mut q0 = [zero; 4];
+    let mut q1 = [zero; 4];
+    let mut gw = [0i32; 4];
+    for l in 0..4 {
+        let fe = (c[l * COL_STRIDE] as usize).min(lim);
+        q0[l] = two(r0, fe);
+        q1[l] = two(r1, fe);
+        gw[l] = c[l * COL_STRIDE + 3];
+    }
+    let g0 = pack_i32_to_i16_m128i(
+        unpack_low_i64_m128i(q0[0], q0[1]),
+        unpack_low_i64_m128i(q0[2], q0[3]),
+    );
+    let g1 = pack_i32_to_i16_m128i(
+        unpack_low_i64_m128i(q1[0], q1[1]),
+        unpack_low_i64_m128i(q1[2], q1[3]),
+    );
+    (g0, g1, m128i::from(gw))
+}
+
+/// AVX2: eight pixels at a time, each half gathered as [`gather4`] does and
+/// the arithmetic done once in 256 bits; the same integers (every step is
+/// the 128-bit one per lane, and lane `j` holds pixels `4j..4j + 4`).
+#[cfg(target_feature = "avx2")]
+mod wide {
+    use super::{gather4, Keep, COL_STRIDE};
+    use crate::composite::SHADOW_MAX;
+    use crate::fixed::{ALPHA_ONE, SAMPLE_MAX, UNIT};
+    use crate::resample::WEIGHT_BITS;
+    use safe_arch::{
+        add_i32_m256i, bitand_m256i, bitandnot_m256i, bitor_m256i, cmp_gt_mask_i32_m256i, m256i,
+        max_i16_m256i, min_i16_m256i, mul_i16_horizontal_add_m256i, pack_i32_to_i16_m256i,
+        set_m128i_m256i, set_splat_i16_m256i, set_splat_i32_m256i, shl_imm_u32_m256i,
+        shr_imm_i32_m256i, zeroed_m256i,
+    };
+
+    /// The values of the first `8·⌊m/8⌋` pixels (`m = out.len()`, rows cut
+    /// to one length, `lim = len − 2`, see [`super::part_values`]); returns
+    /// the pixels done.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn part_values8(
+        r0: &[i32],
+        r1: &[i32],
+        lim: usize,
+        cols: &[i32],
+        wy: &[i32; 2],
+        alpha: &[i32],
+        out: &mut [i16],
+        keep: Keep,
+    ) -> usize {
+        let half = set_splat_i32_m256i(1 << (WEIGHT_BITS - 1));
+        let wyv = set_splat_i32_m256i(super::pair(wy[0], wy[1]));
+        let (hi, other) = match keep {
+            Keep::Sprite => (SAMPLE_MAX, 0),
+            Keep::Shadow => (SHADOW_MAX, UNIT),
+        };
+        let (hiv, otherv) = (
+            set_splat_i16_m256i(hi as i16),
+            set_splat_i16_m256i(other as i16),
+        );
+        let zero = zeroed_m256i();
+        let m = out.len().min(alpha.len());
+        let (groups, _) = out[..m].as_chunks_mut::<8>();
+        let (alphas, _) = alpha[..m].as_chunks::<8>();
+        let (taps, _) = cols.as_chunks::<{ 4 * COL_STRIDE }>();
+        let mut done = 0;
+        for ((o, a), c) in groups.iter_mut().zip(alphas).zip(taps.chunks_exact(2)) {
+            let (a0, a1, wa) = gather4(r0, r1, lim, &c[0]);
+            let (b0, b1, wb) = gather4(r0, r1, lim, &c[1]);
+            let (g0, g1, wx) = (
+                set_m128i_m256i(b0, a0),
+                set_m128i_m256i(b1, a1),
+                set_m128i_m256i(wb, wa),
+            );
+            let round =
+                |v: m256i| shr_imm_i32_m256i::<{ WEIGHT_BITS as i32 }>(add_i32_m256i(v, half));
+            let h0 = round(mul_i16_horizontal_add_m256i(g0, wx));
+            let h1 = round(mul_i16_horizontal_add_m256i(g1, wx));
+            let v = round(mul_i16_horizontal_add_m256i(
+                bitor_m256i(h0, shl_imm_u32_m256i::<16>(h1)),
+                wyv,
+            ));
+            // In-lane pack: lane j's i16s 0..4 are pixels 4j..4j + 4.
+            let v = pack_i32_to_i16_m256i(v, v);
+            let v = min_i16_m256i(max_i16_m256i(v, zero), hiv);
+            let av = m256i::from(*a);
+            let keep_mask = match keep {
+                Keep::Sprite => cmp_gt_mask_i32_m256i(av, zero),
+                Keep::Shadow => bitand_m256i(
+                    cmp_gt_mask_i32_m256i(av, set_splat_i32_m256i(-1)),
+                    cmp_gt_mask_i32_m256i(set_splat_i32_m256i(ALPHA_ONE as i32), av),
+                ),
+            };
+            let k = pack_i32_to_i16_m256i(keep_mask, keep_mask);
+            let r: [i16; 16] = bitor_m256i(bitand_m256i(k, v), bitandnot_m256i(k, otherv)).into();
+            *o = [r[0], r[1], r[2], r[3], r[8], r[9], r[10], r[11]];
+            done += 8;
+        }
+        done
+    }
+}
+
 /// [`super::plane::part_values`] for two taps: `rows` the two cached
 /// source rows, `cols` the pixels' column taps (first column, two
 /// weights, the two weights as one [`pair`]), `wy` the row weights; four
@@ -81,34 +192,18 @@ pub(super) fn part_values(
         part_values_scalar::<2>(rows, cols, wy, &alpha[..m], &mut out[..m], keep);
         return;
     };
+    // Eight at a time first where the build has AVX2.
+    #[cfg(target_feature = "avx2")]
+    let mut i = wide::part_values8(r0, r1, lim, cols, wy, &alpha[..m], &mut out[..m], keep);
+    #[cfg(not(target_feature = "avx2"))]
     let mut i = 0;
     // Groups of four pixels as arrays (`as_chunks`): their outputs, alphas
     // and column taps, walked by one index.
-    let (groups, _) = out[..m].as_chunks_mut::<4>();
-    let (alphas, _) = alpha[..m].as_chunks::<4>();
-    let (taps, _) = cols.as_chunks::<{ 4 * COL_STRIDE }>();
+    let (groups, _) = out[i..m].as_chunks_mut::<4>();
+    let (alphas, _) = alpha[i..m].as_chunks::<4>();
+    let (taps, _) = cols[i * COL_STRIDE..].as_chunks::<{ 4 * COL_STRIDE }>();
     for ((o, a), c) in groups.iter_mut().zip(alphas).zip(taps) {
-        let mut q0 = [zero; 4];
-        let mut q1 = [zero; 4];
-        let mut gw = [0i32; 4];
-        for l in 0..4 {
-            let fe = (c[l * COL_STRIDE] as usize).min(lim);
-            q0[l] = two(r0, fe);
-            q1[l] = two(r1, fe);
-            gw[l] = c[l * COL_STRIDE + 3];
-        }
-        // The four pixels' pairs of each row: `packssdw` of their `i32`
-        // pairs gives the `i16` pairs in pixel order (exact: the cached
-        // values lie in `0..=i16::MAX`), as [`pair`] packs them.
-        let g0 = pack_i32_to_i16_m128i(
-            unpack_low_i64_m128i(q0[0], q0[1]),
-            unpack_low_i64_m128i(q0[2], q0[3]),
-        );
-        let g1 = pack_i32_to_i16_m128i(
-            unpack_low_i64_m128i(q1[0], q1[1]),
-            unpack_low_i64_m128i(q1[2], q1[3]),
-        );
-        let wx = m128i::from(gw);
+        let (g0, g1, wx) = gather4(r0, r1, lim, c);
         let round = |v: m128i| shr_imm_i32_m128i::<{ WEIGHT_BITS as i32 }>(add_i32_m128i(v, half));
         let h0 = round(mul_i16_horizontal_add_m128i(g0, wx));
         let h1 = round(mul_i16_horizontal_add_m128i(g1, wx));
