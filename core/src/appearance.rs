@@ -33,7 +33,7 @@
 //! input (a property test checks it).
 
 use crate::fixed::{Time, FRAME};
-use crate::pack::{Part, VehicleView, MAX_COMPONENTS};
+use crate::pack::{basis_index, Part, VehicleView, MAX_COMPONENTS};
 /// Per-instance weights `w_0..w_{K-1}` for one frame.
 #[derive(Clone, Copy, Debug)]
 pub struct Weights {
@@ -230,9 +230,14 @@ pub fn reconstruct_scalar(model: &VehicleView<'_>, start: usize, w: &Weights, ou
 struct Raw<'a> {
     /// `V` mean values, `i16` little-endian.
     mean: &'a [u8],
-    /// `K × V` basis values, component-major, `i16` LE or `i8`.
+    /// `K × V` basis values, `i16` LE or `i8`, in the order of
+    /// [`crate::pack::basis_index`].
     basis: &'a [u8],
     i8_basis: bool,
+    /// The basis is in component pairs (pack version 5).
+    paired: bool,
+    /// `K` stored: where the pairs end.
+    components: usize,
     /// Sum in `i64` ([`VehicleView::wide_sum`]).
     wide: bool,
     /// `V`.
@@ -245,6 +250,8 @@ impl<'a> Raw<'a> {
             mean: model.mean_bytes(0, model.elements()),
             basis: model.basis_all(),
             i8_basis: model.basis_is_i8(),
+            paired: model.basis_is_paired(),
+            components: model.components(),
             wide: model.wide_sum(),
             elements: model.elements(),
         }
@@ -258,6 +265,9 @@ fn scalar(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
     let (v, basis, i8_basis) = (raw.elements, raw.basis, raw.i8_basis);
     let shift = if i8_basis { 7 } else { 15 };
     let half = 1i32 << (shift - 1);
+    // Components below this are read two at a time (sums wrap, so the
+    // order of the terms does not change them).
+    let paired = if raw.paired { raw.components & !1 } else { 0 };
     for (c, (o, m)) in out
         .chunks_mut(CHUNK)
         .zip(mean.chunks(2 * CHUNK))
@@ -267,20 +277,43 @@ fn scalar(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
         let k = o.len();
         let mut acc = [half; CHUNK];
         let acc = &mut acc[..k];
-        for (j, &wk) in ws.iter().enumerate() {
-            let wk = wk as i32;
+        let mut j = 0;
+        while let Some(&w0) = ws.get(j) {
+            let w0 = w0 as i32;
+            if j < paired {
+                // Components j and j + 1 side by side from value
+                // j·V + 2·at; an odd last weight's partner is 0.
+                let w1 = ws.get(j + 1).map_or(0, |&w| w as i32);
+                let row = j * v + 2 * at;
+                if i8_basis {
+                    for (a, b) in acc.iter_mut().zip(basis[row..row + 2 * k].chunks_exact(2)) {
+                        let t = w0.wrapping_mul(b[0] as i8 as i32);
+                        *a = a.wrapping_add(t.wrapping_add(w1.wrapping_mul(b[1] as i8 as i32)));
+                    }
+                } else {
+                    let b = &basis[2 * row..2 * (row + 2 * k)];
+                    for (a, b) in acc.iter_mut().zip(b.chunks_exact(4)) {
+                        let t = w0.wrapping_mul(i16::from_le_bytes([b[0], b[1]]) as i32);
+                        let u = w1.wrapping_mul(i16::from_le_bytes([b[2], b[3]]) as i32);
+                        *a = a.wrapping_add(t.wrapping_add(u));
+                    }
+                }
+                j += 2;
+                continue;
+            }
             let row = j * v + at;
             if i8_basis {
                 for (a, &b) in acc.iter_mut().zip(&basis[row..row + k]) {
-                    *a = a.wrapping_add(wk.wrapping_mul(b as i8 as i32));
+                    *a = a.wrapping_add(w0.wrapping_mul(b as i8 as i32));
                 }
             } else {
                 let b = &basis[2 * row..2 * (row + k)];
                 for (a, b) in acc.iter_mut().zip(b.chunks_exact(2)) {
                     let b = i16::from_le_bytes([b[0], b[1]]) as i32;
-                    *a = a.wrapping_add(wk.wrapping_mul(b));
+                    *a = a.wrapping_add(w0.wrapping_mul(b));
                 }
             }
+            j += 1;
         }
         for ((o, a), m) in o.iter_mut().zip(acc.iter()).zip(m.chunks_exact(2)) {
             *o = i16::from_le_bytes([m[0], m[1]]) as i32 + (a >> shift);
@@ -299,10 +332,11 @@ fn scalar_wide(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
         let e = start + i;
         let mut acc = half;
         for (j, &wk) in ws.iter().enumerate() {
+            let i = basis_index(raw.paired, raw.components, v, j, e);
             let b = if i8_basis {
-                basis[j * v + e] as i8 as i64
+                basis[i] as i8 as i64
             } else {
-                i16::from_le_bytes([basis[2 * (j * v + e)], basis[2 * (j * v + e) + 1]]) as i64
+                i16::from_le_bytes([basis[2 * i], basis[2 * i + 1]]) as i64
             };
             acc += wk as i64 * b;
         }
@@ -317,7 +351,8 @@ fn scalar_wide(raw: &Raw<'_>, start: usize, ws: &[i16], out: &mut [i32]) {
 const CHUNK: usize = 16;
 
 /// `max_e Σ_k W_k·|b_ke| + 2^(S−1)` for a basis of `components` rows of
-/// `elements` values (`i16` little-endian pairs, or `i8` bytes), `W_k` =
+/// `elements` values (`i16` little-endian pairs, or `i8` bytes; in pairs
+/// when `paired`, see [`crate::pack::basis_index`]), `W_k` =
 /// `wmax[k]`: the largest magnitude the reconstruction sum of one element
 /// can reach with weights `|w_k| ≤ W_k`, and of every partial sum on the
 /// way. Reconstruction is exact when it is at most `i32::MAX`. `u64`:
@@ -325,6 +360,7 @@ const CHUNK: usize = 16;
 pub fn accumulator_bound(
     basis: &[u8],
     i8_basis: bool,
+    paired: bool,
     components: usize,
     elements: usize,
     wmax: &[u32],
@@ -339,15 +375,20 @@ pub fn accumulator_bound(
         let sums = &mut sums[..n];
         sums.fill(0);
         for (k, &wk) in wmax.iter().enumerate().take(components) {
-            let row = &basis[es * (k * elements + e0)..es * (k * elements + e0 + n)];
+            // Component k's values from `e0` in steps of `step` values
+            // (2 within a pair, else 1); missing bytes count as 0.
+            let first = basis_index(paired, components, elements, k, e0);
+            let step = basis_index(paired, components, elements, k, e0 + 1) - first;
+            let row = basis.get(es * first..).unwrap_or(&[]);
             let wk = wk as u64;
             if i8_basis {
-                for (s, &b) in sums.iter_mut().zip(row) {
+                for (s, &b) in sums.iter_mut().zip(row.iter().step_by(step)) {
                     *s += wk * (b as i8).unsigned_abs() as u64;
                 }
             } else {
-                for (s, b) in sums.iter_mut().zip(row.chunks_exact(2)) {
-                    *s += wk * i16::from_le_bytes([b[0], b[1]]).unsigned_abs() as u64;
+                let (vals, _) = row.as_chunks::<2>();
+                for (s, &b) in sums.iter_mut().zip(vals.iter().step_by(step)) {
+                    *s += wk * i16::from_le_bytes(b).unsigned_abs() as u64;
                 }
             }
         }
@@ -398,12 +439,24 @@ mod simd {
         /// interleaved against the pair `wv` (`pmaddwd`), in the lane order
         /// [`Lanes::store`] undoes.
         fn madd(acc: [Self; 2], b0: Self, b1: Self, wv: Self) -> [Self; 2];
+        /// `acc + w_0·b0 + w_1·b1` of one block whose rows are stored in
+        /// pairs (pack version 5): `lo` and `hi` hold the block's first and
+        /// second halves already interleaved, so the sums come out in
+        /// element order (`NATURAL` in [`Lanes::store`]).
+        fn madd_pairs(acc: [Self; 2], lo: Self, hi: Self, wv: Self) -> [Self; 2];
+        /// The 64-bit quarters of each 128-bit lane reordered so that the
+        /// per-lane unpacks of the result take elements in order: the
+        /// low unpack elements `0..BYTES/4`, the high one the rest.
+        /// Identity at 128 bits.
+        fn spread(self) -> Self;
         /// `mean + (acc >> S)` of one block (`S` = 15 for an `i16` basis,
         /// 7 for `i8`), clamped to `clamp` when given
         /// (saturated to `i16`, then `lo`/`hi`: the same as clamping the
         /// `i32` because `lo..=hi` lies inside `i16`), into `dst`
-        /// (`BYTES / 2` values, element order).
-        fn store<const S: i32>(
+        /// (`BYTES / 2` values, element order). `NATURAL`: the sums are in
+        /// element order ([`Lanes::madd_pairs`]), else in [`Lanes::madd`]'s
+        /// per-lane order.
+        fn store<const S: i32, const NATURAL: bool>(
             acc: [Self; 2],
             mean: Self,
             dst: &mut [i32],
@@ -443,12 +496,26 @@ mod simd {
         }
 
         #[inline(always)]
-        fn store<const S: i32>(
+        fn madd_pairs(acc: [Self; 2], lo: Self, hi: Self, wv: Self) -> [Self; 2] {
+            [
+                add_i32_m128i(acc[0], mul_i16_horizontal_add_m128i(lo, wv)),
+                add_i32_m128i(acc[1], mul_i16_horizontal_add_m128i(hi, wv)),
+            ]
+        }
+
+        #[inline(always)]
+        fn spread(self) -> Self {
+            self
+        }
+
+        #[inline(always)]
+        fn store<const S: i32, const NATURAL: bool>(
             acc: [Self; 2],
             mv: Self,
             dst: &mut [i32],
             clamp: Option<(i16, i16)>,
         ) {
+            // One 128-bit lane: both orders are element order.
             // Sign-extend the mean's i16 lanes to i32: (m << 16) >> 16.
             let mlo = shr_imm_i32_m128i::<16>(unpack_low_i16_m128i(mv, mv));
             let mhi = shr_imm_i32_m128i::<16>(unpack_high_i16_m128i(mv, mv));
@@ -465,7 +532,7 @@ mod simd {
             }
             let lo: [i32; 4] = lo.into();
             let hi: [i32; 4] = hi.into();
-            unlane(&lo, &hi, dst);
+            unlane::<4, true>(&lo, &hi, dst);
         }
     }
 
@@ -478,7 +545,8 @@ mod simd {
         use safe_arch::{
             add_i32_m256i, convert_to_i16_m256i_from_i8_m128i, m256i, max_i16_m256i, min_i16_m256i,
             mul_i16_horizontal_add_m256i, pack_i32_to_i16_m256i, set_splat_i16_m256i,
-            set_splat_i32_m256i, shr_imm_i32_m256i, unpack_high_i16_m256i, unpack_low_i16_m256i,
+            set_splat_i32_m256i, shr_imm_i32_m256i, shuffle_ai_i64_all_m256i,
+            unpack_high_i16_m256i, unpack_low_i16_m256i,
         };
 
         impl super::Lanes for m256i {
@@ -511,12 +579,27 @@ mod simd {
             }
 
             #[inline(always)]
-            fn store<const S: i32>(
+            fn madd_pairs(acc: [Self; 2], lo: Self, hi: Self, wv: Self) -> [Self; 2] {
+                [
+                    add_i32_m256i(acc[0], mul_i16_horizontal_add_m256i(lo, wv)),
+                    add_i32_m256i(acc[1], mul_i16_horizontal_add_m256i(hi, wv)),
+                ]
+            }
+
+            #[inline(always)]
+            fn spread(self) -> Self {
+                // Quarters 0, 2, 1, 3: lane 0 holds elements 0–3 and 8–11.
+                shuffle_ai_i64_all_m256i::<0b11_01_10_00>(self)
+            }
+
+            #[inline(always)]
+            fn store<const S: i32, const NATURAL: bool>(
                 acc: [Self; 2],
                 mv: Self,
                 dst: &mut [i32],
                 clamp: Option<(i16, i16)>,
             ) {
+                let mv = if NATURAL { mv.spread() } else { mv };
                 let mlo = shr_imm_i32_m256i::<16>(unpack_low_i16_m256i(mv, mv));
                 let mhi = shr_imm_i32_m256i::<16>(unpack_high_i16_m256i(mv, mv));
                 let mut lo = add_i32_m256i(mlo, shr_imm_i32_m256i::<S>(acc[0]));
@@ -532,7 +615,7 @@ mod simd {
                 }
                 let lo: [i32; 8] = lo.into();
                 let hi: [i32; 8] = hi.into();
-                super::unlane(&lo, &hi, dst);
+                super::unlane::<8, NATURAL>(&lo, &hi, dst);
             }
         }
     }
@@ -544,8 +627,9 @@ mod simd {
     mod widest {
         use safe_arch::{
             add_i32_m512i, convert_to_i16_m512i_from_i8_m256i, m512i, max_i16_m512i, min_i16_m512i,
-            mul_i16_horizontal_add_m512i, pack_i32_to_i16_m512i, set_splat_i16_m512i,
-            set_splat_i32_m512i, shr_all_i32_m512i, unpack_high_i16_m512i, unpack_low_i16_m512i,
+            mul_i16_horizontal_add_m512i, pack_i32_to_i16_m512i, permute_i64_m512i,
+            set_splat_i16_m512i, set_splat_i32_m512i, shr_all_i32_m512i, unpack_high_i16_m512i,
+            unpack_low_i16_m512i,
         };
 
         impl super::Lanes for m512i {
@@ -578,12 +662,28 @@ mod simd {
             }
 
             #[inline(always)]
-            fn store<const S: i32>(
+            fn madd_pairs(acc: [Self; 2], lo: Self, hi: Self, wv: Self) -> [Self; 2] {
+                [
+                    add_i32_m512i(acc[0], mul_i16_horizontal_add_m512i(lo, wv)),
+                    add_i32_m512i(acc[1], mul_i16_horizontal_add_m512i(hi, wv)),
+                ]
+            }
+
+            #[inline(always)]
+            fn spread(self) -> Self {
+                // Quarters 0, 4, 1, 5, 2, 6, 3, 7: lane j holds elements
+                // 4j..4j + 4 and 16 + 4j..16 + 4j + 4.
+                permute_i64_m512i(m512i::from([0i64, 4, 1, 5, 2, 6, 3, 7]), self)
+            }
+
+            #[inline(always)]
+            fn store<const S: i32, const NATURAL: bool>(
                 acc: [Self; 2],
                 mv: Self,
                 dst: &mut [i32],
                 clamp: Option<(i16, i16)>,
             ) {
+                let mv = if NATURAL { mv.spread() } else { mv };
                 let sext = |v: m512i| shr_all_i32_m512i(v, 16);
                 let mlo = sext(unpack_low_i16_m512i(mv, mv));
                 let mhi = sext(unpack_high_i16_m512i(mv, mv));
@@ -600,18 +700,24 @@ mod simd {
                 }
                 let lo: [i32; 16] = lo.into();
                 let hi: [i32; 16] = hi.into();
-                super::unlane(&lo, &hi, dst);
+                super::unlane::<16, NATURAL>(&lo, &hi, dst);
             }
         }
     }
 
-    /// A block's sums back in element order: every width's unpack and
-    /// `pmaddwd` work within 128-bit lanes, so lane `j` of the low
-    /// register holds elements `8j..8j + 4` and of the high one
-    /// `8j + 4..8j + 8`. Into `dst` (`2N` values; nothing when shorter).
+    /// A block's sums into `dst` in element order (`2N` values; nothing
+    /// when shorter). `NATURAL`: `lo` holds the first `N`, `hi` the rest.
+    /// Else every width's unpack and `pmaddwd` work within 128-bit lanes,
+    /// so lane `j` of the low register holds elements `8j..8j + 4` and of
+    /// the high one `8j + 4..8j + 8`.
     #[inline(always)]
-    fn unlane<const N: usize>(lo: &[i32; N], hi: &[i32; N], dst: &mut [i32]) {
+    fn unlane<const N: usize, const NATURAL: bool>(lo: &[i32; N], hi: &[i32; N], dst: &mut [i32]) {
         if let Some(d) = dst.get_mut(..2 * N) {
+            if NATURAL {
+                d[..N].copy_from_slice(lo);
+                d[N..].copy_from_slice(hi);
+                return;
+            }
             for j in 0..N / 4 {
                 d[8 * j..8 * j + 4].copy_from_slice(&lo[4 * j..4 * j + 4]);
                 d[8 * j + 4..8 * j + 8].copy_from_slice(&hi[4 * j..4 * j + 4]);
@@ -761,12 +867,69 @@ mod simd {
         acc
     }
 
+    /// [`tile`] for a basis stored in pairs (pack version 5,
+    /// [`crate::pack::basis_index`]): pair `p`'s `D = 2B` bytes of the
+    /// tile at byte `2p·row + 2·at` (`row` = bytes of one component, `at`
+    /// = the element's byte in one), read as they stand ([`Lanes::madd_pairs`]);
+    /// `stored` components, an odd last one alone at `(stored − 1)·row +
+    /// at`, spread to element order and paired with zeros. The sums come
+    /// out in element order. A tile past the basis's end adds nothing, as
+    /// zeros would (never, for a parsed pack's elements).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)] // the tile's geometry, each a const or a count
+    fn tile_paired<L: Lanes, const M: usize, const B: usize, const D: usize, const I8: bool>(
+        basis: &[u8],
+        row: usize,
+        at: usize,
+        pairs: &[L],
+        k: usize,
+        stored: usize,
+    ) -> [[L; 2]; M] {
+        let half = L::splat_i32(if I8 { 1 << 6 } else { 1 << 14 });
+        let mut acc = [[half; 2]; M];
+        let np = k.div_ceil(2).min(pairs.len());
+        // Bytes of one block in a pair's tile, and the second half's start.
+        let (blk, hi) = if I8 {
+            (L::BYTES, L::BYTES / 2)
+        } else {
+            (2 * L::BYTES, L::BYTES)
+        };
+        let load = |b: &[u8; D], o: usize| if I8 { L::load_i8(b, o) } else { L::load(b, o) };
+        let full = (stored / 2).min(np);
+        // A tile past the basis's end adds nothing, as zeros would.
+        for (p, &wv) in pairs.iter().enumerate().take(full) {
+            let o = 2 * p * row + 2 * at;
+            if let Some(t) = basis.get(o..).and_then(|s| s.first_chunk::<D>()) {
+                for (m, acc) in acc.iter_mut().enumerate() {
+                    *acc = L::madd_pairs(*acc, load(t, blk * m), load(t, blk * m + hi), wv);
+                }
+            }
+        }
+        // The odd last stored component (k = stored, odd): its weight
+        // pair's partner is 0.
+        if let (true, Some(&wv)) = (full < np, pairs.get(full)) {
+            let zero = L::splat_i32(0);
+            let o = 2 * full * row + at;
+            if let Some(t) = basis.get(o..).and_then(|s| s.first_chunk::<B>()) {
+                for (m, acc) in acc.iter_mut().enumerate() {
+                    let b = if I8 {
+                        L::load_i8(t, L::BYTES / 2 * m)
+                    } else {
+                        L::load(t, L::BYTES * m)
+                    };
+                    *acc = L::madd(*acc, b.spread(), zero, wv);
+                }
+            }
+        }
+        acc
+    }
+
     /// Mean (`B` bytes from `mean`) plus the shifted sums, clamped to
     /// `clamp` when given, into `out` (at most `E = B / 2` values; a
     /// shorter `out` takes the first ones). An `out` of at least `E`
     /// values is stored straight into, else through a buffer.
     #[inline(always)]
-    fn finish<L: Lanes, const M: usize, const E: usize, const S: i32>(
+    fn finish<L: Lanes, const M: usize, const E: usize, const S: i32, const NATURAL: bool>(
         acc: [[L; 2]; M],
         mean: &[u8],
         out: &mut [i32],
@@ -777,7 +940,7 @@ mod simd {
             for (m, a) in acc.iter().enumerate() {
                 let mv = L::load(mean, L::BYTES * m);
                 if let Some(d) = dst.get_mut(n * m..n * m + n) {
-                    L::store::<S>(*a, mv, d, clamp);
+                    L::store::<S, NATURAL>(*a, mv, d, clamp);
                 }
             }
         };
@@ -793,10 +956,10 @@ mod simd {
     }
 
     /// One tile of `M` blocks (`E` elements: `B = L::BYTES·M = 2E` bytes
-    /// of an `i16` basis row, `E` of an `i8` one) at element `e` into
-    /// `out`.
+    /// of an `i16` basis row, `E` of an `i8` one; `D = 2B`, a pair's
+    /// bytes of an `i16` tile) at element `e` into `out`.
     #[inline(always)]
-    fn one<L: Lanes, const M: usize, const B: usize, const E: usize>(
+    fn one<L: Lanes, const M: usize, const B: usize, const E: usize, const D: usize>(
         raw: &Raw<'_>,
         e: usize,
         pairs: &[L],
@@ -805,12 +968,24 @@ mod simd {
         clamp: Option<(i16, i16)>,
     ) {
         let mean = &raw.mean[2 * e..2 * e + B];
-        if raw.i8_basis {
-            let acc = tile::<L, M, E, true>(raw.basis, raw.elements, e, pairs, k);
-            finish::<L, M, E, 7>(acc, mean, out, clamp);
-        } else {
-            let acc = tile::<L, M, B, false>(raw.basis, 2 * raw.elements, 2 * e, pairs, k);
-            finish::<L, M, E, 15>(acc, mean, out, clamp);
+        let (v, ks) = (raw.elements, raw.components);
+        match (raw.paired, raw.i8_basis) {
+            (true, true) => {
+                let acc = tile_paired::<L, M, E, B, true>(raw.basis, v, e, pairs, k, ks);
+                finish::<L, M, E, 7, true>(acc, mean, out, clamp);
+            }
+            (true, false) => {
+                let acc = tile_paired::<L, M, B, D, false>(raw.basis, 2 * v, 2 * e, pairs, k, ks);
+                finish::<L, M, E, 15, true>(acc, mean, out, clamp);
+            }
+            (false, true) => {
+                let acc = tile::<L, M, E, true>(raw.basis, v, e, pairs, k);
+                finish::<L, M, E, 7, false>(acc, mean, out, clamp);
+            }
+            (false, false) => {
+                let acc = tile::<L, M, B, false>(raw.basis, 2 * v, 2 * e, pairs, k);
+                finish::<L, M, E, 15, false>(acc, mean, out, clamp);
+            }
         }
     }
 
@@ -833,17 +1008,17 @@ mod simd {
         let wide = &pairs.wide.v[..k.div_ceil(2)];
         let mut i = 0;
         while i + 80 <= len {
-            one::<m256i, 5, 160, 80>(raw, start + i, wide, k, &mut out[i..], clamp);
+            one::<m256i, 5, 160, 80, 320>(raw, start + i, wide, k, &mut out[i..], clamp);
             i += 80;
         }
         // `i` may pass `out`'s end (a last block computed whole): sliced
         // only where a block is left.
         let e = start + i;
         match (len - i) / 16 {
-            4 => one::<m256i, 4, 128, 64>(raw, e, wide, k, &mut out[i..], clamp),
-            3 => one::<m256i, 3, 96, 48>(raw, e, wide, k, &mut out[i..], clamp),
-            2 => one::<m256i, 2, 64, 32>(raw, e, wide, k, &mut out[i..], clamp),
-            1 => one::<m256i, 1, 32, 16>(raw, e, wide, k, &mut out[i..], clamp),
+            4 => one::<m256i, 4, 128, 64, 256>(raw, e, wide, k, &mut out[i..], clamp),
+            3 => one::<m256i, 3, 96, 48, 192>(raw, e, wide, k, &mut out[i..], clamp),
+            2 => one::<m256i, 2, 64, 32, 128>(raw, e, wide, k, &mut out[i..], clamp),
+            1 => one::<m256i, 1, 32, 16, 64>(raw, e, wide, k, &mut out[i..], clamp),
             _ => {}
         }
         i + (len - i) / 16 * 16
@@ -866,15 +1041,15 @@ mod simd {
         let w = &pairs.widest.v[..k.div_ceil(2)];
         let mut i = 0;
         while i + 160 <= len {
-            one::<m512i, 5, 320, 160>(raw, start + i, w, k, &mut out[i..], clamp);
+            one::<m512i, 5, 320, 160, 640>(raw, start + i, w, k, &mut out[i..], clamp);
             i += 160;
         }
         let e = start + i;
         match (len - i) / 32 {
-            4 => one::<m512i, 4, 256, 128>(raw, e, w, k, &mut out[i..], clamp),
-            3 => one::<m512i, 3, 192, 96>(raw, e, w, k, &mut out[i..], clamp),
-            2 => one::<m512i, 2, 128, 64>(raw, e, w, k, &mut out[i..], clamp),
-            1 => one::<m512i, 1, 64, 32>(raw, e, w, k, &mut out[i..], clamp),
+            4 => one::<m512i, 4, 256, 128, 512>(raw, e, w, k, &mut out[i..], clamp),
+            3 => one::<m512i, 3, 192, 96, 384>(raw, e, w, k, &mut out[i..], clamp),
+            2 => one::<m512i, 2, 128, 64, 256>(raw, e, w, k, &mut out[i..], clamp),
+            1 => one::<m512i, 1, 64, 32, 128>(raw, e, w, k, &mut out[i..], clamp),
             _ => {}
         }
         i + (len - i) / 32 * 32
@@ -917,15 +1092,15 @@ mod simd {
         }
         let narrow = &pairs.narrow.v[..k.div_ceil(2)];
         while i + 5 * BLOCK <= len {
-            one::<m128i, 5, 80, 40>(raw, start + i, narrow, k, &mut out[i..], clamp);
+            one::<m128i, 5, 80, 40, 160>(raw, start + i, narrow, k, &mut out[i..], clamp);
             i += 5 * BLOCK;
         }
         let e = start + i;
         match (len - i) / BLOCK {
-            4 => one::<m128i, 4, 64, 32>(raw, e, narrow, k, &mut out[i..], clamp),
-            3 => one::<m128i, 3, 48, 24>(raw, e, narrow, k, &mut out[i..], clamp),
-            2 => one::<m128i, 2, 32, 16>(raw, e, narrow, k, &mut out[i..], clamp),
-            1 => one::<m128i, 1, 16, 8>(raw, e, narrow, k, &mut out[i..], clamp),
+            4 => one::<m128i, 4, 64, 32, 128>(raw, e, narrow, k, &mut out[i..], clamp),
+            3 => one::<m128i, 3, 48, 24, 96>(raw, e, narrow, k, &mut out[i..], clamp),
+            2 => one::<m128i, 2, 32, 16, 64>(raw, e, narrow, k, &mut out[i..], clamp),
+            1 => one::<m128i, 1, 16, 8, 32>(raw, e, narrow, k, &mut out[i..], clamp),
             _ => {}
         }
         if len < n {
@@ -967,7 +1142,9 @@ mod tests {
         let mut mean = [0u8; 2 * V];
         let mut basis = [0u8; 2 * MAX_COMPONENTS * V];
         let mut basis8 = [0u8; MAX_COMPONENTS * V];
-        for round in 0..40 {
+        let mut pairs = [0u8; 2 * MAX_COMPONENTS * V];
+        let mut pairs8 = [0u8; MAX_COMPONENTS * V];
+        for round in 0..80 {
             for b in mean.chunks_exact_mut(2) {
                 b.copy_from_slice(&rng.i16().to_le_bytes());
             }
@@ -985,15 +1162,23 @@ mod tests {
             let ws = &w[..k];
             let weights = Weights::from_slice(ws);
             let prepared = Prepared::new(&weights);
-            for i8_basis in [false, true] {
+            // Stored components: as many as drawn, or one more (a
+            // truncated render; an odd K then reads its partner's pair).
+            let stored = (k + round / 10 % 2).min(MAX_COMPONENTS);
+            crate::pack::pair_basis(&basis, &mut pairs[..2 * stored * V], 2, stored, V);
+            crate::pack::pair_basis(&basis8, &mut pairs8[..stored * V], 1, stored, V);
+            for (paired, i8_basis) in [(false, false), (false, true), (true, false), (true, true)] {
                 let raw = Raw {
                     mean: &mean,
-                    basis: if i8_basis {
-                        &basis8[..k * V]
-                    } else {
-                        &basis[..2 * k * V]
+                    basis: match (paired, i8_basis) {
+                        (false, true) => &basis8[..stored * V],
+                        (false, false) => &basis[..2 * stored * V],
+                        (true, true) => &pairs8[..stored * V],
+                        (true, false) => &pairs[..2 * stored * V],
                     },
                     i8_basis,
+                    paired,
+                    components: stored,
                     wide: false,
                     elements: V,
                 };
@@ -1027,7 +1212,7 @@ mod tests {
                     assert_eq!(
                         a[..len],
                         b[..len],
-                        "K {k} i8 {i8_basis} start {start} len {len}"
+                        "K {k} of {stored} paired {paired} i8 {i8_basis} start {start} len {len}"
                     );
                     // Clamped in registers = reconstructed, then clamped.
                     for (lo, hi) in [(0, 32640), (0, i16::MAX), (-5, 7), (i16::MIN, i16::MAX)] {
@@ -1070,21 +1255,42 @@ mod tests {
         for (i, v) in [1i16, 2, -3, 32767, -32768, 0].iter().enumerate() {
             basis[2 * i..2 * i + 2].copy_from_slice(&v.to_le_bytes());
         }
-        let b = accumulator_bound(&basis, false, 2, 3, &[10, 2]);
+        let b = accumulator_bound(&basis, false, false, 2, 3, &[10, 2]);
         // Element 1: 10·2 + 2·32768.
         assert_eq!(b, 20 + 65536 + (1 << 14));
-        let full = accumulator_bound(&basis, false, 2, 3, &[32768, 32768]);
+        let full = accumulator_bound(&basis, false, false, 2, 3, &[32768, 32768]);
         assert_eq!(full, 32768 * 2 + 32768 * 32768 + (1 << 14));
         assert!(full < i32::MAX as u64, "one full-scale term fits");
         // Two full-scale terms on one element pass i32::MAX.
         let mut worst = [0u8; 4];
         worst[..2].copy_from_slice(&i16::MIN.to_le_bytes());
         worst[2..].copy_from_slice(&i16::MIN.to_le_bytes());
-        let two = accumulator_bound(&worst, false, 2, 1, &[32768, 32768]);
+        let two = accumulator_bound(&worst, false, false, 2, 1, &[32768, 32768]);
         assert_eq!(two, (1 << 31) + (1 << 14));
         assert!(two > i32::MAX as u64);
         let i8b = [0x80u8, 1, 2, 0x7f];
-        assert_eq!(accumulator_bound(&i8b, true, 2, 2, &[1, 1]), 128 + 2 + 64);
+        assert_eq!(
+            accumulator_bound(&i8b, true, false, 2, 2, &[1, 1]),
+            128 + 2 + 64
+        );
+        // The same bases in pairs: the same bounds.
+        let mut paired = [0u8; 12];
+        crate::pack::pair_basis(&basis, &mut paired, 2, 2, 3);
+        assert_ne!(paired, basis);
+        assert_eq!(accumulator_bound(&paired, false, true, 2, 3, &[10, 2]), b);
+        let mut p8 = [0u8; 4];
+        crate::pack::pair_basis(&i8b, &mut p8, 1, 2, 2);
+        assert_eq!(p8, [0x80, 2, 1, 0x7f]);
+        assert_eq!(
+            accumulator_bound(&p8, true, true, 2, 2, &[1, 1]),
+            128 + 2 + 64
+        );
+        // An odd last component stays alone: three components of one
+        // element are b0, b1 (a pair), then b2.
+        let three = [1u8, 2, 3];
+        let mut p3 = [0u8; 3];
+        crate::pack::pair_basis(&three, &mut p3, 1, 3, 1);
+        assert_eq!(p3, three);
     }
 
     #[test]

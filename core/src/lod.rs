@@ -98,18 +98,12 @@ impl Lod {
         let n = luma.width * luma.height;
         for c in (0..k).rev() {
             let wc = i64::from(w[c]);
-            let bytes = model.basis_bytes(c, luma.start, n);
-            if model.basis_is_i8() {
-                for (b, &a) in b[..g].iter_mut().zip(&at[..g]) {
-                    *b = bytes.get(a - luma.start).map_or(0, |&x| i64::from(x as i8));
-                }
-            } else {
-                let (pairs, _) = bytes.as_chunks::<2>();
-                for (b, &a) in b[..g].iter_mut().zip(&at[..g]) {
-                    *b = pairs
-                        .get(a - luma.start)
-                        .map_or(0, |&x| i64::from(i16::from_le_bytes(x)));
-                }
+            for (b, &a) in b[..g].iter_mut().zip(&at[..g]) {
+                *b = if a < luma.start + n {
+                    i64::from(model.basis(c, a))
+                } else {
+                    0
+                };
             }
             let mut e = 0i64;
             for (v, &b) in tail[..g].iter_mut().zip(&b[..g]) {

@@ -6,7 +6,7 @@
 //! that, every accessor is infallible and in bounds, so rendering a parsed
 //! pack has no data-dependent failure.
 //!
-//! # Layout, version 4
+//! # Layout, version 5
 //!
 //! Versions: 1 is the base layout; 2 adds the road section (header flag bit
 //! 1: lanes and ground plane); 3 adds, each optional and flagged, the
@@ -15,8 +15,13 @@
 //! (vehicle flag bit 2: an array after its coefficient track, added to the
 //! trajectory's window where the model is drawn); 4 adds a vehicle's mip
 //! pyramid (vehicle flag bit 3: levels `1..=N` of its mean and basis after
-//! everything else, [`crate::pyramid`]). All are read; a field is only
-//! valid in the version that introduced it or later.
+//! everything else, [`crate::pyramid`]); 5 stores every basis (level 0 and
+//! each pyramid level) in component pairs ([`basis_index`]): components
+//! `2j` and `2j + 1` element by element, so that reconstruction reads half
+//! as many streams and each read is the `pmaddwd` operand as it stands. An
+//! odd last component is stored alone, so a basis has the same bytes in
+//! either order. All are read; a field is only valid in the version that
+//! introduced it or later.
 //!
 //! All integers little-endian. Offsets are from the start of the pack. The
 //! offsets below are named in [`layout`]; code uses those names.
@@ -62,12 +67,12 @@
 //! | 108 | `u32` | track length in frames |
 //! | 112 | 16 bytes | reserved, zero |
 //! | 128 | `V × i16` | mean |
-//! | … | `K × V × (i16 or i8)` | basis, component-major |
+//! | … | `K × V × (i16 or i8)` | basis: in pairs from version 5 ([`basis_index`]), component-major before |
 //! | … | `K × f32` | basis scale (real value = stored × scale), for tools |
 //! | … | `K × f32` | eigenvalues, descending, for tools |
 //! | … | `len × K × i16` | coefficient track: per frame the weights `w_k` |
 //! | … | `len × 4 × i16` | when flagged, corrections: per track frame the registration's shift of the window's edges `x0, y0, x1, y1`, luma pixels Q7.8 ([`CORRECTION_BITS`]), linear between frames like the weights |
-//! | … | per level `L = 1..=N`: `V_L × i16`, `K × V_L × (i16 or i8)` | when flagged, the pyramid: level `L`'s mean and basis (component-major), `V_L` elements at the common size `⌈W/2^L⌉ × ⌈H/2^L⌉` ([`crate::pyramid::level_elements`]); the weights, scales and eigenvalues above serve every level |
+//! | … | per level `L = 1..=N`: `V_L × i16`, `K × V_L × (i16 or i8)` | when flagged, the pyramid: level `L`'s mean and basis (ordered as level 0's), `V_L` elements at the common size `⌈W/2^L⌉ × ⌈H/2^L⌉` ([`crate::pyramid::level_elements`]); the weights, scales and eigenvalues above serve every level |
 //!
 //! The appearance vector of `V` elements is, in order: the polygon (`2·nv`
 //! values `u0, v0, u1, v1, …`, window-normalised, Q2.13), the sprite planes of
@@ -87,7 +92,38 @@ pub mod layout;
 /// Magic bytes at the start of every pack.
 pub const MAGIC: [u8; 4] = *b"LSPK";
 /// The pack version this reader understands.
-pub const VERSION: u16 = 4;
+pub const VERSION: u16 = 5;
+
+/// Where component `k`'s element `e` sits in a basis of `components` rows
+/// of `elements` values, counted in values (times 1 byte for `i8`, 2 for
+/// `i16`). `paired` (version 5): pair `j` = components `2j`, `2j + 1`
+/// occupies values `2j·V ..` as `b_2j[0], b_2j+1[0], b_2j[1], …`, and an odd
+/// last component follows alone, as do all components when not `paired`
+/// (component-major, `k·V + e`).
+#[inline]
+pub fn basis_index(paired: bool, components: usize, elements: usize, k: usize, e: usize) -> usize {
+    if paired && k < components & !1 {
+        (k & !1) * elements + 2 * e + (k & 1)
+    } else {
+        k * elements + e
+    }
+}
+
+/// A component-major basis `src` (`components` rows of `elements` values,
+/// `es` bytes each) written into `dst` in version 5's pair order
+/// ([`basis_index`]): what a pack writer stores. `dst` has `src`'s length;
+/// values past either end are left alone.
+pub fn pair_basis(src: &[u8], dst: &mut [u8], es: usize, components: usize, elements: usize) {
+    for k in 0..components {
+        for e in 0..elements {
+            let from = es * (k * elements + e);
+            let to = es * basis_index(true, components, elements, k, e);
+            if let (Some(a), Some(b)) = (src.get(from..from + es), dst.get_mut(to..to + es)) {
+                b.copy_from_slice(a);
+            }
+        }
+    }
+}
 /// Bytes of the pack header ([`layout::header::BYTES`]).
 pub const HEADER_BYTES: usize = hd::BYTES;
 /// Bytes of a vehicle record's fixed header ([`layout::vehicle::ARRAYS`]).
@@ -492,6 +528,7 @@ fn accumulator_bound_of(
     components: usize,
     track_len: usize,
     levels: usize,
+    paired: bool,
 ) -> u64 {
     let i8_basis = vflags & VFLAG_BASIS_I8 != 0;
     let mut wmax = [0u32; MAX_COMPONENTS];
@@ -504,6 +541,7 @@ fn accumulator_bound_of(
     let mut worst = crate::appearance::accumulator_bound(
         &r[a.basis..a.scale],
         i8_basis,
+        paired,
         components,
         a.elements,
         &wmax[..components],
@@ -521,6 +559,7 @@ fn accumulator_bound_of(
         worst = worst.max(crate::appearance::accumulator_bound(
             &r[la.basis..end as usize],
             i8_basis,
+            paired,
             components,
             la.elements,
             &wmax[..components],
@@ -885,6 +924,7 @@ impl<'a> ScenePack<'a> {
             components,
             track_len,
             levels,
+            self.version >= 5,
         ) > i32::MAX as u64;
         let trajectory = trajectory_of(r);
         for (c, rat) in trajectory.coords.iter().enumerate() {
@@ -960,6 +1000,7 @@ impl<'a> ScenePack<'a> {
             components,
             shadow: vflags & VFLAG_SHADOW != 0,
             basis_i8: vflags & VFLAG_BASIS_I8 != 0,
+            paired: self.version >= 5,
             wide: self.wide[v / 64] & (1 << (v % 64)) != 0,
             elements: at.elements,
             plane_len: at.plane_len,
@@ -1151,6 +1192,8 @@ pub struct VehicleView<'a> {
     components: usize,
     shadow: bool,
     basis_i8: bool,
+    /// The basis is in component pairs (version 5, [`basis_index`]).
+    paired: bool,
     /// Summed in `i64`: its reconstruction bound passes `i32::MAX`.
     wide: bool,
     elements: usize,
@@ -1292,28 +1335,28 @@ impl<'a> VehicleView<'a> {
     pub fn mean_bytes(&self, start: usize, len: usize) -> &'a [u8] {
         &self.record[self.mean + 2 * start..self.mean + 2 * (start + len)]
     }
-    /// Basis row bytes of component `k`, elements `start..start+len`
-    /// (`i16` LE pairs, or `i8` bytes when [`Self::basis_is_i8`]).
+    /// Whether the basis is stored in component pairs (version 5): see
+    /// [`basis_index`].
     #[inline]
-    pub fn basis_bytes(&self, k: usize, start: usize, len: usize) -> &'a [u8] {
-        let es = if self.basis_i8 { 1 } else { 2 };
-        let o = self.basis + es * (k * self.elements + start);
-        &self.record[o..o + es * len]
+    pub fn basis_is_paired(&self) -> bool {
+        self.paired
     }
-    /// The whole basis as stored: component `k`'s element `e` is at
-    /// `k · V + e` (times 2 bytes, little-endian, for an `i16` basis).
+    /// The whole basis as stored: component `k`'s element `e` is value
+    /// [`basis_index`] (times 2 bytes, little-endian, for an `i16` basis).
     #[inline]
     pub fn basis_all(&self) -> &'a [u8] {
         let es = if self.basis_i8 { 1 } else { 2 };
         &self.record[self.basis..self.basis + es * self.components * self.elements]
     }
-    /// Basis element `(k, e)` as stored.
+    /// Basis element `(k, e)` as stored (`k < K`, `e < V`).
+    #[inline]
     pub fn basis(&self, k: usize, e: usize) -> i16 {
-        let b = self.basis_bytes(k, e, 1);
+        let i = basis_index(self.paired, self.components, self.elements, k, e);
         if self.basis_i8 {
-            b[0] as i8 as i16
+            self.record[self.basis + i] as i8 as i16
         } else {
-            i16::from_le_bytes([b[0], b[1]])
+            let o = self.basis + 2 * i;
+            i16::from_le_bytes([self.record[o], self.record[o + 1]])
         }
     }
     /// Scale of component `k`: real basis value = stored × scale (tools only).
@@ -1606,7 +1649,7 @@ mod tests {
         let len = m.track_range().1;
         let hostile = b.patched(|d| {
             for c in 0..k {
-                let o = basis + 2 * (c * v_ + 5);
+                let o = basis + 2 * basis_index(true, k, v_, c, 5);
                 d[o..o + 2].copy_from_slice(&i16::MIN.to_le_bytes());
             }
             let o = track + 2 * (len - 1) * k;
@@ -1631,7 +1674,7 @@ mod tests {
         // One full-scale term (the others from the small test weights) fits.
         let fits = b.patched(|d| {
             for c in 0..k {
-                let o = basis + 2 * (c * v_ + 5);
+                let o = basis + 2 * basis_index(true, k, v_, c, 5);
                 d[o..o + 2].copy_from_slice(&i16::MIN.to_le_bytes());
             }
             let o = track + 2 * (len - 1) * k;

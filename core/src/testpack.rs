@@ -11,7 +11,7 @@ use crate::checksum::crc32;
 use crate::fixed::FRAME;
 use crate::frame::Layout;
 use crate::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
-use crate::pack::{ScenePack, MAGIC, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW};
+use crate::pack::{basis_index, ScenePack, MAGIC, VERSION, VFLAG_BASIS_I8, VFLAG_SHADOW};
 use crate::scenario::{Instance, TimeMap};
 use crate::trajectory::Rational;
 
@@ -303,20 +303,22 @@ pub(crate) fn build(spec: &PackSpec<'_>) -> Built {
             put(b, a, &(rng.range(5000, 9800) as i16).to_le_bytes());
             a += 2;
         }
-        // Basis: small for the polygon, larger for the pixels.
-        for _ in 0..k {
+        // Basis: small for the polygon, larger for the pixels; drawn
+        // component by component, stored in pairs (`basis_index`).
+        let es = if v.basis_i8 { 1 } else { 2 };
+        for c in 0..k {
             for e in 0..elements {
                 let lim = if e < 2 * nv { 200 } else { 8000 };
                 let x = rng.range(-lim, lim);
+                let o = a + es * basis_index(true, k, elements, c, e);
                 if v.basis_i8 {
-                    b[a] = (x >> 8) as i8 as u8;
-                    a += 1;
+                    b[o] = (x >> 8) as i8 as u8;
                 } else {
-                    put(b, a, &(x as i16).to_le_bytes());
-                    a += 2;
+                    put(b, o, &(x as i16).to_le_bytes());
                 }
             }
         }
+        a += es * k * elements;
         for c in 0..k {
             put(b, a, &(1.0f32 / (c + 1) as f32).to_le_bytes()); // scale
             put(b, a + 4 * k, &(100.0f32 / (c + 1) as f32).to_le_bytes()); // eigenvalue

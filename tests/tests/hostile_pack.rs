@@ -82,16 +82,23 @@ fn new_fields_are_checked() {
     let table = u32::from_le_bytes(bytes[hd::TABLE..hd::TABLE + 4].try_into().unwrap()) as usize;
     let rec = table + tb::RECORD;
     let rec = u32::from_le_bytes(bytes[rec..rec + 4].try_into().unwrap()) as usize;
-    let mut flag = bytes.clone();
-    flag[rec + vh::FLAGS] |= 8;
-    reseal(&mut flag);
-    assert!(matches!(
-        ScenePack::parse(&flag),
-        Err(PackError::Invalid {
-            field: "vehicle flags",
-            ..
-        })
-    ));
+    // A flag no version defines, and the pyramid flag in a version-3 pack.
+    let mut unknown = bytes.clone();
+    unknown[rec + vh::FLAGS] |= 16;
+    reseal(&mut unknown);
+    let mut early = bytes.clone();
+    early[rec + vh::FLAGS] |= 8;
+    early[hd::VERSION..hd::VERSION + 2].copy_from_slice(&3u16.to_le_bytes());
+    reseal(&mut early);
+    for flag in [unknown, early] {
+        assert!(matches!(
+            ScenePack::parse(&flag),
+            Err(PackError::Invalid {
+                field: "vehicle flags",
+                ..
+            })
+        ));
+    }
     // Corrections flagged off: the record is 8 bytes a track frame too long.
     let mut off = bytes.clone();
     off[rec + vh::FLAGS] &= !(lanesprite_core::pack::VFLAG_CORRECTIONS as u8);

@@ -45,7 +45,12 @@ fn the_writer_stores_levels_that_read_back() {
         assert_eq!(pack_bytes_with(&m, precision, 0).expect("pack"), plain);
         let p0 = ScenePack::parse(&plain).expect("parses");
         assert!(!p0.has_pyramid());
-        assert!(u16::from_le_bytes([plain[hd::VERSION], plain[hd::VERSION + 1]]) < VERSION);
+        // Both are version 5 (a basis of 20 components is stored in pairs);
+        // only the vehicle flag says which has levels.
+        assert_eq!(
+            u16::from_le_bytes([plain[hd::VERSION], plain[hd::VERSION + 1]]),
+            VERSION
+        );
         let (_, bytes) = bench(3, precision);
         assert_eq!(
             u16::from_le_bytes([bytes[hd::VERSION], bytes[hd::VERSION + 1]]),

@@ -1,5 +1,5 @@
 //! The pack's road section: written by the scene writer, read back by the
-//! core exactly; absent, a pack keeps version 1 and its bytes; corrupt, the
+//! core exactly; absent, a pack keeps its lowest version and its bytes; corrupt, the
 //! reader says what is wrong.
 
 use lanesprite::io::Layout;
@@ -34,7 +34,9 @@ fn road() -> RoadModel {
 
 #[test]
 fn a_road_round_trips_through_the_pack() {
-    let mut m = toy_scene(Layout::Yuv420, 64, 48, 3, 2, 1);
+    // One component: its basis reads the same in version 5's pair order and
+    // the older component-major one, so the pack keeps the lowest version.
+    let mut m = toy_scene(Layout::Yuv420, 64, 48, 3, 1, 1);
     let plain = pack_of(&m, Precision::I16);
     assert_eq!(
         u16::from_le_bytes([plain[4], plain[5]]),

@@ -25,9 +25,9 @@ use lanesprite_core::checksum::Crc32;
 use lanesprite_core::fixed::PIXEL;
 use lanesprite_core::pack::layout::{header as hd, rational as rt, table as tb, vehicle as vh};
 use lanesprite_core::pack::{
-    CORRECTION_BITS, FLAG_EXPOSURE, FLAG_OCCLUSION, FLAG_ROAD, HEADER_BYTES, MAGIC, MAX_COMPONENTS,
-    MAX_VERTICES, NAME_BYTES, VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8, VFLAG_CORRECTIONS,
-    VFLAG_PYRAMID, VFLAG_SHADOW,
+    pair_basis, CORRECTION_BITS, FLAG_EXPOSURE, FLAG_OCCLUSION, FLAG_ROAD, HEADER_BYTES, MAGIC,
+    MAX_COMPONENTS, MAX_VERTICES, NAME_BYTES, VEHICLE_HEADER_BYTES, VERSION, VFLAG_BASIS_I8,
+    VFLAG_CORRECTIONS, VFLAG_PYRAMID, VFLAG_SHADOW,
 };
 use lanesprite_core::pyramid;
 use std::fmt;
@@ -221,13 +221,18 @@ pub fn pack_bytes_with(
     // The lowest version that holds the content, so that a pack without the
     // newer sections keeps its bytes (and older readers): a road needs
     // version 2, an exposure track or window corrections version 3, a
-    // pyramid version 4.
+    // pyramid version 4, a basis of two or more components version 5 (its
+    // pair order differs from the component-major order before; with one
+    // component or none the two orders are the same bytes).
     let pyramids = model
         .vehicles
         .iter()
         .any(|v| useful_levels(v.common, pyramid) > 0);
-    let version: u16 = if pyramids {
+    let paired = model.vehicles.iter().any(|v| v.components() >= 2);
+    let version: u16 = if paired {
         VERSION
+    } else if pyramids {
+        4
     } else if exposure != 0 || model.vehicles.iter().any(|v| !v.corrections.is_empty()) {
         3
     } else if model.road.is_some() {
@@ -431,6 +436,14 @@ fn vehicle_record(
             r.extend_from_slice(&sat16(x as f64 * unit).to_le_bytes());
         }
     }
+    // Levels are downsampled from the component-major level-0 basis, then
+    // every basis goes into version 5's pair order.
+    let es = match precision {
+        Precision::I16 => 2,
+        Precision::I8 => 1,
+    };
+    let basis0 = VEHICLE_HEADER_BYTES + 2 * n..VEHICLE_HEADER_BYTES + 2 * n + es * k * n;
+    let mut pyramid_bytes = Vec::new();
     for l in 1..=levels {
         let level = level_vectors(
             &r,
@@ -443,8 +456,11 @@ fn vehicle_record(
             precision,
             l,
         );
-        r.extend_from_slice(&level);
+        pyramid_bytes.extend_from_slice(&level);
     }
+    let src = r[basis0.clone()].to_vec();
+    pair_basis(&src, &mut r[basis0], es, k, n);
+    r.extend_from_slice(&pyramid_bytes);
     Ok(r)
 }
 
@@ -489,18 +505,23 @@ fn level_vectors(
     out.extend(i16_bytes(down((i16::MIN as i32, i16::MAX as i32), &|e| {
         i16_at(mean_at + 2 * e)
     })));
+    let mut basis = Vec::new();
     for c in 0..k {
         match precision {
             Precision::I16 => {
                 let row = basis_at + 2 * c * n;
-                out.extend(i16_bytes(down((-32767, 32767), &|e| i16_at(row + 2 * e))));
+                basis.extend(i16_bytes(down((-32767, 32767), &|e| i16_at(row + 2 * e))));
             }
             Precision::I8 => {
                 let row = basis_at + c * n;
                 let vals = down((-127, 127), &|e| r[row + e] as i8 as i32);
-                out.extend(vals.iter().map(|&x| x as i8 as u8));
+                basis.extend(vals.iter().map(|&x| x as i8 as u8));
             }
         }
     }
+    let es = basis.len() / (k * nl).max(1);
+    let at = out.len();
+    out.resize(at + basis.len(), 0);
+    pair_basis(&basis, &mut out[at..], es, k, nl);
     out
 }
