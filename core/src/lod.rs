@@ -95,15 +95,11 @@ impl Lod {
         let mut tail = [0i64; GRID * GRID];
         // The samples' values of component `c` (all in the luma part).
         let mut b = [0i64; GRID * GRID];
-        let n = luma.width * luma.height;
         for c in (0..k).rev() {
             let wc = i64::from(w[c]);
+            let comp = model.basis_component(c);
             for (b, &a) in b[..g].iter_mut().zip(&at[..g]) {
-                *b = if a < luma.start + n {
-                    i64::from(model.basis(c, a))
-                } else {
-                    0
-                };
+                *b = comp.get(a).map_or(0, i64::from);
             }
             let mut e = 0i64;
             for (v, &b) in tail[..g].iter_mut().zip(&b[..g]) {

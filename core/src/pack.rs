@@ -124,6 +124,37 @@ pub fn pair_basis(src: &[u8], dst: &mut [u8], es: usize, components: usize, elem
         }
     }
 }
+/// One basis component's `V` values in a pack, wherever the layout puts
+/// them ([`VehicleView::basis_component`]).
+#[derive(Clone, Copy, Debug)]
+pub struct BasisComponent<'a> {
+    /// From the component's element 0 on.
+    bytes: &'a [u8],
+    /// Bytes from one element to the next (1 or 2 per value, times 2 in a
+    /// pair).
+    step: usize,
+    i8: bool,
+    elements: usize,
+}
+
+impl BasisComponent<'_> {
+    /// Element `e`'s stored value, `None` past the component's `V`.
+    #[inline]
+    pub fn get(&self, e: usize) -> Option<i16> {
+        if e >= self.elements {
+            return None;
+        }
+        let o = e * self.step;
+        if self.i8 {
+            self.bytes.get(o).map(|&b| i16::from(b as i8))
+        } else {
+            self.bytes
+                .get(o..o + 2)
+                .map(|b| i16::from_le_bytes([b[0], b[1]]))
+        }
+    }
+}
+
 /// Bytes of the pack header ([`layout::header::BYTES`]).
 pub const HEADER_BYTES: usize = hd::BYTES;
 /// Bytes of a vehicle record's fixed header ([`layout::vehicle::ARRAYS`]).
@@ -1359,6 +1390,22 @@ impl<'a> VehicleView<'a> {
             i16::from_le_bytes([self.record[o], self.record[o + 1]])
         }
     }
+    /// Component `k`'s values as stored (`k < K`): a strided view, so that
+    /// a reader of many elements of one component finds each without
+    /// [`basis_index`]'s arithmetic.
+    #[inline]
+    pub fn basis_component(&self, k: usize) -> BasisComponent<'a> {
+        let es = if self.basis_i8 { 1 } else { 2 };
+        let first = basis_index(self.paired, self.components, self.elements, k, 0);
+        let step = basis_index(self.paired, self.components, self.elements, k, 1) - first;
+        let all = self.basis_all();
+        BasisComponent {
+            bytes: all.get(es * first..).unwrap_or(&[]),
+            step: es * step,
+            i8: self.basis_i8,
+            elements: self.elements,
+        }
+    }
     /// Scale of component `k`: real basis value = stored × scale (tools only).
     pub fn scale(&self, k: usize) -> f32 {
         f32::from_bits(u32_at(self.record, self.scale + 4 * k))
@@ -1433,6 +1480,36 @@ mod tests {
 
     fn err(b: &Built) -> PackError {
         ScenePack::parse(b.bytes()).expect_err("must not parse")
+    }
+
+    #[test]
+    fn pairs_hold_every_component_once_and_views_agree() {
+        // The pair order is a permutation of the component-major one.
+        for (k, v) in [(0usize, 5usize), (1, 5), (2, 3), (3, 4), (5, 7)] {
+            let mut seen = [false; 64];
+            for c in 0..k {
+                for e in 0..v {
+                    let i = basis_index(true, k, v, c, e);
+                    assert!(i < k * v && !seen[i], "k {k} v {v} c {c} e {e}");
+                    seen[i] = true;
+                    assert_eq!(basis_index(false, k, v, c, e), c * v + e);
+                }
+            }
+        }
+        // Odd and even K, i16 and i8: the strided view is `basis(k, e)`.
+        let b = yuv();
+        let pack = b.pack();
+        for v in 0..pack.vehicle_count() {
+            let m = pack.vehicle(v).expect("vehicle");
+            assert!(m.basis_is_paired());
+            for c in 0..m.components() {
+                let comp = m.basis_component(c);
+                for e in 0..m.elements() {
+                    assert_eq!(comp.get(e), Some(m.basis(c, e)), "v {v} c {c} e {e}");
+                }
+                assert_eq!(comp.get(m.elements()), None);
+            }
+        }
     }
 
     #[test]
