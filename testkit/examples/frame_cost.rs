@@ -266,8 +266,9 @@ fn main() {
         }
     };
     let bytes = match &a.pack {
+        // Read as `lanesprite render` reads it (huge-page-advised on Linux).
         Some(path) if std::path::Path::new(path).exists() => {
-            std::fs::read(path).expect("read pack")
+            lanesprite::io::read_pack_bytes(std::path::Path::new(path)).expect("read pack")
         }
         other => {
             let b =
@@ -275,7 +276,7 @@ fn main() {
             if let Some(path) = other {
                 std::fs::write(path, &b).expect("write pack cache");
             }
-            b
+            b.into()
         }
     };
     let pack = ScenePack::parse(&bytes).expect("parse");

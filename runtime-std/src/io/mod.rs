@@ -36,7 +36,7 @@ pub use ffmpeg::FfmpegSource;
 pub use folder::{FolderSource, PngFolderSink};
 pub use grab::grab_frames;
 pub use identity::{check_distinct, AliasError, Named};
-pub use pack::{read_pack, PackFault, PackFileError};
+pub use pack::{read_pack, read_pack_bytes, PackBytes, PackFault, PackFileError, HUGE_PAGE_MIN};
 pub use pgm::read_pgm;
 pub use pngio::{encode_gray_png, read_png, write_gray_png, write_png};
 pub use yuv4mpeg::{Y4mFileSink, Y4mSource, Y4mStreamSink};
