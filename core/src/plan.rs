@@ -356,6 +356,25 @@ pub struct FramePlan<const N: usize = MAX_INSTANCES> {
     entries: Vec<InstancePlan, N>,
     /// Positions in `entries`, back to front.
     order: Vec<u16, N>,
+    /// Positions in `order` in the order they are drawn
+    /// ([`FramePlan::in_exec_order`]).
+    exec: Vec<u16, N>,
+    /// Per position in `order`, while scheduling: how many farther
+    /// instances whose clips meet it are not yet scheduled ([`DONE`] once
+    /// it is).
+    pending: Vec<u16, N>,
+}
+
+/// [`FramePlan`]'s `pending` mark of a scheduled instance.
+const DONE: u16 = u16::MAX;
+
+/// Whether the clips of two planned instances meet in any plane: only then
+/// does the order they are drawn in change a byte.
+fn clips_meet(a: &InstancePlan, b: &InstancePlan) -> bool {
+    a.clips
+        .iter()
+        .zip(&b.clips)
+        .any(|(c, d)| c.x0.max(d.x0) < c.x1.min(d.x1) && c.y0.max(d.y0) < c.y1.min(d.y1))
 }
 
 impl<const N: usize> Default for FramePlan<N> {
@@ -375,6 +394,8 @@ impl<const N: usize> FramePlan<N> {
             detail: Detail::ALL,
             entries: Vec::new(),
             order: Vec::new(),
+            exec: Vec::new(),
+            pending: Vec::new(),
         }
     }
 
@@ -466,7 +487,45 @@ impl<const N: usize> FramePlan<N> {
         let entries = &self.entries;
         self.order
             .sort_unstable_by_key(|&p| entries[p as usize].draw_key());
+        self.schedule();
         Ok(self.entries.len())
+    }
+
+    /// The execution order ([`FramePlan::in_exec_order`]): back to front,
+    /// except that after an instance the next one of the same model is
+    /// drawn first when no farther instance whose clips meet it is still
+    /// to be drawn. Instances whose clips meet keep their back-to-front
+    /// order, so every pixel sees the same composites in the same order.
+    /// `n²` clip tests for `n` drawn instances.
+    fn schedule(&mut self) {
+        let n = self.order.len();
+        let at = |d: usize| &self.entries[self.order[d] as usize];
+        self.pending.clear();
+        for d in 0..n {
+            let farther = (0..d).filter(|&e| clips_meet(at(e), at(d))).count();
+            let _ = self.pending.push(farther as u16); // n ≤ N entries, each < N ≤ 2^16
+        }
+        self.exec.clear();
+        let mut first = 0;
+        let mut model = None;
+        for _ in 0..n {
+            // `first`, the farthest not yet drawn, is always free: all
+            // farther ones are drawn.
+            let same =
+                model.and_then(|m| (first..n).find(|&d| self.pending[d] == 0 && at(d).model == m));
+            let pick = same.unwrap_or(first);
+            self.pending[pick] = DONE;
+            for d in pick + 1..n {
+                if self.pending[d] != DONE && clips_meet(at(pick), at(d)) {
+                    self.pending[d] -= 1;
+                }
+            }
+            model = Some(at(pick).model);
+            let _ = self.exec.push(pick as u16); // n ≤ N
+            while first < n && self.pending[first] == DONE {
+                first += 1;
+            }
+        }
     }
 
     /// Plan the PCA levels of `detail` from the next [`FramePlan::update`]
@@ -515,6 +574,18 @@ impl<const N: usize> FramePlan<N> {
         &self,
     ) -> impl DoubleEndedIterator<Item = &InstancePlan> + ExactSizeIterator + '_ {
         self.order.iter().map(|&p| &self.entries[p as usize])
+    }
+
+    /// The drawn instances in the order the renderer draws them, each with
+    /// its place in [`FramePlan::in_draw_order`]: back to front where
+    /// their clips meet, the instances of one model one after another
+    /// where they do not, so that a model's basis is read again while it
+    /// is still in cache (the same bytes as back to front).
+    pub fn in_exec_order(&self) -> impl ExactSizeIterator<Item = (usize, &InstancePlan)> + '_ {
+        self.exec.iter().map(|&d| {
+            let d = d as usize;
+            (d, &self.entries[self.order[d] as usize])
+        })
     }
 
     /// The drawn instances in instance order.

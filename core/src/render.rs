@@ -132,6 +132,11 @@ pub struct RenderOptions {
     /// the rows it covers whole (the same bytes: `render/hidden.rs`); on by
     /// default, off only to measure what it saves.
     pub cull_hidden: bool,
+    /// Draw the instances of one model one after another where their clips
+    /// do not meet nearer ones drawn in between, so that its basis is read
+    /// while still in cache ([`FramePlan::in_exec_order`]; the same bytes);
+    /// on by default, off only to measure what it saves.
+    pub group_models: bool,
 }
 
 impl RenderOptions {
@@ -152,6 +157,7 @@ impl Default for RenderOptions {
             fill_background: true,
             lod: None,
             cull_hidden: true,
+            group_models: true,
         }
     }
 }
@@ -363,7 +369,14 @@ fn draw_band<const N: usize>(
     // Found once for the frame by the plan when it was made at these
     // options (every renderer here sets them), else per band.
     let detail = opts.detail();
-    for (d, ip) in plan.in_draw_order().enumerate() {
+    // One of the two orders, each with the instance's back-to-front place.
+    let grouped = opts.group_models.then(|| plan.in_exec_order());
+    let plain = (!opts.group_models).then(|| plan.in_draw_order().enumerate());
+    let order = grouped
+        .into_iter()
+        .flatten()
+        .chain(plain.into_iter().flatten());
+    for (d, ip) in order {
         if !meets(ip, planes) {
             continue;
         }

@@ -64,7 +64,7 @@ impl<'a> Renderer<'a> {
                 resample,
                 fill_background: true,
                 lod: None,
-                cull_hidden: true,
+                ..RenderOptions::default()
             },
             band,
             buf: vec![0u8; band_bytes(layout, w, h, 0, rows)],

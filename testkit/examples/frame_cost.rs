@@ -53,6 +53,8 @@ struct Args {
     plan: bool,
     /// Hidden-surface removal (`RenderOptions::cull_hidden`).
     cull: bool,
+    /// One model's instances drawn together (`RenderOptions::group_models`).
+    group: bool,
     pack: Option<String>,
     dump: Option<String>,
     scenario: Option<String>,
@@ -76,6 +78,7 @@ fn parse() -> Result<Args, String> {
         still: false,
         plan: true,
         cull: true,
+        group: true,
         pack: None,
         dump: None,
         scenario: None,
@@ -117,6 +120,7 @@ fn parse() -> Result<Args, String> {
             "--still" => a.still = num(&v)? != 0,
             "--plan" => a.plan = num(&v)? != 0,
             "--cull" => a.cull = num(&v)? != 0,
+            "--group" => a.group = num(&v)? != 0,
             "--pack" => a.pack = Some(v),
             "--dump" => a.dump = Some(v),
             "--scenario" => a.scenario = Some(v),
@@ -372,6 +376,7 @@ fn main() {
         fill_background: true,
         lod: a.lod,
         cull_hidden: a.cull,
+        group_models: a.group,
     };
     let (layout, w, h) = (pack.layout(), pack.width(), pack.height());
     let mut frame = vec![0u8; layout.frame_bytes(w, h)];

@@ -473,7 +473,7 @@ proptest! {
                 })
             })
             .collect();
-        let opts = RenderOptions { levels, resample: resample_of(resample), fill_background: fill, lod: None, cull_hidden: true };
+        let opts = RenderOptions { levels, resample: resample_of(resample), fill_background: fill, lod: None, cull_hidden: true, group_models: true };
         let mut buf = vec![77u8; pack.layout().frame_bytes(w, h)];
         let before = buf.clone();
         let mut scratch = vec![0i32; scratch_words(&pack)];
@@ -483,6 +483,14 @@ proptest! {
         let all = RenderOptions { cull_hidden: false, ..opts };
         render_frame(&pack, &inst, frame, &all, &mut every, &mut scratch).unwrap();
         prop_assert!(buf == every, "hidden-surface removal changed the frame");
+        // Nor does drawing one model's instances together: back to front
+        // only, with and without hidden-surface removal.
+        for cull_hidden in [true, false] {
+            let mut plain = before.clone();
+            let depth = RenderOptions { group_models: false, cull_hidden, ..opts };
+            render_frame(&pack, &inst, frame, &depth, &mut plain, &mut scratch).unwrap();
+            prop_assert!(buf == plain, "grouping models changed the frame (cull {})", cull_hidden);
+        }
         let windows: Vec<_> = inst.iter().filter_map(|i| place(&pack, i, frame)).map(|p| p.window).collect();
         prop_assert_eq!(drawn, windows.len());
         let bg = if fill { pack.background(0).to_vec() } else { before[..w * h].to_vec() };
