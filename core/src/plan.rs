@@ -427,6 +427,8 @@ impl<const N: usize> FramePlan<N> {
         self.detail = self.next_detail;
         self.entries.clear();
         self.order.clear();
+        self.exec.clear();
+        self.pending.clear();
         for inst in instances {
             for v in [inst.model, inst.lane] {
                 if v as usize >= pack.vehicle_count() {

@@ -1101,6 +1101,26 @@ mod tests {
                 capacity: 2
             })
         );
+        // A plan whose update failed is empty in both orders, and renders
+        // nothing.
+        let mut plan = FramePlan::<8>::of(&pack, &inst, 9).expect("plan");
+        assert!(plan.in_exec_order().len() > 0);
+        let mut unknown = inst[0].clone();
+        unknown.model = 7;
+        assert!(plan.update(&pack, &[unknown], 9).is_err());
+        assert_eq!((plan.len(), plan.in_exec_order().len()), (0, 0));
+        let data = &mut buf[..n];
+        assert_eq!(
+            render_plan(
+                &pack,
+                &plan,
+                &o,
+                Band { y0: 2, y1: 9, data },
+                &mut scratch,
+                None
+            ),
+            Ok(0)
+        );
         let other = build(&crate::testpack::PackSpec {
             vehicles: &[VehicleSpec::new(
                 "one",
