@@ -70,6 +70,7 @@ fuzz_target!(|data: &[u8]| {
         fill_background: flags & 8 == 0,
         lod,
         cull_hidden: true,
+        group_models: true,
     };
     let offset = match flags >> 4 {
         0 => (0, 0),
@@ -102,6 +103,23 @@ fuzz_target!(|data: &[u8]| {
     render_frame(&pack, &instances, frame, &all, &mut every, &mut scratch)
         .expect("a parsed pack renders");
     assert!(whole == every, "culling hidden pixels changed the frame");
+
+    // Nor does drawing one model's instances together: back to front only.
+    let mut depth = vec![0x55u8; layout.frame_bytes(w, h)];
+    let back_to_front = RenderOptions {
+        group_models: false,
+        ..opts
+    };
+    render_frame(
+        &pack,
+        &instances,
+        frame,
+        &back_to_front,
+        &mut depth,
+        &mut scratch,
+    )
+    .expect("a parsed pack renders");
+    assert!(whole == depth, "grouping models changed the frame");
 
     let y0 = ctl[4] as usize % h;
     let y1 = y0 + 1 + ctl[5] as usize % (h - y0);
