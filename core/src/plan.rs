@@ -359,13 +359,9 @@ pub struct FramePlan<const N: usize = MAX_INSTANCES> {
     /// Positions in `order` in the order they are drawn
     /// ([`FramePlan::in_exec_order`]).
     exec: Vec<u16, N>,
-    /// Per position in `order`, while scheduling: how many farther
-    /// instances whose clips meet it are not yet scheduled ([`DONE`] once
-    /// it is).
-    pending: Vec<u16, N>,
 }
 
-/// [`FramePlan`]'s `pending` mark of a scheduled instance.
+/// [`FramePlan::schedule`]'s mark of a scheduled instance.
 const DONE: u16 = u16::MAX;
 
 /// Whether the clips of two planned instances meet in any plane: only then
@@ -395,7 +391,6 @@ impl<const N: usize> FramePlan<N> {
             entries: Vec::new(),
             order: Vec::new(),
             exec: Vec::new(),
-            pending: Vec::new(),
         }
     }
 
@@ -428,7 +423,6 @@ impl<const N: usize> FramePlan<N> {
         self.entries.clear();
         self.order.clear();
         self.exec.clear();
-        self.pending.clear();
         for inst in instances {
             for v in [inst.model, inst.lane] {
                 if v as usize >= pack.vehicle_count() {
@@ -502,10 +496,12 @@ impl<const N: usize> FramePlan<N> {
     fn schedule(&mut self) {
         let n = self.order.len();
         let at = |d: usize| &self.entries[self.order[d] as usize];
-        self.pending.clear();
+        // Per position in `order`: how many farther instances whose clips
+        // meet it are not yet scheduled (`DONE` once it is).
+        let mut pending: Vec<u16, N> = Vec::new();
         for d in 0..n {
             let farther = (0..d).filter(|&e| clips_meet(at(e), at(d))).count();
-            let _ = self.pending.push(farther as u16); // n ≤ N entries, each < N ≤ 2^16
+            let _ = pending.push(farther as u16); // n ≤ N entries, each < N ≤ 2^16
         }
         self.exec.clear();
         let mut first = 0;
@@ -514,17 +510,17 @@ impl<const N: usize> FramePlan<N> {
             // `first`, the farthest not yet drawn, is always free: all
             // farther ones are drawn.
             let same =
-                model.and_then(|m| (first..n).find(|&d| self.pending[d] == 0 && at(d).model == m));
+                model.and_then(|m| (first..n).find(|&d| pending[d] == 0 && at(d).model == m));
             let pick = same.unwrap_or(first);
-            self.pending[pick] = DONE;
+            pending[pick] = DONE;
             for d in pick + 1..n {
-                if self.pending[d] != DONE && clips_meet(at(pick), at(d)) {
-                    self.pending[d] -= 1;
+                if pending[d] != DONE && clips_meet(at(pick), at(d)) {
+                    pending[d] -= 1;
                 }
             }
             model = Some(at(pick).model);
             let _ = self.exec.push(pick as u16); // n ≤ N
-            while first < n && self.pending[first] == DONE {
+            while first < n && pending[first] == DONE {
                 first += 1;
             }
         }

@@ -1103,24 +1103,24 @@ mod tests {
         );
         // A plan whose update failed is empty in both orders, and renders
         // nothing.
+        let mut draw = |plan: &FramePlan<8>| {
+            let data = &mut buf[..n];
+            render_plan(
+                &pack,
+                plan,
+                &o,
+                Band { y0: 2, y1: 9, data },
+                &mut scratch,
+                None,
+            )
+        };
         let mut plan = FramePlan::<8>::of(&pack, &inst, 9).expect("plan");
         assert!(plan.in_exec_order().len() > 0);
         let mut unknown = inst[0].clone();
         unknown.model = 7;
         assert!(plan.update(&pack, &[unknown], 9).is_err());
         assert_eq!((plan.len(), plan.in_exec_order().len()), (0, 0));
-        let data = &mut buf[..n];
-        assert_eq!(
-            render_plan(
-                &pack,
-                &plan,
-                &o,
-                Band { y0: 2, y1: 9, data },
-                &mut scratch,
-                None
-            ),
-            Ok(0)
-        );
+        assert_eq!(draw(&plan), Ok(0));
         let other = build(&crate::testpack::PackSpec {
             vehicles: &[VehicleSpec::new(
                 "one",
@@ -1133,17 +1133,6 @@ mod tests {
         let plan =
             FramePlan::<8>::of(&other.pack(), &[Instance::replay(0, 0, 0)], 0).expect("plan");
         assert!(plan.is_for(&other.pack()) && !plan.is_for(&pack));
-        let data = &mut buf[..n];
-        assert_eq!(
-            render_plan(
-                &pack,
-                &plan,
-                &o,
-                Band { y0: 2, y1: 9, data },
-                &mut scratch,
-                None
-            ),
-            Err(RenderError::PlanMismatch)
-        );
+        assert_eq!(draw(&plan), Err(RenderError::PlanMismatch));
     }
 }
